@@ -1,0 +1,202 @@
+//! One control period of the moving-in-formation algorithm (paper Table 1, §3.3):
+//! 1. fit the linkage to the agents (stage A per link, stage B through the tetrahedra);
+//! 2. move it along the reference, never leading the fitted pose by more than a set
+//!    distance and angle (formation feedback);
+//! 3. update the placeholders;
+//! 4. run each agent's local controller `u_i = ṗ_i^d + k_p (p_i^d − p_i)`.
+
+use crate::error::{Result, require_positive};
+use crate::geometry::{Pose2, Vec2, rigid_fit_by, wrap_angle};
+use crate::linkage::Linkage;
+use serde::{Deserialize, Serialize};
+
+/// How the formation is fitted.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum FitMode {
+    /// The two-stage virtual-linkage fit (§3.3.1).
+    #[default]
+    Linkage,
+    /// One rigid body over all agents (§4.4, k = 1), its body points redefined from the
+    /// commanded joint angles whenever the shape changes.
+    VirtualStructure,
+}
+
+/// Controller parameters.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ControllerConfig {
+    /// Proportional gain k_p of the local controller (1/s). Default 10.
+    pub kp: f64,
+    /// Most the commanded linkage position may lead the fitted one (m). Default 0.5.
+    pub max_lead_m: f64,
+    /// Most the commanded attitude may lead the fitted one (deg). Default 30.
+    pub max_lead_deg: f64,
+    /// Fit mode. Default `linkage`.
+    pub mode: FitMode,
+}
+
+impl Default for ControllerConfig {
+    fn default() -> Self {
+        Self { kp: 10.0, max_lead_m: 0.5, max_lead_deg: 30.0, mode: FitMode::Linkage }
+    }
+}
+
+impl ControllerConfig {
+    /// Checks every field against the time step `dt` (s).
+    pub fn validate(&self, dt: f64) -> Result<()> {
+        require_positive("controller.kp", self.kp)?;
+        if self.kp * dt > 1.0 {
+            return Err(crate::error::ConfigError::new(
+                "controller.kp",
+                format!("kp * dt = {} > 1 makes explicit Euler overshoot; lower kp or dt", self.kp * dt),
+            ));
+        }
+        require_positive("controller.max_lead_m", self.max_lead_m)?;
+        require_positive("controller.max_lead_deg", self.max_lead_deg)
+    }
+}
+
+/// The formation controller's state and outputs for one linkage.
+#[derive(Clone, Debug)]
+pub struct Controller {
+    linkage: Linkage,
+    cfg: ControllerConfig,
+    max_lead_rad: f64,
+    /// Fitted chain frames (stage A), kept between periods for degenerate fits.
+    link_frames: Vec<Pose2>,
+    /// Fitted linkage pose (stage B, or the whole-body fit).
+    fitted: Pose2,
+    commanded: Pose2,
+    lead_limited: bool,
+    theta_real: Vec<f64>,
+    placeholders: Vec<Vec2>,
+    // Scratch, allocated once.
+    rel: Vec<Pose2>,
+    frames: Vec<Pose2>,
+    next: Vec<Vec2>,
+}
+
+impl Controller {
+    /// A controller for `linkage`, its link frames initialised from `positions`.
+    pub fn new(linkage: Linkage, cfg: ControllerConfig, positions: &[Vec2]) -> Self {
+        let (k, n) = (linkage.k(), linkage.n_agents());
+        let mut c = Self {
+            max_lead_rad: cfg.max_lead_deg.to_radians(),
+            cfg,
+            link_frames: vec![Pose2::IDENTITY; k],
+            fitted: Pose2::IDENTITY,
+            commanded: Pose2::IDENTITY,
+            lead_limited: false,
+            theta_real: vec![std::f64::consts::PI; k - 1],
+            placeholders: vec![Vec2::zeros(); n],
+            rel: vec![Pose2::IDENTITY; k],
+            frames: vec![Pose2::IDENTITY; k],
+            next: vec![Vec2::zeros(); n],
+            linkage,
+        };
+        c.linkage.fit_links(positions, &mut c.link_frames);
+        c
+    }
+
+    /// The linkage.
+    pub fn linkage(&self) -> &Linkage {
+        &self.linkage
+    }
+
+    /// The parameters.
+    pub fn config(&self) -> &ControllerConfig {
+        &self.cfg
+    }
+
+    /// Fitted linkage pose of the last period.
+    pub fn fitted_pose(&self) -> Pose2 {
+        self.fitted
+    }
+
+    /// Commanded linkage pose of the last period.
+    pub fn commanded_pose(&self) -> Pose2 {
+        self.commanded
+    }
+
+    /// Whether formation feedback held the commanded pose back in the last period.
+    pub fn lead_limited(&self) -> bool {
+        self.lead_limited
+    }
+
+    /// Fitted chain frames of the last period.
+    pub fn link_frames(&self) -> &[Pose2] {
+        &self.link_frames
+    }
+
+    /// Measured joint angles θ_r of the last period (rad).
+    pub fn theta_real(&self) -> &[f64] {
+        &self.theta_real
+    }
+
+    /// Placeholders p_i^d of the last period (m).
+    pub fn placeholders(&self) -> &[Vec2] {
+        &self.placeholders
+    }
+
+    /// Step 1: fits links, measured joint angles and the linkage pose for the shape `theta`.
+    pub fn fit(&mut self, positions: &[Vec2], theta: &[f64]) {
+        let l = &self.linkage;
+        l.fit_links(positions, &mut self.link_frames);
+        l.joint_angles(&self.link_frames, &mut self.theta_real);
+        self.fitted = match self.cfg.mode {
+            FitMode::Linkage => l.fit_linkage(&self.link_frames, theta, &mut self.rel, self.fitted),
+            FitMode::VirtualStructure => {
+                // The structure's body points: the shape `theta` seen from the linkage frame.
+                l.link_frames(&Pose2::IDENTITY, theta, &mut self.frames);
+                l.placeholders_from_frames(&self.frames, &mut self.next);
+                let body = &self.next;
+                rigid_fit_by(body.len(), |i| (body[i], positions[i], 1.0)).unwrap_or(self.fitted)
+            }
+        };
+    }
+
+    /// One control period: fit, feedback-limited move toward the `desired` pose and shape
+    /// `theta`, placeholders, and the local control law into `u` (m/s). `desired_next` and
+    /// `theta_next` are the reference one step `dt` (s) later, for the feed-forward.
+    pub fn step(
+        &mut self,
+        positions: &[Vec2],
+        desired: &Pose2,
+        theta: &[f64],
+        desired_next: &Pose2,
+        theta_next: &[f64],
+        dt: f64,
+        u: &mut [Vec2],
+    ) {
+        self.fit(positions, theta);
+        let lead = desired.origin() - self.fitted.origin();
+        let turn = wrap_angle(desired.theta - self.fitted.theta);
+        let (dist, ang) = (lead.norm(), turn.abs());
+        self.lead_limited = dist > self.cfg.max_lead_m || ang > self.max_lead_rad;
+        self.commanded = if self.lead_limited {
+            let o = self.fitted.origin() + lead * (self.cfg.max_lead_m / dist).min(1.0);
+            let a = self.fitted.theta + turn * (self.max_lead_rad / ang).min(1.0);
+            Pose2::new(o.x, o.y, wrap_angle(a))
+        } else {
+            *desired
+        };
+        let l = &self.linkage;
+        l.link_frames(&self.commanded, theta, &mut self.frames);
+        l.placeholders_from_frames(&self.frames, &mut self.placeholders);
+        let kp = self.cfg.kp;
+        if self.lead_limited {
+            // Held back: no feed-forward, the agents close in on the placeholders first.
+            for ((v, pd), p) in u.iter_mut().zip(&self.placeholders).zip(positions) {
+                *v = kp * (pd - p);
+            }
+        } else {
+            // Feed-forward: the placeholders' velocity over the coming period.
+            l.link_frames(desired_next, theta_next, &mut self.frames);
+            l.placeholders_from_frames(&self.frames, &mut self.next);
+            for (((v, pd), nd), p) in u.iter_mut().zip(&self.placeholders).zip(&self.next).zip(positions) {
+                *v = (nd - pd) / dt + kp * (pd - p);
+            }
+        }
+    }
+}

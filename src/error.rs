@@ -1,0 +1,52 @@
+//! The crate's error type. Every error names the config key (or argument) at fault and why.
+
+use std::fmt;
+
+/// An invalid configuration, argument or input, naming the `key` and the `reason`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ConfigError {
+    /// Dotted path of the offending key, e.g. `linkage.links[1].agents`.
+    pub key: String,
+    /// What is wrong with it.
+    pub reason: String,
+}
+
+impl ConfigError {
+    /// An error for `key` with `reason`.
+    pub fn new(key: impl Into<String>, reason: impl Into<String>) -> Self {
+        Self { key: key.into(), reason: reason.into() }
+    }
+}
+
+impl fmt::Display for ConfigError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if self.key.is_empty() {
+            write!(f, "{}", self.reason)
+        } else {
+            write!(f, "{}: {}", self.key, self.reason)
+        }
+    }
+}
+
+impl std::error::Error for ConfigError {}
+
+/// Result with a [`ConfigError`].
+pub type Result<T> = std::result::Result<T, ConfigError>;
+
+/// Fails with `key: reason` unless `value` is finite and strictly positive.
+pub fn require_positive(key: &str, value: f64) -> Result<()> {
+    if value.is_finite() && value > 0.0 {
+        Ok(())
+    } else {
+        Err(ConfigError::new(key, format!("must be a finite number > 0, got {value}")))
+    }
+}
+
+/// Fails with `key: reason` unless `value` is finite and ≥ 0.
+pub fn require_non_negative(key: &str, value: f64) -> Result<()> {
+    if value.is_finite() && value >= 0.0 {
+        Ok(())
+    } else {
+        Err(ConfigError::new(key, format!("must be a finite number >= 0, got {value}")))
+    }
+}
