@@ -1,0 +1,153 @@
+"""Matplotlib figures in the spirit of the paper's: trajectories with link and linkage
+snapshots (Figs. 12-14, 19-20, 23, 28), tracking errors (Figs. 15, 24), attitude and joint
+angles desired vs real (Figs. 16-17, 25-26) and the communication comparison (Figs. 10, 21, 29).
+Angles are plotted in degrees."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Iterable, Sequence
+
+import numpy as np
+
+from .scenarios import Trajectory
+
+LINK_COLOURS = ["tab:blue", "tab:red", "tab:orange", "tab:purple", "tab:brown", "tab:pink"]
+
+
+def _plt():
+    import matplotlib
+
+    if matplotlib.get_backend().lower() not in ("agg", "module://matplotlib_inline.backend_inline"):
+        try:
+            matplotlib.use("Agg")
+        except Exception:  # an interactive backend already in use: keep it
+            pass
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def draw_walls(ax, walls: Iterable[Sequence[Sequence[float]]]) -> None:
+    """Draw gallery walls as thick grey polylines."""
+    for w in walls:
+        w = np.asarray(w)
+        ax.plot(w[:, 0], w[:, 1], color="0.3", lw=3, solid_capstyle="round")
+
+
+def draw_formation(ax, tr: Trajectory, i: int, alpha: float = 1.0) -> None:
+    """Draw sample ``i``: agents (dots), each link (coloured line) and the linkage frame (green arrow)."""
+    p = tr.positions[i]
+    for j, agents in enumerate(tr.links):
+        q = p[agents]
+        ax.plot(q[:, 0], q[:, 1], "-", color=LINK_COLOURS[j % len(LINK_COLOURS)], lw=1.5, alpha=alpha)
+    ax.plot(p[:, 0], p[:, 1], "o", color="k", ms=3, alpha=alpha)
+    x, y, psi = tr.pose_fitted[i]
+    ax.annotate(
+        "",
+        xy=(x + 0.15 * np.cos(psi), y + 0.15 * np.sin(psi)),
+        xytext=(x, y),
+        arrowprops=dict(arrowstyle="->", color="tab:green", lw=1.5, alpha=alpha),
+    )
+
+
+def plot_trajectory(tr: Trajectory, ax=None, snapshots: int = 6):
+    """Agent paths with formation snapshots and the gallery walls."""
+    plt = _plt()
+    if ax is None:
+        _, ax = plt.subplots(figsize=(8, 4.5))
+    draw_walls(ax, tr.walls)
+    for a in range(tr.positions.shape[1]):
+        ax.plot(tr.positions[:, a, 0], tr.positions[:, a, 1], lw=0.6, color="0.6")
+    for i in np.linspace(0, len(tr.t) - 1, snapshots).round().astype(int):
+        draw_formation(ax, tr, i)
+        ax.annotate(f"{tr.t[i]:.0f} s", tr.positions[i].max(axis=0), fontsize=7, color="0.3")
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_title(f"{tr.name}: trajectories (links coloured, linkage frame green)")
+    return ax.figure
+
+
+def plot_tracking(tr: Trajectory):
+    """Max and mean agent-to-placeholder distance against time, log scale."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(7, 3.5))
+    floor = 1e-16
+    ax.semilogy(tr.t, np.maximum(tr.tracking_max, floor), label="max over agents")
+    ax.semilogy(tr.t, np.maximum(tr.tracking_mean, floor), label="mean over agents")
+    tol = tr.config.get("metrics", {}).get("formation_tolerance_m", 1e-3)
+    ax.axhline(tol, color="k", ls=":", lw=1, label=f"tolerance {tol:g} m")
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("|p_i - p_i^d| (m)")
+    ax.set_title(f"{tr.name}: tracking error")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+def plot_angles(tr: Trajectory):
+    """Attitude psi and each joint angle: desired vs real (top) and their errors (bottom)."""
+    plt = _plt()
+    nj = tr.theta_desired.shape[1]
+    fig, axes = plt.subplots(2, 1 + nj, figsize=(4.2 * (1 + nj), 5.5), sharex=True, squeeze=False)
+    psi_d = np.degrees(np.unwrap(tr.pose_desired[:, 2]))
+    psi_r = np.degrees(np.unwrap(tr.pose_fitted[:, 2]))
+    axes[0, 0].plot(tr.t, psi_d, label="desired")
+    axes[0, 0].plot(tr.t, psi_r, "--", label="real (fitted)")
+    axes[0, 0].set_ylabel("psi (deg)")
+    axes[0, 0].set_title("linkage attitude")
+    axes[1, 0].plot(tr.t, np.degrees(tr.attitude_error))
+    axes[1, 0].set_ylabel("psi_r - psi_d (deg)")
+    for j in range(nj):
+        ax, ex = axes[0, 1 + j], axes[1, 1 + j]
+        ax.plot(tr.t, np.degrees(tr.theta_desired[:, j]), label="theta_d")
+        ax.plot(tr.t, np.degrees(tr.theta_real[:, j]), "--", label="theta_r")
+        ax.set_title(f"joint {j + 1}")
+        ax.set_ylabel("theta (deg)")
+        ex.plot(tr.t, np.degrees(tr.theta_real[:, j] - tr.theta_desired[:, j]))
+        ex.set_ylabel("theta_r - theta_d (deg)")
+    for ax in axes[0]:
+        ax.legend(fontsize=8)
+    for ax in axes[1]:
+        ax.set_xlabel("t (s)")
+    fig.suptitle(f"{tr.name}: attitude and joint angles")
+    fig.tight_layout()
+    return fig
+
+
+def plot_communication(trajs: Sequence[Trajectory]):
+    """Bits per reconfiguration (linkage vs virtual structure) and largest per-server load."""
+    plt = _plt()
+    fig, (a, b) = plt.subplots(1, 2, figsize=(10, 3.8))
+    names = [tr.name for tr in trajs]
+    x = np.arange(len(trajs))
+    vl = [tr.metrics["communication"]["bits_per_reconfig_linkage"] for tr in trajs]
+    vs = [tr.metrics["communication"]["bits_per_reconfig_vs"] for tr in trajs]
+    a.bar(x - 0.2, vl, 0.4, label="virtual linkage (k K)")
+    a.bar(x + 0.2, vs, 0.4, label="virtual structure (3 K N)")
+    a.set_ylabel("bits per reconfiguration")
+    a.set_xticks(x, names, rotation=20, ha="right", fontsize=8)
+    a.legend(fontsize=8)
+    load = [tr.metrics["max_server_load"] for tr in trajs]
+    b.bar(x, load, color="tab:green")
+    b.set_ylabel("largest per-server load (agents)")
+    b.set_xticks(x, names, rotation=20, ha="right", fontsize=8)
+    fig.suptitle("communication: linkage vs virtual structure")
+    fig.tight_layout()
+    return fig
+
+
+def save_scenario_figures(tr: Trajectory, out_dir: str | Path) -> list[Path]:
+    """Write the trajectory, tracking and angle figures of one run as PNGs; return their paths."""
+    plt = _plt()
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for kind, make in (("trajectory", plot_trajectory), ("tracking", plot_tracking), ("angles", plot_angles)):
+        fig = make(tr)
+        path = out / f"{tr.name}_{kind}.png"
+        fig.savefig(path, dpi=120)
+        plt.close(fig)
+        paths.append(path)
+    return paths

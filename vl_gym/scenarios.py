@@ -1,0 +1,103 @@
+"""Run a paper scenario and get its trajectory as numpy arrays."""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Mapping, Union
+
+import numpy as np
+
+from . import _core
+
+ConfigLike = Union[str, os.PathLike, Mapping[str, Any]]
+
+
+def builtin_scenarios() -> dict[str, str]:
+    """The paper's five scenarios as ``{name: toml_text}`` (also in ``configs/scenarios/``)."""
+    return dict(_core.builtin_scenarios())
+
+
+def _config_text(config: ConfigLike) -> tuple[str, str]:
+    """(text, format) for a path, a built-in scenario name or a dict."""
+    if isinstance(config, Mapping):
+        return json.dumps(dict(config)), "json"
+    if isinstance(config, (str, os.PathLike)):
+        path = Path(config)
+        if path.suffix in (".toml", ".json"):
+            if not path.is_file():
+                raise ValueError(f"scenario config {str(path)!r} does not exist")
+            return path.read_text(), path.suffix[1:]
+        builtins = _core.builtin_scenarios()
+        if str(config) in builtins:
+            return builtins[str(config)], "toml"
+        raise ValueError(
+            f"{str(config)!r} is neither a .toml/.json file nor a built-in scenario "
+            f"({', '.join(sorted(builtins))})"
+        )
+    raise TypeError(f"config must be a path, a scenario name or a dict, not {type(config).__name__}")
+
+
+def load_scenario(config: ConfigLike) -> dict[str, Any]:
+    """Validate a scenario config without running it; return it with every default filled in.
+
+    ``config`` is a ``.toml``/``.json`` path, a built-in name (see :func:`builtin_scenarios`)
+    or a dict. Raises ``ValueError`` naming the offending key."""
+    return json.loads(_core.load_scenario(*_config_text(config)))
+
+
+@dataclass
+class Trajectory:
+    """One scenario run. Arrays are indexed by sample (time) first; units are SI.
+
+    ``positions``/``placeholders`` [T, N, 2] (m); ``pose_desired``/``pose_commanded``/
+    ``pose_fitted`` [T, 3] as (x m, y m, psi rad); ``link_frames`` [T, k, 3] fitted chain
+    frames; ``theta_desired``/``theta_real`` [T, k-1] (rad); ``tracking_max``/``tracking_mean``
+    [T] agent-to-placeholder distance (m); ``attitude_error`` [T] fitted minus desired psi (rad);
+    ``clearance`` [T, N] and ``min_clearance`` [T] (m, negative inside a wall);
+    ``wall_collisions`` [T] agents touching a wall; ``agent_collisions`` [T] overlapping pairs;
+    ``lead_limited`` [T] formation feedback active."""
+
+    t: np.ndarray
+    positions: np.ndarray
+    placeholders: np.ndarray
+    pose_desired: np.ndarray
+    pose_commanded: np.ndarray
+    pose_fitted: np.ndarray
+    link_frames: np.ndarray
+    theta_desired: np.ndarray
+    theta_real: np.ndarray
+    tracking_max: np.ndarray
+    tracking_mean: np.ndarray
+    attitude_error: np.ndarray
+    clearance: np.ndarray
+    min_clearance: np.ndarray
+    wall_collisions: np.ndarray
+    agent_collisions: np.ndarray
+    lead_limited: np.ndarray
+    links: list[list[int]]
+    walls: list[list[list[float]]]
+    metrics: dict[str, Any] = field(default_factory=dict)
+    config: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def collisions(self) -> np.ndarray:
+        """Collisions per sample: agents touching a wall plus overlapping agent pairs."""
+        return self.wall_collisions.astype(np.int64) + self.agent_collisions
+
+    @property
+    def name(self) -> str:
+        """The scenario's name."""
+        return self.config.get("name", "")
+
+
+def run_scenario(config: ConfigLike) -> Trajectory:
+    """Run a scenario (a ``.toml``/``.json`` path, a built-in name or a dict) to its end.
+
+    Returns a :class:`Trajectory`; raises ``ValueError`` naming the key of a bad config."""
+    raw = _core.run_scenario(*_config_text(config))
+    metrics = json.loads(raw.pop("metrics_json"))
+    cfg = json.loads(raw.pop("config_json"))
+    return Trajectory(**raw, metrics=metrics, config=cfg)
