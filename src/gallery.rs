@@ -111,6 +111,26 @@ impl Wall {
         }
         if (p - nearest).dot(&normal) < 0.0 { -best } else { best }
     }
+
+    /// Distance along the unit ray `origin + t·dir` to its first crossing of the wall, or
+    /// `max` if it crosses none within `max` (m).
+    pub fn ray(&self, origin: Vec2, dir: Vec2, max: f64) -> f64 {
+        let mut best = max;
+        for w in self.points.windows(2) {
+            let e = w[1] - w[0];
+            let denom = dir.x * e.y - dir.y * e.x;
+            if denom.abs() < 1e-15 {
+                continue;
+            }
+            let d = w[0] - origin;
+            let t = (d.x * e.y - d.y * e.x) / denom;
+            let u = (d.x * dir.y - d.y * dir.x) / denom;
+            if t >= 0.0 && t < best && (0.0..=1.0).contains(&u) {
+                best = t;
+            }
+        }
+        best
+    }
 }
 
 /// A set of walls.
@@ -156,6 +176,20 @@ impl Gallery {
         self.walls.iter().map(|w| w.signed_distance(p)).fold(f64::INFINITY, f64::min)
     }
 
+    /// Distance along a unit ray to the nearest wall, capped at `max` (m); 0 if `origin`
+    /// is inside an obstacle.
+    pub fn ray(&self, origin: Vec2, dir: Vec2, max: f64) -> f64 {
+        if self.signed_distance(origin) < 0.0 {
+            return 0.0;
+        }
+        self.walls.iter().map(|w| w.ray(origin, dir, max)).fold(max, f64::min)
+    }
+
+    /// A gallery of the given walls.
+    pub fn from_walls(walls: Vec<Wall>) -> Self {
+        Self { walls }
+    }
+
     /// Per-agent clearance (signed distance minus `radius`, m) into `out`; returns the minimum.
     pub fn clearances(&self, positions: &[Vec2], radius: f64, out: &mut [f64]) -> f64 {
         let mut min = f64::INFINITY;
@@ -198,6 +232,15 @@ mod tests {
         // Reflex corner at (2.0, 0.3): below is free, above is solid.
         assert!(g.signed_distance(Vec2::new(2.0, 0.29)) > 0.0);
         assert!(g.signed_distance(Vec2::new(2.0, 0.31)) < 0.0);
+    }
+
+    #[test]
+    fn rays_hit_the_paper_walls() {
+        let g = Gallery::paper();
+        assert!((g.ray(Vec2::new(2.5, 0.0), Vec2::new(0.0, 1.0), 5.0) - 0.3).abs() < 1e-12);
+        assert!((g.ray(Vec2::new(0.0, 0.1), Vec2::new(0.0, -1.0), 5.0) - 0.7).abs() < 1e-12);
+        assert_eq!(g.ray(Vec2::new(0.0, 0.0), Vec2::new(1.0, 0.0), 2.0), 2.0);
+        assert_eq!(g.ray(Vec2::new(2.5, 0.5), Vec2::new(0.0, -1.0), 2.0), 0.0);
     }
 
     #[test]

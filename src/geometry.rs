@@ -62,6 +62,12 @@ impl Pose2 {
         Vec2::new(self.x + c * p.x - s * p.y, self.y + s * p.x + c * p.y)
     }
 
+    /// The pose as a point map with its rotation precomputed, for applying it to many points.
+    pub fn map(&self) -> PointMap {
+        let (s, c) = self.theta.sin_cos();
+        PointMap { x: self.x, y: self.y, c, s }
+    }
+
     /// Composition `self · other`: first `other`, then `self` (frames chained left to right).
     pub fn compose(&self, other: &Pose2) -> Pose2 {
         let o = self.apply(other.origin());
@@ -72,6 +78,23 @@ impl Pose2 {
     pub fn inverse(&self) -> Pose2 {
         let (s, c) = self.theta.sin_cos();
         Pose2::new(-(c * self.x + s * self.y), s * self.x - c * self.y, wrap_angle(-self.theta))
+    }
+}
+
+/// A rigid map with cached cos/sin of its rotation ([`Pose2::map`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PointMap {
+    x: f64,
+    y: f64,
+    c: f64,
+    s: f64,
+}
+
+impl PointMap {
+    /// Maps a body-frame point to the world.
+    #[inline]
+    pub fn apply(&self, p: Vec2) -> Vec2 {
+        Vec2::new(self.x + self.c * p.x - self.s * p.y, self.y + self.s * p.x + self.c * p.y)
     }
 }
 
@@ -88,38 +111,42 @@ pub fn rigid_fit(body: &[Vec2], world: &[Vec2], weights: Option<&[f64]>) -> Opti
     rigid_fit_by(body.len(), |i| (body[i], world[i], weights.map_or(1.0, |w| w[i])))
 }
 
-/// [`rigid_fit`] over `n` pairs produced on demand as `(body, world, weight)`: lets callers
-/// fit gathered or computed points without building temporary arrays.
-pub fn rigid_fit_by(n: usize, pair: impl Fn(usize) -> (Vec2, Vec2, f64)) -> Option<Pose2> {
-    let mut total = 0.0;
-    let mut cb = Vec2::zeros();
-    let mut cw = Vec2::zeros();
+/// [`rigid_fit`] over `n` pairs produced on demand as `(body, world, weight)`, each called
+/// once: lets callers fit gathered or computed points without building temporary arrays.
+pub fn rigid_fit_by(n: usize, mut pair: impl FnMut(usize) -> (Vec2, Vec2, f64)) -> Option<Pose2> {
+    if n == 0 {
+        return None;
+    }
+    // One pass of weighted sums, shifted by the first pair to keep the cancellation small.
+    let (b0, q0, _) = pair(0);
+    let (mut total, mut sb, mut sq) = (0.0, Vec2::zeros(), Vec2::zeros());
+    let (mut dot, mut cross, mut bb, mut qq) = (0.0, 0.0, 0.0, 0.0);
     for i in 0..n {
         let (b, q, w) = pair(i);
+        let (b, q) = (b - b0, q - q0);
         total += w;
-        cb += w * b;
-        cw += w * q;
+        sb += w * b;
+        sq += w * q;
+        dot += w * b.dot(&q);
+        cross += w * (b.x * q.y - b.y * q.x);
+        bb += w * b.norm_squared();
+        qq += w * q.norm_squared();
     }
     if !(total > 0.0) {
         return None;
     }
-    cb /= total;
-    cw /= total;
-    let (mut dot, mut cross, mut scale) = (0.0, 0.0, 0.0);
-    for i in 0..n {
-        let (b, q, w) = pair(i);
-        let (b, q) = (b - cb, q - cw);
-        dot += w * (b.x * q.x + b.y * q.y);
-        cross += w * (b.x * q.y - b.y * q.x);
-        scale += w * b.norm() * q.norm();
-    }
+    let (cb, cq) = (sb / total, sq / total);
+    // Centred sums: Σw(b−cb)·(q−cq) = Σw b·q − W cb·cq, and likewise for the others.
+    dot -= total * cb.dot(&cq);
+    cross -= total * (cb.x * cq.y - cb.y * cq.x);
+    let spread = ((bb - total * cb.norm_squared()).max(0.0) * (qq - total * cq.norm_squared()).max(0.0)).sqrt();
     // Below this relative size the rotation is numerically undefined (coincident points).
-    if !(scale > 0.0) || dot.hypot(cross) <= 1e-12 * scale {
+    if !(spread > 0.0) || dot.hypot(cross) <= 1e-12 * spread {
         return None;
     }
     let theta = cross.atan2(dot);
-    let rotated = Pose2::rotation(theta).apply(cb);
-    Some(Pose2::new(cw.x - rotated.x, cw.y - rotated.y, theta))
+    let t = (cq + q0) - Pose2::rotation(theta).apply(cb + b0);
+    Some(Pose2::new(t.x, t.y, theta))
 }
 
 /// Weighted sum of squared residuals `Σ w_i ‖world_i − T·body_i‖²` (m²).
@@ -150,6 +177,7 @@ mod tests {
         let p = Vec2::new(0.2, 0.9);
         let ab = a.compose(&b);
         assert!((ab.apply(p) - a.apply(b.apply(p))).norm() < 1e-14);
+        assert!((a.map().apply(p) - a.apply(p)).norm() < 1e-15);
         let id = a.compose(&a.inverse());
         assert!(id.origin().norm() < 1e-14 && id.theta.abs() < 1e-14);
     }

@@ -15,12 +15,16 @@
 pub mod agents;
 pub mod communication;
 pub mod controller;
+pub mod course;
+pub mod env;
 pub mod error;
 pub mod gallery;
 pub mod geometry;
 pub mod linkage;
 pub mod planner;
+pub mod render;
 pub mod scenario;
+pub mod vec_env;
 
 #[cfg(feature = "python")]
 mod python;

@@ -1,0 +1,75 @@
+//! Core timings without Python: `cargo bench --bench core`. Each row is measured in this run.
+//! (Issue-level comparisons against Gymnasium live in `benches/compare.py`.)
+
+use rand::{RngExt, SeedableRng, rngs::StdRng};
+use std::hint::black_box;
+use std::time::Instant;
+use vl_gym::env::{EnvConfig, GalleryEnv, INFO_KEYS};
+use vl_gym::geometry::{Pose2, Vec2, rigid_fit};
+use vl_gym::vec_env::{AutoresetMode, StepBuffers, VecEnv};
+
+fn time<F: FnMut()>(label: &str, per: f64, unit: &str, mut f: F) -> f64 {
+    f();
+    let mut reps = 1usize;
+    loop {
+        let t = Instant::now();
+        for _ in 0..reps {
+            f();
+        }
+        let s = t.elapsed().as_secs_f64();
+        if s > 0.5 {
+            let rate = reps as f64 * per / s;
+            println!("{label:<48} {:>12.0} {unit}/s  ({:.3} us each)", rate, 1e6 * s / (reps as f64 * per));
+            return rate;
+        }
+        reps *= 2;
+    }
+}
+
+fn main() {
+    let mut rng = StdRng::seed_from_u64(0);
+    let body: Vec<Vec2> = (0..5).map(|i| Vec2::new(0.1 * i as f64, 0.0)).collect();
+    let pose = Pose2::new(1.0, 2.0, 0.3);
+    let world: Vec<Vec2> = body.iter().map(|b| pose.apply(*b)).collect();
+    time("rigid fit, 5 points", 1.0, "fits", || {
+        black_box(rigid_fit(black_box(&body), black_box(&world), None));
+    });
+
+    let mut env = GalleryEnv::new(EnvConfig::default(), Some(1)).unwrap();
+    let (mut o, mut i) = (vec![0.0f32; env.observation_dim()], vec![0.0; INFO_KEYS.len()]);
+    env.reset(Some(1), None, &mut o, &mut i);
+    let action = [0.0f32, 0.0, 0.0, 0.0];
+    time("single env step (frame_skip 10), straight", 1.0, "steps", || {
+        let r = env.step(&action, &mut o, &mut i).unwrap();
+        if r.terminated || r.truncated {
+            env.reset(None, None, &mut o, &mut i);
+        }
+    });
+
+    for threads in [1, 2] {
+        let b = 1024;
+        let mut v = VecEnv::new(&EnvConfig::default(), b, threads, AutoresetMode::SameStep).unwrap();
+        let (od, id, ad) = (v.observation_dim(), v.info_dim(), v.action_dim());
+        let (mut obs, mut info) = (vec![0.0f32; b * od], vec![0.0; b * id]);
+        let (mut fo, mut fi) = (vec![0.0f32; b * od], vec![0.0; b * id]);
+        let (mut rew, mut te, mut tr, mut hf) = (vec![0.0; b], vec![false; b], vec![false; b], vec![false; b]);
+        v.reset(&(0..b as u64).map(Some).collect::<Vec<_>>(), None, &mut obs, &mut info);
+        let actions: Vec<Vec<f32>> =
+            (0..64).map(|_| (0..b * ad).map(|_| rng.random_range(-1.0..1.0)).collect()).collect();
+        let mut k = 0;
+        time(&format!("vec env B={b}, random actions, {threads} thread(s)"), b as f64, "env steps", || {
+            k = (k + 1) % actions.len();
+            let out = StepBuffers {
+                obs: &mut obs,
+                rewards: &mut rew,
+                terminated: &mut te,
+                truncated: &mut tr,
+                info: &mut info,
+                final_obs: &mut fo,
+                final_info: &mut fi,
+                has_final: &mut hf,
+            };
+            v.step(&actions[k], out).unwrap();
+        });
+    }
+}

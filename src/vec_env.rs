@@ -1,0 +1,227 @@
+//! MANY gallery episodes: B [`GalleryEnv`]s stepped in parallel on a rayon pool, writing into
+//! caller-owned buffers (no allocation per step), with Gymnasium's autoreset modes.
+//!
+//! Every env has its own RNG, so results are bit-identical whatever the thread count.
+
+use crate::env::{ActionError, EnvConfig, GalleryEnv, INFO_KEYS, check_action};
+use crate::error::{ConfigError, Result};
+use rayon::prelude::*;
+
+/// When a finished sub-env starts its next episode (Gymnasium's `AutoresetMode`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum AutoresetMode {
+    /// On the step after the one that ended it: that step returns the first observation,
+    /// reward 0 and no termination.
+    NextStep,
+    /// Within the step that ended it: the final observation and info go to `final_*`.
+    SameStep,
+    /// Never: the caller resets finished envs with a mask.
+    Disabled,
+}
+
+impl AutoresetMode {
+    /// Parses Gymnasium's string values `next_step`, `same_step` and `disabled`.
+    pub fn parse(s: &str) -> Result<Self> {
+        match s {
+            "next_step" | "NextStep" => Ok(Self::NextStep),
+            "same_step" | "SameStep" => Ok(Self::SameStep),
+            "disabled" | "Disabled" => Ok(Self::Disabled),
+            other => Err(ConfigError::new(
+                "autoreset_mode",
+                format!("must be 'next_step', 'same_step' or 'disabled', got '{other}'"),
+            )),
+        }
+    }
+}
+
+/// Output buffers of one batch step, B rows each; `final_obs`/`final_info`/`has_final` are
+/// written only in SAME_STEP mode where an episode ended.
+pub struct StepBuffers<'a> {
+    /// [B, obs_dim]
+    pub obs: &'a mut [f32],
+    /// [B]
+    pub rewards: &'a mut [f64],
+    /// [B]
+    pub terminated: &'a mut [bool],
+    /// [B]
+    pub truncated: &'a mut [bool],
+    /// [B, info_dim]
+    pub info: &'a mut [f64],
+    /// [B, obs_dim]
+    pub final_obs: &'a mut [f32],
+    /// [B, info_dim]
+    pub final_info: &'a mut [f64],
+    /// [B]
+    pub has_final: &'a mut [bool],
+}
+
+/// A batch of gallery environments.
+pub struct VecEnv {
+    envs: Vec<GalleryEnv>,
+    pool: rayon::ThreadPool,
+    mode: AutoresetMode,
+    /// Sub-envs whose episode ended on the previous step (NEXT_STEP) or that need a reset.
+    done: Vec<bool>,
+    obs_dim: usize,
+    act_dim: usize,
+    started: bool,
+}
+
+const MIN_CHUNK: usize = 8;
+
+impl VecEnv {
+    /// `num_envs` copies of `cfg`; `threads` = 0 uses rayon's default (one per core).
+    pub fn new(cfg: &EnvConfig, num_envs: usize, threads: usize, mode: AutoresetMode) -> Result<Self> {
+        if num_envs == 0 {
+            return Err(ConfigError::new("num_envs", "must be >= 1"));
+        }
+        let envs = (0..num_envs).map(|_| GalleryEnv::new(cfg.clone(), None)).collect::<Result<Vec<_>>>()?;
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .map_err(|e| ConfigError::new("num_threads", e.to_string()))?;
+        let (obs_dim, act_dim) = (envs[0].observation_dim(), envs[0].action_dim());
+        Ok(Self { envs, pool, mode, done: vec![true; num_envs], obs_dim, act_dim, started: false })
+    }
+
+    /// Number of sub-envs B.
+    pub fn num_envs(&self) -> usize {
+        self.envs.len()
+    }
+
+    /// Observation length per sub-env.
+    pub fn observation_dim(&self) -> usize {
+        self.obs_dim
+    }
+
+    /// Action length per sub-env.
+    pub fn action_dim(&self) -> usize {
+        self.act_dim
+    }
+
+    /// Info entries per sub-env ([`INFO_KEYS`]).
+    pub fn info_dim(&self) -> usize {
+        INFO_KEYS.len()
+    }
+
+    /// Worker threads in the pool.
+    pub fn threads(&self) -> usize {
+        self.pool.current_num_threads()
+    }
+
+    /// The autoreset mode.
+    pub fn mode(&self) -> AutoresetMode {
+        self.mode
+    }
+
+    /// The sub-envs (for rendering and inspection).
+    pub fn envs(&self) -> &[GalleryEnv] {
+        &self.envs
+    }
+
+    /// Mutable sub-envs (for per-env resets with an explicit course).
+    pub fn envs_mut(&mut self) -> &mut [GalleryEnv] {
+        &mut self.envs
+    }
+
+    /// Resets the sub-envs where `mask` is true (all if `None`), seeding sub-env i with
+    /// `seeds[i]` when given. Rows of the other sub-envs are left untouched.
+    pub fn reset(&mut self, seeds: &[Option<u64>], mask: Option<&[bool]>, obs: &mut [f32], info: &mut [f64]) {
+        let (od, id) = (self.obs_dim, INFO_KEYS.len());
+        let envs = &mut self.envs;
+        let done = &mut self.done;
+        self.pool.install(|| {
+            envs.par_iter_mut()
+                .zip(obs.par_chunks_mut(od))
+                .zip(info.par_chunks_mut(id))
+                .zip(done.par_iter_mut())
+                .enumerate()
+                .with_min_len(MIN_CHUNK)
+                .for_each(|(i, (((env, o), inf), d))| {
+                    if mask.is_none_or(|m| m[i]) {
+                        env.reset(seeds.get(i).copied().flatten(), None, o, inf);
+                        *d = false;
+                    }
+                });
+        });
+        self.started |= mask.is_none();
+    }
+
+    /// Records that every sub-env has been reset by the caller.
+    pub fn mark_started(&mut self) {
+        self.started = true;
+    }
+
+    /// Marks sub-env `i` as freshly reset by the caller (after resetting it directly).
+    pub fn mark_reset(&mut self, i: usize) {
+        self.done[i] = false;
+    }
+
+    /// Steps every sub-env with its row of `actions` [B, act_dim]. All actions are checked
+    /// first; on an error nothing changes.
+    pub fn step(&mut self, actions: &[f32], out: StepBuffers<'_>) -> std::result::Result<(), ActionError> {
+        let (b, ad, od, id) = (self.envs.len(), self.act_dim, self.obs_dim, INFO_KEYS.len());
+        if actions.len() != b * ad {
+            return Err(ActionError(format!(
+                "actions have {} values, expected {b} envs x {ad} = {}",
+                actions.len(),
+                b * ad
+            )));
+        }
+        for (i, a) in actions.chunks(ad).enumerate() {
+            check_action(a, ad).map_err(|e| ActionError(format!("env {i}: {e}")))?;
+        }
+        if !self.started {
+            return Err(ActionError("step() called before reset()".into()));
+        }
+        if self.mode != AutoresetMode::NextStep {
+            if let Some(i) = self.done.iter().position(|&d| d) {
+                return Err(ActionError(format!(
+                    "env {i} has ended and autoreset is disabled; reset it with options={{'reset_mask': ...}}"
+                )));
+            }
+        }
+        let mode = self.mode;
+        let envs = &mut self.envs;
+        let done = &mut self.done;
+        let StepBuffers { obs, rewards, terminated, truncated, info, final_obs, final_info, has_final } = out;
+        self.pool.install(|| {
+            envs.par_iter_mut()
+                .zip(actions.par_chunks(ad))
+                .zip(obs.par_chunks_mut(od))
+                .zip(info.par_chunks_mut(id))
+                .zip(rewards.par_iter_mut())
+                .zip(terminated.par_iter_mut())
+                .zip(truncated.par_iter_mut())
+                .zip(final_obs.par_chunks_mut(od))
+                .zip(final_info.par_chunks_mut(id))
+                .zip(has_final.par_iter_mut())
+                .zip(done.par_iter_mut())
+                .with_min_len(MIN_CHUNK)
+                .for_each(|((((((((((env, a), o), inf), r), te), tr), fo), fi), hf), d)| {
+                    *hf = false;
+                    if *d && mode == AutoresetMode::NextStep {
+                        env.reset(None, None, o, inf);
+                        (*r, *te, *tr, *d) = (0.0, false, false, false);
+                        return;
+                    }
+                    let s = env.step(a, o, inf).expect("actions checked and envs reset");
+                    (*r, *te, *tr) = (s.reward, s.terminated, s.truncated);
+                    *d = s.terminated || s.truncated;
+                    if *d && mode == AutoresetMode::SameStep {
+                        fo.copy_from_slice(o);
+                        fi.copy_from_slice(inf);
+                        *hf = true;
+                        env.reset(None, None, o, inf);
+                        *d = false;
+                    }
+                });
+        });
+        Ok(())
+    }
+
+    /// Whether sub-env `i` has ended and awaits a reset.
+    pub fn needs_reset(&self, i: usize) -> bool {
+        self.done[i]
+    }
+}

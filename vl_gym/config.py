@@ -1,0 +1,104 @@
+"""Gallery-environment configs: a TOML/JSON file or dict, overridden by keyword arguments.
+
+Every key of the Rust ``EnvConfig`` can be given as a keyword; nested tables merge
+(``reward={"coverage": 1.0}`` changes one weight). Shorthands:
+
+- ``gallery="random" | "paper"`` or a dict (``{"kind": "walls", "walls": [...], "centerline": [...]}``);
+- ``difficulty=0.7``: the random gallery's difficulty (implies ``gallery="random"``);
+- ``linkage="2link" | "3link"`` or a linkage dict.
+
+Unknown keys are rejected by the core with a ``ValueError`` naming them.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import os
+from pathlib import Path
+from typing import Any, Mapping
+
+from . import _core
+
+try:  # Python >= 3.11
+    import tomllib
+except ModuleNotFoundError:  # pragma: no cover
+    import tomli as tomllib
+
+LINKAGES = {
+    "2link": {
+        "n_agents": 9,
+        "links": [{"agents": [0, 1, 2, 3, 4], "spacing_m": 0.1}, {"agents": [4, 5, 6, 7, 8], "spacing_m": 0.1}],
+    },
+    "3link": {
+        "n_agents": 9,
+        "links": [
+            {"agents": [0, 1, 2, 3, 4], "spacing_m": 0.1},
+            {"agents": [4, 5, 6], "spacing_m": 0.1},
+            {"agents": [6, 7, 8], "spacing_m": 0.1},
+        ],
+    },
+}
+
+
+def read_config_file(path: str | os.PathLike) -> dict[str, Any]:
+    """A ``.toml`` or ``.json`` file as a dict; ``ValueError`` if it is missing or of another kind."""
+    p = Path(path)
+    if not p.is_file():
+        raise ValueError(f"config file {str(p)!r} does not exist")
+    if p.suffix == ".toml":
+        return tomllib.loads(p.read_text())
+    if p.suffix == ".json":
+        return json.loads(p.read_text())
+    raise ValueError(f"config file {str(p)!r} must end in .toml or .json")
+
+
+def gallery_config(gallery: Any) -> dict[str, Any]:
+    """Normalise a gallery shorthand (``"paper"``, ``"random"`` or a dict) to a course config."""
+    if isinstance(gallery, str):
+        if gallery not in ("paper", "random"):
+            raise ValueError(f"gallery: must be 'paper', 'random' or a dict, got {gallery!r}")
+        return {"kind": gallery}
+    if isinstance(gallery, Mapping):
+        g = dict(gallery)
+        g.setdefault("kind", "walls" if "walls" in g else "random")
+        return g
+    raise ValueError(f"gallery: must be 'paper', 'random' or a dict, not {type(gallery).__name__}")
+
+
+def _merge(base: dict[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
+    for k, v in over.items():
+        if isinstance(v, Mapping) and isinstance(base.get(k), dict) and k != "gallery":
+            _merge(base[k], v)
+        else:
+            base[k] = copy.deepcopy(v)
+    return base
+
+
+def build_env_config(config: str | os.PathLike | Mapping[str, Any] | None = None, **kwargs: Any) -> dict[str, Any]:
+    """The full env config (defaults filled) from a file or dict plus keyword overrides."""
+    cfg: dict[str, Any] = {}
+    if config is not None:
+        cfg = read_config_file(config) if isinstance(config, (str, os.PathLike)) else copy.deepcopy(dict(config))
+    kwargs = dict(kwargs)
+    difficulty = kwargs.pop("difficulty", None)
+    if "gallery" in kwargs:
+        cfg["gallery"] = gallery_config(kwargs.pop("gallery"))
+    elif "gallery" in cfg:
+        cfg["gallery"] = gallery_config(cfg["gallery"])
+    linkage = kwargs.pop("linkage", None)
+    if isinstance(linkage, str):
+        if linkage not in LINKAGES:
+            raise ValueError(f"linkage: must be one of {sorted(LINKAGES)} or a dict, got {linkage!r}")
+        linkage = LINKAGES[linkage]
+    if linkage is not None:
+        cfg["linkage"] = copy.deepcopy(dict(linkage))
+    _merge(cfg, kwargs)
+    if difficulty is not None:
+        g = cfg.setdefault("gallery", {"kind": "random"})
+        if g.get("kind") != "random":
+            raise ValueError(f"difficulty: applies to random galleries only, but gallery is {g.get('kind')!r}")
+        g["difficulty"] = difficulty
+    # Let the core fill defaults and reject unknown keys (ValueError naming the key).
+    full = json.loads(_core.GalleryEnv(json.dumps(cfg), 0).config_json)
+    return full

@@ -1,0 +1,303 @@
+"""Gymnasium facades over the Rust gallery environment (no physics here).
+
+The task: 9 agents in a virtual linkage (2 links by default; ``linkage="3link"`` for 3) must
+pass an obstacle gallery. The policy schedules what the paper's Eqs. 13-15 hard-code.
+
+- **Step**: the action is held for ``frame_skip`` simulator steps (default 10 x 0.01 s).
+- **Action** (float32 in [-1, 1]): forward speed (-1 -> ``limits.min_speed_mps``, +1 ->
+  ``limits.max_speed_mps``, default 0..0.4 m/s), lateral speed (+-0.2 m/s), heading rate
+  (+-45 deg/s), and one rate per joint angle (+-40 deg/s), integrated into the reference;
+  joint angles clamp to [theta_min (60 deg), 180 deg]. The heading is the direction of travel
+  (the arrow's tip points along it); the attitude follows Eq. 14, psi = h + pi - theta_1/2.
+- **Observation** (float32): see ``env.observation_names`` -- progress, lateral offset, heading
+  error, commanded and measured joint angles, fitted-vs-commanded pose error, max tracking
+  error, left/right wall distances at stations ahead of and behind the tip, time left and
+  the previous action.
+- **Reward**: progress along the centre line, coverage (formation width across the heading),
+  penalties for collisions, tracking error and action changes, and a success bonus once every
+  agent is past the exit; each term is in ``info`` as ``reward_*``.
+- **End**: success (terminated), a collision (terminated unless
+  ``terminate_on_collision=False``), the time limit ``max_episode_steps`` (truncated).
+- **Galleries**: ``gallery="random"`` (default, a new seeded gallery each episode, see
+  ``difficulty``), ``"paper"``, or explicit walls; ``reset(options={"gallery": ...})`` replaces
+  it for one episode.
+"""
+
+from __future__ import annotations
+
+import json
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from . import _core
+from .config import build_env_config, gallery_config
+
+INFO_KEYS: list[str] = list(_core.INFO_KEYS)
+_INT_INFO = {"collisions", "wall_collisions", "agent_collisions"}
+_BOOL_INFO = {"success", "theta_min_reached"}
+RENDER_SIZE = (480, 288)
+RENDER_SPAN_M = 4.0
+
+
+def _spaces(core) -> tuple[spaces.Box, spaces.Box]:
+    lo, hi = core.observation_bounds
+    obs = spaces.Box(np.asarray(lo, np.float32), np.asarray(hi, np.float32), dtype=np.float32)
+    act = spaces.Box(-1.0, 1.0, (core.action_dim,), dtype=np.float32)
+    return obs, act
+
+
+def _check_action(action: Any, shape: tuple[int, ...]) -> np.ndarray:
+    """Float32, C-contiguous copy of a valid action, or ValueError saying what is wrong."""
+    a = np.asarray(action)
+    if a.dtype.kind != "f":
+        raise ValueError(f"action dtype must be floating point, got {a.dtype}")
+    if a.shape != shape:
+        raise ValueError(f"action shape must be {shape}, got {a.shape}")
+    if not np.all(np.isfinite(a)):
+        bad = np.argwhere(~np.isfinite(a))[0].tolist()
+        raise ValueError(f"action{bad} is {a[tuple(bad)]}: actions must be finite")
+    return np.ascontiguousarray(a, dtype=np.float32)
+
+
+def _gallery_json(options: dict[str, Any] | None) -> str | None:
+    if options and options.get("gallery") is not None:
+        return json.dumps(gallery_config(options["gallery"]))
+    return None
+
+
+class _Viewer:
+    """A matplotlib window for ``render_mode="human"``."""
+
+    def __init__(self):
+        import matplotlib.pyplot as plt
+
+        self.plt = plt
+        self.fig, self.ax = plt.subplots()
+        self.image = None
+
+    def show(self, frame: np.ndarray) -> None:
+        if self.image is None:
+            self.image = self.ax.imshow(frame)
+            self.ax.set_axis_off()
+        else:
+            self.image.set_data(frame)
+        self.plt.pause(0.001)
+
+    def close(self) -> None:
+        self.plt.close(self.fig)
+
+
+class GalleryEnv(gym.Env):
+    """One gallery episode (see the module docstring for the task).
+
+    ``GalleryEnv(config=None, render_mode=None, seed=None, **kwargs)``: ``config`` is a
+    ``.toml``/``.json`` path or dict; keyword arguments override its keys (see
+    :mod:`vl_gym.config`). Bad keys or values raise ``ValueError`` naming the key."""
+
+    metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 10}
+
+    def __init__(self, config=None, render_mode: str | None = None, seed: int | None = None, **kwargs):
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
+        self.config = build_env_config(config, **kwargs)
+        self._core = _core.GalleryEnv(json.dumps(self.config), seed)
+        self.observation_space, self.action_space = _spaces(self._core)
+        self.observation_names: list[str] = list(self._core.observation_names)
+        self.render_mode = render_mode
+        self._info = np.zeros(len(INFO_KEYS), np.float64)
+        self._viewer: _Viewer | None = None
+        self._init_args = (config, render_mode, seed, kwargs)
+
+    def _info_dict(self) -> dict[str, Any]:
+        out: dict[str, Any] = {}
+        for k, v in zip(INFO_KEYS, self._info.tolist()):
+            out[k] = bool(v) if k in _BOOL_INFO else int(v) if k in _INT_INFO else v
+        return out
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        """Start an episode; ``options={"gallery": ...}`` sets this episode's gallery."""
+        super().reset(seed=seed)
+        obs = np.empty(self.observation_space.shape, np.float32)
+        self._core.reset(obs, self._info, seed, _gallery_json(options))
+        if self.render_mode == "human":
+            self.render()
+        return obs, self._info_dict()
+
+    def step(self, action):
+        a = _check_action(action, self.action_space.shape)
+        obs = np.empty(self.observation_space.shape, np.float32)
+        reward, terminated, truncated = self._core.step(a, obs, self._info)
+        if self.render_mode == "human":
+            self.render()
+        return obs, reward, terminated, truncated, self._info_dict()
+
+    def render(self):
+        """``rgb_array``: a (288, 480, 3) uint8 frame 4 m across, following the formation."""
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array' or 'human'")
+            return None
+        frame = self._core.render(*RENDER_SIZE, RENDER_SPAN_M)
+        if self.render_mode == "human":
+            self._viewer = self._viewer or _Viewer()
+            self._viewer.show(frame)
+            return None
+        return frame
+
+    def close(self):
+        if self._viewer is not None:
+            self._viewer.close()
+            self._viewer = None
+
+    @property
+    def course(self) -> dict[str, Any]:
+        """This episode's walls, centre line, start and exit arc lengths (m)."""
+        return self._core.course()
+
+    @property
+    def state(self) -> dict[str, Any]:
+        """Agent positions and placeholders [N, 2] (m), commanded joint angles (rad)."""
+        return self._core.state()
+
+    def half_span(self, theta: float) -> float:
+        """The formation's half-width across its heading at joint angle theta (rad), m."""
+        return self._core.half_span(theta)
+
+    def __getstate__(self):
+        # The core is rebuilt from the constructor arguments; reset to start an episode.
+        return {"init_args": self._init_args}
+
+    def __setstate__(self, state):
+        config, render_mode, seed, kwargs = state["init_args"]
+        self.__init__(config, render_mode=render_mode, seed=seed, **kwargs)
+
+
+class GalleryVectorEnv(VectorEnv):
+    """Many gallery episodes stepped natively in Rust (rayon threads, GIL released).
+
+    ``GalleryVectorEnv(num_envs=1, render_mode=None, max_episode_steps=None,
+    autoreset_mode=AutoresetMode.NEXT_STEP, num_threads=0, copy=True, config=None, **kwargs)``.
+    Observations are float32, rewards float64, terminations/truncations bool; info holds one
+    array per key of ``INFO_KEYS`` (with ``_key`` masks). ``copy=False`` returns the
+    preallocated buffers themselves (overwritten by the next step)."""
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 10, "autoreset_mode": AutoresetMode.NEXT_STEP}
+
+    def __init__(
+        self,
+        num_envs: int = 1,
+        render_mode: str | None = None,
+        max_episode_steps: int | None = None,
+        autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
+        num_threads: int = 0,
+        copy: bool = True,
+        config=None,
+        **kwargs,
+    ):
+        if not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
+            raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be 'rgb_array' or None, got {render_mode!r}")
+        try:
+            mode = AutoresetMode(autoreset_mode)
+        except ValueError:
+            raise ValueError(
+                f"autoreset_mode must be an AutoresetMode or one of {[m.value for m in AutoresetMode]}, got {autoreset_mode!r}"
+            ) from None
+        if max_episode_steps is not None:
+            kwargs["max_episode_steps"] = max_episode_steps
+        self.config = build_env_config(config, **kwargs)
+        core_mode = {AutoresetMode.NEXT_STEP: "next_step", AutoresetMode.SAME_STEP: "same_step", AutoresetMode.DISABLED: "disabled"}[mode]
+        self._core = _core.VecEnv(json.dumps(self.config), int(num_envs), int(num_threads), core_mode)
+        self.num_envs = int(num_envs)
+        self.render_mode = render_mode
+        self.copy = copy
+        self.metadata = {**self.metadata, "autoreset_mode": mode}
+        self.single_observation_space, self.single_action_space = _spaces(_core.GalleryEnv(json.dumps(self.config), 0))
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        b, od = self.num_envs, self.single_observation_space.shape[0]
+        self._obs = np.zeros((b, od), np.float32)
+        self._rewards = np.zeros(b, np.float64)
+        self._terminated = np.zeros(b, np.bool_)
+        self._truncated = np.zeros(b, np.bool_)
+        self._info = np.zeros((b, len(INFO_KEYS)), np.float64)
+        self._final_obs = np.zeros((b, od), np.float32)
+        self._final_info = np.zeros((b, len(INFO_KEYS)), np.float64)
+        self._has_final = np.zeros(b, np.bool_)
+        self._all = np.ones(b, np.bool_)
+
+    @property
+    def num_threads(self) -> int:
+        """Worker threads stepping the batch."""
+        return self._core.num_threads
+
+    def _infos(self, rows: np.ndarray, mask: np.ndarray) -> dict[str, Any]:
+        out: dict[str, Any] = {}
+        for j, k in enumerate(INFO_KEYS):
+            col = rows[:, j]
+            out[k] = col.astype(np.bool_) if k in _BOOL_INFO else col.astype(np.int64) if k in _INT_INFO else col.copy()
+            out[f"_{k}"] = mask.copy()
+        return out
+
+    def reset(self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None):
+        """Reset all sub-envs, or those in ``options["reset_mask"]``; seeds as SyncVectorEnv."""
+        if seed is None:
+            seeds = [None] * self.num_envs
+        elif isinstance(seed, (int, np.integer)):
+            seeds = [int(seed) + i for i in range(self.num_envs)]
+        else:
+            seeds = list(seed)
+            if len(seeds) != self.num_envs:
+                raise ValueError(f"seed list has {len(seeds)} entries, expected num_envs={self.num_envs}")
+        mask = None
+        options = dict(options or {})
+        if "reset_mask" in options:
+            mask = options.pop("reset_mask")
+            if not isinstance(mask, np.ndarray) or mask.dtype != np.bool_:
+                raise ValueError(f"options['reset_mask'] must be a numpy bool array, got {type(mask).__name__} {getattr(mask, 'dtype', '')}")
+            if mask.shape != (self.num_envs,):
+                raise ValueError(f"options['reset_mask'] must have shape ({self.num_envs},), got {mask.shape}")
+            if not mask.any():
+                raise ValueError("options['reset_mask'] must contain at least one True value")
+            mask = np.ascontiguousarray(mask)
+        unknown = set(options) - {"gallery"}
+        if unknown:
+            raise ValueError(f"unknown reset options {sorted(unknown)}; expected 'reset_mask' and/or 'gallery'")
+        self._core.reset(seeds, self._obs, self._info, mask, _gallery_json(options))
+        infos = self._infos(self._info, self._all if mask is None else mask)
+        return (self._obs.copy() if self.copy else self._obs), infos
+
+    def step(self, actions):
+        a = _check_action(actions, self.action_space.shape)
+        self._core.step(a, self._obs, self._rewards, self._terminated, self._truncated, self._info,
+                        self._final_obs, self._final_info, self._has_final)
+        infos = self._infos(self._info, self._all)
+        if self._has_final.any():
+            idx = np.flatnonzero(self._has_final)
+            final_obs = np.full(self.num_envs, None, dtype=object)
+            for i in idx:
+                final_obs[i] = self._final_obs[i].copy()
+            infos["final_obs"], infos["_final_obs"] = final_obs, self._has_final.copy()
+            infos["final_info"] = self._infos(self._final_info, self._has_final)
+            infos["_final_info"] = self._has_final.copy()
+        c = np.copy if self.copy else (lambda x: x)
+        return c(self._obs), self._rewards.copy(), self._terminated.copy(), self._truncated.copy(), infos
+
+    def render(self):
+        """``rgb_array``: a tuple of (288, 480, 3) frames, one per sub-env."""
+        if self.render_mode is None:
+            return None
+        return tuple(self._core.render(i, *RENDER_SIZE, RENDER_SPAN_M) for i in range(self.num_envs))
+
+    def course(self, index: int = 0) -> dict[str, Any]:
+        """Sub-env ``index``'s current walls, centre line, start and exit."""
+        return self._core.course(index)
+
+    def state(self, index: int = 0) -> dict[str, Any]:
+        """Sub-env ``index``'s agent positions, placeholders and joint angles."""
+        return self._core.state(index)
