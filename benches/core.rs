@@ -46,6 +46,18 @@ fn main() {
         }
     });
 
+    time("single env reset (new random gallery)", 1.0, "resets", || {
+        env.reset(None, None, &mut o, &mut i);
+    });
+    let mut a = [0.0f32; 4];
+    time("single env step, random actions", 1.0, "steps", || {
+        a.iter_mut().for_each(|x| *x = rng.random_range(-1.0..1.0));
+        let r = env.step(&a, &mut o, &mut i).unwrap();
+        if r.terminated || r.truncated {
+            env.reset(None, None, &mut o, &mut i);
+        }
+    });
+
     for threads in [1, 2] {
         let b = 1024;
         let mut v = VecEnv::new(&EnvConfig::default(), b, threads, AutoresetMode::SameStep).unwrap();

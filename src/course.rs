@@ -9,6 +9,7 @@
 use crate::error::{ConfigError, Result, require_non_negative, require_positive};
 use crate::gallery::{Gallery, PAPER_UPPER_WALL, Side, Wall, WallConfig};
 use crate::geometry::Vec2;
+use crate::grid::SegmentGrid;
 use rand::{Rng, RngExt};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
@@ -127,11 +128,16 @@ pub struct Course {
     pub gallery: Gallery,
     centerline: Vec<Vec2>,
     cum_s: Vec<f64>,
+    headings: Vec<f64>,
     /// Arc length of the start (m).
     pub start_s: f64,
     /// Arc length to pass for success (m).
     pub exit_s: f64,
+    index: SegmentGrid,
 }
+
+/// Projections farther than this from the centre line scan every segment (m).
+const PROJECT_REACH: f64 = 1.0;
 
 /// Where a point projects onto the centre line.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -165,7 +171,10 @@ impl Course {
         if !(exit_s.is_finite() && exit_s > start_s) {
             return Err(ConfigError::new(format!("{key}.exit_s"), format!("must exceed start_s = {start_s}, got {exit_s}")));
         }
-        Ok(Self { gallery, centerline, cum_s, start_s, exit_s })
+        let segs: Vec<(Vec2, Vec2)> = centerline.windows(2).map(|w| (w[0], w[1])).collect();
+        let index = SegmentGrid::new(&segs, 0.5, PROJECT_REACH);
+        let headings = centerline.windows(2).map(|w| (w[1].y - w[0].y).atan2(w[1].x - w[0].x)).collect();
+        Ok(Self { gallery, centerline, cum_s, headings, start_s, exit_s, index })
     }
 
     /// The paper's course.
@@ -214,9 +223,20 @@ impl Course {
 
     /// Projects `p` onto the nearest point of the centre line.
     pub fn project(&self, p: Vec2) -> Projection {
+        if let Some(cand) = self.index.candidates(p) {
+            let (dist, proj) = self.project_among(p, cand.iter().map(|&i| i as usize));
+            if dist <= PROJECT_REACH {
+                return proj;
+            }
+        }
+        self.project_among(p, 0..self.centerline.len() - 1).1
+    }
+
+    fn project_among(&self, p: Vec2, segments: impl Iterator<Item = usize>) -> (f64, Projection) {
         let last = self.centerline.len() - 2;
         let mut best = (f64::INFINITY, Projection { s: 0.0, lateral: 0.0, heading: 0.0 });
-        for (i, w) in self.centerline.windows(2).enumerate() {
+        for i in segments {
+            let w = &self.centerline[i..i + 2];
             let d = w[1] - w[0];
             let len = d.norm();
             let dir = d / len;
@@ -233,10 +253,10 @@ impl Course {
             let dist = (p - q).norm();
             if dist < best.0 {
                 let lateral = dir.x * r.y - dir.y * r.x;
-                best = (dist, Projection { s: self.cum_s[i] + t, lateral, heading: d.y.atan2(d.x) });
+                best = (dist, Projection { s: self.cum_s[i] + t, lateral, heading: self.headings[i] });
             }
         }
-        best.1
+        best
     }
 }
 

@@ -473,7 +473,7 @@ impl GalleryEnv {
         self.prev_action.iter_mut().for_each(|a| *a = 0.0);
         self.steps = 0;
         self.bits = 0.0;
-        self.mean_s = self.mean_arc_length();
+        self.mean_s = self.arc_lengths().0;
         self.needs_reset = false;
         let tracking = self.tracking_now();
         let (wall, pair, min_clear) = self.collisions();
@@ -522,8 +522,7 @@ impl GalleryEnv {
             self.bits += (self.linkage.k() as u64 * self.cfg.communication.bits_per_coordinate as u64) as f64;
         }
         let (wall, pair, min_clear) = self.collisions();
-        let mean_s = self.mean_arc_length();
-        let success = self.all_past_exit();
+        let (mean_s, success) = self.arc_lengths();
         let coverage = self.coverage();
         let w = &self.cfg.reward;
         let smooth: f32 = self.action.iter().zip(&self.prev_action).map(|(a, b)| (a - b) * (a - b)).sum::<f32>()
@@ -554,17 +553,20 @@ impl GalleryEnv {
 
     fn collisions(&mut self) -> (usize, usize, f64) {
         let r = self.cfg.agents.radius_m;
-        let min = self.course.gallery.clearances(&self.positions, r, &mut self.clearance);
+        let min = self.course.gallery.clearances_capped(&self.positions, r, &mut self.clearance);
         let wall = self.clearance.iter().filter(|&&c| c < 0.0).count();
         (wall, agent_collisions(&self.positions, r), min)
     }
 
-    fn mean_arc_length(&self) -> f64 {
-        self.positions.iter().map(|p| self.course.project(*p).s).sum::<f64>() / self.positions.len() as f64
-    }
-
-    fn all_past_exit(&self) -> bool {
-        self.positions.iter().all(|p| self.course.project(*p).s >= self.course.exit_s)
+    /// Mean arc length of the agents, and whether every agent is past the exit.
+    fn arc_lengths(&self) -> (f64, bool) {
+        let (mut sum, mut all_past) = (0.0, true);
+        for p in &self.positions {
+            let s = self.course.project(*p).s;
+            sum += s;
+            all_past &= s >= self.course.exit_s;
+        }
+        (sum / self.positions.len() as f64, all_past)
     }
 
     /// Width of the formation across the reference heading (m).
@@ -634,8 +636,10 @@ impl GalleryEnv {
         let (dir, left) = (Vec2::new(co, s), Vec2::new(-s, co));
         for &st in &self.cfg.sensing.stations_m {
             let o = self.reference.position + st * dir;
-            put(c.gallery.ray(o, left, range), 0.0, range);
-            put(c.gallery.ray(o, -left, range), 0.0, range);
+            let free = c.gallery.signed_distance_capped(o) >= 0.0;
+            let ray = |d: Vec2| if free { c.gallery.ray_from_free(o, d, range) } else { 0.0 };
+            put(ray(left), 0.0, range);
+            put(ray(-left), 0.0, range);
         }
         put(1.0 - self.steps as f64 / self.cfg.max_episode_steps as f64, 0.0, 1.0);
         for &a in &self.prev_action {

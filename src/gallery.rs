@@ -3,6 +3,7 @@
 
 use crate::error::{ConfigError, Result};
 use crate::geometry::Vec2;
+use crate::grid::SegmentGrid;
 use serde::{Deserialize, Serialize};
 
 /// Which side of a wall polyline, walking from its first point to its last, is solid.
@@ -86,57 +87,49 @@ impl Wall {
         &self.points
     }
 
-    /// Signed distance from `p` to the wall (m): positive on the free side.
-    pub fn signed_distance(&self, p: Vec2) -> f64 {
-        let mut best = f64::INFINITY;
-        let mut nearest = self.points[0];
-        let mut normal = self.free_normals[0];
-        for (s, w) in self.points.windows(2).enumerate() {
-            let d = w[1] - w[0];
-            let t = ((p - w[0]).dot(&d) / d.norm_squared()).clamp(0.0, 1.0);
-            let q = w[0] + t * d;
-            let dist = (p - q).norm();
-            if dist < best {
-                best = dist;
-                nearest = q;
-                // Nearest to an interior vertex: its side follows the two segments' mean normal.
-                normal = if t <= 0.0 && s > 0 {
-                    self.free_normals[s - 1] + self.free_normals[s]
-                } else if t >= 1.0 && s + 1 < self.free_normals.len() {
-                    self.free_normals[s] + self.free_normals[s + 1]
-                } else {
-                    self.free_normals[s]
-                };
-            }
-        }
-        if (p - nearest).dot(&normal) < 0.0 { -best } else { best }
-    }
-
     /// Distance along the unit ray `origin + t·dir` to its first crossing of the wall, or
     /// `max` if it crosses none within `max` (m).
     pub fn ray(&self, origin: Vec2, dir: Vec2, max: f64) -> f64 {
-        let mut best = max;
-        for w in self.points.windows(2) {
-            let e = w[1] - w[0];
-            let denom = dir.x * e.y - dir.y * e.x;
-            if denom.abs() < 1e-15 {
-                continue;
-            }
-            let d = w[0] - origin;
-            let t = (d.x * e.y - d.y * e.x) / denom;
-            let u = (d.x * dir.y - d.y * dir.x) / denom;
-            if t >= 0.0 && t < best && (0.0..=1.0).contains(&u) {
-                best = t;
-            }
-        }
-        best
+        self.points.windows(2).fold(max, |best, w| ray_segment(origin, dir, w[0], w[1] - w[0], best))
     }
 }
 
-/// A set of walls.
+/// Distance along the unit ray `origin + t·dir` to segment `a`–`a + d`, if below `best`;
+/// else `best`.
+fn ray_segment(origin: Vec2, dir: Vec2, a: Vec2, d: Vec2, best: f64) -> f64 {
+    let denom = dir.x * d.y - dir.y * d.x;
+    if denom.abs() < 1e-15 {
+        return best;
+    }
+    let w = a - origin;
+    let t = (w.x * d.y - w.y * d.x) / denom;
+    let u = (w.x * dir.y - w.y * dir.x) / denom;
+    if t >= 0.0 && t < best && (0.0..=1.0).contains(&u) { t } else { best }
+}
+
+/// One wall segment with the free-side normals needed for the sign of a distance.
+#[derive(Clone, Copy, Debug)]
+struct Segment {
+    a: Vec2,
+    d: Vec2,
+    inv_len2: f64,
+    /// Free-side normal of the segment.
+    n: Vec2,
+    /// Side test at the `a` and `b` ends: the mean normal at an interior vertex.
+    n_a: Vec2,
+    n_b: Vec2,
+}
+
+/// Distances beyond this are reported as this by the indexed queries (m).
+pub const QUERY_REACH: f64 = 0.5;
+const CELL: f64 = 0.25;
+
+/// A set of walls, with a grid index for fast clearance and ray queries.
 #[derive(Clone, Debug, Default)]
 pub struct Gallery {
     walls: Vec<Wall>,
+    segments: Vec<Segment>,
+    index: Option<(SegmentGrid, Vec<f64>)>,
 }
 
 impl Gallery {
@@ -151,7 +144,7 @@ impl Gallery {
                     .enumerate()
                     .map(|(i, w)| Wall::new(&w.points, w.solid, &format!("gallery.walls[{i}]")))
                     .collect::<Result<Vec<_>>>()?;
-                Ok(Self { walls })
+                Ok(Self::from_walls(walls))
             }
         }
     }
@@ -159,11 +152,33 @@ impl Gallery {
     /// The paper's gallery: the upper wall of [`PAPER_UPPER_WALL`] (solid above) and its mirror.
     pub fn paper() -> Self {
         let lower: Vec<[f64; 2]> = PAPER_UPPER_WALL.iter().map(|p| [p[0], -p[1]]).collect();
-        let walls = vec![
+        Self::from_walls(vec![
             Wall::new(&PAPER_UPPER_WALL, Side::Left, "paper").expect("paper wall is valid"),
             Wall::new(&lower, Side::Right, "paper").expect("paper wall is valid"),
-        ];
-        Self { walls }
+        ])
+    }
+
+    /// A gallery of the given walls, indexed for fast queries.
+    pub fn from_walls(walls: Vec<Wall>) -> Self {
+        let mut segments = Vec::new();
+        for w in &walls {
+            let m = w.free_normals.len();
+            for (s, pts) in w.points.windows(2).enumerate() {
+                let d = pts[1] - pts[0];
+                let n = w.free_normals[s];
+                let n_a = if s > 0 { w.free_normals[s - 1] + n } else { n };
+                let n_b = if s + 1 < m { n + w.free_normals[s + 1] } else { n };
+                segments.push(Segment { a: pts[0], d, inv_len2: 1.0 / d.norm_squared(), n, n_a, n_b });
+            }
+        }
+        let mut g = Self { walls, segments, index: None };
+        if !g.segments.is_empty() {
+            let ends: Vec<(Vec2, Vec2)> = g.segments.iter().map(|s| (s.a, s.a + s.d)).collect();
+            let grid = SegmentGrid::new(&ends, CELL, QUERY_REACH);
+            let sides = empty_cell_sides(&grid, |p| g.signed_distance(p));
+            g.index = Some((grid, sides));
+        }
+        g
     }
 
     /// The walls.
@@ -171,34 +186,131 @@ impl Gallery {
         &self.walls
     }
 
-    /// Signed distance from `p` to the nearest wall (m); +∞ with no walls.
+    fn nearest<'a>(&self, p: Vec2, candidates: impl Iterator<Item = &'a Segment>) -> f64 {
+        let (mut best, mut side) = (f64::INFINITY, 1.0);
+        for sg in candidates {
+            let t = ((p - sg.a).dot(&sg.d) * sg.inv_len2).clamp(0.0, 1.0);
+            let r = p - (sg.a + t * sg.d);
+            let dist2 = r.norm_squared();
+            if dist2 < best {
+                best = dist2;
+                let n = if t <= 0.0 { sg.n_a } else if t >= 1.0 { sg.n_b } else { sg.n };
+                side = if r.dot(&n) < 0.0 { -1.0 } else { 1.0 };
+            }
+        }
+        side * best.sqrt()
+    }
+
+    /// Signed distance from `p` to the nearest wall (m): positive on the free side; +∞ with
+    /// no walls. Beyond a wall's open ends the side is that of its end segment. Scans every segment; see [`signed_distance_capped`](Self::signed_distance_capped).
     pub fn signed_distance(&self, p: Vec2) -> f64 {
-        self.walls.iter().map(|w| w.signed_distance(p)).fold(f64::INFINITY, f64::min)
+        self.nearest(p, self.segments.iter())
+    }
+
+    /// [`signed_distance`](Self::signed_distance) clamped to ±[`QUERY_REACH`], from the grid:
+    /// only the segments near `p` are tested.
+    pub fn signed_distance_capped(&self, p: Vec2) -> f64 {
+        let Some((grid, sides)) = &self.index else { return QUERY_REACH };
+        let Some(c) = grid.cell_of(p) else {
+            return self.signed_distance(p).clamp(-QUERY_REACH, QUERY_REACH);
+        };
+        let cand = grid.in_cell(c);
+        if cand.is_empty() {
+            return sides[c] * QUERY_REACH;
+        }
+        let d = self.nearest(p, cand.iter().map(|&i| &self.segments[i as usize]));
+        // Beyond the reach the nearest candidate may not be the nearest wall, but no wall
+        // crosses a cell within reach of none, so the cell's side is the point's side.
+        if d.abs() >= QUERY_REACH { d.signum() * QUERY_REACH } else { d }
     }
 
     /// Distance along a unit ray to the nearest wall, capped at `max` (m); 0 if `origin`
     /// is inside an obstacle.
     pub fn ray(&self, origin: Vec2, dir: Vec2, max: f64) -> f64 {
-        if self.signed_distance(origin) < 0.0 {
-            return 0.0;
-        }
-        self.walls.iter().map(|w| w.ray(origin, dir, max)).fold(max, f64::min)
+        if self.signed_distance_capped(origin) < 0.0 { 0.0 } else { self.ray_from_free(origin, dir, max) }
     }
 
-    /// A gallery of the given walls.
-    pub fn from_walls(walls: Vec<Wall>) -> Self {
-        Self { walls }
+    /// [`ray`](Self::ray) for an origin known to be in free space.
+    pub fn ray_from_free(&self, origin: Vec2, dir: Vec2, max: f64) -> f64 {
+        let Some((grid, _)) = &self.index else { return max };
+        let mut best = max;
+        // Sampling the ray every 2·reach puts every point of it within reach of a sample, so
+        // the samples' candidates include every segment the ray crosses.
+        let step = 2.0 * grid.reach();
+        let mut t = 0.0f64;
+        loop {
+            let Some(cand) = grid.candidates(origin + t.min(max) * dir) else {
+                return self.walls.iter().map(|w| w.ray(origin, dir, max)).fold(max, f64::min);
+            };
+            for &i in cand {
+                let sg = &self.segments[i as usize];
+                best = best.min(ray_segment(origin, dir, sg.a, sg.d, best));
+            }
+            if t >= max || best <= t {
+                break;
+            }
+            t += step;
+        }
+        best
     }
 
     /// Per-agent clearance (signed distance minus `radius`, m) into `out`; returns the minimum.
     pub fn clearances(&self, positions: &[Vec2], radius: f64, out: &mut [f64]) -> f64 {
+        self.fill_clearances(positions, radius, out, Self::signed_distance)
+    }
+
+    /// [`clearances`](Self::clearances) from the grid, each capped at [`QUERY_REACH`] − `radius`.
+    pub fn clearances_capped(&self, positions: &[Vec2], radius: f64, out: &mut [f64]) -> f64 {
+        self.fill_clearances(positions, radius, out, Self::signed_distance_capped)
+    }
+
+    fn fill_clearances(&self, positions: &[Vec2], radius: f64, out: &mut [f64], dist: fn(&Self, Vec2) -> f64) -> f64 {
         let mut min = f64::INFINITY;
         for (c, p) in out.iter_mut().zip(positions) {
-            *c = self.signed_distance(*p) - radius;
+            *c = dist(self, *p) - radius;
             min = min.min(*c);
         }
         min
     }
+}
+
+/// The side (±1) of every cell with no wall within reach (0 for the others). No wall passes
+/// between two such neighbouring cells, so each connected group of them shares one side:
+/// one exact query per group.
+fn empty_cell_sides(grid: &SegmentGrid, side_at: impl Fn(Vec2) -> f64) -> Vec<f64> {
+    let (nx, n) = (grid.nx(), grid.len());
+    let mut sides = vec![0.0; n];
+    let mut stack = Vec::new();
+    for start in 0..n {
+        if sides[start] != 0.0 || !grid.in_cell(start).is_empty() {
+            continue;
+        }
+        let side = side_at(grid.cell_center(start)).signum();
+        sides[start] = side;
+        stack.push(start);
+        while let Some(c) = stack.pop() {
+            let (i, j) = (c % nx, c / nx);
+            let mut visit = |d: usize| {
+                if sides[d] == 0.0 && grid.in_cell(d).is_empty() {
+                    sides[d] = side;
+                    stack.push(d);
+                }
+            };
+            if i > 0 {
+                visit(c - 1);
+            }
+            if i + 1 < nx {
+                visit(c + 1);
+            }
+            if j > 0 {
+                visit(c - nx);
+            }
+            if c + nx < n {
+                visit(c + nx);
+            }
+        }
+    }
+    sides
 }
 
 /// Number of agent pairs closer than two radii (bodies overlapping).
@@ -241,6 +353,37 @@ mod tests {
         assert!((g.ray(Vec2::new(0.0, 0.1), Vec2::new(0.0, -1.0), 5.0) - 0.7).abs() < 1e-12);
         assert_eq!(g.ray(Vec2::new(0.0, 0.0), Vec2::new(1.0, 0.0), 2.0), 2.0);
         assert_eq!(g.ray(Vec2::new(2.5, 0.5), Vec2::new(0.0, -1.0), 2.0), 0.0);
+    }
+
+    #[test]
+    fn capped_queries_agree_with_full_scans() {
+        let random = crate::course::random_course(
+            &crate::course::RandomGalleryConfig { difficulty: 1.0, ..Default::default() },
+            0.23,
+            &mut <rand::rngs::StdRng as rand::SeedableRng>::seed_from_u64(5),
+        );
+        for g in [Gallery::paper(), random.gallery] {
+            // Within the walls' extent: beyond their open ends the side is a convention.
+            let x_end = g.walls().iter().map(|w| w.points().last().unwrap().x).fold(f64::INFINITY, f64::min);
+            let mut p = Vec2::new(-0.45, -1.2);
+            while p.x < x_end - 0.05 {
+                p.y = -1.2;
+                while p.y < 1.2 {
+                    let exact = g.signed_distance(p).clamp(-QUERY_REACH, QUERY_REACH);
+                    assert!((g.signed_distance_capped(p) - exact).abs() < 1e-12, "at {p:?}");
+                    for dir in [Vec2::new(0.0, 1.0), Vec2::new(0.6, -0.8), Vec2::new(-1.0, 0.0)] {
+                        let full = if g.signed_distance(p) < 0.0 {
+                            0.0
+                        } else {
+                            g.walls().iter().map(|w| w.ray(p, dir, 1.3)).fold(1.3, f64::min)
+                        };
+                        assert!((g.ray(p, dir, 1.3) - full).abs() < 1e-12, "ray at {p:?} {dir:?}");
+                    }
+                    p.y += 0.043;
+                }
+                p.x += 0.047;
+            }
+        }
     }
 
     #[test]

@@ -13,41 +13,53 @@ pub type Vec2 = Vector2<f64>;
 
 /// Wraps an angle to (−π, π], radians.
 pub fn wrap_angle(a: f64) -> f64 {
-    let mut w = a.rem_euclid(2.0 * PI);
-    if w > PI {
-        w -= 2.0 * PI;
+    if a > -PI && a <= PI {
+        return a;
     }
-    w
+    let w = a - 2.0 * PI * ((a + PI) / (2.0 * PI)).floor();
+    if w <= -PI { w + 2.0 * PI } else { w }
 }
 
 /// A rigid planar transform: rotation by `theta` (rad) then translation by `(x, y)` (m).
 /// As a frame it is the frame's origin and the direction of its x-axis in the world.
-#[derive(Clone, Copy, Debug, PartialEq, Default)]
+///
+/// The fields are for reading; build poses with [`Pose2::new`] or by composition, which keep
+/// the cached cosine and sine of `theta` in step (composition needs no trigonometry).
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Pose2 {
     /// Origin, x (m).
     pub x: f64,
     /// Origin, y (m).
     pub y: f64,
-    /// Attitude of the x-axis (rad).
+    /// Attitude of the x-axis (rad), in (−π, π] when produced by composition or a fit.
     pub theta: f64,
+    c: f64,
+    s: f64,
+}
+
+impl Default for Pose2 {
+    fn default() -> Self {
+        Self::IDENTITY
+    }
 }
 
 impl Pose2 {
     /// A pose from its origin (m) and attitude (rad).
-    pub const fn new(x: f64, y: f64, theta: f64) -> Self {
-        Self { x, y, theta }
+    pub fn new(x: f64, y: f64, theta: f64) -> Self {
+        let (s, c) = theta.sin_cos();
+        Self { x, y, theta, c, s }
+    }
+
+    /// A pose from its origin (m) and the cosine and sine of its attitude (a unit vector).
+    pub fn from_cos_sin(x: f64, y: f64, c: f64, s: f64) -> Self {
+        Self { x, y, theta: s.atan2(c), c, s }
     }
 
     /// The identity transform.
-    pub const IDENTITY: Pose2 = Pose2::new(0.0, 0.0, 0.0);
-
-    /// A pure translation along the frame's x-axis by `d` metres.
-    pub const fn along_x(d: f64) -> Self {
-        Self::new(d, 0.0, 0.0)
-    }
+    pub const IDENTITY: Pose2 = Pose2 { x: 0.0, y: 0.0, theta: 0.0, c: 1.0, s: 0.0 };
 
     /// A pure rotation by `a` radians.
-    pub const fn rotation(a: f64) -> Self {
+    pub fn rotation(a: f64) -> Self {
         Self::new(0.0, 0.0, a)
     }
 
@@ -56,45 +68,29 @@ impl Pose2 {
         Vec2::new(self.x, self.y)
     }
 
-    /// Maps a body-frame point to the world.
-    pub fn apply(&self, p: Vec2) -> Vec2 {
-        let (s, c) = self.theta.sin_cos();
-        Vec2::new(self.x + c * p.x - s * p.y, self.y + s * p.x + c * p.y)
+    /// The unit x-axis, (cos θ, sin θ).
+    pub fn axis(&self) -> Vec2 {
+        Vec2::new(self.c, self.s)
     }
 
-    /// The pose as a point map with its rotation precomputed, for applying it to many points.
-    pub fn map(&self) -> PointMap {
-        let (s, c) = self.theta.sin_cos();
-        PointMap { x: self.x, y: self.y, c, s }
+    /// Maps a body-frame point to the world.
+    #[inline]
+    pub fn apply(&self, p: Vec2) -> Vec2 {
+        Vec2::new(self.x + self.c * p.x - self.s * p.y, self.y + self.s * p.x + self.c * p.y)
     }
 
     /// Composition `self · other`: first `other`, then `self` (frames chained left to right).
     pub fn compose(&self, other: &Pose2) -> Pose2 {
         let o = self.apply(other.origin());
-        Pose2::new(o.x, o.y, wrap_angle(self.theta + other.theta))
+        let c = self.c * other.c - self.s * other.s;
+        let s = self.s * other.c + self.c * other.s;
+        Pose2 { x: o.x, y: o.y, theta: wrap_angle(self.theta + other.theta), c, s }
     }
 
     /// The inverse transform.
     pub fn inverse(&self) -> Pose2 {
-        let (s, c) = self.theta.sin_cos();
-        Pose2::new(-(c * self.x + s * self.y), s * self.x - c * self.y, wrap_angle(-self.theta))
-    }
-}
-
-/// A rigid map with cached cos/sin of its rotation ([`Pose2::map`]).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct PointMap {
-    x: f64,
-    y: f64,
-    c: f64,
-    s: f64,
-}
-
-impl PointMap {
-    /// Maps a body-frame point to the world.
-    #[inline]
-    pub fn apply(&self, p: Vec2) -> Vec2 {
-        Vec2::new(self.x + self.c * p.x - self.s * p.y, self.y + self.s * p.x + self.c * p.y)
+        let (c, s) = (self.c, self.s);
+        Pose2 { x: -(c * self.x + s * self.y), y: s * self.x - c * self.y, theta: wrap_angle(-self.theta), c, s: -s }
     }
 }
 
@@ -139,14 +135,16 @@ pub fn rigid_fit_by(n: usize, mut pair: impl FnMut(usize) -> (Vec2, Vec2, f64)) 
     // Centred sums: Σw(b−cb)·(q−cq) = Σw b·q − W cb·cq, and likewise for the others.
     dot -= total * cb.dot(&cq);
     cross -= total * (cb.x * cq.y - cb.y * cq.x);
-    let spread = ((bb - total * cb.norm_squared()).max(0.0) * (qq - total * cq.norm_squared()).max(0.0)).sqrt();
+    let spread2 = (bb - total * cb.norm_squared()).max(0.0) * (qq - total * cq.norm_squared()).max(0.0);
+    let h2 = dot * dot + cross * cross;
     // Below this relative size the rotation is numerically undefined (coincident points).
-    if !(spread > 0.0) || dot.hypot(cross) <= 1e-12 * spread {
+    if !(spread2 > 0.0) || h2 <= 1e-24 * spread2 {
         return None;
     }
-    let theta = cross.atan2(dot);
-    let t = (cq + q0) - Pose2::rotation(theta).apply(cb + b0);
-    Some(Pose2::new(t.x, t.y, theta))
+    let h = h2.sqrt();
+    let rot = Pose2::from_cos_sin(0.0, 0.0, dot / h, cross / h);
+    let t = (cq + q0) - rot.apply(cb + b0);
+    Some(Pose2::from_cos_sin(t.x, t.y, rot.c, rot.s))
 }
 
 /// Weighted sum of squared residuals `Σ w_i ‖world_i − T·body_i‖²` (m²).
@@ -168,6 +166,13 @@ mod tests {
         assert!((wrap_angle(-PI) - PI).abs() < 1e-12);
         assert!((wrap_angle(0.5) - 0.5).abs() < 1e-15);
         assert!((wrap_angle(-0.5 - 4.0 * PI) + 0.5).abs() < 1e-12);
+        assert_eq!(wrap_angle(PI), PI);
+        assert!((wrap_angle(-3.0 * PI) - PI).abs() < 1e-12);
+        for i in -100..100 {
+            let a = i as f64 * 0.173;
+            let w = wrap_angle(a);
+            assert!(w > -PI && w <= PI && ((a - w) / (2.0 * PI)).fract().abs() < 1e-9);
+        }
     }
 
     #[test]
@@ -177,7 +182,6 @@ mod tests {
         let p = Vec2::new(0.2, 0.9);
         let ab = a.compose(&b);
         assert!((ab.apply(p) - a.apply(b.apply(p))).norm() < 1e-14);
-        assert!((a.map().apply(p) - a.apply(p)).norm() < 1e-15);
         let id = a.compose(&a.inverse());
         assert!(id.origin().norm() < 1e-14 && id.theta.abs() < 1e-14);
     }

@@ -20,6 +20,7 @@ pub mod env;
 pub mod error;
 pub mod gallery;
 pub mod geometry;
+pub mod grid;
 pub mod linkage;
 pub mod planner;
 pub mod render;

@@ -196,9 +196,8 @@ impl Linkage {
     /// Placeholders `p_i^d = C_j · ʲP_i` for given world chain frames, into `out` (length N).
     pub fn placeholders_from_frames(&self, frames: &[Pose2], out: &mut [Vec2]) {
         for (link, frame) in self.links.iter().zip(frames) {
-            let m = frame.map();
             for (&a, b) in link.agents.iter().zip(&link.body) {
-                out[a] = m.apply(*b);
+                out[a] = frame.apply(*b);
             }
         }
     }
@@ -222,13 +221,9 @@ impl Linkage {
     pub fn fit_linkage(&self, frames: &[Pose2], theta: &[f64], relative: &mut [Pose2], previous: Pose2) -> Pose2 {
         self.relative_frames(theta, relative);
         let rel: &[Pose2] = relative;
-        let (mut body, mut world) = (rel[0].map(), frames[0].map());
         rigid_fit_by(3 * frames.len(), |i| {
             let (j, m) = (i / 3, i % 3);
-            if m == 0 {
-                (body, world) = (rel[j].map(), frames[j].map());
-            }
-            (body.apply(TETRA[m]), world.apply(TETRA[m]), 1.0)
+            (rel[j].apply(TETRA[m]), frames[j].apply(TETRA[m]), 1.0)
         })
         .unwrap_or(previous)
     }

@@ -1,0 +1,19 @@
+//! Steps a batch of 1024 envs on one thread with random actions, for profilers.
+use rand::{RngExt, SeedableRng};
+use vl_gym::env::EnvConfig;
+use vl_gym::vec_env::{AutoresetMode, StepBuffers, VecEnv};
+fn main() {
+    let b = 1024;
+    let mut v = VecEnv::new(&EnvConfig::default(), b, 1, AutoresetMode::SameStep).unwrap();
+    let (od, id, ad) = (v.observation_dim(), v.info_dim(), v.action_dim());
+    let (mut obs, mut info, mut fo, mut fi) = (vec![0.0f32; b * od], vec![0.0; b * id], vec![0.0f32; b * od], vec![0.0; b * id]);
+    let (mut rew, mut te, mut tr, mut hf) = (vec![0.0; b], vec![false; b], vec![false; b], vec![false; b]);
+    v.reset(&(0..b as u64).map(Some).collect::<Vec<_>>(), None, &mut obs, &mut info);
+    let mut rng = rand::rngs::StdRng::seed_from_u64(0);
+    let mut a = vec![0.0f32; b * ad];
+    for _ in 0..100 {
+        a.iter_mut().for_each(|x| *x = rng.random_range(-1.0..1.0));
+        let out = StepBuffers { obs: &mut obs, rewards: &mut rew, terminated: &mut te, truncated: &mut tr, info: &mut info, final_obs: &mut fo, final_info: &mut fi, has_final: &mut hf };
+        v.step(&a, out).unwrap();
+    }
+}
