@@ -305,10 +305,10 @@ pub fn random_course(cfg: &RandomGalleryConfig, passable_half_width: f64, rng: &
     let skew = d * cfg.asymmetry * rng.random_range(-1.0..1.0);
     let (wide_up, wide_lo) = ((wide * (1.0 + skew)).max(min_half), (wide * (1.0 - skew)).max(min_half));
 
-    // Narrow sections, placed one after another with random gaps, after a 1 m run-up.
+    // Narrow sections, placed one after another with random gaps, after a 0.5 m run-up.
     let count = 1 + (d * (cfg.max_narrow_sections as f64 - 1.0)).round() as usize;
     let mut narrows: Vec<Narrow> = Vec::new();
-    let mut cursor = start_s + 1.0;
+    let mut cursor = start_s + 0.5;
     for _ in 0..count {
         let ramp_in = uniform(rng, cfg.ramp_length_m);
         let flat = uniform(rng, cfg.narrow_length_m);
@@ -317,8 +317,9 @@ pub fn random_course(cfg: &RandomGalleryConfig, passable_half_width: f64, rng: &
         if start + ramp_in + flat + ramp_out > exit_s - 0.3 {
             break;
         }
-        // Narrower with difficulty, never below the passable half-width plus margin.
-        let squeeze: f64 = rng.random_range(0.5 * d..=d.max(1e-9));
+        // Narrower with difficulty (fully squeezed from d = 0.5 on at the most), never below
+        // the passable half-width plus margin.
+        let squeeze: f64 = rng.random_range(d..=(2.0 * d).clamp(1e-9, 1.0));
         let half_width = wide.min(wide_up.min(wide_lo)) - squeeze * (wide.min(wide_up.min(wide_lo)) - min_half);
         let offset = d * cfg.max_offset_m * rng.random_range(-1.0..1.0);
         let n = Narrow { start, ramp_in, flat, ramp_out, half_width: half_width.max(min_half), offset };

@@ -202,8 +202,10 @@ class GalleryVectorEnv(VectorEnv):
             raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be 'rgb_array' or None, got {render_mode!r}")
+        aliases = {m.name.lower(): m for m in AutoresetMode}
         try:
-            mode = AutoresetMode(autoreset_mode)
+            mode = aliases.get(autoreset_mode, autoreset_mode) if isinstance(autoreset_mode, str) else autoreset_mode
+            mode = AutoresetMode(mode)
         except ValueError:
             raise ValueError(
                 f"autoreset_mode must be an AutoresetMode or one of {[m.value for m in AutoresetMode]}, got {autoreset_mode!r}"

@@ -1,0 +1,194 @@
+"""Analytic planners as policies: ``predict(obs, deterministic=True)`` like an SB3 model.
+
+Both are built from the env they drive (a ``GalleryEnv``, ``GalleryVectorEnv`` or the SB3
+``VecEnv``, wrapped or not) and read only the observation, so they run on single and batched
+observations alike:
+
+- :class:`PaperSchedule`: the paper's planner, Eqs. 13-15, replayed in time: 0.2 m/s along the
+  centre line, the joint angle held at 180 deg for 4 s, folded at 20 deg/s to 60 deg by 10 s.
+  It ignores the walls, so it fails where a gallery narrows early or off-centre.
+- :class:`GeometricPlanner`: reads the look-ahead wall distances, picks the largest joint angle
+  whose formation fits the narrowest corridor ahead with a margin, steers the tip line to the
+  corridor's centre and the heading along the centre line, and slows down while the formation
+  does not fit yet.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+from typing import Any
+
+import numpy as np
+
+from . import _core
+
+PAPER_KEYFRAMES = [(0.0, 180.0), (4.0, 180.0), (10.0, 60.0), (20.0, 60.0)]
+PAPER_SPEED = 0.2
+
+
+def _find(env: Any, attr: str) -> Any:
+    """``attr`` of ``env`` or of the env it wraps (gymnasium ``.env``, SB3 ``.venv``)."""
+    seen = 0
+    while env is not None and seen < 32:
+        value = env.__dict__.get(attr) if hasattr(env, "__dict__") else None
+        if value is not None:
+            return value
+        env = getattr(env, "env", None) or getattr(env, "venv", None)
+        seen += 1
+    raise ValueError(f"cannot find {attr!r}: build the baseline from a vl_gym env (wrapped or not)")
+
+
+class _Planner:
+    """Shared plumbing: the env's config, the observation layout and action scaling."""
+
+    def __init__(self, env: Any):
+        self.config: dict[str, Any] = _find(env, "config")
+        core = _core.GalleryEnv(json.dumps(self.config), 0)
+        self.names = [n.split(":")[0] for n in core.observation_names]
+        self.index = {n: i for i, n in enumerate(self.names)}
+        lim = self.config["limits"]
+        self.v_min, self.v_max = lim["min_speed_mps"], lim["max_speed_mps"]
+        self.lat_max = lim["max_lateral_mps"]
+        self.turn_max = math.radians(lim["max_heading_rate_deg"])
+        self.rate_max = math.radians(lim["max_joint_rate_deg"])
+        self.theta_min = math.radians(lim["theta_min_deg"])
+        self.n_joints = len(self.config["linkage"]["links"]) - 1
+        self.env_dt = self.config["dt"] * self.config["frame_skip"]
+        self.horizon_s = self.config["max_episode_steps"] * self.env_dt
+        self.stations = [float(m.group(1)) for n in self.names if (m := re.match(r"wall_left@([+-][\d.]+)m", n))]
+        self.left = [self.index[n] for n in self.names if n.startswith("wall_left@")]
+        self.right = [self.index[n] for n in self.names if n.startswith("wall_right@")]
+        self.radius = self.config["agents"]["radius_m"]
+        # Half-span of the formation against theta_1, tabulated once.
+        self._thetas = np.linspace(self.theta_min, math.pi, 121)
+        self._spans = np.array([core.half_span(t) for t in self._thetas])
+
+    def col(self, obs: np.ndarray, name: str) -> np.ndarray:
+        return obs[:, self.index[name]]
+
+    def theta_cmd(self, obs: np.ndarray, j: int) -> np.ndarray:
+        return self.theta_min + self.col(obs, f"theta_cmd[{j}]") * (math.pi - self.theta_min)
+
+    def speed_action(self, v: np.ndarray | float) -> np.ndarray:
+        return np.clip(2.0 * (np.asarray(v) - self.v_min) / max(self.v_max - self.v_min, 1e-9) - 1.0, -1.0, 1.0)
+
+    def joint_action(self, target: np.ndarray, current: np.ndarray) -> np.ndarray:
+        return np.clip((target - current) / (self.rate_max * self.env_dt + 1e-12), -1.0, 1.0)
+
+    def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
+        """Actions for a single observation [obs_dim] or a batch [B, obs_dim]; returns
+        ``(actions, None)`` like an SB3 model."""
+        obs = np.asarray(observation, dtype=np.float64)
+        single = obs.ndim == 1
+        act = self._act(np.atleast_2d(obs)).astype(np.float32)
+        return (act[0] if single else act), None
+
+    def _act(self, obs: np.ndarray) -> np.ndarray:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+
+class PaperSchedule(_Planner):
+    """Eqs. 13-15 replayed in time (see the module docstring)."""
+
+    def __init__(self, env: Any, speed: float = PAPER_SPEED, keyframes=PAPER_KEYFRAMES, k_heading: float = 2.0, k_lateral: float = 2.0):
+        super().__init__(env)
+        self.speed, self.k_heading, self.k_lateral = speed, k_heading, k_lateral
+        self.kf_t = np.array([k[0] for k in keyframes])
+        self.kf_theta = np.radians([k[1] for k in keyframes])
+
+    def theta_d(self, t: np.ndarray) -> np.ndarray:
+        """Eq. 15 at times ``t`` (s), rad."""
+        return np.interp(t, self.kf_t, self.kf_theta)
+
+    def _act(self, obs: np.ndarray) -> np.ndarray:
+        t = (1.0 - self.col(obs, "time_left")) * self.horizon_s
+        act = np.zeros((len(obs), 3 + self.n_joints))
+        act[:, 0] = self.speed_action(self.speed)
+        act[:, 1] = np.clip(-self.k_lateral * self.col(obs, "lateral") / self.lat_max, -1, 1)
+        act[:, 2] = np.clip(-self.k_heading * self.col(obs, "heading") / self.turn_max, -1, 1)
+        act[:, 3] = self.joint_action(self.theta_d(t + self.env_dt), self.theta_cmd(obs, 0))
+        for j in range(1, self.n_joints):
+            act[:, 3 + j] = self.joint_action(np.full(len(obs), math.pi), self.theta_cmd(obs, j))
+        return act
+
+
+class GeometricPlanner(_Planner):
+    """Largest safe joint angle and the corridor's centre line ahead (see the module docstring).
+
+    At station k (s_k metres along the heading from the tip) the rays give the free interval
+    [-R_k, L_k] across the tip line. At joint angle theta the arrow is w_k(theta) wide there:
+    the full half-span for stations ahead (the formation will pass them), growing from 0 at
+    the tip for stations behind. A lateral shift y of the tip line is safe at station k if
+    -R_k + w_k + r + margin <= y <= L_k - w_k - r - margin; stations ahead allow for the
+    shift the formation can still make before it gets there. The planner takes the largest
+    theta for which some shift is safe at every station, and steers to the middle of the
+    safe shifts."""
+
+    def __init__(self, env: Any, margin_m: float = 0.03, slow_mps: float = 0.08, k_heading: float = 2.0, k_lateral: float = 3.0):
+        super().__init__(env)
+        self.margin, self.slow = margin_m, slow_mps
+        self.k_heading, self.k_lateral = k_heading, k_lateral
+        st = np.array(self.stations)
+        tan_half = np.tan(self._thetas / 2)
+        # w[k, t]: the formation's half-width at station k for theta t (m).
+        behind = np.minimum(np.maximum(-st, 0.0)[:, None] * tan_half[None, :], self._spans[None, :])
+        self._width = np.where(st[:, None] > 0.0, self._spans[None, :], behind) + self.radius + self.margin
+        # Lateral shift still possible before reaching a station ahead, at half the top rate.
+        self._slack = 0.5 * self.lat_max * np.maximum(st, 0.0) / max(self.v_max, 1e-9)
+
+    def safe_shifts(self, left: np.ndarray, right: np.ndarray, stations=slice(None), slack_scale: float = 1.0):
+        """Per observation and theta: the interval [lo, hi] of safe lateral shifts now (m),
+        and whether every station is wide enough at all."""
+        w, slack = self._width[None, stations], slack_scale * self._slack[None, stations, None]
+        lo_k = -right[:, stations, None] + w
+        hi_k = left[:, stations, None] - w
+        wide = (lo_k <= hi_k).all(axis=1)
+        return (lo_k - slack).max(axis=1), (hi_k + slack).min(axis=1), wide
+
+    def _act(self, obs: np.ndarray) -> np.ndarray:
+        left, right = obs[:, self.left], obs[:, self.right]
+        lo, hi, wide = self.safe_shifts(left, right)
+        ok = wide & (lo <= hi)
+        # Spans grow with theta: the last feasible entry is the largest; none -> theta_min.
+        best = np.where(ok.any(axis=1), ok.shape[1] - 1 - np.argmax(ok[:, ::-1], axis=1), 0)
+        rows = np.arange(len(obs))
+        theta_goal = self._thetas[best]
+        shift = np.where(ok[rows, best], 0.5 * (lo[rows, best] + hi[rows, best]), 0.5 * (left - right)[:, 1])
+        theta = self.theta_cmd(obs, 0)
+        # Slow down while the current shape is not safe where the formation is and just ahead.
+        near = [k for k, s in enumerate(self.stations) if s <= 0.3]
+        now_lo, now_hi, _ = self.safe_shifts(left, right, near, slack_scale=0.0)
+        cur = np.clip(np.searchsorted(self._thetas, theta - 1e-9), 0, len(self._thetas) - 1)
+        # Half the margin may be used up here: the margin is for planning, not for stopping.
+        tol = 0.5 * self.margin
+        safe_now = (now_lo[rows, cur] <= tol) & (now_hi[rows, cur] >= -tol)
+        act = np.zeros((len(obs), 3 + self.n_joints))
+        fast = safe_now
+        act[:, 0] = np.where(fast, self.speed_action(self.v_max), self.speed_action(self.slow))
+        act[:, 1] = np.clip(self.k_lateral * shift / self.lat_max, -1, 1)
+        act[:, 2] = np.clip(-self.k_heading * self.col(obs, "heading") / self.turn_max, -1, 1)
+        act[:, 3] = self.joint_action(theta_goal, theta)
+        for j in range(1, self.n_joints):
+            act[:, 3 + j] = self.joint_action(np.full(len(obs), math.pi), self.theta_cmd(obs, j))
+        return act
+
+
+def rollout(env, policy, seed: int | None = None, options: dict | None = None) -> dict[str, Any]:
+    """Run one episode of a single env with ``policy.predict``; return its final info plus
+    ``return``, ``steps`` and the per-step ``theta``/``positions`` history."""
+    obs, info = env.reset(seed=seed, options=options)
+    total, steps, thetas, positions = 0.0, 0, [], []
+    core = env.unwrapped
+    while True:
+        action, _ = policy.predict(obs, deterministic=True)
+        obs, reward, terminated, truncated, info = env.step(action)
+        total += reward
+        steps += 1
+        st = core.state
+        thetas.append(st["theta"].copy())
+        positions.append(st["positions"].copy())
+        if terminated or truncated:
+            break
+    return {**info, "return": total, "steps": steps, "theta": np.array(thetas), "positions": np.array(positions)}

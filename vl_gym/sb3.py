@@ -1,0 +1,130 @@
+"""A native stable-baselines3 ``VecEnv`` over the Rust batch (no subprocesses).
+
+SB3 cannot take a gymnasium ``VectorEnv``; this adapter speaks SB3's protocol directly:
+same-step autoreset, ``terminal_observation`` and ``TimeLimit.truncated`` in the info of an
+ended episode, float32 rewards, and ``seed()``/``set_options()`` applied at the next reset.
+It works with ``VecNormalize``, ``VecMonitor`` and ``EvalCallback``.
+"""
+
+from __future__ import annotations
+
+import json
+from typing import Any, Iterable, Sequence
+
+import numpy as np
+from stable_baselines3.common.vec_env.base_vec_env import VecEnv
+
+from . import _core
+from .config import build_env_config
+from .envs import INFO_KEYS, RENDER_SIZE, RENDER_SPAN_M, _check_action, _gallery_json, _spaces
+
+_EPISODE_KEYS = ("success", "collisions", "min_clearance", "tracking_error", "coverage", "progress", "bits_broadcast", "time")
+
+
+class GallerySB3VecEnv(VecEnv):
+    """``num_envs`` gallery episodes stepped in Rust. Keyword arguments are env config keys
+    (see :mod:`vl_gym.config`); ``num_threads`` sets the worker threads (0: one per core).
+
+    Per-step infos hold only what SB3 needs; the full info of the last step is
+    ``self.last_info`` (one array per key of ``INFO_KEYS``). An ended episode's info also
+    carries ``is_success`` and its final ``success``, ``collisions``, ``min_clearance``,
+    ``progress``, ``time`` etc."""
+
+    def __init__(self, num_envs: int, num_threads: int = 0, config=None, render_mode: str | None = None, **kwargs):
+        if not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
+            raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
+        self.config = build_env_config(config, **kwargs)
+        self._core = _core.VecEnv(json.dumps(self.config), int(num_envs), int(num_threads), "same_step")
+        self.render_mode = render_mode
+        obs_space, act_space = _spaces(_core.GalleryEnv(json.dumps(self.config), 0))
+        b, od, ni = int(num_envs), obs_space.shape[0], len(INFO_KEYS)
+        self._obs = np.zeros((b, od), np.float32)
+        self._rewards = np.zeros(b, np.float64)
+        self._terminated = np.zeros(b, np.bool_)
+        self._truncated = np.zeros(b, np.bool_)
+        self._info = np.zeros((b, ni), np.float64)
+        self._final_obs = np.zeros((b, od), np.float32)
+        self._final_info = np.zeros((b, ni), np.float64)
+        self._has_final = np.zeros(b, np.bool_)
+        self._actions: np.ndarray | None = None
+        self._key = {k: j for j, k in enumerate(INFO_KEYS)}
+        super().__init__(b, obs_space, act_space)
+
+    @property
+    def last_info(self) -> dict[str, np.ndarray]:
+        """The info of the last step or reset, one array [num_envs] per key of ``INFO_KEYS``."""
+        return {k: self._info[:, j].copy() for j, k in enumerate(INFO_KEYS)}
+
+    def reset(self) -> np.ndarray:
+        seeds = [None if s is None else int(s) for s in self._seeds]
+        gallery = {_gallery_json(o) for o in self._options}
+        if len(gallery) > 1:
+            raise ValueError("set_options() with different galleries per env is not supported; give one for all")
+        self._core.reset(seeds, self._obs, self._info, None, gallery.pop())
+        self.reset_infos = [{} for _ in range(self.num_envs)]
+        self._reset_seeds()
+        self._reset_options()
+        return self._obs.copy()
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self._actions = _check_action(actions, (self.num_envs, *self.action_space.shape))
+
+    def step_wait(self):
+        if self._actions is None:
+            raise RuntimeError("step_wait() called without step_async()")
+        self._core.step(self._actions, self._obs, self._rewards, self._terminated, self._truncated, self._info,
+                        self._final_obs, self._final_info, self._has_final)
+        self._actions = None
+        dones = self._terminated | self._truncated
+        infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
+        for i in np.flatnonzero(dones):
+            info = {k: float(self._final_info[i, self._key[k]]) for k in _EPISODE_KEYS}
+            info["is_success"] = bool(info["success"])
+            info["terminal_observation"] = self._final_obs[i].copy()
+            info["TimeLimit.truncated"] = bool(self._truncated[i] and not self._terminated[i])
+            infos[i] = info
+        return self._obs.copy(), self._rewards.astype(np.float32), dones, infos
+
+    def close(self) -> None:
+        pass
+
+    def _indices(self, indices) -> Iterable[int]:
+        if indices is None:
+            return range(self.num_envs)
+        if isinstance(indices, (int, np.integer)):
+            return [int(indices)]
+        return [int(i) for i in indices]
+
+    def get_attr(self, attr_name: str, indices=None) -> list[Any]:
+        # Works before VecEnv.__init__ (which asks for "render_mode").
+        value = getattr(self, attr_name)
+        return [value for _ in self._indices(indices)]
+
+    def set_attr(self, attr_name: str, value: Any, indices=None) -> None:
+        if attr_name in ("config", "render_mode"):
+            raise AttributeError(f"{attr_name} is fixed at construction; build a new env")
+        setattr(self, attr_name, value)
+
+    def env_method(self, method_name: str, *method_args, indices=None, **method_kwargs) -> list[Any]:
+        method = getattr(self, method_name)
+        return [method(*method_args, **method_kwargs) for _ in self._indices(indices)]
+
+    def env_is_wrapped(self, wrapper_class, indices=None) -> list[bool]:
+        return [False for _ in self._indices(indices)]
+
+    def get_images(self) -> Sequence[np.ndarray | None]:
+        return [self._core.render(i, *RENDER_SIZE, RENDER_SPAN_M) for i in range(self.num_envs)]
+
+    def course(self, index: int = 0) -> dict[str, Any]:
+        """Sub-env ``index``'s current walls, centre line, start and exit."""
+        return self._core.course(index)
+
+
+def make_vec_env(num_envs: int = 8, num_threads: int = 0, seed: int | None = None, **kwargs) -> GallerySB3VecEnv:
+    """A stable-baselines3 ``VecEnv`` of ``num_envs`` gallery envs; kwargs are env config keys.
+
+    ``seed`` seeds env i with ``seed + i`` at the first reset."""
+    env = GallerySB3VecEnv(num_envs, num_threads=num_threads, **kwargs)
+    if seed is not None:
+        env.seed(seed)
+    return env
