@@ -548,7 +548,8 @@ impl GalleryEnv {
     }
 
     fn tracking_now(&self) -> f64 {
-        self.positions.iter().zip(self.ctrl.placeholders()).map(|(p, d)| (p - d).norm()).fold(0.0, f64::max)
+        let worst = self.positions.iter().zip(self.ctrl.placeholders()).map(|(p, d)| (p - d).norm_squared());
+        worst.fold(0.0, f64::max).sqrt()
     }
 
     fn collisions(&mut self) -> (usize, usize, f64) {
@@ -635,11 +636,9 @@ impl GalleryEnv {
         let range = self.cfg.sensing.max_range_m;
         let (dir, left) = (Vec2::new(co, s), Vec2::new(-s, co));
         for &st in &self.cfg.sensing.stations_m {
-            let o = self.reference.position + st * dir;
-            let free = c.gallery.signed_distance_capped(o) >= 0.0;
-            let ray = |d: Vec2| if free { c.gallery.ray_from_free(o, d, range) } else { 0.0 };
-            put(ray(left), 0.0, range);
-            put(ray(-left), 0.0, range);
+            let (l, r) = c.gallery.cross_rays(self.reference.position + st * dir, left, range);
+            put(l, 0.0, range);
+            put(r, 0.0, range);
         }
         put(1.0 - self.steps as f64 / self.cfg.max_episode_steps as f64, 0.0, 1.0);
         for &a in &self.prev_action {

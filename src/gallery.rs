@@ -94,6 +94,17 @@ impl Wall {
     }
 }
 
+/// Signed position `t` along the line `origin + t·dir` where it crosses segment `a`–`a + d`.
+fn line_segment(origin: Vec2, dir: Vec2, a: Vec2, d: Vec2) -> Option<f64> {
+    let denom = dir.x * d.y - dir.y * d.x;
+    if denom.abs() < 1e-15 {
+        return None;
+    }
+    let w = a - origin;
+    let u = (w.x * dir.y - w.y * dir.x) / denom;
+    (0.0..=1.0).contains(&u).then(|| (w.x * d.y - w.y * d.x) / denom)
+}
+
 /// Distance along the unit ray `origin + t·dir` to segment `a`–`a + d`, if below `best`;
 /// else `best`.
 fn ray_segment(origin: Vec2, dir: Vec2, a: Vec2, d: Vec2, best: f64) -> f64 {
@@ -254,6 +265,38 @@ impl Gallery {
         best
     }
 
+    /// Free distances to the left and right of `origin` along the unit vector `left`, each
+    /// capped at `max` (m): the two rays of one look-ahead station, cast in one pass. Both
+    /// are 0 if `origin` is inside an obstacle.
+    pub fn cross_rays(&self, origin: Vec2, left: Vec2, max: f64) -> (f64, f64) {
+        let Some((grid, _)) = &self.index else { return (max, max) };
+        if self.signed_distance_capped(origin) < 0.0 {
+            return (0.0, 0.0);
+        }
+        let (mut l, mut r) = (max, max);
+        // As in `ray_from_free`, samples every 2·reach along the line catch every crossing.
+        let step = 2.0 * grid.reach();
+        let n = (max / step).ceil() as i64;
+        for k in -n..=n {
+            let t = (k as f64 * step).clamp(-max, max);
+            let Some(cand) = grid.candidates(origin + t * left) else {
+                let full = |d: Vec2| self.walls.iter().map(|w| w.ray(origin, d, max)).fold(max, f64::min);
+                return (full(left), full(-left));
+            };
+            for &i in cand {
+                let sg = &self.segments[i as usize];
+                if let Some(t) = line_segment(origin, left, sg.a, sg.d) {
+                    if t >= 0.0 {
+                        l = l.min(t);
+                    } else {
+                        r = r.min(-t);
+                    }
+                }
+            }
+        }
+        (l, r)
+    }
+
     /// Per-agent clearance (signed distance minus `radius`, m) into `out`; returns the minimum.
     pub fn clearances(&self, positions: &[Vec2], radius: f64, out: &mut [f64]) -> f64 {
         self.fill_clearances(positions, radius, out, Self::signed_distance)
@@ -378,6 +421,8 @@ mod tests {
                             g.walls().iter().map(|w| w.ray(p, dir, 1.3)).fold(1.3, f64::min)
                         };
                         assert!((g.ray(p, dir, 1.3) - full).abs() < 1e-12, "ray at {p:?} {dir:?}");
+                        let (l, r) = g.cross_rays(p, dir, 1.3);
+                        assert!((l - full).abs() < 1e-12 && (r - g.ray(p, -dir, 1.3)).abs() < 1e-12);
                     }
                     p.y += 0.043;
                 }

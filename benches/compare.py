@@ -1,0 +1,73 @@
+"""Throughput of the native vector env against gymnasium's SyncVectorEnv, side by side.
+
+    python benches/compare.py [--num-envs 1024] [--seconds 3] [--json FILE]
+
+Both run the same task with uniform random actions (pre-drawn, so sampling is not timed);
+each rate is env steps per second (one env step = frame_skip simulator steps).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import time
+
+import gymnasium as gym
+import numpy as np
+
+import vl_gym
+
+
+def rate(env, actions, seconds: float) -> float:
+    """Env steps per second of ``env.step`` over the pre-drawn actions, for about ``seconds``."""
+    env.reset(seed=0)
+    env.step(actions[0])  # warm up
+    steps, start, i = 0, time.perf_counter(), 0
+    while True:
+        env.step(actions[i % len(actions)])
+        i += 1
+        steps += env.num_envs
+        elapsed = time.perf_counter() - start
+        if elapsed >= seconds:
+            return steps / elapsed
+
+
+def main(argv=None) -> dict:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--num-envs", type=int, default=1024)
+    p.add_argument("--seconds", type=float, default=3.0, help="time per measurement")
+    p.add_argument("--json", help="also write the results here")
+    args = p.parse_args(argv)
+    b = args.num_envs
+    rng = np.random.default_rng(0)
+    actions = [rng.uniform(-1, 1, (b, 4)).astype(np.float32) for _ in range(32)]
+    rows = {}
+    for threads in (1, 2):
+        native = gym.make_vec("vl_gym/Gallery-v0", num_envs=b, vectorization_mode="vector_entry_point", num_threads=threads)
+        rows[f"native vector env, {threads} thread(s)"] = rate(native, actions, args.seconds)
+        native.close()
+    sync = gym.make_vec("vl_gym/Gallery-v0", num_envs=b, vectorization_mode="sync")
+    rows["gymnasium SyncVectorEnv"] = rate(sync, actions, args.seconds)
+    sync.close()
+    best = max(v for k, v in rows.items() if k.startswith("native"))
+    result = {
+        "num_envs": b,
+        "machine": f"{platform.machine()} {os.cpu_count()} cores, {platform.python_implementation()} {platform.python_version()}",
+        "date": time.strftime("%Y-%m-%d"),
+        "env_steps_per_s": rows,
+        "simulator_steps_per_s_native": best * 10,
+        "ratio_native_over_sync": best / rows["gymnasium SyncVectorEnv"],
+    }
+    for k, v in rows.items():
+        print(f"{k:<36} {v:>12,.0f} env steps/s")
+    print(f"native / SyncVectorEnv: {result['ratio_native_over_sync']:.1f}x  (B = {b})")
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump(result, f, indent=2)
+    return result
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,287 @@
+"""The gallery environments: Gymnasium and SB3 contracts, determinism, errors, baselines."""
+
+import pickle
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.vector import AutoresetMode
+
+import vl_gym
+import vl_gym.sb3
+from vl_gym.baselines import GeometricPlanner, PaperSchedule, rollout
+
+
+def _random_actions(space, n, seed=0):
+    rng = np.random.default_rng(seed)
+    return [rng.uniform(-1, 1, space.shape).astype(np.float32) for _ in range(n)]
+
+
+def test_gymnasium_checker_passes():
+    from gymnasium.utils.env_checker import check_env
+
+    check_env(gym.make("vl_gym/Gallery-v0").unwrapped, skip_render_check=False)
+    check_env(gym.make("vl_gym/Gallery3Link-v0", render_mode="rgb_array").unwrapped)
+
+
+def test_sb3_checker_passes():
+    from stable_baselines3.common.env_checker import check_env
+
+    check_env(vl_gym.GalleryEnv(), warn=True)
+    check_env(vl_gym.GalleryEnv(linkage="3link", gallery="paper"), warn=True)
+
+
+def test_spaces_and_info():
+    env = gym.make("vl_gym/Gallery-v0")
+    assert env.action_space == gym.spaces.Box(-1, 1, (4,), np.float32)
+    obs, info = env.reset(seed=3)
+    assert obs.dtype == np.float32 and env.observation_space.contains(obs)
+    assert len(env.unwrapped.observation_names) == obs.shape[0]
+    assert set(vl_gym.INFO_KEYS) <= set(info)
+    obs, r, term, trunc, info = env.step(env.action_space.sample())
+    parts = sum(info[k] for k in vl_gym.INFO_KEYS if k.startswith("reward_"))
+    assert r == pytest.approx(parts)
+    assert gym.make("vl_gym/Gallery3Link-v0").action_space.shape == (5,)
+
+
+def test_same_seed_same_gallery_and_episode():
+    a, b = vl_gym.GalleryEnv(), vl_gym.GalleryEnv()
+    oa, _ = a.reset(seed=11)
+    ob, _ = b.reset(seed=11)
+    assert a.course["walls"] == b.course["walls"]
+    np.testing.assert_array_equal(oa, ob)
+    for act in _random_actions(a.action_space, 30):
+        ra, rb = a.step(act), b.step(act)
+        np.testing.assert_array_equal(ra[0], rb[0])
+        assert ra[1:4] == rb[1:4]
+        if ra[2] or ra[3]:
+            break
+    a.reset(seed=12)
+    assert a.course["walls"] != b.course["walls"]
+
+
+def test_difficulty_and_explicit_galleries():
+    easy, hard = vl_gym.GalleryEnv(difficulty=0.0), vl_gym.GalleryEnv(difficulty=1.0)
+    easy.reset(seed=1)
+    hard.reset(seed=1)
+    assert easy.course["walls"] != hard.course["walls"]
+    paper = vl_gym.GalleryEnv(gallery="paper")
+    paper.reset()
+    walls = paper.course
+    explicit = {
+        "walls": [{"points": w, "solid": s} for w, s in zip(walls["walls"], ["left", "right"])],
+        "centerline": walls["centerline"],
+        "start_s": walls["start_s"],
+        "exit_s": walls["exit_s"],
+    }
+    env = vl_gym.GalleryEnv(gallery=explicit)
+    o1, _ = env.reset(seed=0)
+    o2, _ = paper.reset(seed=0)
+    np.testing.assert_array_equal(o1, o2)
+    # Per-episode gallery through reset options, then back to the configured one.
+    env = vl_gym.GalleryEnv()
+    env.reset(seed=0, options={"gallery": "paper"})
+    assert env.course["walls"] == walls["walls"]
+    env.reset(seed=0)
+    assert env.course["walls"] != walls["walls"]
+
+
+@pytest.mark.parametrize(
+    "bad, what",
+    [
+        (np.array([0, np.nan, 0, 0], np.float32), "finite"),
+        (np.array([np.inf, 0, 0, 0], np.float32), "finite"),
+        (np.zeros(3, np.float32), "shape"),
+        (np.zeros((1, 4), np.float32), "shape"),
+        (np.zeros(4, np.int64), "dtype"),
+        (np.array(["a", "b", "c", "d"]), "dtype"),
+    ],
+)
+def test_bad_actions_raise_and_change_nothing(bad, what):
+    env = vl_gym.GalleryEnv(gallery="paper")
+    env.reset(seed=0)
+    env.step(np.full(4, 0.3, np.float32))
+    before = env.state
+    with pytest.raises(ValueError, match=what):
+        env.step(bad)
+    after = env.state
+    np.testing.assert_array_equal(before["positions"], after["positions"])
+    assert before["elapsed_steps"] == after["elapsed_steps"]
+
+
+@pytest.mark.parametrize(
+    "kwargs, key",
+    [
+        ({"frame_skip": 0}, "frame_skip"),
+        ({"dt": -0.01}, "dt"),
+        ({"difficulty": 2.0}, "gallery.difficulty"),
+        ({"reward": {"progess": 1.0}}, "reward"),
+        ({"limits": {"theta_min_deg": 0.0}}, "limits.theta_min_deg"),
+        ({"speed": 3}, "speed"),
+        ({"gallery": "moon"}, "gallery"),
+        ({"linkage": "4link"}, "linkage"),
+        ({"gallery": "paper", "difficulty": 0.3}, "difficulty"),
+    ],
+)
+def test_bad_kwargs_name_the_key(kwargs, key):
+    with pytest.raises(ValueError) as e:
+        vl_gym.GalleryEnv(**kwargs)
+    assert key in str(e.value), str(e.value)
+
+
+def test_pickle_roundtrip_reproduces_episode():
+    env = vl_gym.GalleryEnv(difficulty=0.7)
+    clone = pickle.loads(pickle.dumps(env))
+    oa, _ = env.reset(seed=5)
+    ob, _ = clone.reset(seed=5)
+    np.testing.assert_array_equal(oa, ob)
+    act = np.array([0.5, 0.1, 0.0, -0.2], np.float32)
+    np.testing.assert_array_equal(env.step(act)[0], clone.step(act)[0])
+
+
+def test_vector_env_matches_single_envs_and_threads():
+    n, steps = 6, 60
+    acts = _random_actions(gym.spaces.Box(-1, 1, (n, 4)), steps, seed=1)
+    singles = [vl_gym.GalleryEnv() for _ in range(n)]
+    obs_s = np.stack([e.reset(seed=100 + i)[0] for i, e in enumerate(singles)])
+    runs = {}
+    for threads in (1, 2):
+        v = gym.make_vec("vl_gym/Gallery-v0", num_envs=n, vectorization_mode="vector_entry_point", num_threads=threads)
+        o, _ = v.reset(seed=100)
+        hist = [o]
+        rews = []
+        for a in acts:
+            o, r, te, tr, _ = v.step(a)
+            hist.append(o)
+            rews.append(r)
+        runs[threads] = (np.array(hist), np.array(rews))
+    np.testing.assert_array_equal(runs[1][0], runs[2][0])
+    np.testing.assert_array_equal(runs[1][1], runs[2][1])
+    np.testing.assert_array_equal(runs[1][0][0], obs_s)
+    # NEXT_STEP autoreset in the single envs, by hand.
+    done = np.zeros(n, bool)
+    for k, a in enumerate(acts):
+        for i, e in enumerate(singles):
+            if done[i]:
+                o, _ = e.reset()
+                r, done[i] = 0.0, False
+            else:
+                o, r, te, tr, _ = e.step(a[i])
+                done[i] = te or tr
+            np.testing.assert_array_equal(o, runs[1][0][k + 1][i])
+            assert r == runs[1][1][k][i]
+
+
+def test_vector_env_contract():
+    v = gym.make_vec("vl_gym/Gallery-v0", num_envs=4, vectorization_mode="vector_entry_point", autoreset_mode="SameStep", max_episode_steps=20)
+    assert v.metadata["autoreset_mode"] == AutoresetMode.SAME_STEP
+    assert v.unwrapped.config["max_episode_steps"] == 20
+    o, info = v.reset(seed=[1, 2, 3, None])
+    assert o.dtype == np.float32 and o.shape == (4, v.single_observation_space.shape[0])
+    ended = False
+    for _ in range(25):
+        o, r, te, tr, info = v.step(np.zeros((4, 4), np.float32))
+        assert r.dtype == np.float64 and te.dtype == np.bool_ and tr.dtype == np.bool_
+        assert info["min_clearance"].shape == (4,) and info["_min_clearance"].all()
+        if (te | tr).any():
+            assert info["_final_obs"].tolist() == (te | tr).tolist()
+            i = int(np.flatnonzero(te | tr)[0])
+            assert info["final_obs"][i].shape == o[i].shape
+            assert "success" in info["final_info"]
+            ended = True
+    assert ended, "a 20-step limit must end some episode within 25 steps"
+    with pytest.raises(ValueError, match="shape"):
+        v.step(np.zeros((3, 4), np.float32))
+    with pytest.raises(ValueError, match="finite"):
+        v.step(np.full((4, 4), np.nan, np.float32))
+
+
+def test_reset_mask():
+    v = vl_gym.GalleryVectorEnv(num_envs=3, autoreset_mode="disabled")
+    o, _ = v.reset(seed=0)
+    o1, *_ = v.step(np.zeros((3, 4), np.float32))
+    mask = np.array([True, False, False])
+    o2, info = v.reset(options={"reset_mask": mask})
+    np.testing.assert_array_equal(o2[1:], o1[1:])
+    assert info["_success"].tolist() == mask.tolist()
+    for bad, msg in [(np.array([1, 0, 0]), "bool"), (np.ones(2, bool), "shape"), (np.zeros(3, bool), "at least one")]:
+        with pytest.raises(ValueError, match=msg):
+            v.reset(options={"reset_mask": bad})
+    with pytest.raises(ValueError, match="reset options"):
+        v.reset(options={"bogus": 1})
+
+
+def test_render_rgb_array():
+    env = vl_gym.GalleryEnv(render_mode="rgb_array", gallery="paper")
+    env.reset(seed=0)
+    frame = env.render()
+    assert frame.shape == (288, 480, 3) and frame.dtype == np.uint8
+    assert len(np.unique(frame.reshape(-1, 3), axis=0)) > 3  # walls, agents, links drawn
+    v = vl_gym.GalleryVectorEnv(num_envs=2, render_mode="rgb_array")
+    v.reset(seed=0)
+    assert len(v.render()) == 2
+
+
+def test_sb3_vec_env_contract():
+    from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
+
+    env = vl_gym.sb3.make_vec_env(4, seed=3, max_episode_steps=15)
+    assert env.get_attr("render_mode") == [None] * 4
+    assert env.env_is_wrapped(gym.Wrapper) == [False] * 4
+    obs = env.reset()
+    assert obs.shape == (4, env.observation_space.shape[0])
+    # The same seed through seed() reproduces the first observation.
+    env.seed(3)
+    np.testing.assert_array_equal(env.reset(), obs)
+    wrapped = VecNormalize(VecMonitor(env))
+    wrapped.reset()
+    saw_end = False
+    for _ in range(20):
+        obs, rew, done, infos = wrapped.step(np.zeros((4, 4), np.float32))
+        assert rew.dtype == np.float32 and done.dtype == np.bool_
+        for d, info in zip(done, infos):
+            if d:
+                saw_end = True
+                assert "terminal_observation" in info and "TimeLimit.truncated" in info
+                assert "episode" in info  # added by VecMonitor
+    assert saw_end
+
+
+def test_baselines_pass_the_paper_gallery():
+    env = gym.make("vl_gym/Gallery-v0", gallery="paper")
+    for planner in (PaperSchedule(env), GeometricPlanner(env)):
+        r = rollout(env, planner, seed=0)
+        assert r["success"] and r["collisions"] == 0, (type(planner).__name__, r)
+    # PaperSchedule replays Eq. 15: 180 deg until 4 s, 60 deg from 10 s.
+    r = rollout(env, PaperSchedule(env), seed=0)
+    theta = np.degrees(r["theta"][:, 0])
+    assert theta[30] == pytest.approx(180.0) and theta[110] == pytest.approx(60.0, abs=0.5)
+
+
+def test_baselines_on_random_galleries():
+    env = vl_gym.GalleryEnv()
+    geo, paper = GeometricPlanner(env), PaperSchedule(env)
+    seeds = range(5000, 5030)
+    geo_ok = np.mean([rollout(env, geo, seed=s)["success"] for s in seeds])
+    paper_ok = np.mean([rollout(env, paper, seed=s)["success"] for s in seeds])
+    assert geo_ok >= 0.9, geo_ok
+    assert paper_ok < geo_ok
+
+
+def test_baselines_predict_batches():
+    v = vl_gym.GalleryVectorEnv(num_envs=3)
+    obs, _ = v.reset(seed=0)
+    act, state = GeometricPlanner(v).predict(obs)
+    assert act.shape == (3, 4) and act.dtype == np.float32 and state is None
+    single, _ = GeometricPlanner(v).predict(obs[0])
+    np.testing.assert_array_equal(single, act[0])
+
+
+def test_ppo_learns_on_native_vec_env():
+    from stable_baselines3 import PPO
+
+    env = vl_gym.sb3.make_vec_env(8, seed=0)
+    model = PPO("MlpPolicy", env, n_steps=64, batch_size=128, n_epochs=2, seed=0, device="cpu")
+    model.learn(total_timesteps=1024)
+    act, _ = model.predict(env.reset(), deterministic=True)
+    assert act.shape == (8, 4)
