@@ -6,7 +6,7 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 OUT    ?= reproduce
 
-.PHONY: main test install rust-test py-test reproduce clean
+.PHONY: main test install rust-test py-test reproduce bench clean
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -16,11 +16,19 @@ $(PY):
 install: $(PY)
 	$(PY) -m pip install -e ".[test]"
 
-# The main job: reproduce the paper's simulations into $(OUT)/.
-main: install
-	$(VENV)/bin/vl-gym reproduce --out $(OUT)
+RUN    ?= ppo_gallery
+TRAIN  ?= configs/train/ppo_gallery.toml
 
-reproduce: main
+# The main job: train a policy on the default config, then evaluate it against the
+# analytic planners; the report is runs/$(RUN)/report.md.
+main: install
+	$(VENV)/bin/vl-gym train --config $(TRAIN) --name $(RUN)
+	$(VENV)/bin/vl-gym evaluate --model runs/$(RUN)/model.zip
+	@echo "report: runs/$(RUN)/report.md"
+
+# The paper's five simulations: figures and summary.md in $(OUT)/.
+reproduce: install
+	$(VENV)/bin/vl-gym reproduce --out $(OUT)
 
 rust-test:
 	cargo test
@@ -30,6 +38,11 @@ py-test: install
 
 # The whole test suite: Rust (no Python needed) then Python.
 test: rust-test py-test
+
+# Throughput: Rust core rows, then the native vector env against SyncVectorEnv.
+bench: install
+	cargo bench --bench core
+	$(PY) benches/compare.py
 
 clean:
 	rm -rf $(VENV) target $(OUT)

@@ -60,7 +60,8 @@ impl Default for ActionLimits {
 pub struct RewardConfig {
     /// Per metre of progress of the agents' mean arc length. Default 10.
     pub progress: f64,
-    /// Per metre of formation width across the direction of travel, per second. Default 0.5.
+    /// Per square metre swept: the formation's width across the direction of travel times
+    /// the metres of progress made. Default 5.
     pub coverage: f64,
     /// Penalty per collision (agent touching a wall, or an overlapping pair). Default 10.
     pub collision: f64,
@@ -74,7 +75,7 @@ pub struct RewardConfig {
 
 impl Default for RewardConfig {
     fn default() -> Self {
-        Self { progress: 10.0, coverage: 0.5, collision: 10.0, tracking: 10.0, smoothness: 0.05, success: 10.0 }
+        Self { progress: 10.0, coverage: 5.0, collision: 10.0, tracking: 10.0, smoothness: 0.05, success: 10.0 }
     }
 }
 
@@ -527,10 +528,9 @@ impl GalleryEnv {
         let w = &self.cfg.reward;
         let smooth: f32 = self.action.iter().zip(&self.prev_action).map(|(a, b)| (a - b) * (a - b)).sum::<f32>()
             / self.action.len() as f32;
-        let env_dt = dt * self.cfg.frame_skip as f64;
         let terms = [
             w.progress * (mean_s - self.mean_s),
-            w.coverage * coverage * env_dt,
+            w.coverage * coverage * (mean_s - self.mean_s).max(0.0),
             -w.collision * (wall + pair) as f64,
             -w.tracking * tracking,
             -w.smoothness * smooth as f64,

@@ -4,6 +4,8 @@
   ``summary.md``.
 - ``vl-gym simulate CONFIG [--plot FILE]``: run one scenario (a path or a built-in name) and
   print its metrics as JSON.
+- ``vl-gym train ...`` and ``vl-gym evaluate ...``: see ``vl_gym.train`` and ``vl_gym.evaluate``
+  (``vl-gym train --help``).
 """
 
 from __future__ import annotations
@@ -105,6 +107,16 @@ def simulate(config: str, plot: str | None) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv and argv[0] in ("train", "evaluate"):
+        # These parse their own arguments (and import torch only when asked for).
+        from importlib import import_module
+
+        try:
+            return import_module(f"vl_gym.{argv[0]}").main(argv[1:])
+        except ValueError as e:
+            print(f"vl-gym {argv[0]}: error: {e}", file=sys.stderr)
+            return 2
     parser = argparse.ArgumentParser(prog="vl-gym", description=__doc__.split("\n\n")[0])
     sub = parser.add_subparsers(dest="command", required=True)
     rep = sub.add_parser("reproduce", help="run the paper's five simulations, write figures and summary.md")
@@ -112,6 +124,8 @@ def main(argv: list[str] | None = None) -> int:
     sim = sub.add_parser("simulate", help="run one scenario and print its metrics")
     sim.add_argument("config", help=f"a .toml/.json path or one of: {', '.join(builtin_scenarios())}")
     sim.add_argument("--plot", help="write the trajectory figure to this PNG")
+    sub.add_parser("train", help="train a policy (vl-gym train --help)")
+    sub.add_parser("evaluate", help="evaluate a policy against the analytic planners (vl-gym evaluate --help)")
     args = parser.parse_args(argv)
     try:
         if args.command == "reproduce":

@@ -13,8 +13,9 @@ pass an obstacle gallery. The policy schedules what the paper's Eqs. 13-15 hard-
   error, commanded and measured joint angles, fitted-vs-commanded pose error, max tracking
   error, left/right wall distances at stations ahead of and behind the tip, time left and
   the previous action.
-- **Reward**: progress along the centre line, coverage (formation width across the heading),
-  penalties for collisions, tracking error and action changes, and a success bonus once every
+- **Reward**: progress along the centre line, coverage (formation width across the heading
+  times the progress made: the area swept, the paper's reason to fly in line when there is
+  room), penalties for collisions, tracking error and action changes, and a success bonus once every
   agent is past the exit; each term is in ``info`` as ``reward_*``.
 - **End**: success (terminated), a collision (terminated unless
   ``terminate_on_collision=False``), the time limit ``max_episode_steps`` (truncated).

@@ -151,3 +151,69 @@ def save_scenario_figures(tr: Trajectory, out_dir: str | Path) -> list[Path]:
         plt.close(fig)
         paths.append(path)
     return paths
+
+
+PLANNER_COLOURS = {"learned": "tab:green", "PaperSchedule": "tab:red", "GeometricPlanner": "tab:blue"}
+
+
+def save_evaluation_figures(table: dict, trajs: dict, planners: list[str], difficulties, out: str | Path) -> list[Path]:
+    """The evaluation's figures: trajectories through the same galleries, joint-angle
+    schedules, and success rate against difficulty. Returns their paths."""
+    plt = _plt()
+    out = Path(out)
+    paths = []
+    # Trajectories: one row per recorded gallery, one column per planner.
+    galleries = sorted({(g, i) for (g, _), ts in trajs.items() for i in range(len(ts))})
+    if galleries:
+        fig, axes = plt.subplots(len(galleries), len(planners), figsize=(4.6 * len(planners), 2.6 * len(galleries)),
+                                 squeeze=False)
+        for r, (g, i) in enumerate(galleries):
+            for c, p in enumerate(planners):
+                ax = axes[r, c]
+                t = trajs.get((g, p), [])
+                if i >= len(t):
+                    continue
+                tr = t[i]
+                draw_walls(ax, tr["course"]["walls"])
+                pos = tr["positions"]
+                for a in range(pos.shape[1]):
+                    ax.plot(pos[:, a, 0], pos[:, a, 1], lw=0.6, color=PLANNER_COLOURS.get(p, "k"))
+                for k in np.linspace(0, len(pos) - 1, 5).round().astype(int):
+                    ax.plot(pos[k, :, 0], pos[k, :, 1], "o-", ms=2, lw=0.8, color="k")
+                ax.set_aspect("equal")
+                ax.set_title(f"{p} - {g} #{i}", fontsize=8)
+                ax.tick_params(labelsize=6)
+        fig.tight_layout()
+        paths.append(out / "trajectories.png")
+        fig.savefig(paths[-1], dpi=110)
+        plt.close(fig)
+        # Joint-angle schedules on the first recorded gallery.
+        g0 = galleries[0]
+        fig, ax = plt.subplots(figsize=(7, 3.5))
+        for p in planners:
+            t = trajs.get((g0[0], p), [])
+            if t and len(t[0]["theta"]):
+                th = np.degrees(t[0]["theta"][:, 0])
+                ax.plot(np.arange(len(th)) * 0.1, th, label=p, color=PLANNER_COLOURS.get(p))
+        ax.set_xlabel("t (s)")
+        ax.set_ylabel("theta_1 (deg)")
+        ax.set_title(f"joint-angle schedules, {g0[0]} gallery")
+        ax.legend(fontsize=8)
+        fig.tight_layout()
+        paths.append(out / "theta.png")
+        fig.savefig(paths[-1], dpi=110)
+        plt.close(fig)
+    fig, ax = plt.subplots(figsize=(6, 3.5))
+    for p in planners:
+        ys = [table[(f"random d={d:g}", p)]["success"][0] for d in difficulties]
+        ax.plot(difficulties, ys, "o-", label=p, color=PLANNER_COLOURS.get(p))
+    ax.set_xlabel("difficulty")
+    ax.set_ylabel("success rate")
+    ax.set_ylim(-0.02, 1.02)
+    ax.legend(fontsize=8)
+    ax.set_title("success on held-out random galleries")
+    fig.tight_layout()
+    paths.append(out / "success_vs_difficulty.png")
+    fig.savefig(paths[-1], dpi=110)
+    plt.close(fig)
+    return paths

@@ -28,9 +28,11 @@ class GallerySB3VecEnv(VecEnv):
     Per-step infos hold only what SB3 needs; the full info of the last step is
     ``self.last_info`` (one array per key of ``INFO_KEYS``). An ended episode's info also
     carries ``is_success`` and its final ``success``, ``collisions``, ``min_clearance``,
-    ``progress``, ``time`` etc."""
+    ``progress``, ``time`` etc. ``fixed_seed`` reseeds env i with ``fixed_seed + i`` at every
+    reset: a fixed set of galleries, e.g. for evaluation."""
 
-    def __init__(self, num_envs: int, num_threads: int = 0, config=None, render_mode: str | None = None, **kwargs):
+    def __init__(self, num_envs: int, num_threads: int = 0, config=None, render_mode: str | None = None,
+                 fixed_seed: int | None = None, **kwargs):
         if not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
             raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
         self.config = build_env_config(config, **kwargs)
@@ -48,6 +50,7 @@ class GallerySB3VecEnv(VecEnv):
         self._has_final = np.zeros(b, np.bool_)
         self._actions: np.ndarray | None = None
         self._key = {k: j for j, k in enumerate(INFO_KEYS)}
+        self.fixed_seed = fixed_seed
         super().__init__(b, obs_space, act_space)
 
     @property
@@ -56,6 +59,8 @@ class GallerySB3VecEnv(VecEnv):
         return {k: self._info[:, j].copy() for j, k in enumerate(INFO_KEYS)}
 
     def reset(self) -> np.ndarray:
+        if self.fixed_seed is not None:
+            self._seeds = [self.fixed_seed + i for i in range(self.num_envs)]
         seeds = [None if s is None else int(s) for s in self._seeds]
         gallery = {_gallery_json(o) for o in self._options}
         if len(gallery) > 1:

@@ -285,3 +285,13 @@ def test_ppo_learns_on_native_vec_env():
     model.learn(total_timesteps=1024)
     act, _ = model.predict(env.reset(), deterministic=True)
     assert act.shape == (8, 4)
+
+
+def test_default_env_config_file_lists_the_defaults():
+    import json
+    from pathlib import Path
+
+    from vl_gym import _core
+
+    path = Path(__file__).resolve().parents[2] / "configs" / "envs" / "default.toml"
+    assert vl_gym.build_env_config(path) == json.loads(_core.default_env_config())

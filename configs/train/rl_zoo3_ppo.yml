@@ -1,0 +1,20 @@
+# rl-zoo3 hyperparameters for the gallery envs, matching configs/train/ppo_gallery.toml:
+#   python -m rl_zoo3.train --algo ppo --env vl_gym/Gallery-v0 --gym-packages vl_gym \
+#       -conf configs/train/rl_zoo3_ppo.yml
+vl_gym/Gallery-v0: &gallery
+  n_envs: 32
+  n_timesteps: !!float 2e6
+  policy: 'MlpPolicy'
+  normalize: "{'norm_obs': True, 'norm_reward': True, 'gamma': 0.99}"
+  n_steps: 128
+  batch_size: 1024
+  n_epochs: 5
+  learning_rate: !!float 3e-4
+  gamma: 0.99
+  gae_lambda: 0.95
+  clip_range: 0.2
+  ent_coef: 0.0
+  policy_kwargs: "dict(net_arch=[128, 128])"
+
+vl_gym/Gallery3Link-v0:
+  <<: *gallery

@@ -1,0 +1,53 @@
+"""rl-zoo3 and the Ray Tune sweep, on tiny budgets."""
+
+import csv
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def test_rl_zoo3_hyperparams_load_and_train(tmp_path):
+    conf = ROOT / "configs" / "train" / "rl_zoo3_ppo.yml"
+    hp = yaml.safe_load(conf.read_text())
+    assert {"vl_gym/Gallery-v0", "vl_gym/Gallery3Link-v0"} <= set(hp)
+    cmd = [sys.executable, "-m", "rl_zoo3.train", "--algo", "ppo", "--env", "vl_gym/Gallery3Link-v0",
+           "--gym-packages", "vl_gym", "-conf", str(conf), "-n", "1024", "--eval-freq", "-1",
+           "-f", str(tmp_path), "--seed", "0", "-params", "n_envs:2", "n_steps:256", "batch_size:128"]
+    out = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert list(tmp_path.glob("ppo/*/vl_gym-Gallery3Link-v0.zip"))
+
+
+def test_two_trial_local_sweep(tmp_path):
+    pytest.importorskip("ray")
+    from vl_gym.sweep import sweep
+
+    cfg = tmp_path / "sweep.toml"
+    cfg.write_text(f"""
+name = "tiny"
+base = "{ROOT / 'configs' / 'train' / 'ppo_gallery.toml'}"
+cpus_per_trial = 1
+[overrides]
+total_timesteps = 1024
+num_envs = 4
+checkpoint_freq_steps = 100000
+"algo_kwargs.n_steps" = 128
+"algo_kwargs.batch_size" = 256
+"algo_kwargs.n_epochs" = 1
+"eval.freq_steps" = 100000
+"eval.n_galleries" = 2
+[grid]
+seed = [0, 1]
+[evaluate]
+n_galleries = 2
+difficulties = [0.5]
+""")
+    table = sweep(cfg, runs_dir=str(tmp_path / "runs"))
+    rows = list(csv.DictReader(open(table)))
+    assert sorted(r["seed"] for r in rows) == ["0", "1"]
+    assert all(0.0 <= float(r["random_d=0.5/success"]) <= 1.0 for r in rows)

@@ -1,0 +1,138 @@
+"""Scale out over seeds and hyperparameters with Ray Tune (``training/sweep.py``).
+
+    python training/sweep.py --config configs/train/sweep.toml [--address ray://host:10001]
+
+Each trial trains (``vl_gym.train``) and evaluates (``vl_gym.evaluate``) one point of the
+grid; the results are gathered into ``<runs_dir>/<name>/results.csv`` and ``results.md``.
+``ray.init()`` starts a local cluster unless ``--address`` names one to join. Needs the
+``distributed`` extra: ``pip install vl-gym[distributed]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import itertools
+import json
+from pathlib import Path
+from typing import Any
+
+from .config import read_config_file
+
+
+def _set(cfg: dict[str, Any], dotted: str, value: Any) -> None:
+    keys = dotted.split(".")
+    for k in keys[:-1]:
+        cfg = cfg.setdefault(k, {})
+    cfg[keys[-1]] = value
+
+
+def load_sweep(path: str | Path) -> dict[str, Any]:
+    """The sweep config: ``base`` (a training config), ``name``, overrides, ``[grid]`` of
+    dotted keys to lists, and ``[evaluate]`` settings."""
+    raw = read_config_file(path)
+    allowed = {"name", "base", "grid", "evaluate", "overrides", "cpus_per_trial"}
+    unknown = set(raw) - allowed
+    if unknown:
+        raise ValueError(f"{sorted(unknown)[0]}: unknown sweep key; expected one of {sorted(allowed)}")
+    if "base" not in raw or "grid" not in raw:
+        raise ValueError("a sweep config needs 'base' (a training config) and a [grid] table")
+    for k, v in raw["grid"].items():
+        if not isinstance(v, list) or not v:
+            raise ValueError(f"grid.{k}: must be a non-empty list")
+    base = Path(raw["base"])
+    if not base.is_absolute():
+        base = (Path(path).parent / base).resolve() if not base.exists() else base.resolve()
+    return {
+        "name": raw.get("name", "sweep"),
+        "base": str(base),
+        "grid": raw["grid"],
+        "overrides": raw.get("overrides", {}),
+        "evaluate": {"n_galleries": 50, "difficulties": [0.5], **raw.get("evaluate", {})},
+        "cpus_per_trial": raw.get("cpus_per_trial", 1),
+    }
+
+
+def trial_configs(sweep: dict[str, Any], runs_dir: Path) -> list[dict[str, Any]]:
+    """One training config per grid point (the Cartesian product), each in its own run dir."""
+    from .train import load_train_config
+
+    keys = list(sweep["grid"])
+    out = []
+    for values in itertools.product(*(sweep["grid"][k] for k in keys)):
+        cfg = load_train_config(sweep["base"])
+        for k, v in sweep["overrides"].items():
+            _set(cfg, k, v)
+        point = dict(zip(keys, values))
+        for k, v in point.items():
+            _set(cfg, k, v)
+        cfg["name"] = "_".join(f"{k.split('.')[-1]}={v}" for k, v in point.items())
+        cfg["runs_dir"] = str(runs_dir / "trials")
+        cfg["num_threads"] = sweep["cpus_per_trial"]
+        out.append({"point": point, "train": cfg, "evaluate": sweep["evaluate"]})
+    return out
+
+
+def run_trial(spec: dict[str, Any]) -> dict[str, Any]:
+    """Train and evaluate one grid point; return its metrics."""
+    from .evaluate import evaluate
+    from .train import train
+
+    run = train(spec["train"], progress=False)
+    ev = spec["evaluate"]
+    evaluate(str(run / "model.zip"), ev["n_galleries"], tuple(ev["difficulties"]), out=run)
+    rows = list(csv.DictReader(open(run / "summary.csv")))
+    metrics = {**spec["point"], **json.loads((run / "summary.json").read_text())}
+    for r in rows:
+        if r["planner"] == "learned":
+            tag = r["galleries"].replace(" ", "_")
+            metrics[f"{tag}/success"] = float(r["success_mean"])
+            metrics[f"{tag}/coverage_m"] = float(r["coverage_m_mean"])
+    return metrics
+
+
+def sweep(path: str | Path, address: str | None = None, runs_dir: str = "runs") -> Path:
+    """Run the sweep on Ray Tune; return the path of ``results.csv``."""
+    import ray
+    from ray import tune
+
+    cfg = load_sweep(path)
+    out = (Path(runs_dir) / cfg["name"]).resolve()
+    out.mkdir(parents=True, exist_ok=True)
+    specs = trial_configs(cfg, out)
+    ray.init(address=address, ignore_reinit_error=True, include_dashboard=False, log_to_driver=False)
+
+    def trainable(config):
+        tune.report(run_trial(config["spec"]))
+
+    tuner = tune.Tuner(
+        tune.with_resources(trainable, {"cpu": cfg["cpus_per_trial"]}),
+        param_space={"spec": tune.grid_search(specs)},
+        run_config=tune.RunConfig(name=cfg["name"], storage_path=str(out / "ray"), verbose=0),
+    )
+    results = tuner.fit()
+    rows = [r.metrics for r in results if r.metrics]
+    errors = [str(r.error) for r in results if r.error]
+    keys = sorted({k for r in rows for k in r if "/" in k or k in cfg["grid"] or k in ("env_steps_per_s", "wall_s")})
+    table = out / "results.csv"
+    with open(table, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=keys, extrasaction="ignore")
+        w.writeheader()
+        w.writerows(rows)
+    md = ["| " + " | ".join(keys) + " |", "|" + "---|" * len(keys)]
+    md += ["| " + " | ".join(f"{r.get(k, '')}" for k in keys) + " |" for r in rows]
+    (out / "results.md").write_text("\n".join(md) + "\n")
+    print(f"{len(rows)} trials -> {table}")
+    if errors:
+        raise RuntimeError(f"{len(errors)} trial(s) failed: {errors[0][:500]}")
+    return table
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="sweep", description="Train + evaluate a grid of configs on Ray Tune.")
+    p.add_argument("--config", default="configs/train/sweep.toml")
+    p.add_argument("--address", help="join this Ray cluster (default: start a local one)")
+    p.add_argument("--runs-dir", default="runs")
+    a = p.parse_args(argv)
+    sweep(a.config, a.address, a.runs_dir)
+    return 0

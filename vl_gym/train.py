@@ -1,0 +1,233 @@
+"""Train a policy that replaces the analytic planner (``vl-gym train``, ``training/train.py``).
+
+    vl-gym train --config configs/train/ppo_gallery.toml [--name NAME] [--timesteps N] [--resume CKPT]
+
+Everything of a run goes to ``runs/<name>/``: ``model.zip`` and ``vecnormalize.pkl`` (the
+observation/reward normalisation, needed to run the model), ``checkpoints/``, TensorBoard
+logs in ``tb/``, periodic evaluations on held-out galleries (``evaluations.npz``), the
+monitor log of training episodes, ``learning_curve.png`` and ``summary.json`` (throughput
+and the share of wall time spent in the environment).
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import json
+import os
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .config import read_config_file
+
+ALGOS = ("ppo", "sac")
+# Seeds of evaluation galleries start here; training streams are seeded from `seed` + i,
+# i < num_envs, so the two never share a seed.
+HELD_OUT_SEED = 1_000_000
+
+DEFAULTS: dict[str, Any] = {
+    "name": "ppo_gallery",
+    "algo": "ppo",
+    "seed": 0,
+    "total_timesteps": 1_000_000,
+    "num_envs": 32,
+    "num_threads": 0,
+    "device": "cpu",
+    "env": {},
+    "normalize": {"obs": True, "reward": True, "gamma": 0.99},
+    "algo_kwargs": {},
+    "eval": {"freq_steps": 100_000, "n_galleries": 64, "seed": HELD_OUT_SEED},
+    "checkpoint_freq_steps": 250_000,
+    "runs_dir": "runs",
+}
+
+
+def load_train_config(path: str | os.PathLike | None, **overrides: Any) -> dict[str, Any]:
+    """A training config: defaults, then the TOML/JSON file, then ``overrides``; checked."""
+    cfg = copy.deepcopy(DEFAULTS)
+    if path is not None:
+        for k, v in read_config_file(path).items():
+            if k not in cfg:
+                raise ValueError(f"{k}: unknown training key; expected one of {sorted(cfg)}")
+            cfg[k] = {**cfg[k], **v} if isinstance(cfg[k], dict) and k not in ("env", "algo_kwargs") else v
+    for k, v in overrides.items():
+        if v is not None:
+            cfg[k] = v
+    if cfg["algo"] not in ALGOS:
+        raise ValueError(f"algo: must be one of {ALGOS}, got {cfg['algo']!r}")
+    for key in ("total_timesteps", "num_envs"):
+        if not isinstance(cfg[key], int) or cfg[key] < 1:
+            raise ValueError(f"{key}: must be a positive integer, got {cfg[key]!r}")
+    unknown = set(cfg["eval"]) - set(DEFAULTS["eval"])
+    if unknown:
+        raise ValueError(f"eval: unknown keys {sorted(unknown)}")
+    if cfg["eval"]["seed"] < cfg["seed"] + cfg["num_envs"]:
+        raise ValueError("eval.seed: must exceed seed + num_envs so evaluation galleries are held out")
+    return cfg
+
+
+def _timed(venv):
+    """Wrap ``venv`` to time its step calls (for the environment's share of wall time)."""
+    from stable_baselines3.common.vec_env import VecEnvWrapper
+
+    class StepTimer(VecEnvWrapper):
+        def __init__(self, v):
+            super().__init__(v)
+            self.seconds = 0.0
+            self.steps = 0
+
+        def reset(self):
+            return self.venv.reset()
+
+        def step_async(self, actions):
+            self._t0 = time.perf_counter()
+            self.venv.step_async(actions)
+
+        def step_wait(self):
+            out = self.venv.step_wait()
+            self.seconds += time.perf_counter() - self._t0
+            self.steps += self.num_envs
+            return out
+
+    return StepTimer(venv)
+
+
+def make_envs(cfg: dict[str, Any], run_dir: Path | None):
+    """(training env, evaluation env, step timer) as configured; both are VecNormalize'd."""
+    from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
+
+    from .sb3 import make_vec_env
+
+    norm = cfg["normalize"]
+    train = make_vec_env(cfg["num_envs"], num_threads=cfg["num_threads"], seed=cfg["seed"], **cfg["env"])
+    timer = _timed(train)
+    monitor = VecMonitor(timer, filename=str(run_dir / "monitor.csv") if run_dir else None,
+                         info_keywords=("is_success", "collisions", "coverage"))
+    train_env = VecNormalize(monitor, norm_obs=norm["obs"], norm_reward=norm["reward"], gamma=norm["gamma"])
+    ev = cfg["eval"]
+    eval_core = make_vec_env(ev["n_galleries"], num_threads=cfg["num_threads"], fixed_seed=ev["seed"], **cfg["env"])
+    # Wrapped like the training env: SB3 syncs normalisation stats wrapper by wrapper.
+    eval_env = VecNormalize(VecMonitor(_timed(eval_core)), norm_obs=norm["obs"], norm_reward=False, training=False)
+    return train_env, eval_env, timer
+
+
+def build_model(cfg: dict[str, Any], env, run_dir: Path | None):
+    from stable_baselines3 import PPO, SAC
+
+    cls = {"ppo": PPO, "sac": SAC}[cfg["algo"]]
+    kwargs = copy.deepcopy(cfg["algo_kwargs"])
+    return cls("MlpPolicy", env, seed=cfg["seed"], device=cfg["device"], verbose=0,
+               tensorboard_log=str(run_dir / "tb") if run_dir else None, **kwargs)
+
+
+def plot_learning_curve(run_dir: Path) -> Path | None:
+    """``learning_curve.png``: training episode return and evaluation success against steps."""
+    from .plots import _plt
+
+    monitor, evals = run_dir / "monitor.csv", run_dir / "evaluations.npz"
+    if not monitor.exists():
+        return None
+    plt = _plt()
+    import csv
+
+    with open(monitor) as f:
+        rows = list(csv.DictReader(line for line in f if not line.startswith("#")))
+    fig, (a, b) = plt.subplots(1, 2, figsize=(11, 3.8))
+    if rows:
+        r = np.array([float(x["r"]) for x in rows])
+        steps = np.cumsum([int(x["l"]) for x in rows])  # episode lengths summed: env steps
+        num_envs = json.loads((run_dir / "config.json").read_text())["num_envs"]
+        k = max(1, len(r) // 100)
+        smooth = np.convolve(r, np.ones(k) / k, mode="valid")
+        a.plot(steps[k - 1:], smooth)
+        a.set_title(f"training episode return ({num_envs} envs, moving mean of {k})")
+    a.set_xlabel("env steps")
+    a.set_ylabel("return")
+    if evals.exists():
+        d = np.load(evals)
+        if "successes" in d and len(d["successes"]):
+            b.plot(d["timesteps"], d["successes"].mean(axis=1), marker="o")
+    b.set_ylim(-0.02, 1.02)
+    b.set_xlabel("env steps")
+    b.set_ylabel("success rate")
+    b.set_title("evaluation on held-out galleries")
+    fig.tight_layout()
+    path = run_dir / "learning_curve.png"
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def train(cfg: dict[str, Any], resume: str | None = None, progress: bool = True) -> Path:
+    """Run one training as configured; return the run directory."""
+    from stable_baselines3.common.callbacks import CheckpointCallback, EvalCallback
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    run_dir = Path(cfg["runs_dir"]) / cfg["name"]
+    run_dir.mkdir(parents=True, exist_ok=True)
+    (run_dir / "config.json").write_text(json.dumps(cfg, indent=2))
+    train_env, eval_env, timer = make_envs(cfg, run_dir)
+    if resume:
+        from stable_baselines3 import PPO, SAC
+
+        ckpt = Path(resume)
+        # CheckpointCallback writes model_<n>_steps.zip beside model_vecnormalize_<n>_steps.pkl.
+        norm = ckpt.with_name(ckpt.name.replace("model_", "model_vecnormalize_", 1).replace(".zip", ".pkl"))
+        if ckpt.name == "model.zip":
+            norm = ckpt.with_name("vecnormalize.pkl")
+        if not ckpt.exists():
+            raise ValueError(f"--resume: {ckpt} does not exist")
+        if norm.exists():
+            train_env = VecNormalize.load(str(norm), train_env.venv)
+        model = {"ppo": PPO, "sac": SAC}[cfg["algo"]].load(str(ckpt), env=train_env, device=cfg["device"])
+    else:
+        model = build_model(cfg, train_env, run_dir)
+    per_env = lambda steps: max(1, steps // cfg["num_envs"])  # noqa: E731 - callbacks count calls
+    callbacks = [
+        EvalCallback(eval_env, n_eval_episodes=cfg["eval"]["n_galleries"], eval_freq=per_env(cfg["eval"]["freq_steps"]),
+                     log_path=str(run_dir), best_model_save_path=None, deterministic=True, verbose=0),
+        CheckpointCallback(per_env(cfg["checkpoint_freq_steps"]), str(run_dir / "checkpoints"), name_prefix="model",
+                           save_vecnormalize=True),
+    ]
+    start = time.perf_counter()
+    model.learn(total_timesteps=cfg["total_timesteps"], callback=callbacks, progress_bar=progress,
+                reset_num_timesteps=not resume, tb_log_name=cfg["algo"])
+    wall = time.perf_counter() - start
+    model.save(run_dir / "model.zip")
+    train_env.save(str(run_dir / "vecnormalize.pkl"))
+    summary = {
+        "total_timesteps": int(model.num_timesteps),
+        "wall_s": wall,
+        "env_steps_per_s": timer.steps / wall,
+        "env_share_of_wall_time": timer.seconds / wall,
+        "env_only_steps_per_s": timer.steps / max(timer.seconds, 1e-9),
+    }
+    evals = run_dir / "evaluations.npz"
+    if evals.exists():
+        d = np.load(evals)
+        if "successes" in d and len(d["successes"]):
+            summary["last_eval_success"] = float(d["successes"][-1].mean())
+    (run_dir / "summary.json").write_text(json.dumps(summary, indent=2))
+    plot_learning_curve(run_dir)
+    print(f"trained {summary['total_timesteps']} steps in {wall:.0f} s ({summary['env_steps_per_s']:.0f} env steps/s, "
+          f"{100 * summary['env_share_of_wall_time']:.1f}% of wall time in the env) -> {run_dir}")
+    return run_dir
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="vl-gym train", description="Train a gallery policy with stable-baselines3.")
+    p.add_argument("--config", default="configs/train/ppo_gallery.toml", help="training config (TOML or JSON)")
+    p.add_argument("--name", help="run name (default: the config's); output in runs/<name>/")
+    p.add_argument("--timesteps", type=int, dest="total_timesteps", help="override total_timesteps")
+    p.add_argument("--seed", type=int, help="override the seed")
+    p.add_argument("--runs-dir", dest="runs_dir", help="override the runs directory")
+    p.add_argument("--resume", help="checkpoint (model_*.zip) to continue from")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    a = p.parse_args(argv)
+    cfg = load_train_config(a.config, name=a.name, total_timesteps=a.total_timesteps, seed=a.seed, runs_dir=a.runs_dir)
+    train(cfg, resume=a.resume, progress=not a.no_progress)
+    return 0
+
