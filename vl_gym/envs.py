@@ -71,6 +71,30 @@ def _gallery_json(options: dict[str, Any] | None) -> str | None:
     return None
 
 
+class _Batch:
+    """A native batch with its preallocated output buffers (shared by the Gymnasium and SB3
+    vector facades): the core writes into these numpy arrays in place."""
+
+    def __init__(self, config: dict[str, Any], num_envs: int, num_threads: int, mode: str):
+        self.core = _core.VecEnv(json.dumps(config), int(num_envs), int(num_threads), mode)
+        b, od, ni = int(num_envs), self.core.observation_dim, len(INFO_KEYS)
+        self.obs = np.zeros((b, od), np.float32)
+        self.rewards = np.zeros(b, np.float64)
+        self.terminated = np.zeros(b, np.bool_)
+        self.truncated = np.zeros(b, np.bool_)
+        self.info = np.zeros((b, ni), np.float64)
+        self.final_obs = np.zeros((b, od), np.float32)
+        self.final_info = np.zeros((b, ni), np.float64)
+        self.has_final = np.zeros(b, np.bool_)
+
+    def reset(self, seeds: list, mask: np.ndarray | None, gallery_json: str | None) -> None:
+        self.core.reset(seeds, self.obs, self.info, mask, gallery_json)
+
+    def step(self, actions: np.ndarray) -> None:
+        self.core.step(actions, self.obs, self.rewards, self.terminated, self.truncated, self.info,
+                       self.final_obs, self.final_info, self.has_final)
+
+
 class _Viewer:
     """A matplotlib window for ``render_mode="human"``."""
 
@@ -215,7 +239,8 @@ class GalleryVectorEnv(VectorEnv):
             kwargs["max_episode_steps"] = max_episode_steps
         self.config = build_env_config(config, **kwargs)
         core_mode = {AutoresetMode.NEXT_STEP: "next_step", AutoresetMode.SAME_STEP: "same_step", AutoresetMode.DISABLED: "disabled"}[mode]
-        self._core = _core.VecEnv(json.dumps(self.config), int(num_envs), int(num_threads), core_mode)
+        self._batch = _Batch(self.config, num_envs, num_threads, core_mode)
+        self._core = self._batch.core
         self.num_envs = int(num_envs)
         self.render_mode = render_mode
         self.copy = copy
@@ -223,16 +248,7 @@ class GalleryVectorEnv(VectorEnv):
         self.single_observation_space, self.single_action_space = _spaces(_core.GalleryEnv(json.dumps(self.config), 0))
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
-        b, od = self.num_envs, self.single_observation_space.shape[0]
-        self._obs = np.zeros((b, od), np.float32)
-        self._rewards = np.zeros(b, np.float64)
-        self._terminated = np.zeros(b, np.bool_)
-        self._truncated = np.zeros(b, np.bool_)
-        self._info = np.zeros((b, len(INFO_KEYS)), np.float64)
-        self._final_obs = np.zeros((b, od), np.float32)
-        self._final_info = np.zeros((b, len(INFO_KEYS)), np.float64)
-        self._has_final = np.zeros(b, np.bool_)
-        self._all = np.ones(b, np.bool_)
+        self._all = np.ones(self.num_envs, np.bool_)
 
     @property
     def num_threads(self) -> int:
@@ -271,25 +287,24 @@ class GalleryVectorEnv(VectorEnv):
         unknown = set(options) - {"gallery"}
         if unknown:
             raise ValueError(f"unknown reset options {sorted(unknown)}; expected 'reset_mask' and/or 'gallery'")
-        self._core.reset(seeds, self._obs, self._info, mask, _gallery_json(options))
-        infos = self._infos(self._info, self._all if mask is None else mask)
-        return (self._obs.copy() if self.copy else self._obs), infos
+        bt = self._batch
+        bt.reset(seeds, mask, _gallery_json(options))
+        infos = self._infos(bt.info, self._all if mask is None else mask)
+        return (bt.obs.copy() if self.copy else bt.obs), infos
 
     def step(self, actions):
-        a = _check_action(actions, self.action_space.shape)
-        self._core.step(a, self._obs, self._rewards, self._terminated, self._truncated, self._info,
-                        self._final_obs, self._final_info, self._has_final)
-        infos = self._infos(self._info, self._all)
-        if self._has_final.any():
-            idx = np.flatnonzero(self._has_final)
+        bt = self._batch
+        bt.step(_check_action(actions, self.action_space.shape))
+        infos = self._infos(bt.info, self._all)
+        if bt.has_final.any():
             final_obs = np.full(self.num_envs, None, dtype=object)
-            for i in idx:
-                final_obs[i] = self._final_obs[i].copy()
-            infos["final_obs"], infos["_final_obs"] = final_obs, self._has_final.copy()
-            infos["final_info"] = self._infos(self._final_info, self._has_final)
-            infos["_final_info"] = self._has_final.copy()
-        c = np.copy if self.copy else (lambda x: x)
-        return c(self._obs), self._rewards.copy(), self._terminated.copy(), self._truncated.copy(), infos
+            for i in np.flatnonzero(bt.has_final):
+                final_obs[i] = bt.final_obs[i].copy()
+            infos["final_obs"], infos["_final_obs"] = final_obs, bt.has_final.copy()
+            infos["final_info"] = self._infos(bt.final_info, bt.has_final)
+            infos["_final_info"] = bt.has_final.copy()
+        obs = bt.obs.copy() if self.copy else bt.obs
+        return obs, bt.rewards.copy(), bt.terminated.copy(), bt.truncated.copy(), infos
 
     def render(self):
         """``rgb_array``: a tuple of (288, 480, 3) frames, one per sub-env."""

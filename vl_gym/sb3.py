@@ -16,7 +16,7 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
 from . import _core
 from .config import build_env_config
-from .envs import INFO_KEYS, RENDER_SIZE, RENDER_SPAN_M, _check_action, _gallery_json, _spaces
+from .envs import INFO_KEYS, RENDER_SIZE, RENDER_SPAN_M, _Batch, _check_action, _gallery_json, _spaces
 
 _EPISODE_KEYS = ("success", "collisions", "min_clearance", "tracking_error", "coverage", "progress", "bits_broadcast", "time")
 
@@ -36,27 +36,19 @@ class GallerySB3VecEnv(VecEnv):
         if not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
             raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
         self.config = build_env_config(config, **kwargs)
-        self._core = _core.VecEnv(json.dumps(self.config), int(num_envs), int(num_threads), "same_step")
+        self._batch = _Batch(self.config, num_envs, num_threads, "same_step")
+        self._core = self._batch.core
         self.render_mode = render_mode
         obs_space, act_space = _spaces(_core.GalleryEnv(json.dumps(self.config), 0))
-        b, od, ni = int(num_envs), obs_space.shape[0], len(INFO_KEYS)
-        self._obs = np.zeros((b, od), np.float32)
-        self._rewards = np.zeros(b, np.float64)
-        self._terminated = np.zeros(b, np.bool_)
-        self._truncated = np.zeros(b, np.bool_)
-        self._info = np.zeros((b, ni), np.float64)
-        self._final_obs = np.zeros((b, od), np.float32)
-        self._final_info = np.zeros((b, ni), np.float64)
-        self._has_final = np.zeros(b, np.bool_)
         self._actions: np.ndarray | None = None
         self._key = {k: j for j, k in enumerate(INFO_KEYS)}
         self.fixed_seed = fixed_seed
-        super().__init__(b, obs_space, act_space)
+        super().__init__(int(num_envs), obs_space, act_space)
 
     @property
     def last_info(self) -> dict[str, np.ndarray]:
         """The info of the last step or reset, one array [num_envs] per key of ``INFO_KEYS``."""
-        return {k: self._info[:, j].copy() for j, k in enumerate(INFO_KEYS)}
+        return {k: self._batch.info[:, j].copy() for j, k in enumerate(INFO_KEYS)}
 
     def reset(self) -> np.ndarray:
         if self.fixed_seed is not None:
@@ -65,11 +57,11 @@ class GallerySB3VecEnv(VecEnv):
         gallery = {_gallery_json(o) for o in self._options}
         if len(gallery) > 1:
             raise ValueError("set_options() with different galleries per env is not supported; give one for all")
-        self._core.reset(seeds, self._obs, self._info, None, gallery.pop())
+        self._batch.reset(seeds, None, gallery.pop())
         self.reset_infos = [{} for _ in range(self.num_envs)]
         self._reset_seeds()
         self._reset_options()
-        return self._obs.copy()
+        return self._batch.obs.copy()
 
     def step_async(self, actions: np.ndarray) -> None:
         self._actions = _check_action(actions, (self.num_envs, *self.action_space.shape))
@@ -77,18 +69,18 @@ class GallerySB3VecEnv(VecEnv):
     def step_wait(self):
         if self._actions is None:
             raise RuntimeError("step_wait() called without step_async()")
-        self._core.step(self._actions, self._obs, self._rewards, self._terminated, self._truncated, self._info,
-                        self._final_obs, self._final_info, self._has_final)
+        bt = self._batch
+        bt.step(self._actions)
         self._actions = None
-        dones = self._terminated | self._truncated
+        dones = bt.terminated | bt.truncated
         infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
         for i in np.flatnonzero(dones):
-            info = {k: float(self._final_info[i, self._key[k]]) for k in _EPISODE_KEYS}
+            info = {k: float(bt.final_info[i, self._key[k]]) for k in _EPISODE_KEYS}
             info["is_success"] = bool(info["success"])
-            info["terminal_observation"] = self._final_obs[i].copy()
-            info["TimeLimit.truncated"] = bool(self._truncated[i] and not self._terminated[i])
+            info["terminal_observation"] = bt.final_obs[i].copy()
+            info["TimeLimit.truncated"] = bool(bt.truncated[i] and not bt.terminated[i])
             infos[i] = info
-        return self._obs.copy(), self._rewards.astype(np.float32), dones, infos
+        return bt.obs.copy(), bt.rewards.astype(np.float32), dones, infos
 
     def close(self) -> None:
         pass
