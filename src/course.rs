@@ -20,6 +20,9 @@ use std::f64::consts::PI;
 pub struct RandomGalleryConfig {
     /// 0 (easy) to 1 (hard). Default 0.5.
     pub difficulty: f64,
+    /// If set, each gallery draws its difficulty uniformly from [`difficulty`, this]
+    /// (a spread of difficulties for training). Default unset.
+    pub difficulty_max: Option<f64>,
     /// Centre-line length range (m). Default [6, 8].
     pub length_m: [f64; 2],
     /// Half-width of the open corridor (m). Default 0.6.
@@ -44,6 +47,7 @@ impl Default for RandomGalleryConfig {
     fn default() -> Self {
         Self {
             difficulty: 0.5,
+            difficulty_max: None,
             length_m: [6.0, 8.0],
             wide_half_width_m: 0.6,
             max_narrow_sections: 3,
@@ -70,6 +74,14 @@ impl RandomGalleryConfig {
     pub fn validate(&self, key: &str) -> Result<()> {
         if !(0.0..=1.0).contains(&self.difficulty) {
             return Err(ConfigError::new(format!("{key}.difficulty"), format!("must lie in [0, 1], got {}", self.difficulty)));
+        }
+        if let Some(hi) = self.difficulty_max {
+            if !(hi >= self.difficulty && hi <= 1.0) {
+                return Err(ConfigError::new(
+                    format!("{key}.difficulty_max"),
+                    format!("must lie in [difficulty, 1] = [{}, 1], got {hi}", self.difficulty),
+                ));
+            }
         }
         check_range(&format!("{key}.length_m"), self.length_m)?;
         check_range(&format!("{key}.narrow_length_m"), self.narrow_length_m)?;
@@ -295,7 +307,10 @@ fn uniform(rng: &mut impl Rng, r: [f64; 2]) -> f64 {
 /// Draws a random course (see the module docs). Sampling is every 0.4 m plus every narrow
 /// section's breakpoints, so walls stay short polylines.
 pub fn random_course(cfg: &RandomGalleryConfig, passable_half_width: f64, rng: &mut impl Rng) -> Course {
-    let d = cfg.difficulty;
+    let d = match cfg.difficulty_max {
+        Some(hi) if hi > cfg.difficulty => rng.random_range(cfg.difficulty..=hi),
+        _ => cfg.difficulty,
+    };
     let length = uniform(rng, cfg.length_m);
     let start_s = 0.5;
     let exit_s = length - 0.5;

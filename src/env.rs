@@ -65,6 +65,11 @@ pub struct RewardConfig {
     pub coverage: f64,
     /// Penalty per collision (agent touching a wall, or an overlapping pair). Default 10.
     pub collision: f64,
+    /// Penalty per metre the smallest agent-to-wall clearance falls below
+    /// `clearance_margin_m`, per step: near misses cost before they become collisions. Default 20.
+    pub clearance: f64,
+    /// The clearance below which `clearance` applies (m). Default 0.03.
+    pub clearance_margin_m: f64,
     /// Penalty per metre of max tracking error, per step. Default 10.
     pub tracking: f64,
     /// Penalty on the mean squared change of the action between steps. Default 0.05.
@@ -75,7 +80,16 @@ pub struct RewardConfig {
 
 impl Default for RewardConfig {
     fn default() -> Self {
-        Self { progress: 10.0, coverage: 5.0, collision: 10.0, tracking: 10.0, smoothness: 0.05, success: 10.0 }
+        Self {
+            progress: 10.0,
+            coverage: 5.0,
+            collision: 10.0,
+            clearance: 20.0,
+            clearance_margin_m: 0.03,
+            tracking: 10.0,
+            smoothness: 0.05,
+            success: 10.0,
+        }
     }
 }
 
@@ -176,7 +190,7 @@ impl EnvConfig {
 }
 
 /// Names of the info entries, in the order [`GalleryEnv::step`] writes them.
-pub const INFO_KEYS: [&str; 17] = [
+pub const INFO_KEYS: [&str; 18] = [
     "success",
     "collisions",
     "wall_collisions",
@@ -191,6 +205,7 @@ pub const INFO_KEYS: [&str; 17] = [
     "reward_progress",
     "reward_coverage",
     "reward_collision",
+    "reward_clearance",
     "reward_tracking",
     "reward_smoothness",
     "reward_success",
@@ -295,6 +310,8 @@ impl GalleryEnv {
             ("reward.progress", r.progress),
             ("reward.coverage", r.coverage),
             ("reward.collision", r.collision),
+            ("reward.clearance", r.clearance),
+            ("reward.clearance_margin_m", r.clearance_margin_m),
             ("reward.tracking", r.tracking),
             ("reward.smoothness", r.smoothness),
             ("reward.success", r.success),
@@ -478,7 +495,7 @@ impl GalleryEnv {
         self.needs_reset = false;
         let tracking = self.tracking_now();
         let (wall, pair, min_clear) = self.collisions();
-        let terms = [0.0; 6];
+        let terms = [0.0; 7];
         self.write_info(info, false, wall, pair, min_clear, tracking, &terms);
         self.write_observation(obs, tracking);
     }
@@ -532,6 +549,7 @@ impl GalleryEnv {
             w.progress * (mean_s - self.mean_s),
             w.coverage * coverage * (mean_s - self.mean_s).max(0.0),
             -w.collision * (wall + pair) as f64,
+            -w.clearance * (w.clearance_margin_m - min_clear).max(0.0),
             -w.tracking * tracking,
             -w.smoothness * smooth as f64,
             if success { w.success } else { 0.0 },
@@ -583,7 +601,7 @@ impl GalleryEnv {
     }
 
     #[allow(clippy::too_many_arguments)]
-    fn write_info(&self, info: &mut [f64], success: bool, wall: usize, pair: usize, min_clear: f64, tracking: f64, terms: &[f64; 6]) {
+    fn write_info(&self, info: &mut [f64], success: bool, wall: usize, pair: usize, min_clear: f64, tracking: f64, terms: &[f64; 7]) {
         let c = &self.course;
         let progress = (self.mean_s - c.start_s) / (c.exit_s - c.start_s);
         let time = self.steps as f64 * self.cfg.frame_skip as f64 * self.cfg.dt;

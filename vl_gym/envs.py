@@ -15,7 +15,8 @@ pass an obstacle gallery. The policy schedules what the paper's Eqs. 13-15 hard-
   the previous action.
 - **Reward**: progress along the centre line, coverage (formation width across the heading
   times the progress made: the area swept, the paper's reason to fly in line when there is
-  room), penalties for collisions, tracking error and action changes, and a success bonus once every
+  room), penalties for collisions, near misses (clearance below 3 cm), tracking error and
+  action changes, and a success bonus once every
   agent is past the exit; each term is in ``info`` as ``reward_*``.
 - **End**: success (terminated), a collision (terminated unless
   ``terminate_on_collision=False``), the time limit ``max_episode_steps`` (truncated).

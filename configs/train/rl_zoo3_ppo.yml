@@ -3,7 +3,9 @@
 #       -conf configs/train/rl_zoo3_ppo.yml
 vl_gym/Gallery-v0: &gallery
   n_envs: 32
-  n_timesteps: !!float 2e6
+  n_timesteps: !!float 3e6
+  env_kwargs:
+    gallery: {kind: random, difficulty: 0.25, difficulty_max: 1.0}
   policy: 'MlpPolicy'
   normalize: "{'norm_obs': True, 'norm_reward': True, 'gamma': 0.99}"
   n_steps: 128

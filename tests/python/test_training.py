@@ -70,3 +70,13 @@ def test_bad_training_configs(tmp_path):
     with pytest.raises(ValueError, match="does not exist"):
         load_train_config(tmp_path / "missing.toml")
     assert cli.main(["evaluate", "--model", str(tmp_path / "nope.zip")]) == 2
+
+
+def test_sac_config_trains(tmp_path):
+    cfg = load_train_config("configs/train/sac_gallery.toml", name="sac", runs_dir=str(tmp_path),
+                            total_timesteps=600, num_envs=2)
+    cfg["algo_kwargs"].update(learning_starts=100, batch_size=32, buffer_size=1000)
+    cfg["eval"].update(freq_steps=10_000, n_galleries=2)
+    run = train(cfg, progress=False)
+    pol = LearnedPolicy(run / "model.zip")
+    assert pol.predict(np.zeros(pol.model.observation_space.shape, np.float32))[0].shape == (4,)
