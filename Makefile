@@ -12,9 +12,15 @@ $(PY):
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --upgrade pip
 
-# Builds the Rust extension (release) and installs vl-gym with its test extras, editable.
-install: $(PY)
+STAMP  := $(VENV)/.installed
+
+# Builds the Rust extension (release) and installs vl-gym with its test extras, editable;
+# again only when the Rust sources or the package metadata change.
+$(STAMP): $(PY) pyproject.toml Cargo.toml $(wildcard src/*.rs) $(wildcard configs/scenarios/*.toml)
 	$(PY) -m pip install -e ".[test]"
+	touch $@
+
+install: $(STAMP)
 
 RUN    ?= ppo_gallery
 TRAIN  ?= configs/train/ppo_gallery.toml

@@ -149,10 +149,13 @@ def plot_learning_curve(run_dir: Path) -> Path | None:
     if evals.exists():
         d = np.load(evals)
         if "successes" in d and len(d["successes"]):
-            b.plot(d["timesteps"], d["successes"].mean(axis=1), marker="o")
+            b.plot(d["timesteps"], d["successes"].mean(axis=1), marker="o", color="tab:green")
+            ret = b.twinx()
+            ret.plot(d["timesteps"], d["results"].mean(axis=1), marker=".", color="tab:blue")
+            ret.set_ylabel("mean return (deterministic)", color="tab:blue")
     b.set_ylim(-0.02, 1.02)
     b.set_xlabel("env steps")
-    b.set_ylabel("success rate")
+    b.set_ylabel("success rate", color="tab:green")
     b.set_title("evaluation on held-out galleries")
     fig.tight_layout()
     path = run_dir / "learning_curve.png"
