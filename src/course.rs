@@ -84,6 +84,15 @@ impl RandomGalleryConfig {
             }
         }
         check_range(&format!("{key}.length_m"), self.length_m)?;
+        if self.length_m[0] < 2.0 {
+            return Err(ConfigError::new(
+                format!("{key}.length_m"),
+                format!("must be at least 2 m (0.5 m run-in, 0.5 m past the exit), got {:?}", self.length_m),
+            ));
+        }
+        if self.length_m[1] > 1000.0 || self.wide_half_width_m > 100.0 {
+            return Err(ConfigError::new(key, "length_m up to 1000 m and wide_half_width_m up to 100 m"));
+        }
         check_range(&format!("{key}.narrow_length_m"), self.narrow_length_m)?;
         check_range(&format!("{key}.ramp_length_m"), self.ramp_length_m)?;
         require_positive(&format!("{key}.wide_half_width_m"), self.wide_half_width_m)?;

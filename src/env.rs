@@ -461,6 +461,16 @@ impl GalleryEnv {
         (lo, hi)
     }
 
+    /// Reseeds the env's RNG (as `reset` with a seed does).
+    pub fn reseed(&mut self, seed: u64) {
+        self.rng = StdRng::seed_from_u64(seed);
+    }
+
+    /// Builds a course from `cfg` for this env's formation; random ones draw from its RNG.
+    pub fn course_from_config(&mut self, cfg: &CourseConfig) -> Result<Course> {
+        Course::from_config(cfg, self.passable_half_width, &mut self.rng)
+    }
+
     /// Starts an episode. `seed` reseeds the env's RNG; `course` replaces the configured
     /// gallery for this episode only. Writes the first observation and info.
     pub fn reset(&mut self, seed: Option<u64>, course: Option<Course>, obs: &mut [f32], info: &mut [f64]) {

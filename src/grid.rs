@@ -24,6 +24,9 @@ fn point_segment_distance(p: Vec2, a: Vec2, b: Vec2) -> f64 {
     (p - (a + t * d)).norm()
 }
 
+/// Most cells a grid allocates (the cell side grows beyond it).
+const MAX_CELLS: f64 = 4e6;
+
 impl SegmentGrid {
     /// Buckets `segments` (`(a, b)` pairs, m) into cells of side `cell` (m), each listing at
     /// least the segments within `reach` (m) of it (those within `reach` of the cell's centre
@@ -35,6 +38,8 @@ impl SegmentGrid {
             lo = lo.inf(a).inf(b);
             hi = hi.sup(a).sup(b);
         }
+        // Coarser cells for huge extents, so the grid stays within MAX_CELLS.
+        let cell = cell.max(((hi.x - lo.x + 4.0 * reach) * (hi.y - lo.y + 4.0 * reach) / MAX_CELLS).sqrt());
         let pad = reach + cell;
         lo -= Vec2::new(pad, pad);
         hi += Vec2::new(pad, pad);

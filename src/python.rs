@@ -39,7 +39,8 @@ fn parse_env_config(json: &str) -> PyResult<EnvConfig> {
     EnvConfig::from_json(json).map_err(value_error)
 }
 
-fn parse_course(env: &GalleryEnv, json: &str, rng_seed: u64) -> PyResult<Course> {
+/// A course config from JSON, validated; errors name the key under `gallery`.
+fn parse_course(json: &str) -> PyResult<CourseConfig> {
     let cfg: CourseConfig = serde_json::from_str::<serde_json::Value>(json)
         .map_err(|e| ConfigError::new("gallery", format!("invalid JSON: {e}")))
         .and_then(|v| serde_path_to_error::deserialize(v).map_err(|e| {
@@ -49,9 +50,18 @@ fn parse_course(env: &GalleryEnv, json: &str, rng_seed: u64) -> PyResult<Course>
     if let CourseConfig::Random(r) = &cfg {
         r.validate("gallery").map_err(value_error)?;
     }
-    use rand::SeedableRng;
-    let mut rng = rand::rngs::StdRng::seed_from_u64(rng_seed);
-    Course::from_config(&cfg, env.passable_half_width(), &mut rng).map_err(value_error)
+    Ok(cfg)
+}
+
+/// Resets `env` with this episode's course built from `cfg` (random ones from the env's own
+/// RNG, after reseeding), exactly as a configured course would be.
+fn reset_with_course(env: &mut GalleryEnv, seed: Option<u64>, cfg: &CourseConfig, obs: &mut [f32], info: &mut [f64]) -> PyResult<()> {
+    if let Some(s) = seed {
+        env.reseed(s);
+    }
+    let course = env.course_from_config(cfg).map_err(value_error)?;
+    env.reset(None, Some(course), obs, info);
+    Ok(())
 }
 
 fn course_dict<'py>(py: Python<'py>, c: &Course) -> PyResult<Bound<'py, PyDict>> {
@@ -77,8 +87,8 @@ fn state_dict<'py>(py: Python<'py>, e: &GalleryEnv) -> PyResult<Bound<'py, PyDic
 }
 
 fn render_array<'py>(py: Python<'py>, e: &GalleryEnv, width: usize, height: usize, span_m: f64) -> PyResult<Bound<'py, PyArray3<u8>>> {
-    if width == 0 || height == 0 || !(span_m > 0.0) {
-        return Err(PyValueError::new_err("render needs width, height >= 1 and span_m > 0"));
+    if !(1..=4096).contains(&width) || !(1..=4096).contains(&height) || !(0.1..=1000.0).contains(&span_m) {
+        return Err(PyValueError::new_err("render needs 1 <= width, height <= 4096 and 0.1 <= span_m <= 1000"));
     }
     let px = crate::render::render(e, width, height, span_m);
     px.into_pyarray(py).reshape([height, width, 3])
@@ -129,10 +139,13 @@ impl PyGalleryEnv {
     /// Resets into `obs`/`info`; `gallery_json` is a course config for this episode only.
     #[pyo3(signature = (obs, info, seed=None, gallery_json=None))]
     fn reset(&mut self, mut obs: PyReadwriteArray1<f32>, mut info: PyReadwriteArray1<f64>, seed: Option<u64>, gallery_json: Option<&str>) -> PyResult<()> {
-        let course = gallery_json.map(|j| parse_course(&self.env, j, seed.unwrap_or(0))).transpose()?;
+        let course = gallery_json.map(parse_course).transpose()?;
         let o = slice_mut!(obs, "obs", self.env.observation_dim());
         let i = slice_mut!(info, "info", INFO_KEYS.len());
-        self.env.reset(seed, course, o, i);
+        match course {
+            Some(c) => reset_with_course(&mut self.env, seed, &c, o, i)?,
+            None => self.env.reset(seed, None, o, i),
+        }
         Ok(())
     }
 
@@ -209,16 +222,15 @@ impl PyVecEnv {
         match gallery_json {
             None => py.detach(|| self.inner.reset(&seeds, m.as_deref(), o, inf)),
             Some(j) => {
+                let cfg = parse_course(j)?;
                 for i in 0..b {
                     if m.as_ref().is_none_or(|m| m[i]) {
-                        let course = parse_course(&self.inner.envs()[i], j, seeds[i].unwrap_or(i as u64))?;
-                        self.inner.envs_mut()[i].reset(seeds[i], Some(course), &mut o[i * od..(i + 1) * od], &mut inf[i * id..(i + 1) * id]);
+                        let env = &mut self.inner.envs_mut()[i];
+                        reset_with_course(env, seeds[i], &cfg, &mut o[i * od..(i + 1) * od], &mut inf[i * id..(i + 1) * id])?;
                         self.inner.mark_reset(i);
                     }
                 }
-                if m.is_none() {
-                    self.inner.mark_started();
-                }
+                self.inner.mark_started();
             }
         }
         Ok(())

@@ -144,7 +144,7 @@ impl VecEnv {
                     }
                 });
         });
-        self.started |= mask.is_none();
+        self.started = true;
     }
 
     /// Records that every sub-env has been reset by the caller.
@@ -177,7 +177,8 @@ impl VecEnv {
         if self.mode != AutoresetMode::NextStep {
             if let Some(i) = self.done.iter().position(|&d| d) {
                 return Err(ActionError(format!(
-                    "env {i} has ended and autoreset is disabled; reset it with options={{'reset_mask': ...}}"
+                    "env {i} has ended (or was never reset) and autoreset is off in this mode; \
+                     reset it with options={{'reset_mask': ...}}"
                 )));
             }
         }

@@ -72,7 +72,8 @@ def run_batch(policy, env_kwargs: dict[str, Any], first_seed: int, n: int, recor
     # Coverage is weighted by progress: the mean width per metre travelled (swept area / distance).
     cov_sum, dist, track_max, steps = np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n)
     progress = env.last_info["progress"].copy()
-    clear_min = np.full(n, np.inf)
+    clear_min = env.last_info["min_clearance"].copy()
+    collided = np.zeros(n, bool)
     change = np.zeros(n)
     prev = np.zeros((n, env.action_space.shape[0]), np.float32)
     rows: list[dict] = [{} for _ in range(n)]
@@ -88,7 +89,7 @@ def run_batch(policy, env_kwargs: dict[str, Any], first_seed: int, n: int, recor
         last = env.last_info
         # For envs that just ended, the final step's values are in infos; last_info is the reset.
         now = {}
-        for key in ("coverage", "tracking_error", "min_clearance", "progress"):
+        for key in ("coverage", "tracking_error", "min_clearance", "progress", "collisions"):
             now[key] = last[key].copy()
             for i in np.flatnonzero(dones & live):
                 now[key][i] = infos[i][key]
@@ -98,6 +99,7 @@ def run_batch(policy, env_kwargs: dict[str, Any], first_seed: int, n: int, recor
         dist[live] += ds[live]
         track_max[live] = np.maximum(track_max[live], now["tracking_error"][live])
         clear_min[live] = np.minimum(clear_min[live], now["min_clearance"][live])
+        collided[live] |= now["collisions"][live] > 0
         change[live] += ((act - prev) ** 2).mean(axis=1)[live]
         prev = act
         steps[live] += 1
@@ -114,7 +116,7 @@ def run_batch(policy, env_kwargs: dict[str, Any], first_seed: int, n: int, recor
                 "time_to_exit_s": inf["time"] if inf["success"] else math.nan,
                 "coverage_m": cov_sum[i] / max(dist[i], 1e-12),
                 "min_clearance_m": clear_min[i],
-                "collisions": float(inf["collisions"] > 0),
+                "collisions": float(collided[i]),
                 "tracking_error_m": track_max[i],
                 "bits_broadcast": inf["bits_broadcast"],
                 "action_change": change[i] / steps[i],

@@ -295,3 +295,39 @@ def test_default_env_config_file_lists_the_defaults():
 
     path = Path(__file__).resolve().parents[2] / "configs" / "envs" / "default.toml"
     assert vl_gym.build_env_config(path) == json.loads(_core.default_env_config())
+
+
+def test_edge_inputs_are_errors_not_crashes():
+    with pytest.raises(ValueError, match="gallery.length_m"):
+        vl_gym.GalleryEnv(gallery={"kind": "random", "length_m": [0.8, 0.9]})
+    env = vl_gym.GalleryEnv(render_mode="rgb_array")
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="length_m"):
+        env.reset(options={"gallery": {"kind": "random", "length_m": [0.8, 0.9]}})
+    with pytest.raises(ValueError, match="width"):
+        env._core.render(100_000, 100_000, 4.0)
+    with pytest.raises(ValueError, match="span_m"):
+        env._core.render(64, 64, 1e-9)
+    # A huge explicit gallery builds (the index coarsens) instead of exhausting memory.
+    far = {"walls": [{"points": [[0, 1], [1e5, 1e5]], "solid": "left"}], "centerline": [[0, 0], [1e5, 1e5 - 1]]}
+    vl_gym.GalleryEnv(gallery=far).reset(seed=0)
+
+
+def test_random_gallery_option_draws_from_the_env_rng():
+    env = vl_gym.GalleryEnv(gallery="paper")
+    env.reset(seed=3, options={"gallery": "random"})
+    a = env.course["walls"]
+    env.reset(options={"gallery": "random"})
+    assert env.course["walls"] != a
+    env.reset(seed=3, options={"gallery": "random"})
+    assert env.course["walls"] == a
+    # The same as a configured random gallery with that seed.
+    ref = vl_gym.GalleryEnv()
+    ref.reset(seed=3)
+    assert ref.course["walls"] == a
+
+
+def test_first_reset_with_a_mask_then_step():
+    v = vl_gym.GalleryVectorEnv(num_envs=2, autoreset_mode="disabled")
+    v.reset(seed=0, options={"reset_mask": np.array([True, True])})
+    v.step(np.zeros((2, 4), np.float32))
