@@ -11,7 +11,8 @@ fn main() {
     v.reset(&(0..b as u64).map(Some).collect::<Vec<_>>(), None, &mut obs, &mut info);
     let mut rng = rand::rngs::StdRng::seed_from_u64(0);
     let mut a = vec![0.0f32; b * ad];
-    for _ in 0..100 {
+    let steps: usize = std::env::args().nth(1).and_then(|s| s.parse().ok()).unwrap_or(100);
+    for _ in 0..steps {
         a.iter_mut().for_each(|x| *x = rng.random_range(-1.0..1.0));
         let out = StepBuffers { obs: &mut obs, rewards: &mut rew, terminated: &mut te, truncated: &mut tr, info: &mut info, final_obs: &mut fo, final_info: &mut fi, has_final: &mut hf };
         v.step(&a, out).unwrap();

@@ -71,10 +71,13 @@ pub struct Controller {
     lead_limited: bool,
     theta_real: Vec<f64>,
     placeholders: Vec<Vec2>,
-    // Scratch, allocated once.
+    // Scratch, allocated once. `rel` holds ᴸT_j for the current shape, `rel_next` for the
+    // shape one step ahead; `next` the placeholders one step ahead, valid for `next_key`.
     rel: Vec<Pose2>,
+    rel_next: Vec<Pose2>,
     frames: Vec<Pose2>,
     next: Vec<Vec2>,
+    next_key: Option<(Pose2, Vec<f64>)>,
 }
 
 impl Controller {
@@ -91,12 +94,22 @@ impl Controller {
             theta_real: vec![std::f64::consts::PI; k - 1],
             placeholders: vec![Vec2::zeros(); n],
             rel: vec![Pose2::IDENTITY; k],
+            rel_next: vec![Pose2::IDENTITY; k],
             frames: vec![Pose2::IDENTITY; k],
             next: vec![Vec2::zeros(); n],
+            next_key: None,
             linkage,
         };
-        c.linkage.fit_links(positions, &mut c.link_frames);
+        c.reset(positions);
         c
+    }
+
+    /// Forgets the previous episode: link frames refitted to `positions`, pose at the origin.
+    pub fn reset(&mut self, positions: &[Vec2]) {
+        self.link_frames.iter_mut().for_each(|f| *f = Pose2::IDENTITY);
+        self.linkage.fit_links(positions, &mut self.link_frames);
+        (self.fitted, self.commanded, self.lead_limited) = (Pose2::IDENTITY, Pose2::IDENTITY, false);
+        self.next_key = None;
     }
 
     /// The linkage.
@@ -141,14 +154,21 @@ impl Controller {
 
     /// Step 1: fits links, measured joint angles and the linkage pose for the shape `theta`.
     pub fn fit(&mut self, positions: &[Vec2], theta: &[f64]) {
+        self.linkage.relative_frames(theta, &mut self.rel);
+        self.fit_with_rel(positions);
+    }
+
+    /// [`fit`](Self::fit) with `self.rel` already holding the shape's relative frames.
+    fn fit_with_rel(&mut self, positions: &[Vec2]) {
         let l = &self.linkage;
         l.fit_links(positions, &mut self.link_frames);
         l.joint_angles(&self.link_frames, &mut self.theta_real);
         self.fitted = match self.cfg.mode {
-            FitMode::Linkage => l.fit_linkage(&self.link_frames, theta, &mut self.rel, self.fitted),
+            FitMode::Linkage => l.fit_linkage_from(&self.link_frames, &self.rel, self.fitted),
             FitMode::VirtualStructure => {
-                // The structure's body points: the shape `theta` seen from the linkage frame.
-                l.link_frames(&Pose2::IDENTITY, theta, &mut self.frames);
+                // The structure's body points: the shape seen from the linkage frame.
+                self.next_key = None;
+                l.link_frames_from(&Pose2::IDENTITY, &self.rel, &mut self.frames);
                 l.placeholders_from_frames(&self.frames, &mut self.next);
                 let body = &self.next;
                 rigid_fit_by(body.len(), |i| (body[i], positions[i], 1.0)).unwrap_or(self.fitted)
@@ -169,7 +189,13 @@ impl Controller {
         dt: f64,
         u: &mut [Vec2],
     ) {
-        self.fit(positions, theta);
+        // The shape's relative frames: computed one step ahead last period if θ is unchanged.
+        if self.next_key.as_ref().is_some_and(|(_, th)| th.as_slice() == theta) {
+            std::mem::swap(&mut self.rel, &mut self.rel_next);
+        } else {
+            self.linkage.relative_frames(theta, &mut self.rel);
+        }
+        self.fit_with_rel(positions);
         let lead = desired.origin() - self.fitted.origin();
         let turn = wrap_angle(desired.theta - self.fitted.theta);
         let (dist, ang) = (lead.norm(), turn.abs());
@@ -182,18 +208,33 @@ impl Controller {
             *desired
         };
         let l = &self.linkage;
-        l.link_frames(&self.commanded, theta, &mut self.frames);
-        l.placeholders_from_frames(&self.frames, &mut self.placeholders);
+        // Last period's look-ahead placeholders are this period's when it asked for this pose.
+        let cached = self.next_key.as_ref().is_some_and(|(pose, th)| pose == &self.commanded && th.as_slice() == theta);
+        if cached {
+            std::mem::swap(&mut self.placeholders, &mut self.next);
+        } else {
+            l.link_frames_from(&self.commanded, &self.rel, &mut self.frames);
+            l.placeholders_from_frames(&self.frames, &mut self.placeholders);
+        }
         let kp = self.cfg.kp;
         if self.lead_limited {
             // Held back: no feed-forward, the agents close in on the placeholders first.
+            self.next_key = None;
             for ((v, pd), p) in u.iter_mut().zip(&self.placeholders).zip(positions) {
                 *v = kp * (pd - p);
             }
         } else {
             // Feed-forward: the placeholders' velocity over the coming period.
-            l.link_frames(desired_next, theta_next, &mut self.frames);
+            l.relative_frames(theta_next, &mut self.rel_next);
+            l.link_frames_from(desired_next, &self.rel_next, &mut self.frames);
             l.placeholders_from_frames(&self.frames, &mut self.next);
+            match &mut self.next_key {
+                Some((pose, th)) => {
+                    *pose = *desired_next;
+                    th.copy_from_slice(theta_next);
+                }
+                None => self.next_key = Some((*desired_next, theta_next.to_vec())),
+            }
             for (((v, pd), nd), p) in u.iter_mut().zip(&self.placeholders).zip(&self.next).zip(positions) {
                 *v = (nd - pd) / dt + kp * (pd - p);
             }

@@ -260,6 +260,7 @@ pub struct GalleryEnv {
     clearance: Vec<f64>,
     reference: Reference,
     next: Reference,
+    theta_start: Vec<f64>,
     prev_action: Vec<f32>,
     action: Vec<f32>,
     steps: usize,
@@ -347,6 +348,7 @@ impl GalleryEnv {
             u: vec![Vec2::zeros(); n],
             clearance: vec![0.0; n],
             next: reference.clone(),
+            theta_start: reference.theta.clone(),
             reference,
             positions,
             prev_action: vec![0.0; act_dim],
@@ -496,7 +498,7 @@ impl GalleryEnv {
                 *p += self.cfg.start_noise_m * Vec2::new(a, b);
             }
         }
-        self.ctrl = Controller::new(self.linkage.clone(), self.cfg.controller.clone(), &self.positions);
+        self.ctrl.reset(&self.positions);
         self.ctrl.fit(&self.positions, &self.reference.theta);
         self.prev_action.iter_mut().for_each(|a| *a = 0.0);
         self.steps = 0;
@@ -528,7 +530,7 @@ impl GalleryEnv {
         let turn = a[2] as f64 * lim.max_heading_rate_deg.to_radians();
         let joint_rate = lim.max_joint_rate_deg.to_radians();
         let dt = self.cfg.dt;
-        let theta_before = self.reference.theta.clone();
+        self.theta_start.copy_from_slice(&self.reference.theta);
         let mut tracking = 0.0f64;
         for _ in 0..self.cfg.frame_skip {
             let (s, c) = self.reference.heading.sin_cos();
@@ -545,7 +547,7 @@ impl GalleryEnv {
             std::mem::swap(&mut self.reference, &mut self.next);
         }
         self.steps += 1;
-        if self.reference.theta != theta_before {
+        if self.reference.theta != self.theta_start {
             // One broadcast of the new joint angles to the k link servers.
             self.bits += (self.linkage.k() as u64 * self.cfg.communication.bits_per_coordinate as u64) as f64;
         }

@@ -45,10 +45,11 @@ impl SegmentGrid {
         hi += Vec2::new(pad, pad);
         let nx = ((hi.x - lo.x) / cell).ceil().max(1.0) as usize;
         let ny = ((hi.y - lo.y) / cell).ceil().max(1.0) as usize;
-        let mut lists: Vec<Vec<u32>> = vec![Vec::new(); nx * ny];
+        // (cell, segment) pairs, then a counting sort by cell: two allocations, not one per cell.
+        let mut pairs: Vec<(u32, u32)> = Vec::new();
         let within = reach + cell * std::f64::consts::FRAC_1_SQRT_2;
         for (s, (a, b)) in segments.iter().enumerate() {
-            // Only cells inside the segment's bounding box grown by `reach` can qualify.
+            // Only cells inside the segment's bounding box grown by `within` can qualify.
             let (blo, bhi) = (a.inf(b) - Vec2::new(within, within), a.sup(b) + Vec2::new(within, within));
             let (i0, j0) = (((blo.x - lo.x) / cell).floor() as usize, ((blo.y - lo.y) / cell).floor() as usize);
             let (i1, j1) = (((bhi.x - lo.x) / cell) as usize, ((bhi.y - lo.y) / cell) as usize);
@@ -56,18 +57,24 @@ impl SegmentGrid {
                 for i in i0..=i1.min(nx - 1) {
                     let centre = lo + Vec2::new((i as f64 + 0.5) * cell, (j as f64 + 0.5) * cell);
                     if point_segment_distance(centre, *a, *b) <= within {
-                        lists[j * nx + i].push(s as u32);
+                        pairs.push(((j * nx + i) as u32, s as u32));
                     }
                 }
             }
         }
-        let mut starts = Vec::with_capacity(nx * ny + 1);
-        let mut items = Vec::new();
-        for l in &lists {
-            starts.push(items.len() as u32);
-            items.extend_from_slice(l);
+        let mut starts = vec![0u32; nx * ny + 1];
+        for &(c, _) in &pairs {
+            starts[c as usize + 1] += 1;
         }
-        starts.push(items.len() as u32);
+        for c in 0..nx * ny {
+            starts[c + 1] += starts[c];
+        }
+        let mut fill = starts.clone();
+        let mut items = vec![0u32; pairs.len()];
+        for &(c, s) in &pairs {
+            items[fill[c as usize] as usize] = s;
+            fill[c as usize] += 1;
+        }
         Self { lo, cell, nx, ny, starts, items, reach }
     }
 

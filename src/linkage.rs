@@ -193,6 +193,13 @@ impl Linkage {
         }
     }
 
+    /// [`link_frames`](Self::link_frames) from relative frames already computed.
+    pub fn link_frames_from(&self, base: &Pose2, relative: &[Pose2], out: &mut [Pose2]) {
+        for (f, r) in out.iter_mut().zip(relative) {
+            *f = base.compose(r);
+        }
+    }
+
     /// Placeholders `p_i^d = C_j · ʲP_i` for given world chain frames, into `out` (length N).
     pub fn placeholders_from_frames(&self, frames: &[Pose2], out: &mut [Vec2]) {
         for (link, frame) in self.links.iter().zip(frames) {
@@ -220,7 +227,11 @@ impl Linkage {
     /// Keeps `previous` if the fit is degenerate.
     pub fn fit_linkage(&self, frames: &[Pose2], theta: &[f64], relative: &mut [Pose2], previous: Pose2) -> Pose2 {
         self.relative_frames(theta, relative);
-        let rel: &[Pose2] = relative;
+        self.fit_linkage_from(frames, relative, previous)
+    }
+
+    /// [`fit_linkage`](Self::fit_linkage) from the shape's relative frames ᴸT_j(θ).
+    pub fn fit_linkage_from(&self, frames: &[Pose2], rel: &[Pose2], previous: Pose2) -> Pose2 {
         rigid_fit_by(3 * frames.len(), |i| {
             let (j, m) = (i / 3, i % 3);
             (rel[j].apply(TETRA[m]), frames[j].apply(TETRA[m]), 1.0)
