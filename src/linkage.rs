@@ -81,8 +81,8 @@ impl Linkage {
     /// indices < N, consecutive links share exactly their joint agent, every agent in a link.
     pub fn new(cfg: &LinkageConfig) -> Result<Self> {
         let n = cfg.n_agents;
-        if n < 2 {
-            return Err(ConfigError::new("linkage.n_agents", format!("needs at least 2 agents, got {n}")));
+        if !(2..=1_000_000).contains(&n) {
+            return Err(ConfigError::new("linkage.n_agents", format!("must lie in [2, 1000000], got {n}")));
         }
         if cfg.links.is_empty() {
             return Err(ConfigError::new("linkage.links", "needs at least one link"));

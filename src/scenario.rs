@@ -147,8 +147,9 @@ impl Scenario {
     pub fn new(cfg: ScenarioConfig) -> Result<Self> {
         require_positive("dt", cfg.dt)?;
         require_positive("duration_s", cfg.duration_s)?;
-        if cfg.duration_s / cfg.dt > 1e8 {
-            return Err(ConfigError::new("duration_s", "more than 1e8 steps; raise dt or shorten the run"));
+        // Every step is recorded: keep the run's arrays to a few GB at most.
+        if cfg.duration_s / cfg.dt > 2e6 {
+            return Err(ConfigError::new("duration_s", "more than 2e6 recorded steps; raise dt or shorten the run"));
         }
         let linkage = Linkage::new(&cfg.linkage)?;
         cfg.controller.validate(cfg.dt)?;
