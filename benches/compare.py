@@ -15,23 +15,9 @@ import platform
 import time
 
 import gymnasium as gym
-import numpy as np
 
-import vl_gym
-
-
-def rate(env, actions, seconds: float) -> float:
-    """Env steps per second of ``env.step`` over the pre-drawn actions, for about ``seconds``."""
-    env.reset(seed=0)
-    env.step(actions[0])  # warm up
-    steps, start, i = 0, time.perf_counter(), 0
-    while True:
-        env.step(actions[i % len(actions)])
-        i += 1
-        steps += env.num_envs
-        elapsed = time.perf_counter() - start
-        if elapsed >= seconds:
-            return steps / elapsed
+import vl_gym  # noqa: F401 - registers the env ids
+from vl_gym.bench import rate
 
 
 def main(argv=None) -> dict:
@@ -41,15 +27,13 @@ def main(argv=None) -> dict:
     p.add_argument("--json", help="also write the results here")
     args = p.parse_args(argv)
     b = args.num_envs
-    rng = np.random.default_rng(0)
-    actions = [rng.uniform(-1, 1, (b, 4)).astype(np.float32) for _ in range(32)]
     rows = {}
     for threads in (1, 2):
         native = gym.make_vec("vl_gym/Gallery-v0", num_envs=b, vectorization_mode="vector_entry_point", num_threads=threads)
-        rows[f"native vector env, {threads} thread(s)"] = rate(native, actions, args.seconds)
+        rows[f"native vector env, {threads} thread(s)"] = rate(native, args.seconds)
         native.close()
     sync = gym.make_vec("vl_gym/Gallery-v0", num_envs=b, vectorization_mode="sync")
-    rows["gymnasium SyncVectorEnv"] = rate(sync, actions, args.seconds)
+    rows["gymnasium SyncVectorEnv"] = rate(sync, args.seconds)
     sync.close()
     best = max(v for k, v in rows.items() if k.startswith("native"))
     result = {

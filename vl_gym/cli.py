@@ -4,8 +4,8 @@
   ``summary.md``.
 - ``vl-gym simulate CONFIG [--plot FILE]``: run one scenario (a path or a built-in name) and
   print its metrics as JSON.
-- ``vl-gym train ...`` and ``vl-gym evaluate ...``: see ``vl_gym.train`` and ``vl_gym.evaluate``
-  (``vl-gym train --help``).
+- ``vl-gym train ...``, ``vl-gym evaluate ...`` and ``vl-gym bench ...``: see ``vl_gym.train``,
+  ``vl_gym.evaluate`` and ``vl_gym.bench`` (``vl-gym train --help``).
 """
 
 from __future__ import annotations
@@ -108,7 +108,7 @@ def simulate(config: str, plot: str | None) -> dict:
 
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
-    if argv and argv[0] in ("train", "evaluate"):
+    if argv and argv[0] in ("train", "evaluate", "bench"):
         # These parse their own arguments (and import torch only when asked for).
         from importlib import import_module
 
@@ -126,6 +126,7 @@ def main(argv: list[str] | None = None) -> int:
     sim.add_argument("--plot", help="write the trajectory figure to this PNG")
     sub.add_parser("train", help="train a policy (vl-gym train --help)")
     sub.add_parser("evaluate", help="evaluate a policy against the analytic planners (vl-gym evaluate --help)")
+    sub.add_parser("bench", help="environment throughput, every row in one run (vl-gym bench --help)")
     args = parser.parse_args(argv)
     try:
         if args.command == "reproduce":

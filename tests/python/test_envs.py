@@ -1,5 +1,6 @@
 """The gallery environments: Gymnasium and SB3 contracts, determinism, errors, baselines."""
 
+import json
 import pickle
 
 import gymnasium as gym
@@ -331,3 +332,14 @@ def test_first_reset_with_a_mask_then_step():
     v = vl_gym.GalleryVectorEnv(num_envs=2, autoreset_mode="disabled")
     v.reset(seed=0, options={"reset_mask": np.array([True, True])})
     v.step(np.zeros((2, 4), np.float32))
+
+
+def test_bench_rows_run(tmp_path, monkeypatch):
+    from vl_gym import bench
+
+    monkeypatch.setattr(bench, "python_vectorised", lambda mode, b, s: bench.native(2, 1, s))  # no subprocesses here
+    out = tmp_path / "bench.json"
+    assert bench.main(["--quick", "--seconds", "0.05", "--json", str(out)]) == 0
+    res = json.loads(out.read_text())
+    assert set(res["env_steps_per_s"]) >= {"native B=1024 threads=2", "gymnasium SyncVectorEnv B=64"}
+    assert all(v > 0 for v in res["env_steps_per_s"].values())
