@@ -35,6 +35,27 @@ fn main() {
         black_box(rigid_fit(black_box(&body), black_box(&world), None));
     });
 
+    // One control period of the paper's 9-agent linkage, in formation, moving straight.
+    let linkage = vl_gym::Linkage::new(&vl_gym::LinkageConfig::uniform(9, 2, 0.1).unwrap()).unwrap();
+    let theta = [std::f64::consts::PI];
+    let mut frames = [Pose2::IDENTITY; 2];
+    let mut positions = [Vec2::zeros(); 9];
+    let start = Pose2::new(0.0, 0.0, std::f64::consts::FRAC_PI_2);
+    linkage.link_frames(&start, &theta, &mut frames);
+    linkage.placeholders_from_frames(&frames, &mut positions);
+    let mut ctrl = vl_gym::controller::Controller::new(linkage, Default::default(), &positions);
+    let mut u = [Vec2::zeros(); 9];
+    let mut k = 0u64;
+    time("control period, 9 agents in 2 links", 1.0, "periods", || {
+        let x = 0.002 * k as f64;
+        let (now, next) = (Pose2::new(x, 0.0, start.theta), Pose2::new(x + 0.002, 0.0, start.theta));
+        ctrl.step(black_box(&positions), &now, &theta, &next, &theta, 0.01, &mut u);
+        for (p, v) in positions.iter_mut().zip(&u) {
+            *p += 0.01 * v;
+        }
+        k += 1;
+    });
+
     let mut env = GalleryEnv::new(EnvConfig::default(), Some(1)).unwrap();
     let (mut o, mut i) = (vec![0.0f32; env.observation_dim()], vec![0.0; INFO_KEYS.len()]);
     env.reset(Some(1), None, &mut o, &mut i);
