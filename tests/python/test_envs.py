@@ -343,3 +343,13 @@ def test_bench_rows_run(tmp_path, monkeypatch):
     res = json.loads(out.read_text())
     assert set(res["env_steps_per_s"]) >= {"native B=1024 threads=2", "gymnasium SyncVectorEnv B=64"}
     assert all(v > 0 for v in res["env_steps_per_s"].values())
+
+
+def test_numpy_reference_reproduces_the_core():
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benches"))
+    import numpy_reference
+
+    assert numpy_reference.check_against_core(steps=15, num_envs=4) <= 1e-9
