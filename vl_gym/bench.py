@@ -2,8 +2,10 @@
 
     vl-gym bench [--quick] [--json FILE]
 
-Rows: the native vector env at B = 1, 64, 1024, 8192 with 1 and 2 threads, and gymnasium's
-``SyncVectorEnv`` and ``AsyncVectorEnv`` over single envs at B = 64. Each rate is env steps per
+Rows: the native vector env at B = 1, 64, 1024, 8192 with 1 and 2 threads, gymnasium's
+``SyncVectorEnv`` and ``AsyncVectorEnv`` over single envs at B = 64, and stable-baselines3 PPO
+training throughput on the native ``VecEnv`` against SB3's ``SubprocVecEnv`` over single envs
+(``--no-sb3`` skips those). Each rate is env steps per
 second (one env step = ``frame_skip`` simulator steps) with uniform random actions drawn
 before timing. ``--quick`` drops B = 8192 and times each row for a shorter while.
 """
@@ -55,7 +57,29 @@ def python_vectorised(mode: str, num_envs: int, seconds: float) -> float:
         env.close()
 
 
-def run(quick: bool = False, seconds: float | None = None) -> dict[str, Any]:
+def ppo_rate(kind: str, num_envs: int, timesteps: int) -> tuple[float, float]:
+    """(env steps/s, share of wall time in env.step) of SB3 PPO learning on `kind` envs."""
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.env_util import make_vec_env as sb3_make_vec_env
+    from stable_baselines3.common.vec_env import SubprocVecEnv
+
+    from .sb3 import make_vec_env
+    from .train import _timed
+
+    if kind == "native":
+        env = make_vec_env(num_envs, seed=0)
+    else:
+        env = sb3_make_vec_env(ENV_ID, n_envs=num_envs, seed=0, vec_env_cls=SubprocVecEnv)
+    timer = _timed(env)
+    model = PPO("MlpPolicy", timer, n_steps=128, batch_size=1024, n_epochs=5, device="cpu", seed=0, verbose=0)
+    start = time.perf_counter()
+    model.learn(total_timesteps=timesteps)
+    wall = time.perf_counter() - start
+    env.close()
+    return timer.steps / wall, timer.seconds / wall
+
+
+def run(quick: bool = False, seconds: float | None = None, sb3: bool = True) -> dict[str, Any]:
     """All rows; returns them with the machine and the ratios that compare them."""
     import vl_gym  # noqa: F401 - registers the env ids
 
@@ -72,16 +96,55 @@ def run(quick: bool = False, seconds: float | None = None) -> dict[str, Any]:
         rows[key] = python_vectorised(mode, 64, secs)
         print(f"{key:<36} {rows[key]:>12,.0f} env steps/s", flush=True)
     best64 = max(rows["native B=64 threads=1"], rows["native B=64 threads=2"])
+    shares: dict[str, float] = {}
+    if sb3:
+        steps = 16 * 128 * (4 if quick else 16)
+        for kind in ("native", "subproc"):
+            key = f"SB3 PPO on {'native VecEnv' if kind == 'native' else 'SubprocVecEnv'}, 16 envs"
+            rows[key], shares[key] = ppo_rate(kind, 16, steps)
+            print(f"{key:<36} {rows[key]:>12,.0f} env steps/s ({100 * shares[key]:.1f}% of wall time in the env)", flush=True)
+    ratios = {
+        "native B=64 / SyncVectorEnv B=64": best64 / rows["gymnasium SyncVectorEnv B=64"],
+        "native B=64 / AsyncVectorEnv B=64": best64 / rows["gymnasium AsyncVectorEnv B=64"],
+    }
+    if sb3:
+        ratios["PPO native / PPO SubprocVecEnv"] = (
+            rows["SB3 PPO on native VecEnv, 16 envs"] / rows["SB3 PPO on SubprocVecEnv, 16 envs"]
+        )
     return {
         "date": time.strftime("%Y-%m-%d %H:%M"),
         "machine": f"{platform.machine()}, {os.cpu_count()} cores, {platform.python_implementation()} {platform.python_version()}",
         "seconds_per_row": secs,
         "env_steps_per_s": rows,
-        "ratios": {
-            "native B=64 / SyncVectorEnv B=64": best64 / rows["gymnasium SyncVectorEnv B=64"],
-            "native B=64 / AsyncVectorEnv B=64": best64 / rows["gymnasium AsyncVectorEnv B=64"],
-        },
+        "env_share_of_wall_time_in_training": shares,
+        "ratios": ratios,
     }
+
+
+def plot(result: dict[str, Any], path: str) -> None:
+    """Env steps/s against B for the native vector env (1 and 2 threads), with the Python
+    vector envs at B = 64 as points."""
+    from .plots import _plt
+
+    plt = _plt()
+    rows = result["env_steps_per_s"]
+    fig, ax = plt.subplots(figsize=(6.5, 4))
+    for threads in (1, 2):
+        pts = sorted((int(k.split("B=")[1].split()[0]), v) for k, v in rows.items()
+                     if k.startswith("native") and k.endswith(f"threads={threads}"))
+        ax.plot([b for b, _ in pts], [v for _, v in pts], "o-", label=f"native, {threads} thread(s)")
+    for k, marker in (("gymnasium SyncVectorEnv B=64", "s"), ("gymnasium AsyncVectorEnv B=64", "^")):
+        if k in rows:
+            ax.plot([64], [rows[k]], marker, label=k.replace(" B=64", ""))
+    ax.set_xscale("log", base=2)
+    ax.set_yscale("log")
+    ax.set_xlabel("batch size B")
+    ax.set_ylabel("env steps/s (random actions)")
+    ax.set_title(f"gallery env throughput, {result['machine']}", fontsize=9)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -89,13 +152,17 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--quick", action="store_true", help="fewer, shorter rows")
     p.add_argument("--seconds", type=float, help="time per row (default 2, or 0.5 with --quick)")
     p.add_argument("--json", help="also write the results to this file")
+    p.add_argument("--no-sb3", action="store_true", help="skip the PPO training rows")
+    p.add_argument("--plot", help="write steps/s against B to this PNG")
     a = p.parse_args(argv)
     if a.seconds is not None and not a.seconds > 0:
         raise ValueError(f"--seconds: must be > 0, got {a.seconds}")
-    result = run(a.quick, a.seconds)
+    result = run(a.quick, a.seconds, sb3=not a.no_sb3)
     for k, v in result["ratios"].items():
         print(f"{k}: {v:.1f}x")
     if a.json:
         with open(a.json, "w") as f:
             json.dump(result, f, indent=2)
+    if a.plot:
+        plot(result, a.plot)
     return 0

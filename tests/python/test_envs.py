@@ -339,7 +339,7 @@ def test_bench_rows_run(tmp_path, monkeypatch):
 
     monkeypatch.setattr(bench, "python_vectorised", lambda mode, b, s: bench.native(2, 1, s))  # no subprocesses here
     out = tmp_path / "bench.json"
-    assert bench.main(["--quick", "--seconds", "0.05", "--json", str(out)]) == 0
+    assert bench.main(["--quick", "--seconds", "0.05", "--no-sb3", "--json", str(out)]) == 0
     res = json.loads(out.read_text())
     assert set(res["env_steps_per_s"]) >= {"native B=1024 threads=2", "gymnasium SyncVectorEnv B=64"}
     assert all(v > 0 for v in res["env_steps_per_s"].values())
