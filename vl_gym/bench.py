@@ -3,7 +3,8 @@
     vl-gym bench [--quick] [--json FILE]
 
 Rows: the native vector env at B = 1, 64, 1024, 8192 with 1 and 2 threads, gymnasium's
-``SyncVectorEnv`` and ``AsyncVectorEnv`` over single envs at B = 64, and stable-baselines3 PPO
+``SyncVectorEnv`` and ``AsyncVectorEnv`` over single envs at B = 64, the NumPy reference
+(``benches/numpy_reference.py``, checked against the core first) at B = 8192, and stable-baselines3 PPO
 training throughput on the native ``VecEnv`` against SB3's ``SubprocVecEnv`` over single envs
 (``--no-sb3`` skips those). Each rate is env steps per
 second (one env step = ``frame_skip`` simulator steps) with uniform random actions drawn
@@ -79,6 +80,36 @@ def ppo_rate(kind: str, num_envs: int, timesteps: int) -> tuple[float, float]:
     return timer.steps / wall, timer.seconds / wall
 
 
+def numpy_reference_module():
+    """``benches/numpy_reference.py`` of the source tree (it is not installed with the package)."""
+    import importlib.util
+    from pathlib import Path
+
+    for root in (Path.cwd(), Path(__file__).resolve().parents[1]):
+        path = root / "benches" / "numpy_reference.py"
+        if path.exists():
+            spec = importlib.util.spec_from_file_location("numpy_reference", path)
+            mod = importlib.util.module_from_spec(spec)
+            spec.loader.exec_module(mod)
+            return mod
+    return None
+
+
+def numpy_rows(num_envs: int, seconds: float) -> dict[str, float]:
+    """The Rust core and the NumPy reference side by side on the same task (paper's gallery,
+    no resets), after checking that the reference reproduces the core's trajectories."""
+    ref = numpy_reference_module()
+    if ref is None:
+        print("NumPy reference rows skipped: run from the source tree (benches/numpy_reference.py)", flush=True)
+        return {}
+    err = ref.check_against_core()
+    if not err <= 1e-9:
+        raise RuntimeError(f"the NumPy reference differs from the core by {err:.3g} m; not timing it")
+    res = ref.main(["--num-envs", str(num_envs), "--seconds", str(seconds)])
+    return {f"core, paper gallery, no resets, B={num_envs}": res["rust_env_steps_per_s"],
+            f"NumPy reference, same task, B={num_envs}": res["numpy_env_steps_per_s"]}
+
+
 def run(quick: bool = False, seconds: float | None = None, sb3: bool = True) -> dict[str, Any]:
     """All rows; returns them with the machine and the ratios that compare them."""
     import vl_gym  # noqa: F401 - registers the env ids
@@ -96,6 +127,8 @@ def run(quick: bool = False, seconds: float | None = None, sb3: bool = True) -> 
         rows[key] = python_vectorised(mode, 64, secs)
         print(f"{key:<36} {rows[key]:>12,.0f} env steps/s", flush=True)
     best64 = max(rows["native B=64 threads=1"], rows["native B=64 threads=2"])
+    b_np = 1024 if quick else 8192
+    rows.update(numpy_rows(b_np, secs))
     shares: dict[str, float] = {}
     if sb3:
         steps = 16 * 128 * (4 if quick else 16)
@@ -107,6 +140,10 @@ def run(quick: bool = False, seconds: float | None = None, sb3: bool = True) -> 
         "native B=64 / SyncVectorEnv B=64": best64 / rows["gymnasium SyncVectorEnv B=64"],
         "native B=64 / AsyncVectorEnv B=64": best64 / rows["gymnasium AsyncVectorEnv B=64"],
     }
+    if f"NumPy reference, same task, B={b_np}" in rows:
+        ratios[f"core / NumPy reference, B={b_np}"] = (
+            rows[f"core, paper gallery, no resets, B={b_np}"] / rows[f"NumPy reference, same task, B={b_np}"]
+        )
     if sb3:
         ratios["PPO native / PPO SubprocVecEnv"] = (
             rows["SB3 PPO on native VecEnv, 16 envs"] / rows["SB3 PPO on SubprocVecEnv, 16 envs"]
