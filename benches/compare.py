@@ -14,10 +14,8 @@ import os
 import platform
 import time
 
-import gymnasium as gym
-
 import vl_gym  # noqa: F401 - registers the env ids
-from vl_gym.bench import rate
+from vl_gym.bench import native, python_vectorised
 
 
 def main(argv=None) -> dict:
@@ -29,12 +27,8 @@ def main(argv=None) -> dict:
     b = args.num_envs
     rows = {}
     for threads in (1, 2):
-        native = gym.make_vec("vl_gym/Gallery-v0", num_envs=b, vectorization_mode="vector_entry_point", num_threads=threads)
-        rows[f"native vector env, {threads} thread(s)"] = rate(native, args.seconds)
-        native.close()
-    sync = gym.make_vec("vl_gym/Gallery-v0", num_envs=b, vectorization_mode="sync")
-    rows["gymnasium SyncVectorEnv"] = rate(sync, args.seconds)
-    sync.close()
+        rows[f"native vector env, {threads} thread(s)"] = native(b, threads, args.seconds)
+    rows["gymnasium SyncVectorEnv"] = python_vectorised("sync", b, args.seconds)
     best = max(v for k, v in rows.items() if k.startswith("native"))
     result = {
         "num_envs": b,

@@ -3,27 +3,18 @@
 
 use rand::{RngExt, SeedableRng, rngs::StdRng};
 use std::hint::black_box;
-use std::time::Instant;
 use vl_gym::env::{EnvConfig, GalleryEnv, INFO_KEYS};
 use vl_gym::geometry::{Pose2, Vec2, rigid_fit};
 use vl_gym::vec_env::{AutoresetMode, StepBuffers, VecEnv};
 
-fn time<F: FnMut()>(label: &str, per: f64, unit: &str, mut f: F) -> f64 {
-    f();
-    let mut reps = 1usize;
-    loop {
-        let t = Instant::now();
-        for _ in 0..reps {
-            f();
-        }
-        let s = t.elapsed().as_secs_f64();
-        if s > 0.5 {
-            let rate = reps as f64 * per / s;
-            println!("{label:<48} {:>12.0} {unit}/s  ({:.3} us each)", rate, 1e6 * s / (reps as f64 * per));
-            return rate;
-        }
-        reps *= 2;
-    }
+#[path = "common.rs"]
+mod common;
+
+/// Prints and returns the rate of `f`, which does `per` units of work per call.
+fn time<F: FnMut()>(label: &str, per: f64, unit: &str, f: F) -> f64 {
+    let s = common::per_call(0.5, f) / per;
+    println!("{label:<48} {:>12.0} {unit}/s  ({:.3} us each)", 1.0 / s, 1e6 * s);
+    1.0 / s
 }
 
 fn main() {

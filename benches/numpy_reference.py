@@ -126,6 +126,11 @@ class NumpyGallery:
         return wrap(h + PI - 0.5 * theta[:, 0])
 
     # --- episode ----------------------------------------------------------------------------
+    def reset_at_start(self):
+        """Start every env at the course's start, heading along its first segment."""
+        d = self.cl_d[0] / self.cl_len[0]
+        self.reset(self.cl_a[0] + d * self.start_s, math.atan2(d[1], d[0]))
+
     def reset(self, start_xy, start_heading):
         B = self.B
         self.rx, self.ry = np.full(B, start_xy[0]), np.full(B, start_xy[1])
@@ -254,9 +259,7 @@ def check_against_core(steps: int = 40, num_envs: int = 8, seed: int = 0) -> flo
     core.reset(seed=seed)
     course = core.course(0)
     ref = NumpyGallery(core.config, course, num_envs)
-    cl = np.array(course["centerline"])
-    start = cl[0] + (cl[1] - cl[0]) / np.linalg.norm(cl[1] - cl[0]) * course["start_s"]
-    ref.reset(start, math.atan2(*(cl[1] - cl[0])[::-1]))
+    ref.reset_at_start()
     rng = np.random.default_rng(seed)
     worst = np.abs(np.stack([core.state(i)["positions"] for i in range(num_envs)]) - np.stack([ref.px, ref.py], -1)).max()
     for _ in range(steps):
@@ -284,8 +287,7 @@ def main(argv=None) -> dict:
     core = vl_gym.GalleryVectorEnv(num_envs=b, gallery="paper", terminate_on_collision=False, max_episode_steps=10_000)
     core_rate = rate(core, a.seconds)
     ref = NumpyGallery(core.config, core.course(0), b)
-    cl = np.array(ref.cl_a[0]), ref.cl_d[0] / ref.cl_len[0]
-    ref.reset(cl[0] + cl[1] * ref.start_s, math.atan2(cl[1][1], cl[1][0]))
+    ref.reset_at_start()
     rng = np.random.default_rng(0)
     acts = [rng.uniform(-1, 1, (b, 4)).astype(np.float32) for _ in range(8)]
     ref.step(acts[0])

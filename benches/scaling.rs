@@ -9,27 +9,13 @@
 
 use rayon::prelude::*;
 use std::hint::black_box;
-use std::time::Instant;
 use vl_gym::controller::{Controller, ControllerConfig};
 use vl_gym::geometry::{Pose2, Vec2, rigid_fit_by};
 use vl_gym::linkage::{Linkage, LinkageConfig};
 
-/// Seconds per call of `f`, timed for about `budget` seconds.
-fn per_call<F: FnMut()>(budget: f64, mut f: F) -> f64 {
-    f();
-    let mut reps = 1usize;
-    loop {
-        let t = Instant::now();
-        for _ in 0..reps {
-            f();
-        }
-        let s = t.elapsed().as_secs_f64();
-        if s > budget {
-            return s / reps as f64;
-        }
-        reps *= 2;
-    }
-}
+#[path = "common.rs"]
+mod common;
+use common::per_call;
 
 fn chain(n: usize, per_link: usize) -> Linkage {
     Linkage::new(&LinkageConfig::uniform(n, (n - 1) / (per_link - 1), 0.1).unwrap()).unwrap()

@@ -508,7 +508,7 @@ impl GalleryEnv {
         let tracking = self.tracking_now();
         let (wall, pair, min_clear) = self.collisions();
         let terms = [0.0; 7];
-        self.write_info(info, false, wall, pair, min_clear, tracking, &terms);
+        self.write_info(info, false, wall, pair, min_clear, tracking, self.coverage(), &terms);
         self.write_observation(obs, tracking);
     }
 
@@ -572,7 +572,7 @@ impl GalleryEnv {
         let terminated = success || (collided && self.cfg.terminate_on_collision);
         let truncated = !terminated && self.steps >= self.cfg.max_episode_steps;
         self.needs_reset = terminated || truncated;
-        self.write_info(info, success, wall, pair, min_clear, tracking, &terms);
+        self.write_info(info, success, wall, pair, min_clear, tracking, coverage, &terms);
         self.write_observation(obs, tracking);
         Ok(StepOutcome { reward: terms.iter().sum(), terminated, truncated })
     }
@@ -613,7 +613,17 @@ impl GalleryEnv {
     }
 
     #[allow(clippy::too_many_arguments)]
-    fn write_info(&self, info: &mut [f64], success: bool, wall: usize, pair: usize, min_clear: f64, tracking: f64, terms: &[f64; 7]) {
+    fn write_info(
+        &self,
+        info: &mut [f64],
+        success: bool,
+        wall: usize,
+        pair: usize,
+        min_clear: f64,
+        tracking: f64,
+        coverage: f64,
+        terms: &[f64; 7],
+    ) {
         let c = &self.course;
         let progress = (self.mean_s - c.start_s) / (c.exit_s - c.start_s);
         let time = self.steps as f64 * self.cfg.frame_skip as f64 * self.cfg.dt;
@@ -625,7 +635,7 @@ impl GalleryEnv {
             pair as f64,
             min_clear,
             tracking,
-            self.coverage(),
+            coverage,
             progress,
             self.bits,
             time,
