@@ -39,7 +39,7 @@ fn main() {
     let mut k = 0u64;
     time("control period, 9 agents in 2 links", 1.0, "periods", || {
         let x = 0.002 * k as f64;
-        let (now, next) = (Pose2::new(x, 0.0, start.theta), Pose2::new(x + 0.002, 0.0, start.theta));
+        let (now, next) = (Pose2::new(x, 0.0, start.theta()), Pose2::new(x + 0.002, 0.0, start.theta()));
         ctrl.step(black_box(&positions), &now, &theta, &next, &theta, 0.01, &mut u);
         for (p, v) in positions.iter_mut().zip(&u) {
             *p += 0.01 * v;

@@ -6,7 +6,7 @@
 //! 4. run each agent's local controller `u_i = ṗ_i^d + k_p (p_i^d − p_i)`.
 
 use crate::error::{Result, require_positive};
-use crate::geometry::{Pose2, Vec2, rigid_fit_by, wrap_angle};
+use crate::geometry::{Pose2, Vec2, rigid_fit_by};
 use crate::linkage::Linkage;
 use serde::{Deserialize, Serialize};
 
@@ -63,13 +63,14 @@ pub struct Controller {
     linkage: Linkage,
     cfg: ControllerConfig,
     max_lead_rad: f64,
+    /// Cosine of `max_lead_rad` (−1 when no turn is too large).
+    cos_max_lead: f64,
     /// Fitted chain frames (stage A), kept between periods for degenerate fits.
     link_frames: Vec<Pose2>,
     /// Fitted linkage pose (stage B, or the whole-body fit).
     fitted: Pose2,
     commanded: Pose2,
     lead_limited: bool,
-    theta_real: Vec<f64>,
     placeholders: Vec<Vec2>,
     // Scratch, allocated once. `rel` holds ᴸT_j for the current shape, `rel_next` for the
     // shape one step ahead; `next` the placeholders one step ahead, valid for `next_key`.
@@ -86,12 +87,12 @@ impl Controller {
         let (k, n) = (linkage.k(), linkage.n_agents());
         let mut c = Self {
             max_lead_rad: cfg.max_lead_deg.to_radians(),
+            cos_max_lead: if cfg.max_lead_deg >= 180.0 { -1.0 } else { cfg.max_lead_deg.to_radians().cos() },
             cfg,
             link_frames: vec![Pose2::IDENTITY; k],
             fitted: Pose2::IDENTITY,
             commanded: Pose2::IDENTITY,
             lead_limited: false,
-            theta_real: vec![std::f64::consts::PI; k - 1],
             placeholders: vec![Vec2::zeros(); n],
             rel: vec![Pose2::IDENTITY; k],
             rel_next: vec![Pose2::IDENTITY; k],
@@ -142,9 +143,10 @@ impl Controller {
         &self.link_frames
     }
 
-    /// Measured joint angles θ_r of the last period (rad).
-    pub fn theta_real(&self) -> &[f64] {
-        &self.theta_real
+    /// Measured joint angle θ_r at joint `j` (0-based) in the last period (rad), from the
+    /// fitted chain frames.
+    pub fn theta_real(&self, j: usize) -> f64 {
+        Linkage::joint_angle(&self.link_frames, j)
     }
 
     /// Placeholders p_i^d of the last period (m).
@@ -162,7 +164,6 @@ impl Controller {
     fn fit_with_rel(&mut self, positions: &[Vec2]) {
         let l = &self.linkage;
         l.fit_links(positions, &mut self.link_frames);
-        l.joint_angles(&self.link_frames, &mut self.theta_real);
         self.fitted = match self.cfg.mode {
             FitMode::Linkage => l.fit_linkage_from(&self.link_frames, &self.rel, self.fitted),
             FitMode::VirtualStructure => {
@@ -197,13 +198,13 @@ impl Controller {
         }
         self.fit_with_rel(positions);
         let lead = desired.origin() - self.fitted.origin();
-        let turn = wrap_angle(desired.theta - self.fitted.theta);
-        let (dist, ang) = (lead.norm(), turn.abs());
-        self.lead_limited = dist > self.cfg.max_lead_m || ang > self.max_lead_rad;
+        let dist = lead.norm();
+        self.lead_limited = dist > self.cfg.max_lead_m || self.fitted.cos_angle_to(desired) < self.cos_max_lead;
         self.commanded = if self.lead_limited {
             let o = self.fitted.origin() + lead * (self.cfg.max_lead_m / dist).min(1.0);
-            let a = self.fitted.theta + turn * (self.max_lead_rad / ang).min(1.0);
-            Pose2::new(o.x, o.y, wrap_angle(a))
+            let turn = self.fitted.angle_to(desired);
+            let turn = turn * (self.max_lead_rad / turn.abs()).min(1.0);
+            self.fitted.compose(&Pose2::rotation(turn)).with_origin(o)
         } else {
             *desired
         };

@@ -98,7 +98,7 @@ impl Default for RewardConfig {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SensingConfig {
-    /// Stations along the heading (m). Default [−0.4, 0, 0.3, 0.6, 0.9, 1.2, 1.6, 2.0].
+    /// Stations along the heading (m), in increasing order. Default [−0.4, 0, 0.3, 0.6, 0.9, 1.2, 1.6, 2.0].
     pub stations_m: Vec<f64>,
     /// Ray length; longer distances read as this (m). Default 1.
     pub max_range_m: f64,
@@ -258,6 +258,7 @@ pub struct GalleryEnv {
     positions: Vec<Vec2>,
     u: Vec<Vec2>,
     clearance: Vec<f64>,
+    rays: Vec<(f64, f64)>,
     reference: Reference,
     next: Reference,
     theta_start: Vec<f64>,
@@ -302,8 +303,12 @@ impl GalleryEnv {
         if !(l.theta_min_deg > 0.0 && l.theta_min_deg <= 180.0) {
             return Err(ConfigError::new("limits.theta_min_deg", format!("must lie in (0, 180], got {}", l.theta_min_deg)));
         }
-        if cfg.sensing.stations_m.iter().any(|s| !s.is_finite()) {
+        let st = &cfg.sensing.stations_m;
+        if st.iter().any(|s| !s.is_finite()) {
             return Err(ConfigError::new("sensing.stations_m", "must be finite"));
+        }
+        if st.windows(2).any(|w| w[0] >= w[1]) {
+            return Err(ConfigError::new("sensing.stations_m", format!("must be increasing, got {st:?}")));
         }
         require_positive("sensing.max_range_m", cfg.sensing.max_range_m)?;
         let r = &cfg.reward;
@@ -347,6 +352,7 @@ impl GalleryEnv {
             rng,
             u: vec![Vec2::zeros(); n],
             clearance: vec![0.0; n],
+            rays: vec![(0.0, 0.0); cfg.sensing.stations_m.len()],
             next: reference.clone(),
             theta_start: reference.theta.clone(),
             reference,
@@ -532,19 +538,25 @@ impl GalleryEnv {
         let dt = self.cfg.dt;
         self.theta_start.copy_from_slice(&self.reference.theta);
         let mut tracking = 0.0f64;
+        // The heading turns by the same angle every simulator step of this env step: rotate
+        // its direction instead of evaluating sin and cos each time.
+        let (mut s, mut c) = self.reference.heading.sin_cos();
+        let (sd, cd) = (dt * turn).sin_cos();
+        let mut now = self.reference.pose();
         for _ in 0..self.cfg.frame_skip {
-            let (s, c) = self.reference.heading.sin_cos();
             self.next.position = self.reference.position + dt * Vec2::new(c * speed - s * lateral, s * speed + c * lateral);
             self.next.heading = wrap_angle(self.reference.heading + dt * turn);
+            (s, c) = (s * cd + c * sd, c * cd - s * sd);
             for (j, th) in self.next.theta.iter_mut().enumerate() {
                 *th = (self.reference.theta[j] + dt * joint_rate * self.action[3 + j] as f64).clamp(self.theta_min, PI);
             }
-            let (now, next) = (self.reference.pose(), self.next.pose());
+            let next = self.next.pose();
             self.ctrl.step(&self.positions, &now, &self.reference.theta, &next, &self.next.theta, dt, &mut self.u);
             tracking = tracking.max(self.tracking_now());
             let t = self.steps as f64 * self.cfg.frame_skip as f64 * dt;
             self.cfg.agents.integrate(&mut self.positions, &mut self.u, t, dt, &mut self.rng);
             std::mem::swap(&mut self.reference, &mut self.next);
+            now = next;
         }
         self.steps += 1;
         if self.reference.theta != self.theta_start {
@@ -645,7 +657,11 @@ impl GalleryEnv {
         info[head.len()..INFO_KEYS.len()].copy_from_slice(terms);
     }
 
-    fn write_observation(&self, obs: &mut [f32], tracking: f64) {
+    fn write_observation(&mut self, obs: &mut [f32], tracking: f64) {
+        let (s, co) = self.reference.heading.sin_cos();
+        let range = self.cfg.sensing.max_range_m;
+        let dir = Vec2::new(co, s);
+        self.course.gallery.station_rays(self.reference.position, dir, &self.cfg.sensing.stations_m, range, &mut self.rays);
         let nj = self.linkage.n_joints();
         let c = &self.course;
         let fitted = self.ctrl.fitted_pose();
@@ -664,19 +680,15 @@ impl GalleryEnv {
             put(norm_theta(self.reference.theta[j]), 0.0, 1.0);
         }
         for j in 0..nj {
-            put(norm_theta(self.ctrl.theta_real()[j]), -1.0, 2.0);
+            put(norm_theta(self.ctrl.theta_real(j)), -1.0, 2.0);
         }
         let cmd = self.ctrl.commanded_pose();
         let d = fitted.origin() - cmd.origin();
-        let (s, co) = self.reference.heading.sin_cos();
         put(co * d.x + s * d.y, -1.0, 1.0);
         put(-s * d.x + co * d.y, -1.0, 1.0);
-        put(wrap_angle(fitted.theta - cmd.theta), -PI, PI);
+        put(cmd.angle_to(&fitted), -PI, PI);
         put(tracking, 0.0, 1.0);
-        let range = self.cfg.sensing.max_range_m;
-        let (dir, left) = (Vec2::new(co, s), Vec2::new(-s, co));
-        for &st in &self.cfg.sensing.stations_m {
-            let (l, r) = c.gallery.cross_rays(self.reference.position + st * dir, left, range);
+        for &(l, r) in &self.rays {
             put(l, 0.0, range);
             put(r, 0.0, range);
         }

@@ -3,7 +3,7 @@
 
 use crate::error::{ConfigError, Result};
 use crate::geometry::Vec2;
-use crate::grid::SegmentGrid;
+use crate::grid::{BoxGrid, SegmentGrid};
 use serde::{Deserialize, Serialize};
 
 /// Which side of a wall polyline, walking from its first point to its last, is solid.
@@ -94,17 +94,6 @@ impl Wall {
     }
 }
 
-/// Signed position `t` along the line `origin + t·dir` where it crosses segment `a`–`a + d`.
-fn line_segment(origin: Vec2, dir: Vec2, a: Vec2, d: Vec2) -> Option<f64> {
-    let denom = dir.x * d.y - dir.y * d.x;
-    if denom.abs() < 1e-15 {
-        return None;
-    }
-    let w = a - origin;
-    let u = (w.x * dir.y - w.y * dir.x) / denom;
-    (0.0..=1.0).contains(&u).then(|| (w.x * d.y - w.y * d.x) / denom)
-}
-
 /// Distance along the unit ray `origin + t·dir` to segment `a`–`a + d`, if below `best`;
 /// else `best`.
 fn ray_segment(origin: Vec2, dir: Vec2, a: Vec2, d: Vec2, best: f64) -> f64 {
@@ -134,13 +123,25 @@ struct Segment {
 /// Distances beyond this are reported as this by the indexed queries (m).
 pub const QUERY_REACH: f64 = 0.5;
 const CELL: f64 = 0.25;
+const RAY_CELL: f64 = 0.5;
+
+/// The grids behind the fast queries.
+#[derive(Clone, Debug)]
+struct Index {
+    /// Segments within reach of each cell, for clearances.
+    near: SegmentGrid,
+    /// The side (±1) of cells with no segment within reach, 0 for the others.
+    sides: Vec<f64>,
+    /// Segments by bounding box, for rays.
+    boxes: BoxGrid,
+}
 
 /// A set of walls, with a grid index for fast clearance and ray queries.
 #[derive(Clone, Debug, Default)]
 pub struct Gallery {
     walls: Vec<Wall>,
     segments: Vec<Segment>,
-    index: Option<(SegmentGrid, Vec<f64>)>,
+    index: Option<Index>,
 }
 
 impl Gallery {
@@ -185,9 +186,9 @@ impl Gallery {
         let mut g = Self { walls, segments, index: None };
         if !g.segments.is_empty() {
             let ends: Vec<(Vec2, Vec2)> = g.segments.iter().map(|s| (s.a, s.a + s.d)).collect();
-            let grid = SegmentGrid::new(&ends, CELL, QUERY_REACH);
-            let sides = empty_cell_sides(&grid, |p| g.signed_distance(p));
-            g.index = Some((grid, sides));
+            let near = SegmentGrid::new(&ends, CELL, QUERY_REACH);
+            let sides = empty_cell_sides(&near, |p| g.signed_distance(p));
+            g.index = Some(Index { near, sides, boxes: BoxGrid::new(&ends, RAY_CELL) });
         }
         g
     }
@@ -221,7 +222,7 @@ impl Gallery {
     /// [`signed_distance`](Self::signed_distance) clamped to ±[`QUERY_REACH`], from the grid:
     /// only the segments near `p` are tested.
     pub fn signed_distance_capped(&self, p: Vec2) -> f64 {
-        let Some((grid, sides)) = &self.index else { return QUERY_REACH };
+        let Some(Index { near: grid, sides, .. }) = &self.index else { return QUERY_REACH };
         let Some(c) = grid.cell_of(p) else {
             return self.signed_distance(p).clamp(-QUERY_REACH, QUERY_REACH);
         };
@@ -238,63 +239,57 @@ impl Gallery {
     /// Distance along a unit ray to the nearest wall, capped at `max` (m); 0 if `origin`
     /// is inside an obstacle.
     pub fn ray(&self, origin: Vec2, dir: Vec2, max: f64) -> f64 {
-        if self.signed_distance_capped(origin) < 0.0 { 0.0 } else { self.ray_from_free(origin, dir, max) }
+        let mut out = [(max, max)];
+        // One station whose left is `dir`.
+        self.station_rays(origin, Vec2::new(dir.y, -dir.x), &[0.0], max, &mut out);
+        out[0].0
     }
 
-    /// [`ray`](Self::ray) for an origin known to be in free space.
-    pub fn ray_from_free(&self, origin: Vec2, dir: Vec2, max: f64) -> f64 {
-        let Some((grid, _)) = &self.index else { return max };
-        let mut best = max;
-        // Sampling the ray every 2·reach puts every point of it within reach of a sample, so
-        // the samples' candidates include every segment the ray crosses.
-        let step = 2.0 * grid.reach();
-        let mut t = 0.0f64;
-        loop {
-            let Some(cand) = grid.candidates(origin + t.min(max) * dir) else {
-                return self.walls.iter().map(|w| w.ray(origin, dir, max)).fold(max, f64::min);
-            };
-            for &i in cand {
-                let sg = &self.segments[i as usize];
-                best = best.min(ray_segment(origin, dir, sg.a, sg.d, best));
+    /// Look-ahead rays across a line: for each station `st` (m along the unit `dir` from
+    /// `origin`, in increasing order), the free distances to the left (`dir` turned +90°)
+    /// and to the right of `origin + st·dir`, each capped at `max` (m), into `out`. Both are 0
+    /// at a station inside an obstacle. The walls near the stations' band are gathered once.
+    pub fn station_rays(&self, origin: Vec2, dir: Vec2, stations: &[f64], max: f64, out: &mut [(f64, f64)]) {
+        debug_assert!(stations.windows(2).all(|w| w[0] < w[1]), "stations must increase");
+        out.fill((max, max));
+        let (Some(index), Some(&u0), Some(&u1)) = (&self.index, stations.first(), stations.last()) else { return };
+        let left = Vec2::new(-dir.y, dir.x);
+        let corners = [u0 * dir + max * left, u0 * dir - max * left, u1 * dir + max * left, u1 * dir - max * left];
+        let lo = origin + corners.iter().fold(corners[0], |m, c| m.inf(c));
+        let hi = origin + corners.iter().fold(corners[0], |m, c| m.sup(c));
+        // Each side keeps its nearest crossing; a negative value marks one that leaves an
+        // obstacle (the station is inside it).
+        index.boxes.for_each_in(lo, hi, |s| {
+            let sg = &self.segments[s];
+            let (ra, rb) = (sg.a - origin, sg.a + sg.d - origin);
+            let (ua, ub) = (ra.dot(&dir), rb.dot(&dir));
+            let (umin, umax) = (ua.min(ub), ua.max(ub));
+            let (va, vb) = (ra.dot(&left), rb.dot(&left));
+            if umax < u0 || umin > u1 || ua == ub || va.min(vb) > max || va.max(vb) < -max {
+                return;
             }
-            if t >= max || best <= t {
-                break;
-            }
-            t += step;
-        }
-        best
-    }
-
-    /// Free distances to the left and right of `origin` along the unit vector `left`, each
-    /// capped at `max` (m): the two rays of one look-ahead station, cast in one pass. Both
-    /// are 0 if `origin` is inside an obstacle.
-    pub fn cross_rays(&self, origin: Vec2, left: Vec2, max: f64) -> (f64, f64) {
-        let Some((grid, _)) = &self.index else { return (max, max) };
-        if self.signed_distance_capped(origin) < 0.0 {
-            return (0.0, 0.0);
-        }
-        let (mut l, mut r) = (max, max);
-        // As in `ray_from_free`, samples every 2·reach along the line catch every crossing.
-        let step = 2.0 * grid.reach();
-        let n = (max / step).ceil() as i64;
-        for k in -n..=n {
-            let t = (k as f64 * step).clamp(-max, max);
-            let Some(cand) = grid.candidates(origin + t * left) else {
-                let full = |d: Vec2| self.walls.iter().map(|w| w.ray(origin, d, max)).fold(max, f64::min);
-                return (full(left), full(-left));
-            };
-            for &i in cand {
-                let sg = &self.segments[i as usize];
-                if let Some(t) = line_segment(origin, left, sg.a, sg.d) {
-                    if t >= 0.0 {
-                        l = l.min(t);
-                    } else {
-                        r = r.min(-t);
-                    }
+            let n_left = sg.n.dot(&left);
+            let first = stations.partition_point(|&st| st < umin);
+            for (&st, o) in stations[first..].iter().zip(&mut out[first..]) {
+                if st > umax {
+                    break;
+                }
+                let v = va + (st - ua) / (ub - ua) * (vb - va);
+                let (side, dist, leaves) = if v >= 0.0 { (&mut o.0, v, n_left > 0.0) } else { (&mut o.1, -v, n_left < 0.0) };
+                if dist < side.abs() {
+                    *side = if leaves { -dist } else { dist };
                 }
             }
+        });
+        for (&st, o) in stations.iter().zip(out.iter_mut()) {
+            let inside = if o.0.abs() < max || o.1.abs() < max {
+                // The nearer crossing tells.
+                if o.0.abs() <= o.1.abs() { o.0.is_sign_negative() } else { o.1.is_sign_negative() }
+            } else {
+                self.signed_distance_capped(origin + st * dir) < 0.0
+            };
+            *o = if inside { (0.0, 0.0) } else { (o.0.abs(), o.1.abs()) };
         }
-        (l, r)
     }
 
     /// Per-agent clearance (signed distance minus `radius`, m) into `out`; returns the minimum.
@@ -421,8 +416,12 @@ mod tests {
                             g.walls().iter().map(|w| w.ray(p, dir, 1.3)).fold(1.3, f64::min)
                         };
                         assert!((g.ray(p, dir, 1.3) - full).abs() < 1e-12, "ray at {p:?} {dir:?}");
-                        let (l, r) = g.cross_rays(p, dir, 1.3);
-                        assert!((l - full).abs() < 1e-12 && (r - g.ray(p, -dir, 1.3)).abs() < 1e-12);
+                        // Stations across `dir`, this point among them.
+                        let heading = Vec2::new(dir.y, -dir.x);
+                        let mut out = [(0.0, 0.0); 3];
+                        g.station_rays(p - 0.3 * heading, heading, &[-0.2, 0.3, 1.1], 1.3, &mut out);
+                        let (l, r) = out[1];
+                        assert!((l - full).abs() < 1e-12 && (r - g.ray(p, -dir, 1.3)).abs() < 1e-12, "station at {p:?}");
                     }
                     p.y += 0.043;
                 }

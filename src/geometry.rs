@@ -2,8 +2,8 @@
 //!
 //! The rigid fit is the paper's fitting objective (§3.3.1, stage A and stage B): the pose
 //! that minimises the (weighted) sum of squared distances between world points and body
-//! points carried by the pose. In the plane it has a closed form: centroids, then one
-//! `atan2` of the cross and dot sums of the centred point sets.
+//! points carried by the pose. In the plane it has a closed form: centroids, then the
+//! rotation's cosine and sine from the normalised dot and cross sums of the centred point sets.
 
 use nalgebra::Vector2;
 use std::f64::consts::PI;
@@ -20,19 +20,17 @@ pub fn wrap_angle(a: f64) -> f64 {
     if w <= -PI { w + 2.0 * PI } else { w }
 }
 
-/// A rigid planar transform: rotation by `theta` (rad) then translation by `(x, y)` (m).
+/// A rigid planar transform: rotation by an angle θ then translation by `(x, y)` (m).
 /// As a frame it is the frame's origin and the direction of its x-axis in the world.
 ///
-/// The fields are for reading; build poses with [`Pose2::new`] or by composition, which keep
-/// the cached cosine and sine of `theta` in step (composition needs no trigonometry).
+/// The rotation is kept as its cosine and sine, so composing, applying and fitting poses
+/// needs no trigonometry; [`theta`](Pose2::theta) recovers the angle when it is wanted.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Pose2 {
     /// Origin, x (m).
     pub x: f64,
     /// Origin, y (m).
     pub y: f64,
-    /// Attitude of the x-axis (rad), in (−π, π] when produced by composition or a fit.
-    pub theta: f64,
     c: f64,
     s: f64,
 }
@@ -47,20 +45,40 @@ impl Pose2 {
     /// A pose from its origin (m) and attitude (rad).
     pub fn new(x: f64, y: f64, theta: f64) -> Self {
         let (s, c) = theta.sin_cos();
-        Self { x, y, theta, c, s }
+        Self { x, y, c, s }
     }
 
     /// A pose from its origin (m) and the cosine and sine of its attitude (a unit vector).
     pub fn from_cos_sin(x: f64, y: f64, c: f64, s: f64) -> Self {
-        Self { x, y, theta: s.atan2(c), c, s }
+        Self { x, y, c, s }
     }
 
     /// The identity transform.
-    pub const IDENTITY: Pose2 = Pose2 { x: 0.0, y: 0.0, theta: 0.0, c: 1.0, s: 0.0 };
+    pub const IDENTITY: Pose2 = Pose2 { x: 0.0, y: 0.0, c: 1.0, s: 0.0 };
 
     /// A pure rotation by `a` radians.
     pub fn rotation(a: f64) -> Self {
         Self::new(0.0, 0.0, a)
+    }
+
+    /// The attitude of the x-axis (rad), in (−π, π].
+    pub fn theta(&self) -> f64 {
+        self.s.atan2(self.c)
+    }
+
+    /// The angle that turns this pose's x-axis onto `other`'s (rad), in (−π, π].
+    pub fn angle_to(&self, other: &Pose2) -> f64 {
+        (self.c * other.s - self.s * other.c).atan2(self.c * other.c + self.s * other.s)
+    }
+
+    /// Cosine of [`angle_to`](Self::angle_to), without trigonometry.
+    pub fn cos_angle_to(&self, other: &Pose2) -> f64 {
+        self.c * other.c + self.s * other.s
+    }
+
+    /// The same attitude at another origin (m).
+    pub fn with_origin(&self, o: Vec2) -> Pose2 {
+        Pose2 { x: o.x, y: o.y, ..*self }
     }
 
     /// The origin as a vector (m).
@@ -84,13 +102,13 @@ impl Pose2 {
         let o = self.apply(other.origin());
         let c = self.c * other.c - self.s * other.s;
         let s = self.s * other.c + self.c * other.s;
-        Pose2 { x: o.x, y: o.y, theta: wrap_angle(self.theta + other.theta), c, s }
+        Pose2 { x: o.x, y: o.y, c, s }
     }
 
     /// The inverse transform.
     pub fn inverse(&self) -> Pose2 {
         let (c, s) = (self.c, self.s);
-        Pose2 { x: -(c * self.x + s * self.y), y: s * self.x - c * self.y, theta: wrap_angle(-self.theta), c, s: -s }
+        Pose2 { x: -(c * self.x + s * self.y), y: s * self.x - c * self.y, c, s: -s }
     }
 }
 
@@ -142,9 +160,10 @@ pub fn rigid_fit_by(n: usize, mut pair: impl FnMut(usize) -> (Vec2, Vec2, f64)) 
         return None;
     }
     let h = h2.sqrt();
-    let rot = Pose2::from_cos_sin(0.0, 0.0, dot / h, cross / h);
-    let t = (cq + q0) - rot.apply(cb + b0);
-    Some(Pose2::from_cos_sin(t.x, t.y, rot.c, rot.s))
+    let (c, s) = (dot / h, cross / h);
+    let b = cb + b0;
+    let t = (cq + q0) - Vec2::new(c * b.x - s * b.y, s * b.x + c * b.y);
+    Some(Pose2::from_cos_sin(t.x, t.y, c, s))
 }
 
 /// Weighted sum of squared residuals `Σ w_i ‖world_i − T·body_i‖²` (m²).
@@ -183,7 +202,7 @@ mod tests {
         let ab = a.compose(&b);
         assert!((ab.apply(p) - a.apply(b.apply(p))).norm() < 1e-14);
         let id = a.compose(&a.inverse());
-        assert!(id.origin().norm() < 1e-14 && id.theta.abs() < 1e-14);
+        assert!(id.origin().norm() < 1e-14 && id.theta().abs() < 1e-14);
     }
 
     #[test]

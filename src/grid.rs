@@ -1,17 +1,75 @@
-//! A uniform grid over line segments, so that distance and ray queries test only the
+//! Uniform grids over line segments, so that distance and ray queries test only the
 //! segments near the query instead of every segment of a gallery.
+//!
+//! [`SegmentGrid`] lists in each cell the segments within a reach of it (point queries:
+//! one cell's list answers them); [`BoxGrid`] lists each segment in the cells its bounding
+//! box overlaps (box queries: every segment in a box, each visited once).
 
 use crate::geometry::Vec2;
+
+/// Most cells a grid allocates (the cell side grows beyond it).
+const MAX_CELLS: f64 = 4e6;
+
+/// Where a grid's cells are: lower corner, side and counts.
+#[derive(Clone, Debug)]
+struct Layout {
+    lo: Vec2,
+    cell: f64,
+    nx: usize,
+    ny: usize,
+}
+
+impl Layout {
+    /// Cells of side `cell` covering `segments` with `pad` to spare on every side; coarser
+    /// for huge extents so that there are at most MAX_CELLS.
+    fn covering(segments: &[(Vec2, Vec2)], cell: f64, pad: f64) -> Self {
+        let mut lo = Vec2::new(f64::INFINITY, f64::INFINITY);
+        let mut hi = -lo;
+        for (a, b) in segments {
+            lo = lo.inf(a).inf(b);
+            hi = hi.sup(a).sup(b);
+        }
+        let cell = cell.max(((hi.x - lo.x + 4.0 * pad) * (hi.y - lo.y + 4.0 * pad) / MAX_CELLS).sqrt());
+        let pad = pad + cell;
+        lo -= Vec2::new(pad, pad);
+        hi += Vec2::new(pad, pad);
+        let nx = ((hi.x - lo.x) / cell).ceil().max(1.0) as usize;
+        let ny = ((hi.y - lo.y) / cell).ceil().max(1.0) as usize;
+        Self { lo, cell, nx, ny }
+    }
+
+    /// Column and row of `p`, clamped into the grid.
+    fn clamped(&self, p: Vec2) -> (usize, usize) {
+        let f = |v: f64, n: usize| (v / self.cell).floor().clamp(0.0, (n - 1) as f64) as usize;
+        (f(p.x - self.lo.x, self.nx), f(p.y - self.lo.y, self.ny))
+    }
+}
+
+/// Cell lists from (cell, segment) pairs by a counting sort: two allocations, not one per
+/// cell. Returns each cell's start in `items` (one more entry than cells) and the items.
+fn bucket(cells: usize, pairs: &[(u32, u32)]) -> (Vec<u32>, Vec<u32>) {
+    let mut starts = vec![0u32; cells + 1];
+    for &(c, _) in pairs {
+        starts[c as usize + 1] += 1;
+    }
+    for c in 0..cells {
+        starts[c + 1] += starts[c];
+    }
+    let mut fill = starts.clone();
+    let mut items = vec![0u32; pairs.len()];
+    for &(c, s) in pairs {
+        items[fill[c as usize] as usize] = s;
+        fill[c as usize] += 1;
+    }
+    (starts, items)
+}
 
 /// Segments bucketed into square cells. A segment is listed in every cell it comes within
 /// `reach` of, so every segment within `reach` of a query point is among that point's cell's
 /// candidates.
 #[derive(Clone, Debug)]
 pub struct SegmentGrid {
-    lo: Vec2,
-    cell: f64,
-    nx: usize,
-    ny: usize,
+    layout: Layout,
     starts: Vec<u32>,
     items: Vec<u32>,
     reach: f64,
@@ -24,28 +82,13 @@ fn point_segment_distance(p: Vec2, a: Vec2, b: Vec2) -> f64 {
     (p - (a + t * d)).norm()
 }
 
-/// Most cells a grid allocates (the cell side grows beyond it).
-const MAX_CELLS: f64 = 4e6;
-
 impl SegmentGrid {
     /// Buckets `segments` (`(a, b)` pairs, m) into cells of side `cell` (m), each listing at
     /// least the segments within `reach` (m) of it (those within `reach` of the cell's centre
     /// plus half its diagonal: a cheap, slightly generous test).
     pub fn new(segments: &[(Vec2, Vec2)], cell: f64, reach: f64) -> Self {
-        let mut lo = Vec2::new(f64::INFINITY, f64::INFINITY);
-        let mut hi = -lo;
-        for (a, b) in segments {
-            lo = lo.inf(a).inf(b);
-            hi = hi.sup(a).sup(b);
-        }
-        // Coarser cells for huge extents, so the grid stays within MAX_CELLS.
-        let cell = cell.max(((hi.x - lo.x + 4.0 * reach) * (hi.y - lo.y + 4.0 * reach) / MAX_CELLS).sqrt());
-        let pad = reach + cell;
-        lo -= Vec2::new(pad, pad);
-        hi += Vec2::new(pad, pad);
-        let nx = ((hi.x - lo.x) / cell).ceil().max(1.0) as usize;
-        let ny = ((hi.y - lo.y) / cell).ceil().max(1.0) as usize;
-        // (cell, segment) pairs, then a counting sort by cell: two allocations, not one per cell.
+        let layout = Layout::covering(segments, cell, reach);
+        let Layout { lo, cell, nx, ny } = layout;
         let mut pairs: Vec<(u32, u32)> = Vec::new();
         let within = reach + cell * std::f64::consts::FRAC_1_SQRT_2;
         for (s, (a, b)) in segments.iter().enumerate() {
@@ -62,20 +105,8 @@ impl SegmentGrid {
                 }
             }
         }
-        let mut starts = vec![0u32; nx * ny + 1];
-        for &(c, _) in &pairs {
-            starts[c as usize + 1] += 1;
-        }
-        for c in 0..nx * ny {
-            starts[c + 1] += starts[c];
-        }
-        let mut fill = starts.clone();
-        let mut items = vec![0u32; pairs.len()];
-        for &(c, s) in &pairs {
-            items[fill[c as usize] as usize] = s;
-            fill[c as usize] += 1;
-        }
-        Self { lo, cell, nx, ny, starts, items, reach }
+        let (starts, items) = bucket(nx * ny, &pairs);
+        Self { layout, starts, items, reach }
     }
 
     /// The distance within which every segment near a point is among its candidates (m).
@@ -85,14 +116,14 @@ impl SegmentGrid {
 
     /// Cell side (m).
     pub fn cell(&self) -> f64 {
-        self.cell
+        self.layout.cell
     }
 
     /// The cell holding `p`, if inside the grid.
     pub fn cell_of(&self, p: Vec2) -> Option<usize> {
-        let (fx, fy) = ((p.x - self.lo.x) / self.cell, (p.y - self.lo.y) / self.cell);
-        if fx >= 0.0 && fy >= 0.0 && (fx as usize) < self.nx && (fy as usize) < self.ny {
-            Some(fy as usize * self.nx + fx as usize)
+        let (fx, fy) = ((p.x - self.layout.lo.x) / self.layout.cell, (p.y - self.layout.lo.y) / self.layout.cell);
+        if fx >= 0.0 && fy >= 0.0 && (fx as usize) < self.layout.nx && (fy as usize) < self.layout.ny {
+            Some(fy as usize * self.layout.nx + fx as usize)
         } else {
             None
         }
@@ -110,12 +141,12 @@ impl SegmentGrid {
 
     /// Cells per row.
     pub fn nx(&self) -> usize {
-        self.nx
+        self.layout.nx
     }
 
     /// Number of cells.
     pub fn len(&self) -> usize {
-        self.nx * self.ny
+        self.layout.nx * self.layout.ny
     }
 
     /// Whether the grid has no cells (never: it always has at least one).
@@ -125,8 +156,55 @@ impl SegmentGrid {
 
     /// Centre of cell `c`.
     pub fn cell_center(&self, c: usize) -> Vec2 {
-        let (i, j) = (c % self.nx, c / self.nx);
-        self.lo + Vec2::new((i as f64 + 0.5) * self.cell, (j as f64 + 0.5) * self.cell)
+        let (i, j) = (c % self.layout.nx, c / self.layout.nx);
+        self.layout.lo + Vec2::new((i as f64 + 0.5) * self.layout.cell, (j as f64 + 0.5) * self.layout.cell)
+    }
+}
+
+/// Segments bucketed into every cell their bounding box overlaps, for box queries.
+#[derive(Clone, Debug)]
+pub struct BoxGrid {
+    layout: Layout,
+    starts: Vec<u32>,
+    items: Vec<u32>,
+    /// Lowest column and row of each segment's cells.
+    first: Vec<(u32, u32)>,
+}
+
+impl BoxGrid {
+    /// Buckets `segments` (`(a, b)` pairs, m) into cells of side `cell` (m).
+    pub fn new(segments: &[(Vec2, Vec2)], cell: f64) -> Self {
+        let layout = Layout::covering(segments, cell, 0.0);
+        let (mut pairs, mut first) = (Vec::new(), Vec::with_capacity(segments.len()));
+        for (s, (a, b)) in segments.iter().enumerate() {
+            let ((i0, j0), (i1, j1)) = (layout.clamped(a.inf(b)), layout.clamped(a.sup(b)));
+            first.push((i0 as u32, j0 as u32));
+            for j in j0..=j1 {
+                for i in i0..=i1 {
+                    pairs.push(((j * layout.nx + i) as u32, s as u32));
+                }
+            }
+        }
+        let (starts, items) = bucket(layout.nx * layout.ny, &pairs);
+        Self { layout, starts, items, first }
+    }
+
+    /// Calls `f` once with the index of every segment whose bounding box overlaps the box
+    /// `lo`..`hi` (and perhaps a few more nearby), in no particular order.
+    pub fn for_each_in(&self, lo: Vec2, hi: Vec2, mut f: impl FnMut(usize)) {
+        let ((i0, j0), (i1, j1)) = (self.layout.clamped(lo), self.layout.clamped(hi));
+        for j in j0..=j1 {
+            for i in i0..=i1 {
+                let c = j * self.layout.nx + i;
+                for &s in &self.items[self.starts[c] as usize..self.starts[c + 1] as usize] {
+                    // A segment in several of the box's cells is visited in the lowest one.
+                    let (si, sj) = self.first[s as usize];
+                    if (si as usize).max(i0) == i && (sj as usize).max(j0) == j {
+                        f(s as usize);
+                    }
+                }
+            }
+        }
     }
 }
 
@@ -158,6 +236,29 @@ mod tests {
                 p.y += 0.07;
             }
             p.x += 0.07;
+        }
+    }
+
+    #[test]
+    fn box_queries_visit_each_overlapping_segment_once() {
+        let segs: Vec<(Vec2, Vec2)> = (0..30)
+            .map(|i| {
+                let x = i as f64 * 0.29;
+                (Vec2::new(x, (x * 0.9).cos()), Vec2::new(x + 0.5, ((x + 0.5) * 1.7).sin()))
+            })
+            .collect();
+        let g = BoxGrid::new(&segs, 0.4);
+        for (lo, hi) in [((-1.0, -2.0), (10.0, 2.0)), ((1.0, -0.3), (2.2, 0.4)), ((3.3, 0.5), (3.4, 0.6)), ((20.0, 5.0), (21.0, 6.0))] {
+            let (lo, hi) = (Vec2::new(lo.0, lo.1), Vec2::new(hi.0, hi.1));
+            let mut seen = vec![0; segs.len()];
+            g.for_each_in(lo, hi, |s| seen[s] += 1);
+            for (s, (a, b)) in segs.iter().enumerate() {
+                assert!(seen[s] <= 1, "segment {s} visited {} times", seen[s]);
+                let overlaps = a.inf(b).x <= hi.x && a.sup(b).x >= lo.x && a.inf(b).y <= hi.y && a.sup(b).y >= lo.y;
+                if overlaps {
+                    assert_eq!(seen[s], 1, "segment {s} missed in box {lo:?}..{hi:?}");
+                }
+            }
         }
     }
 }

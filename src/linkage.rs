@@ -13,7 +13,7 @@
 //! - k = 1 is the virtual structure.
 
 use crate::error::{ConfigError, Result, require_positive};
-use crate::geometry::{Pose2, Vec2, rigid_fit_by, wrap_angle};
+use crate::geometry::{Pose2, Vec2, rigid_fit_by};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
@@ -70,6 +70,8 @@ pub struct Link {
 pub struct Linkage {
     links: Vec<Link>,
     n_agents: usize,
+    /// ᴸT_1 = Trans(l_1) · Rot(π): the first chain frame, whatever the joint angles.
+    first_frame: Pose2,
 }
 
 /// The three planar vertices of the paper's tetrahedron (its fourth lies off the plane and
@@ -140,7 +142,8 @@ impl Linkage {
         if let Some(a) = owner.iter().position(Option::is_none) {
             return Err(ConfigError::new("linkage.links", format!("agent {a} belongs to no link")));
         }
-        Ok(Self { links, n_agents: n })
+        let first_frame = Pose2::new(links[0].length, 0.0, PI);
+        Ok(Self { links, n_agents: n, first_frame })
     }
 
     /// Number of agents N.
@@ -177,7 +180,7 @@ impl Linkage {
     /// `theta` holds the k − 1 joint angles (rad).
     pub fn relative_frames(&self, theta: &[f64], out: &mut [Pose2]) {
         debug_assert_eq!(theta.len(), self.n_joints());
-        let mut frame = Pose2::new(self.links[0].length, 0.0, PI);
+        let mut frame = self.first_frame;
         out[0] = frame;
         for j in 1..self.links.len() {
             frame = frame.compose(&Pose2::new(self.links[j - 1].length, 0.0, theta[j - 1] - PI));
@@ -241,9 +244,14 @@ impl Linkage {
 
     /// Measured joint angles θ_r from fitted chain frames, into `out` (length k − 1), in (0, 2π].
     pub fn joint_angles(&self, frames: &[Pose2], out: &mut [f64]) {
-        for j in 0..self.n_joints() {
-            out[j] = PI + wrap_angle(frames[j + 1].theta - frames[j].theta);
+        for (j, o) in out.iter_mut().enumerate().take(self.n_joints()) {
+            *o = Self::joint_angle(frames, j);
         }
+    }
+
+    /// Measured joint angle θ_r at joint `j` (0-based) from fitted chain frames (rad), in (0, 2π].
+    pub fn joint_angle(frames: &[Pose2], j: usize) -> f64 {
+        PI + frames[j].angle_to(&frames[j + 1])
     }
 }
 
@@ -308,7 +316,7 @@ mod tests {
         let mut rel = [Pose2::IDENTITY; 3];
         let pose = l.fit_linkage(&fitted, &theta, &mut rel, Pose2::IDENTITY);
         assert!((pose.origin() - base.origin()).norm() < 1e-12);
-        assert!(wrap_angle(pose.theta - base.theta).abs() < 1e-12);
+        assert!(pose.angle_to(&base).abs() < 1e-12);
         let mut measured = [0.0; 2];
         l.joint_angles(&fitted, &mut measured);
         assert!((measured[0] - theta[0]).abs() < 1e-12 && (measured[1] - theta[1]).abs() < 1e-12);

@@ -422,15 +422,15 @@ impl Trajectory {
         self.tracking_max.push(emax);
         self.tracking_mean.push(esum / positions.len() as f64);
         let (c, f) = (ctrl.commanded_pose(), ctrl.fitted_pose());
-        self.pose_desired.extend([desired.x, desired.y, desired.theta]);
-        self.pose_commanded.extend([c.x, c.y, c.theta]);
-        self.pose_fitted.extend([f.x, f.y, f.theta]);
-        self.attitude_error.push(wrap_angle(f.theta - desired.theta));
+        self.pose_desired.extend([desired.x, desired.y, desired.theta()]);
+        self.pose_commanded.extend([c.x, c.y, c.theta()]);
+        self.pose_fitted.extend([f.x, f.y, f.theta()]);
+        self.attitude_error.push(desired.angle_to(&f));
         for fr in ctrl.link_frames() {
-            self.link_frames.extend([fr.x, fr.y, fr.theta]);
+            self.link_frames.extend([fr.x, fr.y, fr.theta()]);
         }
         self.theta_desired.extend_from_slice(theta_desired);
-        self.theta_real.extend_from_slice(ctrl.theta_real());
+        self.theta_real.extend((0..theta_desired.len()).map(|j| ctrl.theta_real(j)));
         self.clearance.extend_from_slice(clearance);
         self.min_clearance.push(min_clearance);
         self.wall_collisions.push(clearance.iter().filter(|&&c| c < 0.0).count() as u32);

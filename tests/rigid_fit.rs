@@ -27,7 +27,7 @@ fn recovers_random_exact_transforms() {
             worst = worst
                 .max((fit.x - truth.x).abs())
                 .max((fit.y - truth.y).abs())
-                .max(wrap_angle(fit.theta - truth.theta).abs());
+                .max(wrap_angle(fit.theta() - truth.theta()).abs());
         }
     }
     assert!(worst < 1e-12, "worst error {worst:e}");
@@ -49,7 +49,7 @@ fn is_the_least_squares_optimum_under_noise() {
             let best = fit_cost(&fit, &body, &world, w);
             for step in [1e-3, 1e-5] {
                 for d in [[step, 0.0, 0.0], [-step, 0.0, 0.0], [0.0, step, 0.0], [0.0, -step, 0.0], [0.0, 0.0, step], [0.0, 0.0, -step]] {
-                    let p = Pose2::new(fit.x + d[0], fit.y + d[1], fit.theta + d[2]);
+                    let p = Pose2::new(fit.x + d[0], fit.y + d[1], fit.theta() + d[2]);
                     let c = fit_cost(&p, &body, &world, w);
                     assert!(c >= best - 1e-15 * best.max(1.0), "trial {trial}: perturbation {d:?} lowers the cost {best} -> {c}");
                 }
@@ -59,7 +59,7 @@ fn is_the_least_squares_optimum_under_noise() {
                 let p = Pose2::new(
                     fit.x + rng.random_range(-1e-2..1e-2),
                     fit.y + rng.random_range(-1e-2..1e-2),
-                    fit.theta + rng.random_range(-1e-2..1e-2),
+                    fit.theta() + rng.random_range(-1e-2..1e-2),
                 );
                 assert!(fit_cost(&p, &body, &world, w) >= best - 1e-15 * best.max(1.0));
             }
