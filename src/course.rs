@@ -149,6 +149,8 @@ pub struct Course {
     pub gallery: Gallery,
     centerline: Vec<Vec2>,
     cum_s: Vec<f64>,
+    /// Unit direction of each centre-line segment.
+    dirs: Vec<Vec2>,
     headings: Vec<f64>,
     /// Arc length of the start (m).
     pub start_s: f64,
@@ -157,8 +159,9 @@ pub struct Course {
     index: SegmentGrid,
 }
 
-/// Projections farther than this from the centre line scan every segment (m).
-const PROJECT_REACH: f64 = 1.0;
+/// Projections farther than this from the centre line scan every segment (m); agents in
+/// a random gallery's corridor are nearer.
+const PROJECT_REACH: f64 = 0.75;
 
 /// Where a point projects onto the centre line.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -194,8 +197,9 @@ impl Course {
         }
         let segs: Vec<(Vec2, Vec2)> = centerline.windows(2).map(|w| (w[0], w[1])).collect();
         let index = SegmentGrid::new(&segs, 0.5, PROJECT_REACH);
-        let headings = centerline.windows(2).map(|w| (w[1].y - w[0].y).atan2(w[1].x - w[0].x)).collect();
-        Ok(Self { gallery, centerline, cum_s, headings, start_s, exit_s, index })
+        let dirs: Vec<Vec2> = centerline.windows(2).map(|w| (w[1] - w[0]).normalize()).collect();
+        let headings = dirs.iter().map(|d| d.y.atan2(d.x)).collect();
+        Ok(Self { gallery, centerline, cum_s, dirs, headings, start_s, exit_s, index })
     }
 
     /// The paper's course.
@@ -255,29 +259,27 @@ impl Course {
 
     fn project_among(&self, p: Vec2, segments: impl Iterator<Item = usize>) -> (f64, Projection) {
         let last = self.centerline.len() - 2;
-        let mut best = (f64::INFINITY, Projection { s: 0.0, lateral: 0.0, heading: 0.0 });
+        let (mut best, mut at) = (f64::INFINITY, (0, 0.0));
         for i in segments {
-            let w = &self.centerline[i..i + 2];
-            let d = w[1] - w[0];
-            let len = d.norm();
-            let dir = d / len;
-            let r = p - w[0];
-            let along = r.dot(&dir);
+            let (a, dir) = (self.centerline[i], self.dirs[i]);
+            let along = (p - a).dot(&dir);
             // The first and last segments extend beyond the ends of the line.
+            let len = self.cum_s[i + 1] - self.cum_s[i];
             let t = match (i == 0, i == last) {
                 (true, true) => along,
                 (true, false) => along.min(len),
                 (false, true) => along.max(0.0),
                 _ => along.clamp(0.0, len),
             };
-            let q = w[0] + t * dir;
-            let dist = (p - q).norm();
-            if dist < best.0 {
-                let lateral = dir.x * r.y - dir.y * r.x;
-                best = (dist, Projection { s: self.cum_s[i] + t, lateral, heading: self.headings[i] });
+            let dist2 = (p - (a + t * dir)).norm_squared();
+            if dist2 < best {
+                (best, at) = (dist2, (i, t));
             }
         }
-        best
+        let (i, t) = at;
+        let (r, dir) = (p - self.centerline[i], self.dirs[i]);
+        let lateral = dir.x * r.y - dir.y * r.x;
+        (best.sqrt(), Projection { s: self.cum_s[i] + t, lateral, heading: self.headings[i] })
     }
 }
 

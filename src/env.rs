@@ -14,7 +14,7 @@ use crate::communication::CommunicationConfig;
 use crate::controller::{Controller, ControllerConfig};
 use crate::course::{Course, CourseConfig, random_course};
 use crate::error::{ConfigError, Result, require_non_negative, require_positive};
-use crate::gallery::agent_collisions;
+use crate::gallery::{QUERY_REACH, agent_collisions};
 use crate::geometry::{Pose2, Vec2, wrap_angle};
 use crate::linkage::{Linkage, LinkageConfig};
 use crate::planner::attitude_from_heading;
@@ -68,7 +68,8 @@ pub struct RewardConfig {
     /// Penalty per metre the smallest agent-to-wall clearance falls below
     /// `clearance_margin_m`, per step: near misses cost before they become collisions. Default 20.
     pub clearance: f64,
-    /// The clearance below which `clearance` applies (m). Default 0.03.
+    /// The clearance below which `clearance` applies (m), at most 0.2 − the agent radius
+    /// (clearances are read up to that). Default 0.03.
     pub clearance_margin_m: f64,
     /// Penalty per metre of max tracking error, per step. Default 10.
     pub tracking: f64,
@@ -190,6 +191,8 @@ impl EnvConfig {
 }
 
 /// Names of the info entries, in the order [`GalleryEnv::step`] writes them.
+/// `min_clearance` is the smallest agent-to-wall clearance (m), read up to
+/// [`QUERY_REACH`] minus the agent radius (0.17 m by default; larger reads as that).
 pub const INFO_KEYS: [&str; 18] = [
     "success",
     "collisions",
@@ -325,6 +328,13 @@ impl GalleryEnv {
             if !v.is_finite() {
                 return Err(ConfigError::new(k, "must be finite"));
             }
+        }
+        let read_up_to = QUERY_REACH - cfg.agents.radius_m;
+        if r.clearance_margin_m > read_up_to {
+            return Err(ConfigError::new(
+                "reward.clearance_margin_m",
+                format!("must not exceed {read_up_to} m (clearances are read up to {QUERY_REACH} m minus the agent radius)"),
+            ));
         }
         require_non_negative("start_noise_m", cfg.start_noise_m)?;
         cfg.communication.validate()?;

@@ -120,8 +120,9 @@ struct Segment {
     n_b: Vec2,
 }
 
-/// Distances beyond this are reported as this by the indexed queries (m).
-pub const QUERY_REACH: f64 = 0.5;
+/// Distances beyond this are reported as this by the indexed queries (m): enough for
+/// collisions and near misses, small enough that each grid cell lists few segments.
+pub const QUERY_REACH: f64 = 0.2;
 const CELL: f64 = 0.25;
 const RAY_CELL: f64 = 0.5;
 
@@ -130,7 +131,7 @@ const RAY_CELL: f64 = 0.5;
 struct Index {
     /// Segments within reach of each cell, for clearances.
     near: SegmentGrid,
-    /// The side (±1) of cells with no segment within reach, 0 for the others.
+    /// The side (±1) of each cell's centre.
     sides: Vec<f64>,
     /// Segments by bounding box, for rays.
     boxes: BoxGrid,
@@ -187,7 +188,10 @@ impl Gallery {
         if !g.segments.is_empty() {
             let ends: Vec<(Vec2, Vec2)> = g.segments.iter().map(|s| (s.a, s.a + s.d)).collect();
             let near = SegmentGrid::new(&ends, CELL, QUERY_REACH);
-            let sides = empty_cell_sides(&near, |p| g.signed_distance(p));
+            let sides = cell_sides(&near, |c| {
+                let cand = near.in_cell(c).iter().map(|&i| &g.segments[i as usize]);
+                if g.nearest(near.cell_center(c), cand) < 0.0 { -1.0 } else { 1.0 }
+            });
             g.index = Some(Index { near, sides, boxes: BoxGrid::new(&ends, RAY_CELL) });
         }
         g
@@ -226,14 +230,10 @@ impl Gallery {
         let Some(c) = grid.cell_of(p) else {
             return self.signed_distance(p).clamp(-QUERY_REACH, QUERY_REACH);
         };
-        let cand = grid.in_cell(c);
-        if cand.is_empty() {
-            return sides[c] * QUERY_REACH;
-        }
-        let d = self.nearest(p, cand.iter().map(|&i| &self.segments[i as usize]));
-        // Beyond the reach the nearest candidate may not be the nearest wall, but no wall
-        // crosses a cell within reach of none, so the cell's side is the point's side.
-        if d.abs() >= QUERY_REACH { d.signum() * QUERY_REACH } else { d }
+        let d = self.nearest(p, grid.in_cell(c).iter().map(|&i| &self.segments[i as usize]));
+        // Within reach the nearest candidate is the nearest wall. Beyond it, no wall crosses
+        // the way to the cell's centre, so the point is on the centre's side.
+        if d.abs() < QUERY_REACH { d } else { sides[c] * QUERY_REACH }
     }
 
     /// Distance along a unit ray to the nearest wall, capped at `max` (m); 0 if `origin`
@@ -312,40 +312,41 @@ impl Gallery {
     }
 }
 
-/// The side (±1) of every cell with no wall within reach (0 for the others). No wall passes
-/// between two such neighbouring cells, so each connected group of them shares one side:
-/// one exact query per group.
-fn empty_cell_sides(grid: &SegmentGrid, side_at: impl Fn(Vec2) -> f64) -> Vec<f64> {
+/// The side (±1) of every cell's centre. A cell listing segments lists every segment within
+/// reach + half its diagonal of its centre, so the nearest of them is the nearest wall and
+/// gives the side exactly. A cell listing none has no wall that near, so no wall crosses the
+/// way to a neighbour's centre: it takes the side of the nearest listing cell, found breadth
+/// first (nearest, so that the side does not come round a wall's open end, where the sign
+/// convention flips with no wall in between).
+fn cell_sides(grid: &SegmentGrid, listed_side: impl Fn(usize) -> f64) -> Vec<f64> {
     let (nx, n) = (grid.nx(), grid.len());
     let mut sides = vec![0.0; n];
-    let mut stack = Vec::new();
-    for start in 0..n {
-        if sides[start] != 0.0 || !grid.in_cell(start).is_empty() {
-            continue;
+    let mut queue = std::collections::VecDeque::new();
+    for c in 0..n {
+        if !grid.in_cell(c).is_empty() {
+            sides[c] = listed_side(c);
+            queue.push_back(c);
         }
-        let side = side_at(grid.cell_center(start)).signum();
-        sides[start] = side;
-        stack.push(start);
-        while let Some(c) = stack.pop() {
-            let (i, j) = (c % nx, c / nx);
-            let mut visit = |d: usize| {
-                if sides[d] == 0.0 && grid.in_cell(d).is_empty() {
-                    sides[d] = side;
-                    stack.push(d);
-                }
-            };
-            if i > 0 {
-                visit(c - 1);
+    }
+    while let Some(c) = queue.pop_front() {
+        let (i, j, side) = (c % nx, c / nx, sides[c]);
+        let mut visit = |d: usize| {
+            if sides[d] == 0.0 {
+                sides[d] = side;
+                queue.push_back(d);
             }
-            if i + 1 < nx {
-                visit(c + 1);
-            }
-            if j > 0 {
-                visit(c - nx);
-            }
-            if c + nx < n {
-                visit(c + nx);
-            }
+        };
+        if i > 0 {
+            visit(c - 1);
+        }
+        if i + 1 < nx {
+            visit(c + 1);
+        }
+        if j > 0 {
+            visit(c - nx);
+        }
+        if c + nx < n {
+            visit(c + nx);
         }
     }
     sides
@@ -395,12 +396,12 @@ mod tests {
 
     #[test]
     fn capped_queries_agree_with_full_scans() {
-        let random = crate::course::random_course(
-            &crate::course::RandomGalleryConfig { difficulty: 1.0, ..Default::default() },
-            0.23,
-            &mut <rand::rngs::StdRng as rand::SeedableRng>::seed_from_u64(5),
-        );
-        for g in [Gallery::paper(), random.gallery] {
+        let random = (0..5u64).map(|seed| {
+            let cfg = crate::course::RandomGalleryConfig { difficulty: seed as f64 / 4.0, ..Default::default() };
+            let mut rng = <rand::rngs::StdRng as rand::SeedableRng>::seed_from_u64(seed + 5);
+            crate::course::random_course(&cfg, 0.23, &mut rng).gallery
+        });
+        for g in std::iter::once(Gallery::paper()).chain(random) {
             // Within the walls' extent: beyond their open ends the side is a convention.
             let x_end = g.walls().iter().map(|w| w.points().last().unwrap().x).fold(f64::INFINITY, f64::min);
             let mut p = Vec2::new(-0.45, -1.2);

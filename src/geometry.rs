@@ -131,39 +131,102 @@ pub fn rigid_fit_by(n: usize, mut pair: impl FnMut(usize) -> (Vec2, Vec2, f64)) 
     if n == 0 {
         return None;
     }
-    // One pass of weighted sums, shifted by the first pair to keep the cancellation small.
     let (b0, q0, _) = pair(0);
-    let (mut total, mut sb, mut sq) = (0.0, Vec2::zeros(), Vec2::zeros());
-    let (mut dot, mut cross, mut bb, mut qq) = (0.0, 0.0, 0.0, 0.0);
+    let mut sums = FitSums::new(b0, q0);
     for i in 0..n {
         let (b, q, w) = pair(i);
-        let (b, q) = (b - b0, q - q0);
-        total += w;
-        sb += w * b;
-        sq += w * q;
-        dot += w * b.dot(&q);
-        cross += w * (b.x * q.y - b.y * q.x);
-        bb += w * b.norm_squared();
-        qq += w * q.norm_squared();
+        sums.add(b, q, w);
     }
-    if !(total > 0.0) {
-        return None;
+    sums.solve()
+}
+
+/// The weighted sums of a rigid fit, accumulated pair by pair (see [`rigid_fit`]).
+#[derive(Clone, Copy, Debug)]
+pub struct FitSums {
+    b0: Vec2,
+    q0: Vec2,
+    total: f64,
+    sb: Vec2,
+    sq: Vec2,
+    dot: f64,
+    cross: f64,
+    bb: f64,
+    qq: f64,
+}
+
+impl FitSums {
+    /// Empty sums, kept relative to a body point `b0` and a world point `q0` near the data
+    /// (the first pair, say) to keep the cancellation small.
+    pub fn new(b0: Vec2, q0: Vec2) -> Self {
+        let z = Vec2::zeros();
+        Self { b0, q0, total: 0.0, sb: z, sq: z, dot: 0.0, cross: 0.0, bb: 0.0, qq: 0.0 }
     }
-    let (cb, cq) = (sb / total, sq / total);
-    // Centred sums: Σw(b−cb)·(q−cq) = Σw b·q − W cb·cq, and likewise for the others.
-    dot -= total * cb.dot(&cq);
-    cross -= total * (cb.x * cq.y - cb.y * cq.x);
-    let spread2 = (bb - total * cb.norm_squared()).max(0.0) * (qq - total * cq.norm_squared()).max(0.0);
+
+    /// Adds the pair body point `b`, world point `q`, weight `w`.
+    #[inline]
+    pub fn add(&mut self, b: Vec2, q: Vec2, w: f64) {
+        let (b, q) = (b - self.b0, q - self.q0);
+        self.total += w;
+        self.sb += w * b;
+        self.sq += w * q;
+        self.dot += w * b.dot(&q);
+        self.cross += w * (b.x * q.y - b.y * q.x);
+        self.bb += w * b.norm_squared();
+        self.qq += w * q.norm_squared();
+    }
+
+    /// The best pose, or `None` if the rotation is undefined (see [`rigid_fit`]).
+    pub fn solve(self) -> Option<Pose2> {
+        let total = self.total;
+        if !(total > 0.0) {
+            return None;
+        }
+        let (cb, cq) = (self.sb / total, self.sq / total);
+        // Centred sums: Σw(b−cb)·(q−cq) = Σw b·q − W cb·cq, and likewise for the others.
+        let dot = self.dot - total * cb.dot(&cq);
+        let cross = self.cross - total * (cb.x * cq.y - cb.y * cq.x);
+        let spread2 = (self.bb - total * cb.norm_squared()).max(0.0) * (self.qq - total * cq.norm_squared()).max(0.0);
+        rotation_and_shift(dot, cross, spread2, cb + self.b0, cq + self.q0)
+    }
+}
+
+/// The pose whose rotation has the direction `(dot, cross)` and carries the body centroid
+/// `cb` onto the world centroid `cq`; `None` when `dot² + cross²` is negligible against
+/// `spread2` (the product of the two point sets' spreads): coincident points.
+fn rotation_and_shift(dot: f64, cross: f64, spread2: f64, cb: Vec2, cq: Vec2) -> Option<Pose2> {
     let h2 = dot * dot + cross * cross;
-    // Below this relative size the rotation is numerically undefined (coincident points).
     if !(spread2 > 0.0) || h2 <= 1e-24 * spread2 {
         return None;
     }
     let h = h2.sqrt();
     let (c, s) = (dot / h, cross / h);
-    let b = cb + b0;
-    let t = (cq + q0) - Vec2::new(c * b.x - s * b.y, s * b.x + c * b.y);
+    let t = cq - Vec2::new(c * cb.x - s * cb.y, s * cb.x + c * cb.y);
     Some(Pose2::from_cos_sin(t.x, t.y, c, s))
+}
+
+/// [`rigid_fit`] of the unweighted body points `(m·spacing, 0)`, m = 0..n (a link's
+/// agents in its chain frame) onto world points produced on demand: such a row needs only
+/// the sums of the world points and of their index-weighted values.
+pub fn rigid_fit_row(n: usize, spacing: f64, mut world: impl FnMut(usize) -> Vec2) -> Option<Pose2> {
+    if n < 2 || !(spacing > 0.0) {
+        return None;
+    }
+    let q0 = world(0);
+    let (mut s, mut t, mut qq) = (Vec2::zeros(), Vec2::zeros(), 0.0);
+    for m in 1..n {
+        let q = world(m) - q0;
+        s += q;
+        t += m as f64 * q;
+        qq += q.norm_squared();
+    }
+    let nf = n as f64;
+    let mid = 0.5 * (nf - 1.0);
+    let cq = s / nf;
+    // (dot, cross) over spacing: Σ(m − mid)(q − cq) = t − mid·s. The body spread is
+    // spacing²·n(n² − 1)/12; spacing² cancels against that of (dot, cross).
+    let v = t - mid * s;
+    let spread2 = nf * (nf * nf - 1.0) / 12.0 * (qq - nf * cq.norm_squared()).max(0.0);
+    rotation_and_shift(v.x, v.y, spread2, Vec2::new(mid * spacing, 0.0), cq + q0)
 }
 
 /// Weighted sum of squared residuals `Σ w_i ‖world_i − T·body_i‖²` (m²).
@@ -203,6 +266,20 @@ mod tests {
         assert!((ab.apply(p) - a.apply(b.apply(p))).norm() < 1e-14);
         let id = a.compose(&a.inverse());
         assert!(id.origin().norm() < 1e-14 && id.theta().abs() < 1e-14);
+    }
+
+    #[test]
+    fn row_fit_matches_the_general_fit() {
+        let truth = Pose2::new(0.4, -1.3, 2.2);
+        for n in 2..8 {
+            let body: Vec<Vec2> = (0..n).map(|m| Vec2::new(m as f64 * 0.1, 0.0)).collect();
+            // World points off the exact transform, so the fit has something to average.
+            let world: Vec<Vec2> =
+                body.iter().enumerate().map(|(m, b)| truth.apply(*b) + 0.01 * Vec2::new((m as f64).sin(), (2.0 * m as f64).cos())).collect();
+            let (a, b) = (rigid_fit(&body, &world, None).unwrap(), rigid_fit_row(n, 0.1, |m| world[m]).unwrap());
+            assert!((a.origin() - b.origin()).norm() < 1e-12 && a.angle_to(&b).abs() < 1e-12, "n = {n}");
+        }
+        assert!(rigid_fit_row(3, 0.1, |_| Vec2::new(1.0, 1.0)).is_none());
     }
 
     #[test]

@@ -89,8 +89,11 @@ impl SegmentGrid {
     pub fn new(segments: &[(Vec2, Vec2)], cell: f64, reach: f64) -> Self {
         let layout = Layout::covering(segments, cell, reach);
         let Layout { lo, cell, nx, ny } = layout;
-        let mut pairs: Vec<(u32, u32)> = Vec::new();
         let within = reach + cell * std::f64::consts::FRAC_1_SQRT_2;
+        // About the cells a segment's capsule of radius `within` covers.
+        let length: f64 = segments.iter().map(|(a, b)| (b - a).norm()).sum();
+        let area = 2.0 * within * length + segments.len() as f64 * std::f64::consts::PI * within * within;
+        let mut pairs: Vec<(u32, u32)> = Vec::with_capacity((area / (cell * cell)).min(1e7) as usize + 16);
         for (s, (a, b)) in segments.iter().enumerate() {
             // Only cells inside the segment's bounding box grown by `within` can qualify.
             let (blo, bhi) = (a.inf(b) - Vec2::new(within, within), a.sup(b) + Vec2::new(within, within));

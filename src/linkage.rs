@@ -13,7 +13,7 @@
 //! - k = 1 is the virtual structure.
 
 use crate::error::{ConfigError, Result, require_positive};
-use crate::geometry::{Pose2, Vec2, rigid_fit_by};
+use crate::geometry::{FitSums, Pose2, Vec2, rigid_fit_row};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
@@ -61,6 +61,8 @@ pub struct Link {
     pub agents: Vec<usize>,
     /// Body points in the chain frame (m).
     pub body: Vec<Vec2>,
+    /// Distance between neighbouring agents (m).
+    pub spacing: f64,
     /// Length from first to last agent (m).
     pub length: f64,
 }
@@ -73,10 +75,6 @@ pub struct Linkage {
     /// ᴸT_1 = Trans(l_1) · Rot(π): the first chain frame, whatever the joint angles.
     first_frame: Pose2,
 }
-
-/// The three planar vertices of the paper's tetrahedron (its fourth lies off the plane and
-/// adds the same term for every frame pair in 2-D).
-const TETRA: [Vec2; 3] = [Vec2::new(0.0, 0.0), Vec2::new(1.0, 0.0), Vec2::new(0.0, 1.0)];
 
 impl Linkage {
     /// Validates a config. Errors name the key: every link ≥ 2 distinct agents, spacing > 0,
@@ -137,7 +135,7 @@ impl Linkage {
             }
             let body = (0..l.agents.len()).map(|m| Vec2::new(m as f64 * l.spacing_m, 0.0)).collect();
             let length = (l.agents.len() - 1) as f64 * l.spacing_m;
-            links.push(Link { agents: l.agents.clone(), body, length });
+            links.push(Link { agents: l.agents.clone(), body, spacing: l.spacing_m, length });
         }
         if let Some(a) = owner.iter().position(Option::is_none) {
             return Err(ConfigError::new("linkage.links", format!("agent {a} belongs to no link")));
@@ -217,7 +215,7 @@ impl Linkage {
     pub fn fit_links(&self, positions: &[Vec2], frames: &mut [Pose2]) -> usize {
         let mut degenerate = 0;
         for (link, frame) in self.links.iter().zip(frames.iter_mut()) {
-            match rigid_fit_by(link.agents.len(), |m| (link.body[m], positions[link.agents[m]], 1.0)) {
+            match rigid_fit_row(link.agents.len(), link.spacing, |m| positions[link.agents[m]]) {
                 Some(f) => *frame = f,
                 None => degenerate += 1,
             }
@@ -226,7 +224,8 @@ impl Linkage {
     }
 
     /// Stage B: the linkage pose that best carries the shape `theta` onto the fitted chain
-    /// frames, measured through the tetrahedron vertices. `relative` is scratch of length k.
+    /// frames, measured through the tetrahedron vertices (in 2-D the three planar ones: the
+    /// fourth, off the plane, adds the same term for every frame pair). `relative` is scratch of length k.
     /// Keeps `previous` if the fit is degenerate.
     pub fn fit_linkage(&self, frames: &[Pose2], theta: &[f64], relative: &mut [Pose2], previous: Pose2) -> Pose2 {
         self.relative_frames(theta, relative);
@@ -235,11 +234,16 @@ impl Linkage {
 
     /// [`fit_linkage`](Self::fit_linkage) from the shape's relative frames ᴸT_j(θ).
     pub fn fit_linkage_from(&self, frames: &[Pose2], rel: &[Pose2], previous: Pose2) -> Pose2 {
-        rigid_fit_by(3 * frames.len(), |i| {
-            let (j, m) = (i / 3, i % 3);
-            (rel[j].apply(TETRA[m]), frames[j].apply(TETRA[m]), 1.0)
-        })
-        .unwrap_or(previous)
+        let perp = |v: Vec2| Vec2::new(-v.y, v.x);
+        let mut sums = FitSums::new(rel[0].origin(), frames[0].origin());
+        for (r, f) in rel.iter().zip(frames) {
+            // The tetrahedron's planar vertices (0, 0), (1, 0), (0, 1) in each frame.
+            let (ro, fo, rx, fx) = (r.origin(), f.origin(), r.axis(), f.axis());
+            sums.add(ro, fo, 1.0);
+            sums.add(ro + rx, fo + fx, 1.0);
+            sums.add(ro + perp(rx), fo + perp(fx), 1.0);
+        }
+        sums.solve().unwrap_or(previous)
     }
 
     /// Measured joint angles θ_r from fitted chain frames, into `out` (length k − 1), in (0, 2π].

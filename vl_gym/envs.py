@@ -20,7 +20,8 @@ pass an obstacle gallery. The policy schedules what the paper's Eqs. 13-15 hard-
   agent is past the exit; each term is in ``info`` as ``reward_*``.
 - **End**: success (terminated), a collision (terminated unless
   ``terminate_on_collision=False``), the time limit ``max_episode_steps`` (truncated).
-  Collisions and clearance are checked at the end of each env step.
+  Collisions and clearance are checked at the end of each env step; ``info["min_clearance"]``
+  reads clearances up to 0.2 m minus the agent radius (0.17 m by default).
 - **Galleries**: ``gallery="random"`` (default, a new seeded gallery each episode, see
   ``difficulty``), ``"paper"``, or explicit walls; ``reset(options={"gallery": ...})`` replaces
   it for one episode.
