@@ -149,14 +149,23 @@ pub struct Course {
     pub gallery: Gallery,
     centerline: Vec<Vec2>,
     cum_s: Vec<f64>,
-    /// Unit direction of each centre-line segment.
-    dirs: Vec<Vec2>,
+    /// The centre line's segments, as the projection reads them.
+    pieces: Vec<Piece>,
     headings: Vec<f64>,
     /// Arc length of the start (m).
     pub start_s: f64,
     /// Arc length to pass for success (m).
     pub exit_s: f64,
     index: SegmentGrid,
+}
+
+/// One centre-line segment: start, unit direction, arc length at the start, length.
+#[derive(Clone, Copy, Debug)]
+struct Piece {
+    a: Vec2,
+    dir: Vec2,
+    s0: f64,
+    len: f64,
 }
 
 /// Projections farther than this from the centre line scan every segment (m); agents in
@@ -197,9 +206,14 @@ impl Course {
         }
         let segs: Vec<(Vec2, Vec2)> = centerline.windows(2).map(|w| (w[0], w[1])).collect();
         let index = SegmentGrid::new(&segs, 0.5, PROJECT_REACH);
-        let dirs: Vec<Vec2> = centerline.windows(2).map(|w| (w[1] - w[0]).normalize()).collect();
-        let headings = dirs.iter().map(|d| d.y.atan2(d.x)).collect();
-        Ok(Self { gallery, centerline, cum_s, dirs, headings, start_s, exit_s, index })
+        let pieces: Vec<Piece> = (0..segs.len())
+            .map(|i| {
+                let d = centerline[i + 1] - centerline[i];
+                Piece { a: centerline[i], dir: d.normalize(), s0: cum_s[i], len: cum_s[i + 1] - cum_s[i] }
+            })
+            .collect();
+        let headings = pieces.iter().map(|p| p.dir.y.atan2(p.dir.x)).collect();
+        Ok(Self { gallery, centerline, cum_s, pieces, headings, start_s, exit_s, index })
     }
 
     /// The paper's course.
@@ -261,10 +275,9 @@ impl Course {
         let last = self.centerline.len() - 2;
         let (mut best, mut at) = (f64::INFINITY, (0, 0.0));
         for i in segments {
-            let (a, dir) = (self.centerline[i], self.dirs[i]);
+            let Piece { a, dir, len, .. } = self.pieces[i];
             let along = (p - a).dot(&dir);
             // The first and last segments extend beyond the ends of the line.
-            let len = self.cum_s[i + 1] - self.cum_s[i];
             let t = match (i == 0, i == last) {
                 (true, true) => along,
                 (true, false) => along.min(len),
@@ -277,9 +290,10 @@ impl Course {
             }
         }
         let (i, t) = at;
-        let (r, dir) = (p - self.centerline[i], self.dirs[i]);
+        let Piece { a, dir, s0, .. } = self.pieces[i];
+        let r = p - a;
         let lateral = dir.x * r.y - dir.y * r.x;
-        (best.sqrt(), Projection { s: self.cum_s[i] + t, lateral, heading: self.headings[i] })
+        (best.sqrt(), Projection { s: s0 + t, lateral, heading: self.headings[i] })
     }
 }
 

@@ -22,6 +22,7 @@ use rand::{SeedableRng, rngs::StdRng};
 use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
+use std::sync::Arc;
 
 /// Action scaling and joint limits.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -252,10 +253,11 @@ impl Reference {
 /// One gallery episode at a time.
 #[derive(Debug)]
 pub struct GalleryEnv {
-    cfg: EnvConfig,
+    // Config, linkage and a fixed course are shared with sibling envs (read-only).
+    cfg: Arc<EnvConfig>,
     linkage: Linkage,
-    course: Course,
-    fixed_course: Option<Course>,
+    course: Arc<Course>,
+    fixed_course: Option<Arc<Course>>,
     ctrl: Controller,
     rng: StdRng,
     positions: Vec<Vec2>,
@@ -273,6 +275,16 @@ pub struct GalleryEnv {
     theta_min: f64,
     passable_half_width: f64,
     needs_reset: bool,
+}
+
+/// What sibling envs share.
+struct Shared {
+    cfg: Arc<EnvConfig>,
+    linkage: Linkage,
+    course: Arc<Course>,
+    fixed_course: Option<Arc<Course>>,
+    theta_min: f64,
+    passable_half_width: f64,
 }
 
 /// Observation entries before the look-ahead rays (see [`GalleryEnv::observation_names`]).
@@ -343,40 +355,58 @@ impl GalleryEnv {
         }
         let theta_min = cfg.limits.theta_min_deg.to_radians();
         let passable_half_width = half_span(&linkage, theta_min) + cfg.agents.radius_m;
-        let rng = StdRng::seed_from_u64(seed.unwrap_or_else(rand::random));
         // Fixed courses are built (and explicit walls validated) once, here.
         let fixed_course = match &cfg.gallery {
             CourseConfig::Random(_) => None,
-            fixed => Some(Course::from_config(fixed, passable_half_width, &mut StdRng::seed_from_u64(0))?),
+            fixed => Some(Arc::new(Course::from_config(fixed, passable_half_width, &mut StdRng::seed_from_u64(0))?)),
         };
-        let (n, nj) = (linkage.n_agents(), linkage.n_joints());
+        // Until the first reset, the fixed course or (a placeholder) the paper's.
+        let course = fixed_course.clone().unwrap_or_else(|| Arc::new(Course::paper()));
+        let shared = Shared { cfg: Arc::new(cfg), linkage, course, fixed_course, theta_min, passable_half_width };
+        Ok(Self::fresh(shared, seed))
+    }
+
+    /// A fresh env with this one's config, linkage and fixed course (shared, not copied),
+    /// seeded with `seed` (from entropy if `None`). Call [`reset`](Self::reset) before stepping.
+    pub fn sibling(&self, seed: Option<u64>) -> Self {
+        let shared = Shared {
+            cfg: self.cfg.clone(),
+            linkage: self.linkage.clone(),
+            course: self.course.clone(),
+            fixed_course: self.fixed_course.clone(),
+            theta_min: self.theta_min,
+            passable_half_width: self.passable_half_width,
+        };
+        Self::fresh(shared, seed)
+    }
+
+    fn fresh(s: Shared, seed: Option<u64>) -> Self {
+        let (n, nj) = (s.linkage.n_agents(), s.linkage.n_joints());
         let positions = vec![Vec2::zeros(); n];
-        let ctrl = Controller::new(linkage.clone(), cfg.controller.clone(), &positions);
         let reference = Reference { position: Vec2::zeros(), heading: 0.0, theta: vec![PI; nj] };
-        let act_dim = 3 + nj;
-        Ok(Self {
-            linkage,
-            course: fixed_course.clone().unwrap_or_else(Course::paper),
-            fixed_course,
-            ctrl,
-            rng,
-            u: vec![Vec2::zeros(); n],
+        Self {
+            ctrl: Controller::new(s.linkage.clone(), s.cfg.controller.clone(), &positions),
+            rng: StdRng::seed_from_u64(seed.unwrap_or_else(rand::random)),
+            u: positions.clone(),
             clearance: vec![0.0; n],
-            rays: vec![(0.0, 0.0); cfg.sensing.stations_m.len()],
+            rays: vec![(0.0, 0.0); s.cfg.sensing.stations_m.len()],
             next: reference.clone(),
             theta_start: reference.theta.clone(),
             reference,
             positions,
-            prev_action: vec![0.0; act_dim],
-            action: vec![0.0; act_dim],
+            prev_action: vec![0.0; 3 + nj],
+            action: vec![0.0; 3 + nj],
             steps: 0,
             mean_s: 0.0,
             bits: 0.0,
-            theta_min,
-            passable_half_width,
+            theta_min: s.theta_min,
+            passable_half_width: s.passable_half_width,
             needs_reset: true,
-            cfg,
-        })
+            cfg: s.cfg,
+            linkage: s.linkage,
+            course: s.course,
+            fixed_course: s.fixed_course,
+        }
     }
 
     /// The config.
@@ -496,9 +526,9 @@ impl GalleryEnv {
             self.rng = StdRng::seed_from_u64(s);
         }
         self.course = match (course, &self.fixed_course, &self.cfg.gallery) {
-            (Some(c), _, _) => c,
+            (Some(c), _, _) => Arc::new(c),
             (None, Some(fixed), _) => fixed.clone(),
-            (None, None, CourseConfig::Random(rc)) => random_course(rc, self.passable_half_width, &mut self.rng),
+            (None, None, CourseConfig::Random(rc)) => Arc::new(random_course(rc, self.passable_half_width, &mut self.rng)),
             (None, None, _) => unreachable!("non-random courses are fixed at construction"),
         };
         let (start, heading) = self.course.point_at(self.course.start_s);

@@ -107,17 +107,18 @@ fn ray_segment(origin: Vec2, dir: Vec2, a: Vec2, d: Vec2, best: f64) -> f64 {
     if t >= 0.0 && t < best && (0.0..=1.0).contains(&u) { t } else { best }
 }
 
-/// One wall segment with the free-side normals needed for the sign of a distance.
+/// One wall segment, oriented with free space on its left: `a` to `a + d`. Kept small, as
+/// the queries read many of them.
 #[derive(Clone, Copy, Debug)]
 struct Segment {
     a: Vec2,
     d: Vec2,
     inv_len2: f64,
-    /// Free-side normal of the segment.
-    n: Vec2,
-    /// Side test at the `a` and `b` ends: the mean normal at an interior vertex.
-    n_a: Vec2,
-    n_b: Vec2,
+}
+
+/// The left normal of `v` (not normalised): into free space for an oriented segment.
+fn left_of(v: Vec2) -> Vec2 {
+    Vec2::new(-v.y, v.x)
 }
 
 /// Distances beyond this are reported as this by the indexed queries (m): enough for
@@ -132,7 +133,7 @@ struct Index {
     /// Segments within reach of each cell, for clearances.
     near: SegmentGrid,
     /// The side (±1) of each cell's centre.
-    sides: Vec<f64>,
+    sides: Vec<i8>,
     /// Segments by bounding box, for rays.
     boxes: BoxGrid,
 }
@@ -142,6 +143,9 @@ struct Index {
 pub struct Gallery {
     walls: Vec<Wall>,
     segments: Vec<Segment>,
+    /// Side tests at each segment's `a` and `a + d` ends: the mean free normal at an
+    /// interior vertex (read only for the nearest segment, so kept apart).
+    end_normals: Vec<[Vec2; 2]>,
     index: Option<Index>,
 }
 
@@ -173,24 +177,31 @@ impl Gallery {
 
     /// A gallery of the given walls, indexed for fast queries.
     pub fn from_walls(walls: Vec<Wall>) -> Self {
-        let mut segments = Vec::new();
+        let (mut segments, mut end_normals) = (Vec::new(), Vec::new());
         for w in &walls {
             let m = w.free_normals.len();
             for (s, pts) in w.points.windows(2).enumerate() {
-                let d = pts[1] - pts[0];
                 let n = w.free_normals[s];
                 let n_a = if s > 0 { w.free_normals[s - 1] + n } else { n };
                 let n_b = if s + 1 < m { n + w.free_normals[s + 1] } else { n };
-                segments.push(Segment { a: pts[0], d, inv_len2: 1.0 / d.norm_squared(), n, n_a, n_b });
+                let d = pts[1] - pts[0];
+                let inv_len2 = 1.0 / d.norm_squared();
+                if left_of(d).dot(&n) > 0.0 {
+                    segments.push(Segment { a: pts[0], d, inv_len2 });
+                    end_normals.push([n_a, n_b]);
+                } else {
+                    segments.push(Segment { a: pts[1], d: -d, inv_len2 });
+                    end_normals.push([n_b, n_a]);
+                }
             }
         }
-        let mut g = Self { walls, segments, index: None };
+        let mut g = Self { walls, segments, end_normals, index: None };
         if !g.segments.is_empty() {
             let ends: Vec<(Vec2, Vec2)> = g.segments.iter().map(|s| (s.a, s.a + s.d)).collect();
             let near = SegmentGrid::new(&ends, CELL, QUERY_REACH);
             let sides = cell_sides(&near, |c| {
-                let cand = near.in_cell(c).iter().map(|&i| &g.segments[i as usize]);
-                if g.nearest(near.cell_center(c), cand) < 0.0 { -1.0 } else { 1.0 }
+                let cand = near.in_cell(c).iter().map(|&i| i as usize);
+                if g.nearest(near.cell_center(c), cand) < 0.0 { -1 } else { 1 }
             });
             g.index = Some(Index { near, sides, boxes: BoxGrid::new(&ends, RAY_CELL) });
         }
@@ -202,25 +213,33 @@ impl Gallery {
         &self.walls
     }
 
-    fn nearest<'a>(&self, p: Vec2, candidates: impl Iterator<Item = &'a Segment>) -> f64 {
-        let (mut best, mut side) = (f64::INFINITY, 1.0);
-        for sg in candidates {
+    /// Signed distance from `p` to the nearest of the `candidates` segments (+∞ if none).
+    fn nearest(&self, p: Vec2, candidates: impl Iterator<Item = usize>) -> f64 {
+        let (mut best, mut at) = (f64::INFINITY, None);
+        for i in candidates {
+            let sg = &self.segments[i];
             let t = ((p - sg.a).dot(&sg.d) * sg.inv_len2).clamp(0.0, 1.0);
             let r = p - (sg.a + t * sg.d);
             let dist2 = r.norm_squared();
             if dist2 < best {
-                best = dist2;
-                let n = if t <= 0.0 { sg.n_a } else if t >= 1.0 { sg.n_b } else { sg.n };
-                side = if r.dot(&n) < 0.0 { -1.0 } else { 1.0 };
+                (best, at) = (dist2, Some((i, t, r)));
             }
         }
-        side * best.sqrt()
+        let Some((i, t, r)) = at else { return f64::INFINITY };
+        let n = if t <= 0.0 {
+            self.end_normals[i][0]
+        } else if t >= 1.0 {
+            self.end_normals[i][1]
+        } else {
+            left_of(self.segments[i].d)
+        };
+        if r.dot(&n) < 0.0 { -best.sqrt() } else { best.sqrt() }
     }
 
     /// Signed distance from `p` to the nearest wall (m): positive on the free side; +∞ with
     /// no walls. Beyond a wall's open ends the side is that of its end segment. Scans every segment; see [`signed_distance_capped`](Self::signed_distance_capped).
     pub fn signed_distance(&self, p: Vec2) -> f64 {
-        self.nearest(p, self.segments.iter())
+        self.nearest(p, 0..self.segments.len())
     }
 
     /// [`signed_distance`](Self::signed_distance) clamped to ±[`QUERY_REACH`], from the grid:
@@ -230,10 +249,10 @@ impl Gallery {
         let Some(c) = grid.cell_of(p) else {
             return self.signed_distance(p).clamp(-QUERY_REACH, QUERY_REACH);
         };
-        let d = self.nearest(p, grid.in_cell(c).iter().map(|&i| &self.segments[i as usize]));
+        let d = self.nearest(p, grid.in_cell(c).iter().map(|&i| i as usize));
         // Within reach the nearest candidate is the nearest wall. Beyond it, no wall crosses
         // the way to the cell's centre, so the point is on the centre's side.
-        if d.abs() < QUERY_REACH { d } else { sides[c] * QUERY_REACH }
+        if d.abs() < QUERY_REACH { d } else { f64::from(sides[c]) * QUERY_REACH }
     }
 
     /// Distance along a unit ray to the nearest wall, capped at `max` (m); 0 if `origin`
@@ -268,7 +287,7 @@ impl Gallery {
             if umax < u0 || umin > u1 || ua == ub || va.min(vb) > max || va.max(vb) < -max {
                 return;
             }
-            let n_left = sg.n.dot(&left);
+            let n_left = left_of(sg.d).dot(&left);
             let first = stations.partition_point(|&st| st < umin);
             for (&st, o) in stations[first..].iter().zip(&mut out[first..]) {
                 if st > umax {
@@ -318,9 +337,9 @@ impl Gallery {
 /// way to a neighbour's centre: it takes the side of the nearest listing cell, found breadth
 /// first (nearest, so that the side does not come round a wall's open end, where the sign
 /// convention flips with no wall in between).
-fn cell_sides(grid: &SegmentGrid, listed_side: impl Fn(usize) -> f64) -> Vec<f64> {
+fn cell_sides(grid: &SegmentGrid, listed_side: impl Fn(usize) -> i8) -> Vec<i8> {
     let (nx, n) = (grid.nx(), grid.len());
-    let mut sides = vec![0.0; n];
+    let mut sides = vec![0i8; n];
     let mut queue = std::collections::VecDeque::new();
     for c in 0..n {
         if !grid.in_cell(c).is_empty() {
@@ -331,7 +350,7 @@ fn cell_sides(grid: &SegmentGrid, listed_side: impl Fn(usize) -> f64) -> Vec<f64
     while let Some(c) = queue.pop_front() {
         let (i, j, side) = (c % nx, c / nx, sides[c]);
         let mut visit = |d: usize| {
-            if sides[d] == 0.0 {
+            if sides[d] == 0 {
                 sides[d] = side;
                 queue.push_back(d);
             }

@@ -70,7 +70,8 @@ pub struct Link {
 /// A validated serial virtual linkage.
 #[derive(Clone, Debug)]
 pub struct Linkage {
-    links: Vec<Link>,
+    /// Shared by clones: many environments' controllers read one copy.
+    links: std::sync::Arc<[Link]>,
     n_agents: usize,
     /// ᴸT_1 = Trans(l_1) · Rot(π): the first chain frame, whatever the joint angles.
     first_frame: Pose2,
@@ -141,7 +142,7 @@ impl Linkage {
             return Err(ConfigError::new("linkage.links", format!("agent {a} belongs to no link")));
         }
         let first_frame = Pose2::new(links[0].length, 0.0, PI);
-        Ok(Self { links, n_agents: n, first_frame })
+        Ok(Self { links: links.into(), n_agents: n, first_frame })
     }
 
     /// Number of agents N.

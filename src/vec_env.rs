@@ -75,7 +75,9 @@ impl VecEnv {
         if num_envs == 0 {
             return Err(ConfigError::new("num_envs", "must be >= 1"));
         }
-        let envs = (0..num_envs).map(|_| GalleryEnv::new(cfg.clone(), None)).collect::<Result<Vec<_>>>()?;
+        let first = GalleryEnv::new(cfg.clone(), None)?;
+        let mut envs: Vec<GalleryEnv> = (1..num_envs).map(|_| first.sibling(None)).collect();
+        envs.insert(0, first);
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
             .build()
