@@ -1,4 +1,6 @@
-//! How the simulator scales: `cargo bench --bench scaling`. Every row is measured in this run.
+//! How the simulator scales: `cargo bench --bench scaling [-- --json FILE]`. Every row is
+//! measured in this run; `--json` also writes sections 1 and 2 for plotting
+//! (`python benches/plot_scaling.py FILE`).
 //!
 //! 1. One control period (fit, feedback, placeholders, u, Euler step) against N, links of 5.
 //! 2. The same at N = 1001 against the number of links k.
@@ -8,9 +10,10 @@
 //!    stage A on a 2-thread rayon pool.
 
 use rayon::prelude::*;
+use serde_json::json;
 use std::hint::black_box;
 use vl_gym::controller::{Controller, ControllerConfig};
-use vl_gym::geometry::{Pose2, Vec2, rigid_fit_by};
+use vl_gym::geometry::{Pose2, Vec2, rigid_fit_by, rigid_fit_row};
 use vl_gym::linkage::{Linkage, LinkageConfig};
 
 #[path = "common.rs"]
@@ -52,13 +55,16 @@ fn control_period(l: Linkage) -> f64 {
 }
 
 fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let json = args.iter().position(|a| a == "--json").map(|i| args.get(i + 1).expect("--json needs a file name").clone());
     println!("1. control period against N (links of 5 agents)");
     println!("{:>8} {:>6} {:>14} {:>16}", "N", "k", "period (us)", "per agent (ns)");
-    let mut per_agent = Vec::new();
-    for n in [9, 101, 1001, 10001] {
+    let (mut by_n, mut per_agent) = (Vec::new(), Vec::new());
+    for n in [9, 33, 101, 301, 1001, 3001, 10001] {
         let l = chain(n, 5);
         let k = l.k();
         let t = control_period(l);
+        by_n.push(json!({"n": n, "k": k, "period_us": 1e6 * t}));
         per_agent.push(t / n as f64);
         println!("{n:>8} {k:>6} {:>14.2} {:>16.1}", 1e6 * t, 1e9 * t / n as f64);
     }
@@ -67,10 +73,17 @@ fn main() {
 
     println!("\n2. control period against k at N = 1001");
     println!("{:>8} {:>10} {:>14}", "k", "link size", "period (us)");
+    let mut by_k = Vec::new();
     for per_link in [1001, 501, 101, 51, 11, 5, 3] {
         let l = chain(1001, per_link);
         let k = l.k();
-        println!("{k:>8} {per_link:>10} {:>14.2}", 1e6 * control_period(l));
+        let t = control_period(l);
+        by_k.push(json!({"k": k, "link_size": per_link, "period_us": 1e6 * t}));
+        println!("{k:>8} {per_link:>10} {:>14.2}", 1e6 * t);
+    }
+    if let Some(path) = json {
+        let text = serde_json::to_string_pretty(&json!({"by_n": by_n, "by_k_at_n_1001": by_k})).unwrap();
+        std::fs::write(&path, text + "\n").unwrap_or_else(|e| panic!("cannot write {path}: {e}"));
     }
 
     println!("\n3. fitting: virtual structure (k = 1) against the linkage's two stages");
@@ -98,7 +111,7 @@ fn main() {
             .iter()
             .map(|link| {
                 per_call(0.05, || {
-                    black_box(rigid_fit_by(link.agents.len(), |m| (link.body[m], p[link.agents[m]], 1.0)));
+                    black_box(rigid_fit_row(link.agents.len(), link.spacing, |m| p[link.agents[m]]));
                 })
             })
             .fold(0.0f64, f64::max);
@@ -110,7 +123,7 @@ fn main() {
         let par = per_call(0.2, || {
             pool.install(|| {
                 frames.par_iter_mut().zip(links.par_iter()).with_min_len(8).for_each(|(f, link)| {
-                    if let Some(x) = rigid_fit_by(link.agents.len(), |m| (link.body[m], p[link.agents[m]], 1.0)) {
+                    if let Some(x) = rigid_fit_row(link.agents.len(), link.spacing, |m| p[link.agents[m]]) {
                         *f = x;
                     }
                 });

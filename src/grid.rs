@@ -75,11 +75,41 @@ pub struct SegmentGrid {
     reach: f64,
 }
 
-/// Distance from `p` to segment `a`–`b`.
-fn point_segment_distance(p: Vec2, a: Vec2, b: Vec2) -> f64 {
+/// The x-interval of the line y = `yc` within distance `r` of segment `a`–`b` (the line
+/// meets the segment's capsule, a convex set, in one interval), widened by a hair so that
+/// points at exactly `r` are in; `None` if they do not meet.
+fn capsule_row(a: Vec2, b: Vec2, r: f64, yc: f64) -> Option<(f64, f64)> {
+    let r = r * (1.0 + 1e-12) + 1e-12;
+    let (mut x0, mut x1) = (f64::INFINITY, f64::NEG_INFINITY);
+    // The discs at the ends.
+    for e in [a, b] {
+        let dy = yc - e.y;
+        if dy.abs() <= r {
+            let h = (r * r - dy * dy).sqrt();
+            (x0, x1) = (x0.min(e.x - h), x1.max(e.x + h));
+        }
+    }
+    // The band along the segment: 0 <= (p − a)·d <= |d|² and |(p − a) × d| <= r |d|, each
+    // an x-interval on the line (or all of it, or none, when d is axis-parallel).
     let d = b - a;
-    let t = ((p - a).dot(&d) / d.norm_squared()).clamp(0.0, 1.0);
-    (p - (a + t * d)).norm()
+    let (len2, w) = (d.norm_squared(), yc - a.y);
+    let mut band = (f64::NEG_INFINITY, f64::INFINITY);
+    let mut clip = |lo: f64, hi: f64, slope: f64, offset: f64| {
+        // slope·(x − a.x) + offset ∈ [lo, hi]
+        if slope != 0.0 {
+            let (u, v) = ((lo - offset) / slope, (hi - offset) / slope);
+            band = (band.0.max(a.x + u.min(v)), band.1.min(a.x + u.max(v)));
+        } else if !(lo <= offset && offset <= hi) {
+            band = (f64::INFINITY, f64::NEG_INFINITY);
+        }
+    };
+    clip(0.0, len2, d.x, w * d.y);
+    let rl = r * len2.sqrt();
+    clip(-rl, rl, d.y, -w * d.x);
+    if band.0 <= band.1 {
+        (x0, x1) = (x0.min(band.0), x1.max(band.1));
+    }
+    (x0 <= x1).then_some((x0, x1))
 }
 
 impl SegmentGrid {
@@ -95,15 +125,20 @@ impl SegmentGrid {
         let area = 2.0 * within * length + segments.len() as f64 * std::f64::consts::PI * within * within;
         let mut pairs: Vec<(u32, u32)> = Vec::with_capacity((area / (cell * cell)).min(1e7) as usize + 16);
         for (s, (a, b)) in segments.iter().enumerate() {
-            // Only cells inside the segment's bounding box grown by `within` can qualify.
-            let (blo, bhi) = (a.inf(b) - Vec2::new(within, within), a.sup(b) + Vec2::new(within, within));
-            let (i0, j0) = (((blo.x - lo.x) / cell).floor() as usize, ((blo.y - lo.y) / cell).floor() as usize);
-            let (i1, j1) = (((bhi.x - lo.x) / cell) as usize, ((bhi.y - lo.y) / cell) as usize);
-            for j in j0..=j1.min(ny - 1) {
-                for i in i0..=i1.min(nx - 1) {
-                    let centre = lo + Vec2::new((i as f64 + 0.5) * cell, (j as f64 + 0.5) * cell);
-                    if point_segment_distance(centre, *a, *b) <= within {
-                        pairs.push(((j * nx + i) as u32, s as u32));
+            // Row by row, the cells whose centres lie within `within` of the segment: the
+            // row's line meets the segment's capsule in one interval.
+            let (y0, y1) = (a.y.min(b.y) - within, a.y.max(b.y) + within);
+            let j0 = ((y0 - lo.y) / cell - 0.5).ceil().max(0.0) as usize;
+            let j1 = (((y1 - lo.y) / cell - 0.5).floor() as usize).min(ny - 1);
+            for j in j0..=j1 {
+                let yc = lo.y + (j as f64 + 0.5) * cell;
+                if let Some((x0, x1)) = capsule_row(*a, *b, within, yc) {
+                    let i0 = ((x0 - lo.x) / cell - 0.5).ceil().max(0.0) as usize;
+                    let i1 = ((x1 - lo.x) / cell - 0.5).floor();
+                    if i1 >= 0.0 {
+                        for i in i0..=(i1 as usize).min(nx - 1) {
+                            pairs.push(((j * nx + i) as u32, s as u32));
+                        }
                     }
                 }
             }
@@ -239,6 +274,31 @@ mod tests {
                 p.y += 0.07;
             }
             p.x += 0.07;
+        }
+    }
+
+    #[test]
+    fn listing_matches_the_distance_rule() {
+        // Diagonal, horizontal, vertical and tiny segments.
+        let segs = [
+            (Vec2::new(0.1, 0.2), Vec2::new(1.3, 0.9)),
+            (Vec2::new(-0.5, 0.4), Vec2::new(0.7, 0.4)),
+            (Vec2::new(0.3, -0.6), Vec2::new(0.3, 0.8)),
+            (Vec2::new(0.9, -0.2), Vec2::new(0.9001, -0.2)),
+        ];
+        let (cell, reach) = (0.23, 0.31);
+        let g = SegmentGrid::new(&segs, cell, reach);
+        let within = reach + cell * std::f64::consts::FRAC_1_SQRT_2;
+        for c in 0..g.len() {
+            let centre = g.cell_center(c);
+            for (s, (a, b)) in segs.iter().enumerate() {
+                let d = b - a;
+                let t = ((centre - a).dot(&d) / d.norm_squared()).clamp(0.0, 1.0);
+                let dist = (centre - (a + t * d)).norm();
+                let listed = g.in_cell(c).contains(&(s as u32));
+                assert!(listed || dist > within, "segment {s} missing from cell {c} at {dist}");
+                assert!(!listed || dist <= within + 1e-9, "segment {s} listed in cell {c} at {dist}");
+            }
         }
     }
 
