@@ -189,7 +189,8 @@ impl Course {
         if centerline.len() < 2 || centerline.iter().any(|p| !p.x.is_finite() || !p.y.is_finite()) {
             return Err(ConfigError::new(format!("{key}.centerline"), "needs at least 2 finite points"));
         }
-        let mut cum_s = vec![0.0];
+        let mut cum_s = Vec::with_capacity(centerline.len());
+        cum_s.push(0.0);
         for w in centerline.windows(2) {
             let d = (w[1] - w[0]).norm();
             if !(d > 0.0) {

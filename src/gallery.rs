@@ -177,7 +177,8 @@ impl Gallery {
 
     /// A gallery of the given walls, indexed for fast queries.
     pub fn from_walls(walls: Vec<Wall>) -> Self {
-        let (mut segments, mut end_normals) = (Vec::new(), Vec::new());
+        let count: usize = walls.iter().map(|w| w.free_normals.len()).sum();
+        let (mut segments, mut end_normals) = (Vec::with_capacity(count), Vec::with_capacity(count));
         for w in &walls {
             let m = w.free_normals.len();
             for (s, pts) in w.points.windows(2).enumerate() {
@@ -340,7 +341,7 @@ impl Gallery {
 fn cell_sides(grid: &SegmentGrid, listed_side: impl Fn(usize) -> i8) -> Vec<i8> {
     let (nx, n) = (grid.nx(), grid.len());
     let mut sides = vec![0i8; n];
-    let mut queue = std::collections::VecDeque::new();
+    let mut queue = std::collections::VecDeque::with_capacity(n);
     for c in 0..n {
         if !grid.in_cell(c).is_empty() {
             sides[c] = listed_side(c);

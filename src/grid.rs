@@ -40,9 +40,24 @@ impl Layout {
 
     /// Column and row of `p`, clamped into the grid.
     fn clamped(&self, p: Vec2) -> (usize, usize) {
-        let f = |v: f64, n: usize| (v / self.cell).floor().clamp(0.0, (n - 1) as f64) as usize;
+        let f = |v: f64, n: usize| ((v / self.cell).max(0.0) as usize).min(n - 1);
         (f(p.x - self.lo.x, self.nx), f(p.y - self.lo.y, self.ny))
     }
+}
+
+/// ⌈x⌉ as an index, 0 below 0 (without a libm call).
+fn ceil_index(x: f64) -> usize {
+    if x > 0.0 {
+        let t = x as usize;
+        t + usize::from((t as f64) < x)
+    } else {
+        0
+    }
+}
+
+/// ⌊x⌋ as an index, `None` below 0.
+fn floor_index(x: f64) -> Option<usize> {
+    (x >= 0.0).then_some(x as usize)
 }
 
 /// Cell lists from (cell, segment) pairs by a counting sort: two allocations, not one per
@@ -123,20 +138,20 @@ impl SegmentGrid {
         // About the cells a segment's capsule of radius `within` covers.
         let length: f64 = segments.iter().map(|(a, b)| (b - a).norm()).sum();
         let area = 2.0 * within * length + segments.len() as f64 * std::f64::consts::PI * within * within;
-        let mut pairs: Vec<(u32, u32)> = Vec::with_capacity((area / (cell * cell)).min(1e7) as usize + 16);
+        let estimate = 1.25 * area / (cell * cell) + 8.0 * segments.len() as f64;
+        let mut pairs: Vec<(u32, u32)> = Vec::with_capacity(estimate.min(1e7) as usize);
         for (s, (a, b)) in segments.iter().enumerate() {
             // Row by row, the cells whose centres lie within `within` of the segment: the
             // row's line meets the segment's capsule in one interval.
             let (y0, y1) = (a.y.min(b.y) - within, a.y.max(b.y) + within);
-            let j0 = ((y0 - lo.y) / cell - 0.5).ceil().max(0.0) as usize;
-            let j1 = (((y1 - lo.y) / cell - 0.5).floor() as usize).min(ny - 1);
-            for j in j0..=j1 {
+            let (j0, Some(j1)) = (ceil_index((y0 - lo.y) / cell - 0.5), floor_index((y1 - lo.y) / cell - 0.5)) else {
+                continue;
+            };
+            for j in j0..=j1.min(ny - 1) {
                 let yc = lo.y + (j as f64 + 0.5) * cell;
                 if let Some((x0, x1)) = capsule_row(*a, *b, within, yc) {
-                    let i0 = ((x0 - lo.x) / cell - 0.5).ceil().max(0.0) as usize;
-                    let i1 = ((x1 - lo.x) / cell - 0.5).floor();
-                    if i1 >= 0.0 {
-                        for i in i0..=(i1 as usize).min(nx - 1) {
+                    if let Some(i1) = floor_index((x1 - lo.x) / cell - 0.5) {
+                        for i in ceil_index((x0 - lo.x) / cell - 0.5)..=i1.min(nx - 1) {
                             pairs.push(((j * nx + i) as u32, s as u32));
                         }
                     }
@@ -213,7 +228,7 @@ impl BoxGrid {
     /// Buckets `segments` (`(a, b)` pairs, m) into cells of side `cell` (m).
     pub fn new(segments: &[(Vec2, Vec2)], cell: f64) -> Self {
         let layout = Layout::covering(segments, cell, 0.0);
-        let (mut pairs, mut first) = (Vec::new(), Vec::with_capacity(segments.len()));
+        let (mut pairs, mut first) = (Vec::with_capacity(4 * segments.len()), Vec::with_capacity(segments.len()));
         for (s, (a, b)) in segments.iter().enumerate() {
             let ((i0, j0), (i1, j1)) = (layout.clamped(a.inf(b)), layout.clamped(a.sup(b)));
             first.push((i0 as u32, j0 as u32));
