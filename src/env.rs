@@ -345,7 +345,7 @@ impl GalleryEnv {
         if r.clearance_margin_m > read_up_to {
             return Err(ConfigError::new(
                 "reward.clearance_margin_m",
-                format!("must not exceed {read_up_to} m (clearances are read up to {QUERY_REACH} m minus the agent radius)"),
+                format!("must not exceed {read_up_to:.3} m (clearances are read up to {QUERY_REACH} m minus the agent radius)"),
             ));
         }
         require_non_negative("start_noise_m", cfg.start_noise_m)?;

@@ -122,6 +122,8 @@ def test_bad_actions_raise_and_change_nothing(bad, what):
         ({"gallery": "moon"}, "gallery"),
         ({"linkage": "4link"}, "linkage"),
         ({"gallery": "paper", "difficulty": 0.3}, "difficulty"),
+        ({"sensing": {"stations_m": [0.5, 0.0]}}, "sensing.stations_m"),
+        ({"reward": {"clearance_margin_m": 0.3}}, "reward.clearance_margin_m"),
     ],
 )
 def test_bad_kwargs_name_the_key(kwargs, key):
