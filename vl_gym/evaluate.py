@@ -186,7 +186,8 @@ def evaluate(model: str | None, n_galleries: int = 100, difficulties=(0.0, 0.25,
         lines += [f"Model: `{model}`", ""]
     lines += [f"Random galleries: {n_galleries} per difficulty, seeds {EVAL_SEED}..{EVAL_SEED + n_galleries - 1} "
               "(disjoint from training). Values are mean ± standard deviation over episodes; time to exit "
-              "over successful episodes only.", ""]
+              "over successful episodes only; clearances are read up to 0.2 m minus the agent radius "
+              "(0.17 m by default), so a larger smallest clearance shows as that.", ""]
     head = ["galleries", "planner", *METRICS]
     lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for (g, p), st in table.items():
