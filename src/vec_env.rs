@@ -69,6 +69,14 @@ pub struct VecEnv {
 
 const MIN_CHUNK: usize = 8;
 
+/// One sub-env's part of a batch reset, as the zipped rows yield it: index, env, obs, info, done.
+type ResetRow<'a> = (usize, (((&'a mut GalleryEnv, &'a mut [f32]), &'a mut [f64]), &'a mut bool));
+
+/// One sub-env's part of a batch step, as the zipped rows yield it: env, action, obs, info,
+/// reward, terminated, truncated, final obs, final info, has-final flag, done flag.
+type StepRow<'a> = ((((((((((&'a mut GalleryEnv, &'a [f32]), &'a mut [f32]), &'a mut [f64]), &'a mut f64), &'a mut bool), &'a mut bool), &'a mut [f32]), &'a mut [f64]), &'a mut bool), &'a mut bool);
+
+
 impl VecEnv {
     /// `num_envs` copies of `cfg`; `threads` = 0 uses rayon's default (one per core).
     pub fn new(cfg: &EnvConfig, num_envs: usize, threads: usize, mode: AutoresetMode) -> Result<Self> {
@@ -129,23 +137,24 @@ impl VecEnv {
     /// Resets the sub-envs where `mask` is true (all if `None`), seeding sub-env i with
     /// `seeds[i]` when given. Rows of the other sub-envs are left untouched.
     pub fn reset(&mut self, seeds: &[Option<u64>], mask: Option<&[bool]>, obs: &mut [f32], info: &mut [f64]) {
-        let (od, id) = (self.obs_dim, INFO_KEYS.len());
-        let envs = &mut self.envs;
-        let done = &mut self.done;
-        self.pool.install(|| {
-            envs.par_iter_mut()
-                .zip(obs.par_chunks_mut(od))
-                .zip(info.par_chunks_mut(id))
-                .zip(done.par_iter_mut())
-                .enumerate()
-                .with_min_len(MIN_CHUNK)
-                .for_each(|(i, (((env, o), inf), d))| {
-                    if mask.is_none_or(|m| m[i]) {
-                        env.reset(seeds.get(i).copied().flatten(), None, o, inf);
-                        *d = false;
-                    }
-                });
-        });
+        let (od, id, inline) = (self.obs_dim, INFO_KEYS.len(), self.inline());
+        let run = |(i, (((env, o), inf), d)): ResetRow<'_>| {
+            if mask.is_none_or(|m| m[i]) {
+                env.reset(seeds.get(i).copied().flatten(), None, o, inf);
+                *d = false;
+            }
+        };
+        let (envs, done) = (&mut self.envs, &mut self.done);
+        macro_rules! rows {
+            ($iter:ident, $chunks_mut:ident) => {
+                envs.$iter().zip(obs.$chunks_mut(od)).zip(info.$chunks_mut(id)).zip(done.$iter()).enumerate()
+            };
+        }
+        if inline {
+            rows!(iter_mut, chunks_mut).for_each(run);
+        } else {
+            self.pool.install(|| rows!(par_iter_mut, par_chunks_mut).with_min_len(MIN_CHUNK).for_each(run));
+        }
         self.started = true;
     }
 
@@ -184,43 +193,54 @@ impl VecEnv {
                 )));
             }
         }
-        let mode = self.mode;
-        let envs = &mut self.envs;
-        let done = &mut self.done;
+        let (mode, inline) = (self.mode, self.inline());
+        let run = |((((((((((env, a), o), inf), r), te), tr), fo), fi), hf), d): StepRow<'_>| {
+            *hf = false;
+            if *d && mode == AutoresetMode::NextStep {
+                env.reset(None, None, o, inf);
+                (*r, *te, *tr, *d) = (0.0, false, false, false);
+                return;
+            }
+            let s = env.step(a, o, inf).expect("actions checked and envs reset");
+            (*r, *te, *tr) = (s.reward, s.terminated, s.truncated);
+            *d = s.terminated || s.truncated;
+            if *d && mode == AutoresetMode::SameStep {
+                fo.copy_from_slice(o);
+                fi.copy_from_slice(inf);
+                *hf = true;
+                env.reset(None, None, o, inf);
+                *d = false;
+            }
+        };
+        let (envs, done) = (&mut self.envs, &mut self.done);
         let StepBuffers { obs, rewards, terminated, truncated, info, final_obs, final_info, has_final } = out;
-        self.pool.install(|| {
-            envs.par_iter_mut()
-                .zip(actions.par_chunks(ad))
-                .zip(obs.par_chunks_mut(od))
-                .zip(info.par_chunks_mut(id))
-                .zip(rewards.par_iter_mut())
-                .zip(terminated.par_iter_mut())
-                .zip(truncated.par_iter_mut())
-                .zip(final_obs.par_chunks_mut(od))
-                .zip(final_info.par_chunks_mut(id))
-                .zip(has_final.par_iter_mut())
-                .zip(done.par_iter_mut())
-                .with_min_len(MIN_CHUNK)
-                .for_each(|((((((((((env, a), o), inf), r), te), tr), fo), fi), hf), d)| {
-                    *hf = false;
-                    if *d && mode == AutoresetMode::NextStep {
-                        env.reset(None, None, o, inf);
-                        (*r, *te, *tr, *d) = (0.0, false, false, false);
-                        return;
-                    }
-                    let s = env.step(a, o, inf).expect("actions checked and envs reset");
-                    (*r, *te, *tr) = (s.reward, s.terminated, s.truncated);
-                    *d = s.terminated || s.truncated;
-                    if *d && mode == AutoresetMode::SameStep {
-                        fo.copy_from_slice(o);
-                        fi.copy_from_slice(inf);
-                        *hf = true;
-                        env.reset(None, None, o, inf);
-                        *d = false;
-                    }
-                });
-        });
+        macro_rules! rows {
+            ($iter:ident, $chunks:ident, $chunks_mut:ident) => {
+                envs.$iter()
+                    .zip(actions.$chunks(ad))
+                    .zip(obs.$chunks_mut(od))
+                    .zip(info.$chunks_mut(id))
+                    .zip(rewards.$iter())
+                    .zip(terminated.$iter())
+                    .zip(truncated.$iter())
+                    .zip(final_obs.$chunks_mut(od))
+                    .zip(final_info.$chunks_mut(id))
+                    .zip(has_final.$iter())
+                    .zip(done.$iter())
+            };
+        }
+        if inline {
+            rows!(iter_mut, chunks, chunks_mut).for_each(run);
+        } else {
+            self.pool.install(|| rows!(par_iter_mut, par_chunks, par_chunks_mut).with_min_len(MIN_CHUNK).for_each(run));
+        }
         Ok(())
+    }
+
+    /// Whether a batch call runs on the calling thread: with one worker, or few enough envs
+    /// for one task, handing the work to the pool only adds a thread round trip.
+    fn inline(&self) -> bool {
+        self.pool.current_num_threads() == 1 || self.envs.len() <= MIN_CHUNK
     }
 
     /// Whether sub-env `i` has ended and awaits a reset.
