@@ -143,7 +143,9 @@ def test_pickle_roundtrip_reproduces_episode():
 
 
 def test_vector_env_matches_single_envs_and_threads():
-    n, steps = 6, 60
+    # More envs than one task takes (8), so two threads really split the batch; one thread
+    # runs it on the calling thread.
+    n, steps = 20, 60
     acts = _random_actions(gym.spaces.Box(-1, 1, (n, 4)), steps, seed=1)
     singles = [vl_gym.GalleryEnv() for _ in range(n)]
     obs_s = np.stack([e.reset(seed=100 + i)[0] for i, e in enumerate(singles)])
