@@ -333,39 +333,39 @@ pub struct Trajectory {
     pub n: usize,
     /// Links k.
     pub k: usize,
-    /// Time (s) [T].
+    /// Time (s) `[T]`.
     pub t: Vec<f64>,
-    /// Agent positions (m) [T, N, 2].
+    /// Agent positions (m) `[T, N, 2]`.
     pub positions: Vec<f64>,
-    /// Placeholders (m) [T, N, 2].
+    /// Placeholders (m) `[T, N, 2]`.
     pub placeholders: Vec<f64>,
-    /// Desired linkage pose x, y (m), ψ (rad) [T, 3].
+    /// Desired linkage pose x, y (m), ψ (rad) `[T, 3]`.
     pub pose_desired: Vec<f64>,
-    /// Commanded linkage pose [T, 3].
+    /// Commanded linkage pose `[T, 3]`.
     pub pose_commanded: Vec<f64>,
-    /// Fitted linkage pose [T, 3].
+    /// Fitted linkage pose `[T, 3]`.
     pub pose_fitted: Vec<f64>,
-    /// Fitted chain frames [T, k, 3].
+    /// Fitted chain frames `[T, k, 3]`.
     pub link_frames: Vec<f64>,
-    /// θ_d (rad) [T, k − 1].
+    /// θ_d (rad) `[T, k − 1]`.
     pub theta_desired: Vec<f64>,
-    /// θ_r (rad) [T, k − 1].
+    /// θ_r (rad) `[T, k − 1]`.
     pub theta_real: Vec<f64>,
-    /// Max agent-to-placeholder distance (m) [T].
+    /// Max agent-to-placeholder distance (m) `[T]`.
     pub tracking_max: Vec<f64>,
-    /// Mean agent-to-placeholder distance (m) [T].
+    /// Mean agent-to-placeholder distance (m) `[T]`.
     pub tracking_mean: Vec<f64>,
-    /// ψ̂ − ψ_d wrapped (rad) [T].
+    /// ψ̂ − ψ_d wrapped (rad) `[T]`.
     pub attitude_error: Vec<f64>,
-    /// Per-agent clearance (m) [T, N].
+    /// Per-agent clearance (m) `[T, N]`.
     pub clearance: Vec<f64>,
-    /// Min clearance (m) [T].
+    /// Min clearance (m) `[T]`.
     pub min_clearance: Vec<f64>,
-    /// Agents touching a wall [T].
+    /// Agents touching a wall `[T]`.
     pub wall_collisions: Vec<u32>,
-    /// Overlapping agent pairs [T].
+    /// Overlapping agent pairs `[T]`.
     pub agent_collisions: Vec<u32>,
-    /// Formation feedback active [T].
+    /// Formation feedback active `[T]`.
     pub lead_limited: Vec<bool>,
     /// Run summary.
     pub metrics: Option<Metrics>,

@@ -37,21 +37,21 @@ impl AutoresetMode {
 /// Output buffers of one batch step, B rows each; `final_obs`/`final_info`/`has_final` are
 /// written only in SAME_STEP mode where an episode ended.
 pub struct StepBuffers<'a> {
-    /// [B, obs_dim]
+    /// `[B, obs_dim]`
     pub obs: &'a mut [f32],
-    /// [B]
+    /// `[B]`
     pub rewards: &'a mut [f64],
-    /// [B]
+    /// `[B]`
     pub terminated: &'a mut [bool],
-    /// [B]
+    /// `[B]`
     pub truncated: &'a mut [bool],
-    /// [B, info_dim]
+    /// `[B, info_dim]`
     pub info: &'a mut [f64],
-    /// [B, obs_dim]
+    /// `[B, obs_dim]`
     pub final_obs: &'a mut [f32],
-    /// [B, info_dim]
+    /// `[B, info_dim]`
     pub final_info: &'a mut [f64],
-    /// [B]
+    /// `[B]`
     pub has_final: &'a mut [bool],
 }
 
