@@ -11,7 +11,7 @@ use crate::geometry::Vec2;
 const MAX_CELLS: f64 = 4e6;
 
 /// Where a grid's cells are: lower corner, side and counts.
-#[derive(Clone, Debug)]
+#[derive(Clone, Copy, Debug)]
 struct Layout {
     lo: Vec2,
     cell: f64,
@@ -60,23 +60,38 @@ fn floor_index(x: f64) -> Option<usize> {
     (x >= 0.0).then_some(x as usize)
 }
 
-/// Cell lists from (cell, segment) pairs by a counting sort: two allocations, not one per
-/// cell. Returns each cell's start in `items` (one more entry than cells) and the items.
-fn bucket(cells: usize, pairs: &[(u32, u32)]) -> (Vec<u32>, Vec<u32>) {
-    let mut starts = vec![0u32; cells + 1];
-    for &(c, _) in pairs {
-        starts[c as usize + 1] += 1;
+/// Each cell's list of segment indices, stored back to back.
+#[derive(Clone, Debug)]
+struct Buckets {
+    /// Where each cell's list starts in `items` (one more entry than cells).
+    starts: Vec<u32>,
+    items: Vec<u32>,
+}
+
+impl Buckets {
+    /// The lists of `cells` cells from (cell, segment) pairs, by a counting sort: two
+    /// allocations, not one per cell.
+    fn new(cells: usize, pairs: &[(u32, u32)]) -> Self {
+        let mut starts = vec![0u32; cells + 1];
+        for &(c, _) in pairs {
+            starts[c as usize + 1] += 1;
+        }
+        for c in 0..cells {
+            starts[c + 1] += starts[c];
+        }
+        let mut fill = starts.clone();
+        let mut items = vec![0u32; pairs.len()];
+        for &(c, s) in pairs {
+            items[fill[c as usize] as usize] = s;
+            fill[c as usize] += 1;
+        }
+        Self { starts, items }
     }
-    for c in 0..cells {
-        starts[c + 1] += starts[c];
+
+    /// Cell `c`'s list.
+    fn get(&self, c: usize) -> &[u32] {
+        &self.items[self.starts[c] as usize..self.starts[c + 1] as usize]
     }
-    let mut fill = starts.clone();
-    let mut items = vec![0u32; pairs.len()];
-    for &(c, s) in pairs {
-        items[fill[c as usize] as usize] = s;
-        fill[c as usize] += 1;
-    }
-    (starts, items)
 }
 
 /// Segments bucketed into square cells. A segment is listed in every cell it comes within
@@ -85,9 +100,7 @@ fn bucket(cells: usize, pairs: &[(u32, u32)]) -> (Vec<u32>, Vec<u32>) {
 #[derive(Clone, Debug)]
 pub struct SegmentGrid {
     layout: Layout,
-    starts: Vec<u32>,
-    items: Vec<u32>,
-    reach: f64,
+    lists: Buckets,
 }
 
 /// The x-interval of the line y = `yc` within distance `r` of segment `a`–`b` (the line
@@ -158,33 +171,19 @@ impl SegmentGrid {
                 }
             }
         }
-        let (starts, items) = bucket(nx * ny, &pairs);
-        Self { layout, starts, items, reach }
-    }
-
-    /// The distance within which every segment near a point is among its candidates (m).
-    pub fn reach(&self) -> f64 {
-        self.reach
-    }
-
-    /// Cell side (m).
-    pub fn cell(&self) -> f64 {
-        self.layout.cell
+        Self { layout, lists: Buckets::new(nx * ny, &pairs) }
     }
 
     /// The cell holding `p`, if inside the grid.
     pub fn cell_of(&self, p: Vec2) -> Option<usize> {
-        let (fx, fy) = ((p.x - self.layout.lo.x) / self.layout.cell, (p.y - self.layout.lo.y) / self.layout.cell);
-        if fx >= 0.0 && fy >= 0.0 && (fx as usize) < self.layout.nx && (fy as usize) < self.layout.ny {
-            Some(fy as usize * self.layout.nx + fx as usize)
-        } else {
-            None
-        }
+        let Layout { lo, cell, nx, ny } = self.layout;
+        let (fx, fy) = ((p.x - lo.x) / cell, (p.y - lo.y) / cell);
+        (fx >= 0.0 && fy >= 0.0 && (fx as usize) < nx && (fy as usize) < ny).then(|| fy as usize * nx + fx as usize)
     }
 
     /// Segment indices listed in cell `c`.
     pub fn in_cell(&self, c: usize) -> &[u32] {
-        &self.items[self.starts[c] as usize..self.starts[c + 1] as usize]
+        self.lists.get(c)
     }
 
     /// Candidates for `p`: every segment within `reach` of it, or `None` outside the grid.
@@ -209,8 +208,8 @@ impl SegmentGrid {
 
     /// Centre of cell `c`.
     pub fn cell_center(&self, c: usize) -> Vec2 {
-        let (i, j) = (c % self.layout.nx, c / self.layout.nx);
-        self.layout.lo + Vec2::new((i as f64 + 0.5) * self.layout.cell, (j as f64 + 0.5) * self.layout.cell)
+        let Layout { lo, cell, nx, .. } = self.layout;
+        lo + Vec2::new(((c % nx) as f64 + 0.5) * cell, ((c / nx) as f64 + 0.5) * cell)
     }
 }
 
@@ -218,8 +217,7 @@ impl SegmentGrid {
 #[derive(Clone, Debug)]
 pub struct BoxGrid {
     layout: Layout,
-    starts: Vec<u32>,
-    items: Vec<u32>,
+    lists: Buckets,
     /// Lowest column and row of each segment's cells.
     first: Vec<(u32, u32)>,
 }
@@ -238,8 +236,8 @@ impl BoxGrid {
                 }
             }
         }
-        let (starts, items) = bucket(layout.nx * layout.ny, &pairs);
-        Self { layout, starts, items, first }
+        let lists = Buckets::new(layout.nx * layout.ny, &pairs);
+        Self { layout, lists, first }
     }
 
     /// Calls `f` once with the index of every segment whose bounding box overlaps the box
@@ -249,7 +247,7 @@ impl BoxGrid {
         for j in j0..=j1 {
             for i in i0..=i1 {
                 let c = j * self.layout.nx + i;
-                for &s in &self.items[self.starts[c] as usize..self.starts[c + 1] as usize] {
+                for &s in self.lists.get(c) {
                     // A segment in several of the box's cells is visited in the lowest one.
                     let (si, sj) = self.first[s as usize];
                     if (si as usize).max(i0) == i && (sj as usize).max(j0) == j {
@@ -264,6 +262,13 @@ impl BoxGrid {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Distance from `p` to segment `a`–`b`, by projection.
+    fn distance(p: Vec2, a: Vec2, b: Vec2) -> f64 {
+        let d = b - a;
+        let t = ((p - a).dot(&d) / d.norm_squared()).clamp(0.0, 1.0);
+        (p - (a + t * d)).norm()
+    }
 
     #[test]
     fn candidates_cover_every_segment_in_reach() {
@@ -280,9 +285,7 @@ mod tests {
             while p.y < 1.5 {
                 let cand = g.candidates(p).unwrap();
                 for (s, (a, b)) in segs.iter().enumerate() {
-                    let d = b - a;
-                    let t = ((p - a).dot(&d) / d.norm_squared()).clamp(0.0, 1.0);
-                    if (p - (a + t * d)).norm() <= 0.5 {
+                    if distance(p, *a, *b) <= 0.5 {
                         assert!(cand.contains(&(s as u32)), "segment {s} missing at {p:?}");
                     }
                 }
@@ -307,9 +310,7 @@ mod tests {
         for c in 0..g.len() {
             let centre = g.cell_center(c);
             for (s, (a, b)) in segs.iter().enumerate() {
-                let d = b - a;
-                let t = ((centre - a).dot(&d) / d.norm_squared()).clamp(0.0, 1.0);
-                let dist = (centre - (a + t * d)).norm();
+                let dist = distance(centre, *a, *b);
                 let listed = g.in_cell(c).contains(&(s as u32));
                 assert!(listed || dist > within, "segment {s} missing from cell {c} at {dist}");
                 assert!(!listed || dist <= within + 1e-9, "segment {s} listed in cell {c} at {dist}");
