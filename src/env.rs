@@ -554,8 +554,9 @@ impl GalleryEnv {
         let tracking = self.tracking_now();
         let (wall, pair, min_clear) = self.collisions();
         let terms = [0.0; 7];
-        self.write_info(info, false, wall, pair, min_clear, tracking, self.coverage(), &terms);
-        self.write_observation(obs, tracking);
+        let dir = self.heading_dir();
+        self.write_info(info, false, wall, pair, min_clear, tracking, self.coverage(dir), &terms);
+        self.write_observation(obs, tracking, dir);
     }
 
     /// One env step: checks the action (every entry finite; values outside [−1, 1] are
@@ -605,7 +606,8 @@ impl GalleryEnv {
         }
         let (wall, pair, min_clear) = self.collisions();
         let (mean_s, success) = self.arc_lengths();
-        let coverage = self.coverage();
+        let dir = self.heading_dir();
+        let coverage = self.coverage(dir);
         let w = &self.cfg.reward;
         let smooth: f32 = self.action.iter().zip(&self.prev_action).map(|(a, b)| (a - b) * (a - b)).sum::<f32>()
             / self.action.len() as f32;
@@ -625,7 +627,7 @@ impl GalleryEnv {
         let truncated = !terminated && self.steps >= self.cfg.max_episode_steps;
         self.needs_reset = terminated || truncated;
         self.write_info(info, success, wall, pair, min_clear, tracking, coverage, &terms);
-        self.write_observation(obs, tracking);
+        self.write_observation(obs, tracking, dir);
         Ok(StepOutcome { reward: terms.iter().sum(), terminated, truncated })
     }
 
@@ -652,12 +654,17 @@ impl GalleryEnv {
         (sum / self.positions.len() as f64, all_past)
     }
 
-    /// Width of the formation across the reference heading (m).
-    fn coverage(&self) -> f64 {
+    /// Unit vector along the reference heading.
+    fn heading_dir(&self) -> Vec2 {
         let (s, c) = self.reference.heading.sin_cos();
+        Vec2::new(c, s)
+    }
+
+    /// Width of the formation across the reference heading `dir` (a unit vector), m.
+    fn coverage(&self, dir: Vec2) -> f64 {
         let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
         for p in &self.positions {
-            let y = -s * p.x + c * p.y;
+            let y = dir.x * p.y - dir.y * p.x;
             lo = lo.min(y);
             hi = hi.max(y);
         }
@@ -697,10 +704,10 @@ impl GalleryEnv {
         info[head.len()..INFO_KEYS.len()].copy_from_slice(terms);
     }
 
-    fn write_observation(&mut self, obs: &mut [f32], tracking: f64) {
-        let (s, co) = self.reference.heading.sin_cos();
+    /// Writes the observation; `dir` is the unit vector along the reference heading.
+    fn write_observation(&mut self, obs: &mut [f32], tracking: f64, dir: Vec2) {
+        let (co, s) = (dir.x, dir.y);
         let range = self.cfg.sensing.max_range_m;
-        let dir = Vec2::new(co, s);
         self.course.gallery.station_rays(self.reference.position, dir, &self.cfg.sensing.stations_m, range, &mut self.rays);
         let nj = self.linkage.n_joints();
         let c = &self.course;
