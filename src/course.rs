@@ -148,7 +148,6 @@ pub struct Course {
     /// The walls.
     pub gallery: Gallery,
     centerline: Vec<Vec2>,
-    cum_s: Vec<f64>,
     /// The centre line's segments, as the projection reads them.
     pieces: Vec<Piece>,
     headings: Vec<f64>,
@@ -189,16 +188,17 @@ impl Course {
         if centerline.len() < 2 || centerline.iter().any(|p| !p.x.is_finite() || !p.y.is_finite()) {
             return Err(ConfigError::new(format!("{key}.centerline"), "needs at least 2 finite points"));
         }
-        let mut cum_s = Vec::with_capacity(centerline.len());
-        cum_s.push(0.0);
+        let mut pieces = Vec::with_capacity(centerline.len() - 1);
+        let mut length = 0.0;
         for w in centerline.windows(2) {
-            let d = (w[1] - w[0]).norm();
-            if !(d > 0.0) {
+            let d = w[1] - w[0];
+            let len = d.norm();
+            if !(len > 0.0) {
                 return Err(ConfigError::new(format!("{key}.centerline"), "has a zero-length segment"));
             }
-            cum_s.push(cum_s.last().unwrap() + d);
+            pieces.push(Piece { a: w[0], dir: d / len, s0: length, len });
+            length += len;
         }
-        let length = *cum_s.last().unwrap();
         if !(start_s.is_finite() && (0.0..length).contains(&start_s)) {
             return Err(ConfigError::new(format!("{key}.start_s"), format!("must lie in [0, {length}), got {start_s}")));
         }
@@ -207,14 +207,8 @@ impl Course {
         }
         let segs: Vec<(Vec2, Vec2)> = centerline.windows(2).map(|w| (w[0], w[1])).collect();
         let index = SegmentGrid::new(&segs, 0.5, PROJECT_REACH);
-        let pieces: Vec<Piece> = (0..segs.len())
-            .map(|i| {
-                let d = centerline[i + 1] - centerline[i];
-                Piece { a: centerline[i], dir: d.normalize(), s0: cum_s[i], len: cum_s[i + 1] - cum_s[i] }
-            })
-            .collect();
         let headings = pieces.iter().map(|p| p.dir.y.atan2(p.dir.x)).collect();
-        Ok(Self { gallery, centerline, cum_s, pieces, headings, start_s, exit_s, index })
+        Ok(Self { gallery, centerline, pieces, headings, start_s, exit_s, index })
     }
 
     /// The paper's course.
@@ -249,16 +243,16 @@ impl Course {
 
     /// Total centre-line length (m).
     pub fn length(&self) -> f64 {
-        *self.cum_s.last().unwrap()
+        let last = self.pieces.last().expect("a course has a segment");
+        last.s0 + last.len
     }
 
     /// Position and direction of the centre line at arc length `s` (clamped to the line).
     pub fn point_at(&self, s: f64) -> (Vec2, f64) {
-        let i = self.cum_s.partition_point(|&c| c <= s).clamp(1, self.centerline.len() - 1) - 1;
-        let (a, b) = (self.centerline[i], self.centerline[i + 1]);
-        let d = b - a;
-        let t = ((s - self.cum_s[i]) / d.norm()).clamp(0.0, 1.0);
-        (a + t * d, d.y.atan2(d.x))
+        let i = self.pieces.partition_point(|q| q.s0 <= s).max(1) - 1;
+        let Piece { a, s0, len, .. } = self.pieces[i];
+        let t = ((s - s0) / len).clamp(0.0, 1.0);
+        (a + t * (self.centerline[i + 1] - a), self.headings[i])
     }
 
     /// Projects `p` onto the nearest point of the centre line.
