@@ -1,9 +1,10 @@
-//! Steps a batch of 1024 envs on one thread with random actions, for profilers.
+//! Steps a batch of envs (default 1024) on one thread with random actions, for profilers:
+//! `profile_vec [batch steps] [envs]`.
 use rand::{RngExt, SeedableRng};
 use vl_gym::env::EnvConfig;
 use vl_gym::vec_env::{AutoresetMode, StepBuffers, VecEnv};
 fn main() {
-    let b = 1024;
+    let b: usize = std::env::args().nth(2).and_then(|s| s.parse().ok()).unwrap_or(1024);
     let mut v = VecEnv::new(&EnvConfig::default(), b, 1, AutoresetMode::SameStep).unwrap();
     let (od, id, ad) = (v.observation_dim(), v.info_dim(), v.action_dim());
     let (mut obs, mut info, mut fo, mut fi) = (vec![0.0f32; b * od], vec![0.0; b * id], vec![0.0f32; b * od], vec![0.0; b * id]);

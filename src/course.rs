@@ -150,7 +150,6 @@ pub struct Course {
     centerline: Vec<Vec2>,
     /// The centre line's segments, as the projection reads them.
     pieces: Vec<Piece>,
-    headings: Vec<f64>,
     /// Arc length of the start (m).
     pub start_s: f64,
     /// Arc length to pass for success (m).
@@ -158,13 +157,25 @@ pub struct Course {
     index: SegmentGrid,
 }
 
-/// One centre-line segment: start, unit direction, arc length at the start, length.
+/// One centre-line segment: start, unit direction, length and direction angle (f32, so
+/// that two fit in a cache line), and arc length at the start.
 #[derive(Clone, Copy, Debug)]
 struct Piece {
-    a: Vec2,
-    dir: Vec2,
+    a: [f32; 2],
+    dir: [f32; 2],
+    len: f32,
+    heading: f32,
     s0: f64,
-    len: f64,
+}
+
+impl Piece {
+    fn a(&self) -> Vec2 {
+        Vec2::new(f64::from(self.a[0]), f64::from(self.a[1]))
+    }
+
+    fn dir(&self) -> Vec2 {
+        Vec2::new(f64::from(self.dir[0]), f64::from(self.dir[1]))
+    }
 }
 
 /// Projections farther than this from the centre line scan every segment (m); agents in
@@ -185,8 +196,10 @@ pub struct Projection {
 impl Course {
     /// A course from its parts; `key` names it in errors.
     pub fn new(gallery: Gallery, centerline: Vec<Vec2>, start_s: f64, exit_s: f64, key: &str) -> Result<Self> {
+        // Vertices to f32 precision, as the walls'.
+        let centerline: Vec<Vec2> = centerline.iter().map(|p| Vec2::new(p.x as f32 as f64, p.y as f32 as f64)).collect();
         if centerline.len() < 2 || centerline.iter().any(|p| !p.x.is_finite() || !p.y.is_finite()) {
-            return Err(ConfigError::new(format!("{key}.centerline"), "needs at least 2 finite points"));
+            return Err(ConfigError::new(format!("{key}.centerline"), format!("needs at least 2 points within ±{:e}", f32::MAX)));
         }
         let mut pieces = Vec::with_capacity(centerline.len() - 1);
         let mut length = 0.0;
@@ -196,7 +209,9 @@ impl Course {
             if !(len > 0.0) {
                 return Err(ConfigError::new(format!("{key}.centerline"), "has a zero-length segment"));
             }
-            pieces.push(Piece { a: w[0], dir: d / len, s0: length, len });
+            let dir = d / len;
+            let f = |v: Vec2| [v.x as f32, v.y as f32];
+            pieces.push(Piece { a: f(w[0]), dir: f(dir), len: len as f32, heading: dir.y.atan2(dir.x) as f32, s0: length });
             length += len;
         }
         if !(start_s.is_finite() && (0.0..length).contains(&start_s)) {
@@ -207,8 +222,7 @@ impl Course {
         }
         let segs: Vec<(Vec2, Vec2)> = centerline.windows(2).map(|w| (w[0], w[1])).collect();
         let index = SegmentGrid::new(&segs, 0.5, PROJECT_REACH);
-        let headings = pieces.iter().map(|p| p.dir.y.atan2(p.dir.x)).collect();
-        Ok(Self { gallery, centerline, pieces, headings, start_s, exit_s, index })
+        Ok(Self { gallery, centerline, pieces, start_s, exit_s, index })
     }
 
     /// The paper's course.
@@ -244,15 +258,15 @@ impl Course {
     /// Total centre-line length (m).
     pub fn length(&self) -> f64 {
         let last = self.pieces.last().expect("a course has a segment");
-        last.s0 + last.len
+        last.s0 + f64::from(last.len)
     }
 
     /// Position and direction of the centre line at arc length `s` (clamped to the line).
     pub fn point_at(&self, s: f64) -> (Vec2, f64) {
         let i = self.pieces.partition_point(|q| q.s0 <= s).max(1) - 1;
-        let Piece { a, s0, len, .. } = self.pieces[i];
-        let t = ((s - s0) / len).clamp(0.0, 1.0);
-        (a + t * (self.centerline[i + 1] - a), self.headings[i])
+        let (q, a) = (&self.pieces[i], self.centerline[i]);
+        let t = ((s - q.s0) / f64::from(q.len)).clamp(0.0, 1.0);
+        (a + t * (self.centerline[i + 1] - a), f64::from(q.heading))
     }
 
     /// Projects `p` onto the nearest point of the centre line.
@@ -270,7 +284,8 @@ impl Course {
         let last = self.centerline.len() - 2;
         let (mut best, mut at) = (f64::INFINITY, (0, 0.0));
         for i in segments {
-            let Piece { a, dir, len, .. } = self.pieces[i];
+            let q = &self.pieces[i];
+            let (a, dir, len) = (q.a(), q.dir(), f64::from(q.len));
             let along = (p - a).dot(&dir);
             // The first and last segments extend beyond the ends of the line.
             let t = match (i == 0, i == last) {
@@ -285,10 +300,10 @@ impl Course {
             }
         }
         let (i, t) = at;
-        let Piece { a, dir, s0, .. } = self.pieces[i];
-        let r = p - a;
+        let q = &self.pieces[i];
+        let (r, dir) = (p - q.a(), q.dir());
         let lateral = dir.x * r.y - dir.y * r.x;
-        (best.sqrt(), Projection { s: s0 + t, lateral, heading: self.headings[i] })
+        (best.sqrt(), Projection { s: q.s0 + t, lateral, heading: f64::from(q.heading) })
     }
 }
 

@@ -51,7 +51,13 @@ impl Default for GalleryConfig {
 pub const PAPER_UPPER_WALL: [[f64; 2]; 6] =
     [[-0.5, 0.6], [1.0, 0.6], [2.0, 0.3], [3.4, 0.3], [3.9, 0.6], [4.5, 0.6]];
 
-/// A validated wall: vertices and the unit normals of its segments pointing into free space.
+/// `x` rounded to the nearest f32.
+fn to_f32(x: f64) -> f64 {
+    x as f32 as f64
+}
+
+/// A validated wall: vertices (to f32 precision: ~1e-7 relative) and the unit normals of
+/// its segments pointing into free space.
 #[derive(Clone, Debug)]
 pub struct Wall {
     points: Vec<Vec2>,
@@ -64,10 +70,11 @@ impl Wall {
         if points.len() < 2 {
             return Err(ConfigError::new(key, format!("a wall needs at least 2 points, got {}", points.len())));
         }
-        if points.iter().flatten().any(|c| !c.is_finite()) {
-            return Err(ConfigError::new(key, "wall coordinates must be finite"));
+        // Stored to f32 precision, so that the queries' segment records stay small.
+        let points: Vec<Vec2> = points.iter().map(|p| Vec2::new(to_f32(p[0]), to_f32(p[1]))).collect();
+        if points.iter().any(|p| !(p.x.is_finite() && p.y.is_finite())) {
+            return Err(ConfigError::new(key, format!("wall coordinates must be finite and within ±{:e}", f32::MAX)));
         }
-        let points: Vec<Vec2> = points.iter().map(|p| Vec2::new(p[0], p[1])).collect();
         let mut free_normals = Vec::with_capacity(points.len() - 1);
         for (s, w) in points.windows(2).enumerate() {
             let d = w[1] - w[0];
@@ -107,13 +114,30 @@ fn ray_segment(origin: Vec2, dir: Vec2, a: Vec2, d: Vec2, best: f64) -> f64 {
     if t >= 0.0 && t < best && (0.0..=1.0).contains(&u) { t } else { best }
 }
 
-/// One wall segment, oriented with free space on its left: `a` to `a + d`. Kept small, as
-/// the queries read many of them.
+/// One wall segment, oriented with free space on its left: `a` to `b`. Kept small (its
+/// wall's vertices are f32 values), as the queries read many of them.
 #[derive(Clone, Copy, Debug)]
 struct Segment {
-    a: Vec2,
-    d: Vec2,
-    inv_len2: f64,
+    a: [f32; 2],
+    b: [f32; 2],
+}
+
+impl Segment {
+    fn new(a: Vec2, b: Vec2) -> Self {
+        Self { a: [a.x as f32, a.y as f32], b: [b.x as f32, b.y as f32] }
+    }
+
+    fn a(&self) -> Vec2 {
+        vec2(self.a)
+    }
+
+    fn b(&self) -> Vec2 {
+        vec2(self.b)
+    }
+}
+
+fn vec2(v: [f32; 2]) -> Vec2 {
+    Vec2::new(f64::from(v[0]), f64::from(v[1]))
 }
 
 /// The left normal of `v` (not normalised): into free space for an oriented segment.
@@ -143,9 +167,9 @@ struct Index {
 pub struct Gallery {
     walls: Vec<Wall>,
     segments: Vec<Segment>,
-    /// Side tests at each segment's `a` and `a + d` ends: the mean free normal at an
-    /// interior vertex (read only for the nearest segment, so kept apart).
-    end_normals: Vec<[Vec2; 2]>,
+    /// Side tests at each segment's `a` and `b` ends: the mean free normal at an interior
+    /// vertex (read only for the nearest segment, so kept apart).
+    end_normals: Vec<[[f32; 2]; 2]>,
     index: Option<Index>,
 }
 
@@ -185,20 +209,19 @@ impl Gallery {
                 let n = w.free_normals[s];
                 let n_a = if s > 0 { w.free_normals[s - 1] + n } else { n };
                 let n_b = if s + 1 < m { n + w.free_normals[s + 1] } else { n };
-                let d = pts[1] - pts[0];
-                let inv_len2 = 1.0 / d.norm_squared();
-                if left_of(d).dot(&n) > 0.0 {
-                    segments.push(Segment { a: pts[0], d, inv_len2 });
-                    end_normals.push([n_a, n_b]);
+                let f = |v: Vec2| [v.x as f32, v.y as f32];
+                if left_of(pts[1] - pts[0]).dot(&n) > 0.0 {
+                    segments.push(Segment::new(pts[0], pts[1]));
+                    end_normals.push([f(n_a), f(n_b)]);
                 } else {
-                    segments.push(Segment { a: pts[1], d: -d, inv_len2 });
-                    end_normals.push([n_b, n_a]);
+                    segments.push(Segment::new(pts[1], pts[0]));
+                    end_normals.push([f(n_b), f(n_a)]);
                 }
             }
         }
         let mut g = Self { walls, segments, end_normals, index: None };
         if !g.segments.is_empty() {
-            let ends: Vec<(Vec2, Vec2)> = g.segments.iter().map(|s| (s.a, s.a + s.d)).collect();
+            let ends: Vec<(Vec2, Vec2)> = g.segments.iter().map(|s| (s.a(), s.b())).collect();
             let near = SegmentGrid::new(&ends, CELL, QUERY_REACH);
             let sides = cell_sides(&near, |c| {
                 let cand = near.in_cell(c).iter().map(|&i| i as usize);
@@ -218,9 +241,9 @@ impl Gallery {
     fn nearest(&self, p: Vec2, candidates: impl Iterator<Item = usize>) -> f64 {
         let (mut best, mut at) = (f64::INFINITY, None);
         for i in candidates {
-            let sg = &self.segments[i];
-            let t = ((p - sg.a).dot(&sg.d) * sg.inv_len2).clamp(0.0, 1.0);
-            let r = p - (sg.a + t * sg.d);
+            let (a, d) = (self.segments[i].a(), self.segments[i].b() - self.segments[i].a());
+            let t = ((p - a).dot(&d) / d.norm_squared()).clamp(0.0, 1.0);
+            let r = p - (a + t * d);
             let dist2 = r.norm_squared();
             if dist2 < best {
                 (best, at) = (dist2, Some((i, t, r)));
@@ -228,11 +251,11 @@ impl Gallery {
         }
         let Some((i, t, r)) = at else { return f64::INFINITY };
         let n = if t <= 0.0 {
-            self.end_normals[i][0]
+            vec2(self.end_normals[i][0])
         } else if t >= 1.0 {
-            self.end_normals[i][1]
+            vec2(self.end_normals[i][1])
         } else {
-            left_of(self.segments[i].d)
+            left_of(self.segments[i].b() - self.segments[i].a())
         };
         if r.dot(&n) < 0.0 { -best.sqrt() } else { best.sqrt() }
     }
@@ -280,15 +303,14 @@ impl Gallery {
         // Each side keeps its nearest crossing; a negative value marks one that leaves an
         // obstacle (the station is inside it).
         index.boxes.for_each_in(lo, hi, |s| {
-            let sg = &self.segments[s];
-            let (ra, rb) = (sg.a - origin, sg.a + sg.d - origin);
+            let (ra, rb) = (self.segments[s].a() - origin, self.segments[s].b() - origin);
             let (ua, ub) = (ra.dot(&dir), rb.dot(&dir));
             let (umin, umax) = (ua.min(ub), ua.max(ub));
             let (va, vb) = (ra.dot(&left), rb.dot(&left));
             if umax < u0 || umin > u1 || ua == ub || va.min(vb) > max || va.max(vb) < -max {
                 return;
             }
-            let n_left = left_of(sg.d).dot(&left);
+            let n_left = left_of(rb - ra).dot(&left);
             let first = stations.partition_point(|&st| st < umin);
             for (&st, o) in stations[first..].iter().zip(&mut out[first..]) {
                 if st > umax {
@@ -393,10 +415,10 @@ mod tests {
     #[test]
     fn paper_gallery_signed_distance() {
         let g = Gallery::paper();
-        // Centre of the narrow section: 0.3 m to either wall.
-        assert!((g.signed_distance(Vec2::new(2.7, 0.0)) - 0.3).abs() < 1e-12);
+        // Centre of the narrow section: 0.3 m to either wall (the walls are f32 values).
+        assert!((g.signed_distance(Vec2::new(2.7, 0.0)) - 0.3).abs() < 1e-7);
         // Inside the upper obstacle.
-        assert!((g.signed_distance(Vec2::new(2.7, 0.5)) + 0.2).abs() < 1e-12);
+        assert!((g.signed_distance(Vec2::new(2.7, 0.5)) + 0.2).abs() < 1e-7);
         // Near a convex corner from the free side and from inside.
         assert!(g.signed_distance(Vec2::new(1.0, 0.55)) > 0.0);
         assert!(g.signed_distance(Vec2::new(1.0, 0.65)) < 0.0);
@@ -408,8 +430,8 @@ mod tests {
     #[test]
     fn rays_hit_the_paper_walls() {
         let g = Gallery::paper();
-        assert!((g.ray(Vec2::new(2.5, 0.0), Vec2::new(0.0, 1.0), 5.0) - 0.3).abs() < 1e-12);
-        assert!((g.ray(Vec2::new(0.0, 0.1), Vec2::new(0.0, -1.0), 5.0) - 0.7).abs() < 1e-12);
+        assert!((g.ray(Vec2::new(2.5, 0.0), Vec2::new(0.0, 1.0), 5.0) - 0.3).abs() < 1e-7);
+        assert!((g.ray(Vec2::new(0.0, 0.1), Vec2::new(0.0, -1.0), 5.0) - 0.7).abs() < 1e-7);
         assert_eq!(g.ray(Vec2::new(0.0, 0.0), Vec2::new(1.0, 0.0), 2.0), 2.0);
         assert_eq!(g.ray(Vec2::new(2.5, 0.5), Vec2::new(0.0, -1.0), 2.0), 0.0);
     }
@@ -456,6 +478,14 @@ mod tests {
         let p = [Vec2::new(0.0, 0.0), Vec2::new(0.05, 0.0), Vec2::new(1.0, 0.0)];
         assert_eq!(agent_collisions(&p, 0.03), 1);
         assert_eq!(agent_collisions(&p, 0.02), 0);
+    }
+
+    #[test]
+    fn walls_are_stored_to_f32_precision() {
+        let w = Wall::new(&[[0.1, 0.0], [1.0, 1e-9]], Side::Left, "w").unwrap();
+        assert_eq!(w.points()[0].x, 0.1f32 as f64);
+        let e = Wall::new(&[[0.0, 0.0], [1e39, 0.0]], Side::Left, "gallery.walls[2]").unwrap_err();
+        assert_eq!(e.key, "gallery.walls[2]");
     }
 
     #[test]

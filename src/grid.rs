@@ -90,7 +90,12 @@ impl Buckets {
 
     /// Cell `c`'s list.
     fn get(&self, c: usize) -> &[u32] {
-        &self.items[self.starts[c] as usize..self.starts[c + 1] as usize]
+        self.run(c, c)
+    }
+
+    /// The lists of cells `first..=last`, back to back.
+    fn run(&self, first: usize, last: usize) -> &[u32] {
+        &self.items[self.starts[first] as usize..self.starts[last + 1] as usize]
     }
 }
 
@@ -218,42 +223,34 @@ impl SegmentGrid {
 pub struct BoxGrid {
     layout: Layout,
     lists: Buckets,
-    /// Lowest column and row of each segment's cells.
-    first: Vec<(u32, u32)>,
 }
 
 impl BoxGrid {
     /// Buckets `segments` (`(a, b)` pairs, m) into cells of side `cell` (m).
     pub fn new(segments: &[(Vec2, Vec2)], cell: f64) -> Self {
         let layout = Layout::covering(segments, cell, 0.0);
-        let (mut pairs, mut first) = (Vec::with_capacity(4 * segments.len()), Vec::with_capacity(segments.len()));
+        let mut pairs = Vec::with_capacity(4 * segments.len());
         for (s, (a, b)) in segments.iter().enumerate() {
             let ((i0, j0), (i1, j1)) = (layout.clamped(a.inf(b)), layout.clamped(a.sup(b)));
-            first.push((i0 as u32, j0 as u32));
             for j in j0..=j1 {
                 for i in i0..=i1 {
                     pairs.push(((j * layout.nx + i) as u32, s as u32));
                 }
             }
         }
-        let lists = Buckets::new(layout.nx * layout.ny, &pairs);
-        Self { layout, lists, first }
+        Self { layout, lists: Buckets::new(layout.nx * layout.ny, &pairs) }
     }
 
-    /// Calls `f` once with the index of every segment whose bounding box overlaps the box
-    /// `lo`..`hi` (and perhaps a few more nearby), in no particular order.
+    /// Calls `f` with the index of every segment whose bounding box overlaps the box
+    /// `lo`..`hi` (and perhaps a few more nearby), in no particular order: once per cell of
+    /// the box that lists it, so `f` should not mind repeats.
     pub fn for_each_in(&self, lo: Vec2, hi: Vec2, mut f: impl FnMut(usize)) {
         let ((i0, j0), (i1, j1)) = (self.layout.clamped(lo), self.layout.clamped(hi));
         for j in j0..=j1 {
-            for i in i0..=i1 {
-                let c = j * self.layout.nx + i;
-                for &s in self.lists.get(c) {
-                    // A segment in several of the box's cells is visited in the lowest one.
-                    let (si, sj) = self.first[s as usize];
-                    if (si as usize).max(i0) == i && (sj as usize).max(j0) == j {
-                        f(s as usize);
-                    }
-                }
+            // A row's cells are consecutive, and so are their lists.
+            let (first, last) = (j * self.layout.nx + i0, j * self.layout.nx + i1);
+            for &s in self.lists.run(first, last) {
+                f(s as usize);
             }
         }
     }
@@ -319,7 +316,7 @@ mod tests {
     }
 
     #[test]
-    fn box_queries_visit_each_overlapping_segment_once() {
+    fn box_queries_visit_each_overlapping_segment() {
         let segs: Vec<(Vec2, Vec2)> = (0..30)
             .map(|i| {
                 let x = i as f64 * 0.29;
@@ -332,10 +329,15 @@ mod tests {
             let mut seen = vec![0; segs.len()];
             g.for_each_in(lo, hi, |s| seen[s] += 1);
             for (s, (a, b)) in segs.iter().enumerate() {
-                assert!(seen[s] <= 1, "segment {s} visited {} times", seen[s]);
+                // Once per cell of the box that lists it.
+                let (q0, q1) = (g.layout.clamped(lo), g.layout.clamped(hi));
+                let (s0, s1) = (g.layout.clamped(a.inf(b)), g.layout.clamped(a.sup(b)));
+                let span = |lo: usize, hi: usize| hi.saturating_sub(lo) + usize::from(hi >= lo);
+                let cells = span(q0.0.max(s0.0), q1.0.min(s1.0)) * span(q0.1.max(s0.1), q1.1.min(s1.1));
+                assert_eq!(seen[s], cells, "segment {s}");
                 let overlaps = a.inf(b).x <= hi.x && a.sup(b).x >= lo.x && a.inf(b).y <= hi.y && a.sup(b).y >= lo.y;
                 if overlaps {
-                    assert_eq!(seen[s], 1, "segment {s} missed in box {lo:?}..{hi:?}");
+                    assert!(seen[s] >= 1, "segment {s} missed in box {lo:?}..{hi:?}");
                 }
             }
         }
