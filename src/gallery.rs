@@ -156,8 +156,9 @@ const RAY_CELL: f64 = 0.5;
 struct Index {
     /// Segments within reach of each cell, for clearances.
     near: SegmentGrid,
-    /// The side (±1) of each cell's centre.
-    sides: Vec<i8>,
+    /// Bit `c` set when cell `c`'s centre is inside an obstacle (a bit each, so that a
+    /// course's sides take a cache line or two).
+    inside: Vec<u64>,
     /// Segments by bounding box, for rays.
     boxes: BoxGrid,
 }
@@ -227,7 +228,11 @@ impl Gallery {
                 let cand = near.in_cell(c).iter().map(|&i| i as usize);
                 if g.nearest(near.cell_center(c), cand) < 0.0 { -1 } else { 1 }
             });
-            g.index = Some(Index { near, sides, boxes: BoxGrid::new(&ends, RAY_CELL) });
+            let mut inside = vec![0u64; sides.len().div_ceil(64)];
+            for (c, _) in sides.iter().enumerate().filter(|(_, s)| **s < 0) {
+                inside[c / 64] |= 1 << (c % 64);
+            }
+            g.index = Some(Index { near, inside, boxes: BoxGrid::new(&ends, RAY_CELL) });
         }
         g
     }
@@ -269,14 +274,20 @@ impl Gallery {
     /// [`signed_distance`](Self::signed_distance) clamped to ±[`QUERY_REACH`], from the grid:
     /// only the segments near `p` are tested.
     pub fn signed_distance_capped(&self, p: Vec2) -> f64 {
-        let Some(Index { near: grid, sides, .. }) = &self.index else { return QUERY_REACH };
+        let Some(Index { near: grid, inside, .. }) = &self.index else { return QUERY_REACH };
         let Some(c) = grid.cell_of(p) else {
             return self.signed_distance(p).clamp(-QUERY_REACH, QUERY_REACH);
         };
         let d = self.nearest(p, grid.in_cell(c).iter().map(|&i| i as usize));
         // Within reach the nearest candidate is the nearest wall. Beyond it, no wall crosses
         // the way to the cell's centre, so the point is on the centre's side.
-        if d.abs() < QUERY_REACH { d } else { f64::from(sides[c]) * QUERY_REACH }
+        if d.abs() < QUERY_REACH {
+            d
+        } else if inside[c / 64] >> (c % 64) & 1 == 1 {
+            -QUERY_REACH
+        } else {
+            QUERY_REACH
+        }
     }
 
     /// Distance along a unit ray to the nearest wall, capped at `max` (m); 0 if `origin`
