@@ -26,6 +26,7 @@ pub mod planner;
 pub mod render;
 pub mod scenario;
 pub mod vec_env;
+pub mod workers;
 
 #[cfg(feature = "python")]
 mod python;

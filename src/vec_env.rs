@@ -1,11 +1,12 @@
-//! MANY gallery episodes: B [`GalleryEnv`]s stepped in parallel on a rayon pool, writing into
-//! caller-owned buffers (no allocation per step), with Gymnasium's autoreset modes.
+//! MANY gallery episodes: B [`GalleryEnv`]s stepped in parallel, on the calling thread and a
+//! rayon pool's workers (see [`workers`](crate::workers)), writing into caller-owned buffers
+//! (no allocation per step), with Gymnasium's autoreset modes.
 //!
 //! Every env has its own RNG, so results are bit-identical whatever the thread count.
 
 use crate::env::{ActionError, EnvConfig, GalleryEnv, INFO_KEYS, check_action};
 use crate::error::{ConfigError, Result};
-use rayon::prelude::*;
+use crate::workers::for_each_shared;
 
 /// When a finished sub-env starts its next episode (Gymnasium's `AutoresetMode`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -58,7 +59,9 @@ pub struct StepBuffers<'a> {
 /// A batch of gallery environments.
 pub struct VecEnv {
     envs: Vec<GalleryEnv>,
-    pool: rayon::ThreadPool,
+    /// Threads stepping the batch: the caller and `threads - 1` pool workers.
+    threads: usize,
+    pool: Option<rayon::ThreadPool>,
     mode: AutoresetMode,
     /// Sub-envs whose episode ended on the previous step (NEXT_STEP) or that need a reset.
     done: Vec<bool>,
@@ -67,14 +70,6 @@ pub struct VecEnv {
     started: bool,
 }
 
-const MIN_CHUNK: usize = 8;
-
-/// One sub-env's part of a batch reset, as the zipped rows yield it: index, env, obs, info, done.
-type ResetRow<'a> = (usize, (((&'a mut GalleryEnv, &'a mut [f32]), &'a mut [f64]), &'a mut bool));
-
-/// One sub-env's part of a batch step, as the zipped rows yield it: env, action, obs, info,
-/// reward, terminated, truncated, final obs, final info, has-final flag, done flag.
-type StepRow<'a> = ((((((((((&'a mut GalleryEnv, &'a [f32]), &'a mut [f32]), &'a mut [f64]), &'a mut f64), &'a mut bool), &'a mut bool), &'a mut [f32]), &'a mut [f64]), &'a mut bool), &'a mut bool);
 
 
 impl VecEnv {
@@ -86,12 +81,13 @@ impl VecEnv {
         let first = GalleryEnv::new(cfg.clone(), None)?;
         let mut envs: Vec<GalleryEnv> = (1..num_envs).map(|_| first.sibling(None)).collect();
         envs.insert(0, first);
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
+        let threads = if threads == 0 { std::thread::available_parallelism().map_or(1, |n| n.get()) } else { threads };
+        let pool = (threads > 1)
+            .then(|| rayon::ThreadPoolBuilder::new().num_threads(threads - 1).build())
+            .transpose()
             .map_err(|e| ConfigError::new("num_threads", e.to_string()))?;
         let (obs_dim, act_dim) = (envs[0].observation_dim(), envs[0].action_dim());
-        Ok(Self { envs, pool, mode, done: vec![true; num_envs], obs_dim, act_dim, started: false })
+        Ok(Self { envs, threads, pool, mode, done: vec![true; num_envs], obs_dim, act_dim, started: false })
     }
 
     /// Number of sub-envs B.
@@ -114,9 +110,9 @@ impl VecEnv {
         INFO_KEYS.len()
     }
 
-    /// Worker threads in the pool.
+    /// Threads stepping the batch (the calling thread included).
     pub fn threads(&self) -> usize {
-        self.pool.current_num_threads()
+        self.threads
     }
 
     /// The autoreset mode.
@@ -137,24 +133,14 @@ impl VecEnv {
     /// Resets the sub-envs where `mask` is true (all if `None`), seeding sub-env i with
     /// `seeds[i]` when given. Rows of the other sub-envs are left untouched.
     pub fn reset(&mut self, seeds: &[Option<u64>], mask: Option<&[bool]>, obs: &mut [f32], info: &mut [f64]) {
-        let (od, id, inline) = (self.obs_dim, INFO_KEYS.len(), self.inline());
-        let run = |(i, (((env, o), inf), d)): ResetRow<'_>| {
+        let (od, id) = (self.obs_dim, INFO_KEYS.len());
+        let rows = self.envs.iter_mut().zip(obs.chunks_mut(od)).zip(info.chunks_mut(id)).zip(self.done.iter_mut());
+        for_each_shared(self.pool.as_ref(), rows.enumerate(), |(i, (((env, o), inf), d))| {
             if mask.is_none_or(|m| m[i]) {
                 env.reset(seeds.get(i).copied().flatten(), None, o, inf);
                 *d = false;
             }
-        };
-        let (envs, done) = (&mut self.envs, &mut self.done);
-        macro_rules! rows {
-            ($iter:ident, $chunks_mut:ident) => {
-                envs.$iter().zip(obs.$chunks_mut(od)).zip(info.$chunks_mut(id)).zip(done.$iter()).enumerate()
-            };
-        }
-        if inline {
-            rows!(iter_mut, chunks_mut).for_each(run);
-        } else {
-            self.pool.install(|| rows!(par_iter_mut, par_chunks_mut).with_min_len(MIN_CHUNK).for_each(run));
-        }
+        });
         self.started = true;
     }
 
@@ -193,8 +179,14 @@ impl VecEnv {
                 )));
             }
         }
-        let (mode, inline) = (self.mode, self.inline());
-        let run = |((((((((((env, a), o), inf), r), te), tr), fo), fi), hf), d): StepRow<'_>| {
+        let mode = self.mode;
+        let StepBuffers { obs, rewards, terminated, truncated, info, final_obs, final_info, has_final } = out;
+        let rows = (self.envs.iter_mut().zip(actions.chunks(ad)).zip(obs.chunks_mut(od)).zip(info.chunks_mut(id)))
+            .zip(rewards.iter_mut().zip(terminated.iter_mut()).zip(truncated.iter_mut()))
+            .zip(final_obs.chunks_mut(od).zip(final_info.chunks_mut(id)).zip(has_final.iter_mut()))
+            .zip(self.done.iter_mut());
+        // Env, action, obs, info; reward, terminated, truncated; final obs, final info, has-final; done.
+        for_each_shared(self.pool.as_ref(), rows, |((((((env, a), o), inf), ((r, te), tr)), ((fo, fi), hf)), d)| {
             *hf = false;
             if *d && mode == AutoresetMode::NextStep {
                 env.reset(None, None, o, inf);
@@ -211,36 +203,8 @@ impl VecEnv {
                 env.reset(None, None, o, inf);
                 *d = false;
             }
-        };
-        let (envs, done) = (&mut self.envs, &mut self.done);
-        let StepBuffers { obs, rewards, terminated, truncated, info, final_obs, final_info, has_final } = out;
-        macro_rules! rows {
-            ($iter:ident, $chunks:ident, $chunks_mut:ident) => {
-                envs.$iter()
-                    .zip(actions.$chunks(ad))
-                    .zip(obs.$chunks_mut(od))
-                    .zip(info.$chunks_mut(id))
-                    .zip(rewards.$iter())
-                    .zip(terminated.$iter())
-                    .zip(truncated.$iter())
-                    .zip(final_obs.$chunks_mut(od))
-                    .zip(final_info.$chunks_mut(id))
-                    .zip(has_final.$iter())
-                    .zip(done.$iter())
-            };
-        }
-        if inline {
-            rows!(iter_mut, chunks, chunks_mut).for_each(run);
-        } else {
-            self.pool.install(|| rows!(par_iter_mut, par_chunks, par_chunks_mut).with_min_len(MIN_CHUNK).for_each(run));
-        }
+        });
         Ok(())
-    }
-
-    /// Whether a batch call runs on the calling thread: with one worker, or few enough envs
-    /// for one task, handing the work to the pool only adds a thread round trip.
-    fn inline(&self) -> bool {
-        self.pool.current_num_threads() == 1 || self.envs.len() <= MIN_CHUNK
     }
 
     /// Whether sub-env `i` has ended and awaits a reset.

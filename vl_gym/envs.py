@@ -24,7 +24,7 @@ pass an obstacle gallery. The policy schedules what the paper's Eqs. 13-15 hard-
   reads clearances up to 0.2 m minus the agent radius (0.17 m by default).
 - **Galleries**: ``gallery="random"`` (default, a new seeded gallery each episode, see
   ``difficulty``), ``"paper"``, or explicit walls; ``reset(options={"gallery": ...})`` replaces
-  it for one episode.
+  it for one episode. Vertices are kept to f32 precision.
 """
 
 from __future__ import annotations
@@ -205,7 +205,8 @@ class GalleryEnv(gym.Env):
 
 
 class GalleryVectorEnv(VectorEnv):
-    """Many gallery episodes stepped natively in Rust (rayon threads, GIL released).
+    """Many gallery episodes stepped natively in Rust (``num_threads`` threads, the calling
+    one included; 0: one per core; GIL released).
 
     ``GalleryVectorEnv(num_envs=1, render_mode=None, max_episode_steps=None,
     autoreset_mode=AutoresetMode.NEXT_STEP, num_threads=0, copy=True, config=None, **kwargs)``.
@@ -255,7 +256,7 @@ class GalleryVectorEnv(VectorEnv):
 
     @property
     def num_threads(self) -> int:
-        """Worker threads stepping the batch."""
+        """Threads stepping the batch, the calling thread included."""
         return self._core.num_threads
 
     def _infos(self, rows: np.ndarray, mask: np.ndarray) -> dict[str, Any]:

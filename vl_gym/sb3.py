@@ -23,7 +23,7 @@ _EPISODE_KEYS = ("success", "collisions", "min_clearance", "tracking_error", "co
 
 class GallerySB3VecEnv(VecEnv):
     """``num_envs`` gallery episodes stepped in Rust. Keyword arguments are env config keys
-    (see :mod:`vl_gym.config`); ``num_threads`` sets the worker threads (0: one per core).
+    (see :mod:`vl_gym.config`); ``num_threads`` sets the threads stepping the batch, the calling thread included (0: one per core).
 
     Per-step infos hold only what SB3 needs; the full info of the last step is
     ``self.last_info`` (one array per key of ``INFO_KEYS``). An ended episode's info also

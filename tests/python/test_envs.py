@@ -143,15 +143,16 @@ def test_pickle_roundtrip_reproduces_episode():
 
 
 def test_vector_env_matches_single_envs_and_threads():
-    # More envs than one task takes (8), so two threads really split the batch; one thread
-    # runs it on the calling thread.
+    # More envs than the calling thread takes alone (4), so that the threads really share the
+    # batch; one thread runs it on the calling thread.
     n, steps = 20, 60
     acts = _random_actions(gym.spaces.Box(-1, 1, (n, 4)), steps, seed=1)
     singles = [vl_gym.GalleryEnv() for _ in range(n)]
     obs_s = np.stack([e.reset(seed=100 + i)[0] for i, e in enumerate(singles)])
     runs = {}
-    for threads in (1, 2):
+    for threads in (1, 2, 3):
         v = gym.make_vec("vl_gym/Gallery-v0", num_envs=n, vectorization_mode="vector_entry_point", num_threads=threads)
+        assert v.unwrapped.num_threads == threads
         o, _ = v.reset(seed=100)
         hist = [o]
         rews = []
@@ -160,8 +161,9 @@ def test_vector_env_matches_single_envs_and_threads():
             hist.append(o)
             rews.append(r)
         runs[threads] = (np.array(hist), np.array(rews))
-    np.testing.assert_array_equal(runs[1][0], runs[2][0])
-    np.testing.assert_array_equal(runs[1][1], runs[2][1])
+    for threads in (2, 3):
+        np.testing.assert_array_equal(runs[1][0], runs[threads][0])
+        np.testing.assert_array_equal(runs[1][1], runs[threads][1])
     np.testing.assert_array_equal(runs[1][0][0], obs_s)
     # NEXT_STEP autoreset in the single envs, by hand.
     done = np.zeros(n, bool)
