@@ -8,7 +8,7 @@
 
 use crate::error::{ConfigError, Result, require_non_negative, require_positive};
 use crate::gallery::{Gallery, PAPER_UPPER_WALL, Side, Wall, WallConfig};
-use crate::geometry::Vec2;
+use crate::geometry::{Vec2, from_f32, round_f32, to_f32};
 use crate::grid::SegmentGrid;
 use rand::{Rng, RngExt};
 use serde::{Deserialize, Serialize};
@@ -170,11 +170,11 @@ struct Piece {
 
 impl Piece {
     fn a(&self) -> Vec2 {
-        Vec2::new(f64::from(self.a[0]), f64::from(self.a[1]))
+        from_f32(self.a)
     }
 
     fn dir(&self) -> Vec2 {
-        Vec2::new(f64::from(self.dir[0]), f64::from(self.dir[1]))
+        from_f32(self.dir)
     }
 }
 
@@ -197,7 +197,7 @@ impl Course {
     /// A course from its parts; `key` names it in errors.
     pub fn new(gallery: Gallery, centerline: Vec<Vec2>, start_s: f64, exit_s: f64, key: &str) -> Result<Self> {
         // Vertices to f32 precision, as the walls'.
-        let centerline: Vec<Vec2> = centerline.iter().map(|p| Vec2::new(p.x as f32 as f64, p.y as f32 as f64)).collect();
+        let centerline: Vec<Vec2> = centerline.iter().map(|&p| round_f32(p)).collect();
         if centerline.len() < 2 || centerline.iter().any(|p| !p.x.is_finite() || !p.y.is_finite()) {
             return Err(ConfigError::new(format!("{key}.centerline"), format!("needs at least 2 points within ±{:e}", f32::MAX)));
         }
@@ -210,8 +210,7 @@ impl Course {
                 return Err(ConfigError::new(format!("{key}.centerline"), "has a zero-length segment"));
             }
             let dir = d / len;
-            let f = |v: Vec2| [v.x as f32, v.y as f32];
-            pieces.push(Piece { a: f(w[0]), dir: f(dir), len: len as f32, heading: dir.y.atan2(dir.x) as f32, s0: length });
+            pieces.push(Piece { a: to_f32(w[0]), dir: to_f32(dir), len: len as f32, heading: dir.y.atan2(dir.x) as f32, s0: length });
             length += len;
         }
         if !(start_s.is_finite() && (0.0..length).contains(&start_s)) {

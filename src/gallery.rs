@@ -2,7 +2,7 @@
 //! and agent–wall / agent–agent collisions.
 
 use crate::error::{ConfigError, Result};
-use crate::geometry::Vec2;
+use crate::geometry::{Vec2, from_f32, round_f32, to_f32};
 use crate::grid::{BoxGrid, SegmentGrid};
 use serde::{Deserialize, Serialize};
 
@@ -51,11 +51,6 @@ impl Default for GalleryConfig {
 pub const PAPER_UPPER_WALL: [[f64; 2]; 6] =
     [[-0.5, 0.6], [1.0, 0.6], [2.0, 0.3], [3.4, 0.3], [3.9, 0.6], [4.5, 0.6]];
 
-/// `x` rounded to the nearest f32.
-fn to_f32(x: f64) -> f64 {
-    x as f32 as f64
-}
-
 /// A validated wall: vertices (to f32 precision: ~1e-7 relative) and the unit normals of
 /// its segments pointing into free space.
 #[derive(Clone, Debug)]
@@ -71,7 +66,7 @@ impl Wall {
             return Err(ConfigError::new(key, format!("a wall needs at least 2 points, got {}", points.len())));
         }
         // Stored to f32 precision, so that the queries' segment records stay small.
-        let points: Vec<Vec2> = points.iter().map(|p| Vec2::new(to_f32(p[0]), to_f32(p[1]))).collect();
+        let points: Vec<Vec2> = points.iter().map(|p| round_f32(Vec2::new(p[0], p[1]))).collect();
         if points.iter().any(|p| !(p.x.is_finite() && p.y.is_finite())) {
             return Err(ConfigError::new(key, format!("wall coordinates must be finite and within ±{:e}", f32::MAX)));
         }
@@ -124,20 +119,16 @@ struct Segment {
 
 impl Segment {
     fn new(a: Vec2, b: Vec2) -> Self {
-        Self { a: [a.x as f32, a.y as f32], b: [b.x as f32, b.y as f32] }
+        Self { a: to_f32(a), b: to_f32(b) }
     }
 
     fn a(&self) -> Vec2 {
-        vec2(self.a)
+        from_f32(self.a)
     }
 
     fn b(&self) -> Vec2 {
-        vec2(self.b)
+        from_f32(self.b)
     }
-}
-
-fn vec2(v: [f32; 2]) -> Vec2 {
-    Vec2::new(f64::from(v[0]), f64::from(v[1]))
 }
 
 /// The left normal of `v` (not normalised): into free space for an oriented segment.
@@ -210,13 +201,12 @@ impl Gallery {
                 let n = w.free_normals[s];
                 let n_a = if s > 0 { w.free_normals[s - 1] + n } else { n };
                 let n_b = if s + 1 < m { n + w.free_normals[s + 1] } else { n };
-                let f = |v: Vec2| [v.x as f32, v.y as f32];
                 if left_of(pts[1] - pts[0]).dot(&n) > 0.0 {
                     segments.push(Segment::new(pts[0], pts[1]));
-                    end_normals.push([f(n_a), f(n_b)]);
+                    end_normals.push([to_f32(n_a), to_f32(n_b)]);
                 } else {
                     segments.push(Segment::new(pts[1], pts[0]));
-                    end_normals.push([f(n_b), f(n_a)]);
+                    end_normals.push([to_f32(n_b), to_f32(n_a)]);
                 }
             }
         }
@@ -256,9 +246,9 @@ impl Gallery {
         }
         let Some((i, t, r)) = at else { return f64::INFINITY };
         let n = if t <= 0.0 {
-            vec2(self.end_normals[i][0])
+            from_f32(self.end_normals[i][0])
         } else if t >= 1.0 {
-            vec2(self.end_normals[i][1])
+            from_f32(self.end_normals[i][1])
         } else {
             left_of(self.segments[i].b() - self.segments[i].a())
         };

@@ -11,6 +11,21 @@ use std::f64::consts::PI;
 /// A point or vector in the plane, metres.
 pub type Vec2 = Vector2<f64>;
 
+/// `v` as two f32 values (each rounded to the nearest), for compact records.
+pub fn to_f32(v: Vec2) -> [f32; 2] {
+    [v.x as f32, v.y as f32]
+}
+
+/// Two f32 values as a vector.
+pub fn from_f32(v: [f32; 2]) -> Vec2 {
+    Vec2::new(f64::from(v[0]), f64::from(v[1]))
+}
+
+/// `v` rounded to f32 precision.
+pub fn round_f32(v: Vec2) -> Vec2 {
+    from_f32(to_f32(v))
+}
+
 /// Wraps an angle to (−π, π], radians.
 pub fn wrap_angle(a: f64) -> f64 {
     if a > -PI && a <= PI {

@@ -3,7 +3,7 @@
 //!
 //! [`SegmentGrid`] lists in each cell the segments within a reach of it (point queries:
 //! one cell's list answers them); [`BoxGrid`] lists each segment in the cells its bounding
-//! box overlaps (box queries: every segment in a box, each visited once).
+//! box overlaps (box queries: every segment in a box, once per cell of the box listing it).
 
 use crate::geometry::Vec2;
 

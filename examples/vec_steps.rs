@@ -1,0 +1,62 @@
+//! Microseconds per env step of `VecEnv::step` from Rust, for comparing two builds side by
+//! side (see `benches/side_by_side.py`):
+//! `vec_steps THREADS [B,B,...]` (default B = 64,1024,8192), random actions, SameStep autoreset.
+//! `PAPER=1`: the paper's gallery, collisions not ending episodes (no resets). `RSS=1`: also
+//! print the memory per env after the reset. `FLUSH_KB=N`: write N KB of other memory between
+//! batch steps (not timed), as a training loop's own work would evict the env's data.
+use rand::{RngExt, SeedableRng};
+use vl_gym::course::CourseConfig;
+use vl_gym::env::EnvConfig;
+use vl_gym::vec_env::{AutoresetMode, StepBuffers, VecEnv};
+
+fn rss_bytes() -> f64 {
+    let statm = std::fs::read_to_string("/proc/self/statm").unwrap_or_default();
+    statm.split(' ').nth(1).and_then(|p| p.parse::<f64>().ok()).unwrap_or(f64::NAN) * 4096.0
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let threads: usize = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(1);
+    let sizes: Vec<usize> = match args.get(2) {
+        Some(a) => a.split(',').map(|x| x.parse().expect("sizes: comma-separated integers")).collect(),
+        None => vec![64, 1024, 8192],
+    };
+    let flush = std::env::var("FLUSH_KB").ok().and_then(|s| s.parse::<usize>().ok()).unwrap_or(0) * 1024 / 8;
+    let mut junk = vec![1.0f64; flush.max(1)];
+    for &b in &sizes {
+        let mut cfg = EnvConfig::default();
+        if std::env::var("PAPER").is_ok() {
+            cfg.gallery = CourseConfig::Paper {};
+            cfg.terminate_on_collision = false;
+            cfg.max_episode_steps = usize::MAX;
+        }
+        let rss0 = rss_bytes();
+        let mut v = VecEnv::new(&cfg, b, threads, AutoresetMode::SameStep).unwrap();
+        let (od, id, ad) = (v.observation_dim(), v.info_dim(), v.action_dim());
+        let (mut obs, mut info, mut fo, mut fi) = (vec![0.0f32; b * od], vec![0.0; b * id], vec![0.0f32; b * od], vec![0.0; b * id]);
+        let (mut rew, mut te, mut tr, mut hf) = (vec![0.0; b], vec![false; b], vec![false; b], vec![false; b]);
+        v.reset(&(0..b as u64).map(Some).collect::<Vec<_>>(), None, &mut obs, &mut info);
+        if std::env::var("RSS").is_ok() {
+            println!("B={b}: {:.1} KB per env after the reset", (rss_bytes() - rss0) / b as f64 / 1024.0);
+        }
+        let mut rng = rand::rngs::StdRng::seed_from_u64(0);
+        let actions: Vec<Vec<f32>> = (0..16).map(|_| (0..b * ad).map(|_| rng.random_range(-1.0..1.0)).collect()).collect();
+        let n = (400_000 / b).max(20);
+        let mut timed = std::time::Duration::ZERO;
+        for k in 0..n + n / 10 {
+            if flush > 0 {
+                junk.iter_mut().step_by(8).for_each(|x| *x += 1.0);
+            }
+            let start = std::time::Instant::now();
+            let out = StepBuffers { obs: &mut obs, rewards: &mut rew, terminated: &mut te, truncated: &mut tr, info: &mut info, final_obs: &mut fo, final_info: &mut fi, has_final: &mut hf };
+            v.step(&actions[k % 16], out).unwrap();
+            // The first tenth warms up.
+            if k >= n / 10 {
+                timed += start.elapsed();
+            }
+        }
+        std::hint::black_box(&junk);
+        let us = timed.as_secs_f64() * 1e6 / (n * b) as f64;
+        println!("B={b:5} threads={threads}: {us:.2} us/env step, {:.0} env steps/s", 1e6 / us);
+    }
+}
