@@ -1,12 +1,12 @@
-//! MANY gallery episodes: B [`GalleryEnv`]s stepped in parallel, on the calling thread and a
-//! rayon pool's workers (see [`workers`](crate::workers)), writing into caller-owned buffers
-//! (no allocation per step), with Gymnasium's autoreset modes.
+//! MANY gallery episodes: B [`GalleryEnv`]s stepped in parallel, on the calling thread and
+//! worker threads (see [`workers`](crate::workers)), writing into caller-owned buffers (no
+//! allocation per step), with Gymnasium's autoreset modes.
 //!
 //! Every env has its own RNG, so results are bit-identical whatever the thread count.
 
 use crate::env::{ActionError, EnvConfig, GalleryEnv, INFO_KEYS, check_action};
 use crate::error::{ConfigError, Result};
-use crate::workers::for_each_shared;
+use crate::workers::{Workers, for_each_shared};
 
 /// When a finished sub-env starts its next episode (Gymnasium's `AutoresetMode`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -59,9 +59,9 @@ pub struct StepBuffers<'a> {
 /// A batch of gallery environments.
 pub struct VecEnv {
     envs: Vec<GalleryEnv>,
-    /// Threads stepping the batch: the caller and `threads - 1` pool workers.
+    /// Threads stepping the batch: the caller and `threads - 1` workers.
     threads: usize,
-    pool: Option<rayon::ThreadPool>,
+    workers: Option<Workers>,
     mode: AutoresetMode,
     /// Sub-envs whose episode ended on the previous step (NEXT_STEP) or that need a reset.
     done: Vec<bool>,
@@ -73,7 +73,8 @@ pub struct VecEnv {
 
 
 impl VecEnv {
-    /// `num_envs` copies of `cfg`; `threads` = 0 uses rayon's default (one per core).
+    /// `num_envs` copies of `cfg`, stepped by `threads` threads, the calling one included
+    /// (0: one per core).
     pub fn new(cfg: &EnvConfig, num_envs: usize, threads: usize, mode: AutoresetMode) -> Result<Self> {
         if num_envs == 0 {
             return Err(ConfigError::new("num_envs", "must be >= 1"));
@@ -82,12 +83,12 @@ impl VecEnv {
         let mut envs: Vec<GalleryEnv> = (1..num_envs).map(|_| first.sibling(None)).collect();
         envs.insert(0, first);
         let threads = if threads == 0 { std::thread::available_parallelism().map_or(1, |n| n.get()) } else { threads };
-        let pool = (threads > 1)
-            .then(|| rayon::ThreadPoolBuilder::new().num_threads(threads - 1).build())
+        let workers = (threads > 1)
+            .then(|| Workers::new(threads - 1))
             .transpose()
-            .map_err(|e| ConfigError::new("num_threads", e.to_string()))?;
+            .map_err(|e| ConfigError::new("num_threads", format!("cannot start {} worker threads: {e}", threads - 1)))?;
         let (obs_dim, act_dim) = (envs[0].observation_dim(), envs[0].action_dim());
-        Ok(Self { envs, threads, pool, mode, done: vec![true; num_envs], obs_dim, act_dim, started: false })
+        Ok(Self { envs, threads, workers, mode, done: vec![true; num_envs], obs_dim, act_dim, started: false })
     }
 
     /// Number of sub-envs B.
@@ -135,7 +136,7 @@ impl VecEnv {
     pub fn reset(&mut self, seeds: &[Option<u64>], mask: Option<&[bool]>, obs: &mut [f32], info: &mut [f64]) {
         let (od, id) = (self.obs_dim, INFO_KEYS.len());
         let rows = self.envs.iter_mut().zip(obs.chunks_mut(od)).zip(info.chunks_mut(id)).zip(self.done.iter_mut());
-        for_each_shared(self.pool.as_ref(), rows.enumerate(), |(i, (((env, o), inf), d))| {
+        for_each_shared(self.workers.as_mut(), rows.enumerate(), |(i, (((env, o), inf), d))| {
             if mask.is_none_or(|m| m[i]) {
                 env.reset(seeds.get(i).copied().flatten(), None, o, inf);
                 *d = false;
@@ -186,7 +187,7 @@ impl VecEnv {
             .zip(final_obs.chunks_mut(od).zip(final_info.chunks_mut(id)).zip(has_final.iter_mut()))
             .zip(self.done.iter_mut());
         // Env, action, obs, info; reward, terminated, truncated; final obs, final info, has-final; done.
-        for_each_shared(self.pool.as_ref(), rows, |((((((env, a), o), inf), ((r, te), tr)), ((fo, fi), hf)), d)| {
+        for_each_shared(self.workers.as_mut(), rows, |((((((env, a), o), inf), ((r, te), tr)), ((fo, fi), hf)), d)| {
             *hf = false;
             if *d && mode == AutoresetMode::NextStep {
                 env.reset(None, None, o, inf);

@@ -1,107 +1,234 @@
-//! Running a batch's rows on the calling thread together with a pool's workers.
+//! The threads that step a batch: the calling thread and a few persistent workers.
 //!
-//! The caller takes rows from the front and the workers from the back, a few at a time, until
-//! they meet. So the caller starts at once (no wait for a worker to wake up), the rows share
-//! out by how fast each thread gets through them, and from one batch step to the next each
-//! env mostly runs on the same thread, its data still in that core's cache. Which thread runs
-//! a row never changes what the row computes.
+//! A batch is shared out by claiming rows: the caller takes them from the front, the workers
+//! from the back, a few at a time, until they meet. The caller starts at once, and it never
+//! waits for a worker that is not running yet: a worker that wakes after the batch is done
+//! finds it closed and goes back to sleep. (A fork-join pool has its caller wait until every
+//! task it handed out has run; right after a PyTorch forward pass, whose threads keep spinning
+//! for a while, a worker may not get a core for longer than the whole batch takes.) From one
+//! batch to the next each row tends to run on the same thread, its data still in that core's
+//! cache. Which thread runs a row never changes what the row computes.
 
-use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::{Mutex, PoisonError};
+use std::panic::{AssertUnwindSafe, catch_unwind, resume_unwind};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::time::{Duration, Instant};
+use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
+use std::thread::{self, JoinHandle};
 
 /// Rows taken per claim.
 const GROUP: usize = 4;
 
-/// Batches of at most this many rows run on the calling thread alone: a worker would take
-/// about as long to wake up as they take.
+/// Batches of at most this many rows run on the calling thread alone (measured: sharing is
+/// slower at 2 and 4 rows of ~4 us, faster from 8).
 const MIN_SHARED: usize = 4;
 
-/// Adds a claim's rows to the finished count when dropped, also if a row panics, so that the
-/// caller's wait ends.
-struct Finished<'a>(&'a AtomicUsize, usize);
+/// How long a worker watches for the next batch before it sleeps: long enough to catch batch
+/// steps that follow each other closely (a wake-up costs ~10-20 us here), short enough to cost
+/// a training loop's own threads little.
+const WATCH: Duration = Duration::from_micros(30);
 
-impl Drop for Finished<'_> {
-    fn drop(&mut self) {
-        self.0.fetch_add(self.1, Ordering::Release);
+/// A worker's part of the open batch: drains rows from the back. Its lifetime is erased; see
+/// [`for_each_shared`] for why it is only called while valid.
+type Job = *const (dyn Fn() + Sync + 'static);
+
+/// The batch as the workers see it.
+struct Slot {
+    /// Counts batches, so that a worker joins each at most once.
+    batch: u64,
+    /// Set while the batch is open.
+    job: Option<Job>,
+    /// Workers running `job`.
+    inside: usize,
+    /// A row panicked on a worker.
+    panicked: bool,
+}
+
+// SAFETY: `job` points into the caller's stack and is called only between the caller opening
+// the batch and seeing `inside` back at zero after closing it, while what it borrows lives.
+unsafe impl Send for Slot {}
+
+struct Shared {
+    slot: Mutex<Slot>,
+    /// `slot.batch`, readable without the lock by a worker waiting for the next batch.
+    opened: AtomicU64,
+    stop: AtomicBool,
+}
+
+fn lock(slot: &Mutex<Slot>) -> MutexGuard<'_, Slot> {
+    slot.lock().unwrap_or_else(PoisonError::into_inner)
+}
+
+/// Worker threads, asleep between batches.
+pub struct Workers {
+    shared: Arc<Shared>,
+    handles: Vec<JoinHandle<()>>,
+}
+
+impl Workers {
+    /// Starts `n` worker threads.
+    pub fn new(n: usize) -> std::io::Result<Self> {
+        let slot = Slot { batch: 0, job: None, inside: 0, panicked: false };
+        let shared = Arc::new(Shared { slot: Mutex::new(slot), opened: AtomicU64::new(0), stop: AtomicBool::new(false) });
+        let handles = (0..n)
+            .map(|i| {
+                let shared = Arc::clone(&shared);
+                thread::Builder::new().name(format!("vl-gym-worker-{i}")).spawn(move || work(&shared))
+            })
+            .collect::<std::io::Result<_>>()?;
+        Ok(Self { shared, handles })
     }
 }
 
-/// Calls `f` on every row of `rows`, on the calling thread and on every worker of `pool`
-/// (on the calling thread alone without a pool or for a few rows).
-pub fn for_each_shared<I, F>(pool: Option<&rayon::ThreadPool>, rows: I, f: F)
+impl Drop for Workers {
+    fn drop(&mut self) {
+        self.shared.stop.store(true, Ordering::Release);
+        for h in self.handles.drain(..) {
+            h.thread().unpark();
+            let _ = h.join();
+        }
+    }
+}
+
+/// A worker's life: join each open batch once, else sleep.
+fn work(shared: &Shared) {
+    let mut seen = 0;
+    loop {
+        let job = {
+            let mut slot = lock(&shared.slot);
+            match slot.job {
+                Some(job) if slot.batch != seen => {
+                    (seen, slot.inside) = (slot.batch, slot.inside + 1);
+                    Some(job)
+                }
+                _ => None,
+            }
+        };
+        let Some(job) = job else {
+            if shared.stop.load(Ordering::Acquire) {
+                return;
+            }
+            let since = Instant::now();
+            while shared.opened.load(Ordering::Acquire) == seen && since.elapsed() < WATCH {
+                std::hint::spin_loop();
+            }
+            if shared.opened.load(Ordering::Acquire) == seen {
+                // An unpark since the check above makes this return at once.
+                thread::park();
+            }
+            continue;
+        };
+        // SAFETY: the batch was open when this worker entered it, and the caller keeps what
+        // `job` borrows alive until `inside` is back at zero.
+        let ok = catch_unwind(AssertUnwindSafe(|| unsafe { (*job)() })).is_ok();
+        let mut slot = lock(&shared.slot);
+        slot.inside -= 1;
+        slot.panicked |= !ok;
+    }
+}
+
+/// Calls `f` on every row of `rows`, on the calling thread and on whichever `workers` wake
+/// in time (on the calling thread alone without workers or for a few rows). A panic in a row
+/// reaches the caller. The workers serve one batch at a time, hence `&mut`.
+pub fn for_each_shared<I, F>(workers: Option<&mut Workers>, rows: I, f: F)
 where
     I: DoubleEndedIterator + ExactSizeIterator + Send,
     I::Item: Send,
     F: Fn(I::Item) + Sync,
 {
-    let total = rows.len();
-    let Some(pool) = pool.filter(|_| total > MIN_SHARED) else {
+    let Some(w) = workers.filter(|w| rows.len() > MIN_SHARED && !w.handles.is_empty()) else {
         return rows.for_each(f);
     };
-    let (rows, finished) = (Mutex::new(rows), AtomicUsize::new(0));
+    let rows = Mutex::new(rows);
     let drain = |front: bool| loop {
         let claim: [Option<I::Item>; GROUP] = {
             let mut it = rows.lock().unwrap_or_else(PoisonError::into_inner);
             std::array::from_fn(|_| if front { it.next() } else { it.next_back() })
         };
-        let _count = Finished(&finished, claim.iter().filter(|r| r.is_some()).count());
         if claim[0].is_none() {
             return;
         }
         claim.into_iter().flatten().for_each(&f);
     };
-    pool.in_place_scope(|s| {
-        for _ in 0..pool.current_num_threads() {
-            s.spawn(|_| drain(false));
+    let back = || drain(false);
+    let back: &(dyn Fn() + Sync) = &back;
+    // SAFETY: only the lifetime changes; the batch is closed, and no worker runs `back`, before
+    // this function returns (also when a row panics).
+    let job: Job = unsafe { std::mem::transmute::<*const (dyn Fn() + Sync + '_), Job>(back) };
+    {
+        let mut slot = lock(&w.shared.slot);
+        (slot.batch, slot.job) = (slot.batch + 1, Some(job));
+        w.shared.opened.store(slot.batch, Ordering::Release);
+    }
+    w.handles.iter().for_each(|h| h.thread().unpark());
+    let mine = catch_unwind(AssertUnwindSafe(|| drain(true)));
+    // Close the batch, then wait for the workers inside it (they are finishing their last
+    // claims: a few rows at most).
+    lock(&w.shared.slot).job = None;
+    let worker_panicked = loop {
+        let mut slot = lock(&w.shared.slot);
+        if slot.inside == 0 {
+            break std::mem::take(&mut slot.panicked);
         }
-        drain(true);
-        // The workers' last rows: waited for here rather than asleep at the scope's end, as a
-        // thread's wake-up costs more than a few rows.
-        while finished.load(Ordering::Acquire) < total {
-            std::thread::yield_now();
-        }
-    });
+        drop(slot);
+        thread::yield_now();
+    };
+    if let Err(p) = mine {
+        resume_unwind(p);
+    }
+    assert!(!worker_panicked, "a batch row panicked on a worker thread");
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    fn pool() -> rayon::ThreadPool {
-        rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap()
-    }
-
     #[test]
     fn every_row_runs_once() {
-        let pool = pool();
+        let mut w = Workers::new(2).unwrap();
         for n in [0, 1, 3, 4, 5, 9, 17, 1000] {
-            let mut hits = vec![0u32; n];
-            for_each_shared(Some(&pool), hits.iter_mut(), |h| *h += 1);
-            assert!(hits.iter().all(|&h| h == 1), "n = {n}");
+            for _ in 0..20 {
+                let mut hits = vec![0u32; n];
+                for_each_shared(Some(&mut w), hits.iter_mut(), |h| *h += 1);
+                assert!(hits.iter().all(|&h| h == 1), "n = {n}");
+            }
         }
     }
 
     #[test]
     fn caller_and_worker_both_take_rows() {
-        let pool = pool();
+        let mut w = Workers::new(1).unwrap();
         let mut by = vec![None; 400];
-        for_each_shared(Some(&pool), by.iter_mut(), |t| {
-            std::thread::sleep(std::time::Duration::from_micros(50));
-            *t = Some(std::thread::current().id());
+        for_each_shared(Some(&mut w), by.iter_mut(), |t| {
+            thread::sleep(std::time::Duration::from_micros(50));
+            *t = Some(thread::current().id());
         });
-        let caller = std::thread::current().id();
+        let caller = thread::current().id();
         assert_eq!(by[0], Some(caller));
         assert!(by[399].is_some_and(|t| t != caller));
     }
 
     #[test]
+    fn tiny_batches_end_before_the_workers_wake() {
+        // Mostly done by the caller before a worker gets in; the late ones find them closed.
+        let mut w = Workers::new(2).unwrap();
+        for _ in 0..2000 {
+            let mut hits = [0u32; 6];
+            for_each_shared(Some(&mut w), hits.iter_mut(), |h| *h += 1);
+            assert_eq!(hits, [1; 6]);
+        }
+    }
+
+    #[test]
     fn a_panicking_row_reaches_the_caller() {
-        let pool = pool();
+        let mut w = Workers::new(1).unwrap();
         let rows: Vec<usize> = (0..64).collect();
         for bad in [2, 60] {
-            let run = || for_each_shared(Some(&pool), rows.iter(), |&i| assert!(i != bad));
-            let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(run));
-            assert!(r.is_err(), "row {bad}");
+            let run = || for_each_shared(Some(&mut w), rows.iter(), |&i| assert!(i != bad));
+            assert!(catch_unwind(AssertUnwindSafe(run)).is_err(), "row {bad}");
         }
+        // Still usable afterwards.
+        let mut hits = vec![0u32; 64];
+        for_each_shared(Some(&mut w), hits.iter_mut(), |h| *h += 1);
+        assert!(hits.iter().all(|&h| h == 1));
     }
 }

@@ -48,7 +48,7 @@ class GalleryEnv:
     def render(self, width: int, height: int, span_m: float) -> np.ndarray: ...
 
 class VecEnv:
-    """A batch of gallery episodes stepped on a rayon pool with the GIL released."""
+    """A batch of gallery episodes stepped on the calling thread and worker threads, with the GIL released."""
 
     def __init__(self, config_json: str, num_envs: int, num_threads: int = 0, autoreset_mode: str = "next_step") -> None: ...
     @property
