@@ -15,8 +15,10 @@ use std::time::{Duration, Instant};
 use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
 use std::thread::{self, JoinHandle};
 
-/// Rows taken per claim.
-const GROUP: usize = 4;
+/// Most rows taken per claim. Claims shrink as the rows run out (a quarter of each thread's
+/// fair share of what is left), so that the threads finish close together even when one of
+/// them runs slowly.
+const GROUP: usize = 8;
 
 /// Batches of at most this many rows run on the calling thread alone (measured: sharing is
 /// slower at 2 and 4 rows of ~4 us, faster from 8).
@@ -138,11 +140,12 @@ where
     let Some(w) = workers.filter(|w| rows.len() > MIN_SHARED && !w.handles.is_empty()) else {
         return rows.for_each(f);
     };
-    let rows = Mutex::new(rows);
+    let (rows, threads) = (Mutex::new(rows), w.handles.len() + 1);
     let drain = |front: bool| loop {
         let claim: [Option<I::Item>; GROUP] = {
             let mut it = rows.lock().unwrap_or_else(PoisonError::into_inner);
-            std::array::from_fn(|_| if front { it.next() } else { it.next_back() })
+            let n = (it.len() / (4 * threads)).clamp(1, GROUP);
+            std::array::from_fn(|k| if k >= n { None } else if front { it.next() } else { it.next_back() })
         };
         if claim[0].is_none() {
             return;
