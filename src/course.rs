@@ -470,6 +470,15 @@ mod tests {
     }
 
     #[test]
+    fn centerline_beyond_f32_is_an_error() {
+        let far = vec![Vec2::new(0.0, 0.0), Vec2::new(1e39, 0.0)];
+        let e = Course::new(Gallery::paper(), far, 0.5, 1.0, "gallery").unwrap_err();
+        assert_eq!(e.key, "gallery.centerline");
+        let c = Course::new(Gallery::paper(), vec![Vec2::new(0.0, 0.1), Vec2::new(4.0, 0.1)], 0.5, 3.0, "g").unwrap();
+        assert_eq!(c.centerline()[0].y, 0.1f32 as f64);
+    }
+
+    #[test]
     fn different_seeds_differ() {
         let cfg = RandomGalleryConfig::default();
         let a = random_course(&cfg, 0.23, &mut StdRng::seed_from_u64(1));
