@@ -1,7 +1,7 @@
 //! The threads that step a batch: the calling thread and a few persistent workers.
 //!
 //! A batch is shared out by claiming rows: the caller takes them from the front, the workers
-//! from the back, a few at a time, until they meet. The caller starts at once, and it never
+//! from the back, a few at a time (fewer as the rows run out), until they meet. The caller starts at once, and it never
 //! waits for a worker that is not running yet: a worker that wakes after the batch is done
 //! finds it closed and goes back to sleep. (A fork-join pool has its caller wait until every
 //! task it handed out has run; right after a PyTorch forward pass, whose threads keep spinning
@@ -11,9 +11,9 @@
 
 use std::panic::{AssertUnwindSafe, catch_unwind, resume_unwind};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
-use std::time::{Duration, Instant};
 use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
 use std::thread::{self, JoinHandle};
+use std::time::{Duration, Instant};
 
 /// Most rows taken per claim. Claims shrink as the rows run out (a quarter of each thread's
 /// fair share of what is left), so that the threads finish close together even when one of
