@@ -1,9 +1,9 @@
 //! The threads that step a batch: the calling thread and a few persistent workers.
 //!
 //! A batch is shared out by claiming rows: the caller takes them from the front, the workers
-//! from the back, a few at a time (fewer as the rows run out), until they meet. The caller starts at once, and it never
-//! waits for a worker that is not running yet: a worker that wakes after the batch is done
-//! finds it closed and goes back to sleep. (A fork-join pool has its caller wait until every
+//! from the back, a few at a time (fewer as the rows run out), until they meet. The caller
+//! starts at once, and it never waits for a worker that is not running yet: a worker that
+//! wakes after the batch is done finds it closed and goes back to sleep. (A fork-join pool has its caller wait until every
 //! task it handed out has run; right after a PyTorch forward pass, whose threads keep spinning
 //! for a while, a worker may not get a core for longer than the whole batch takes.) From one
 //! batch to the next each row tends to run on the same thread, its data still in that core's
