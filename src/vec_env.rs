@@ -74,7 +74,8 @@ pub struct VecEnv {
 
 impl VecEnv {
     /// `num_envs` copies of `cfg`, stepped by `threads` threads, the calling one included
-    /// (0: one per core).
+    /// (0: one per core; threads beyond one per core are not started, as threads sharing a
+    /// core only take turns).
     pub fn new(cfg: &EnvConfig, num_envs: usize, threads: usize, mode: AutoresetMode) -> Result<Self> {
         if num_envs == 0 {
             return Err(ConfigError::new("num_envs", "must be >= 1"));
@@ -111,7 +112,7 @@ impl VecEnv {
         INFO_KEYS.len()
     }
 
-    /// Threads stepping the batch (the calling thread included).
+    /// Threads asked for, the calling thread included (no more than one per core run).
     pub fn threads(&self) -> usize {
         self.threads
     }

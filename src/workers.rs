@@ -11,7 +11,7 @@
 
 use std::panic::{AssertUnwindSafe, catch_unwind, resume_unwind};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
-use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
+use std::sync::{Arc, Condvar, Mutex, MutexGuard, PoisonError};
 use std::thread::{self, JoinHandle};
 use std::time::{Duration, Instant};
 
@@ -51,6 +51,8 @@ unsafe impl Send for Slot {}
 
 struct Shared {
     slot: Mutex<Slot>,
+    /// Signalled when the last worker leaves a closed batch.
+    left: Condvar,
     /// `slot.batch`, readable without the lock by a worker waiting for the next batch.
     opened: AtomicU64,
     stop: AtomicBool,
@@ -67,10 +69,17 @@ pub struct Workers {
 }
 
 impl Workers {
-    /// Starts `n` worker threads.
+    /// Up to `n` worker threads: no more than one per core besides the caller's, as threads
+    /// sharing a core only take turns (and one watching for work takes another's turn).
     pub fn new(n: usize) -> std::io::Result<Self> {
+        let cores = thread::available_parallelism().map_or(1, |c| c.get());
+        Self::start(n.min(cores - 1))
+    }
+
+    /// Starts `n` worker threads.
+    fn start(n: usize) -> std::io::Result<Self> {
         let slot = Slot { batch: 0, job: None, inside: 0, panicked: false };
-        let shared = Arc::new(Shared { slot: Mutex::new(slot), opened: AtomicU64::new(0), stop: AtomicBool::new(false) });
+        let shared = Arc::new(Shared { slot: Mutex::new(slot), left: Condvar::new(), opened: AtomicU64::new(0), stop: AtomicBool::new(false) });
         let handles = (0..n)
             .map(|i| {
                 let shared = Arc::clone(&shared);
@@ -111,7 +120,7 @@ fn work(shared: &Shared) {
             }
             let since = Instant::now();
             while shared.opened.load(Ordering::Acquire) == seen && since.elapsed() < WATCH {
-                std::hint::spin_loop();
+                thread::yield_now();
             }
             if shared.opened.load(Ordering::Acquire) == seen {
                 // An unpark since the check above makes this return at once.
@@ -125,6 +134,9 @@ fn work(shared: &Shared) {
         let mut slot = lock(&shared.slot);
         slot.inside -= 1;
         slot.panicked |= !ok;
+        if slot.inside == 0 && slot.job.is_none() {
+            shared.left.notify_one();
+        }
     }
 }
 
@@ -165,16 +177,22 @@ where
     w.handles.iter().for_each(|h| h.thread().unpark());
     let mine = catch_unwind(AssertUnwindSafe(|| drain(true)));
     // Close the batch, then wait for the workers inside it (they are finishing their last
-    // claims: a few rows at most).
+    // claims: a row or so): watching a while, then asleep, so that with more threads than
+    // cores a worker that lost its core gets it back.
     lock(&w.shared.slot).job = None;
-    let worker_panicked = loop {
-        let mut slot = lock(&w.shared.slot);
-        if slot.inside == 0 {
-            break std::mem::take(&mut slot.panicked);
+    let since = Instant::now();
+    let mut slot = lock(&w.shared.slot);
+    while slot.inside > 0 {
+        if since.elapsed() < WATCH {
+            drop(slot);
+            thread::yield_now();
+            slot = lock(&w.shared.slot);
+        } else {
+            slot = w.shared.left.wait(slot).unwrap_or_else(PoisonError::into_inner);
         }
-        drop(slot);
-        thread::yield_now();
-    };
+    }
+    let worker_panicked = std::mem::take(&mut slot.panicked);
+    drop(slot);
     if let Err(p) = mine {
         resume_unwind(p);
     }
@@ -187,7 +205,8 @@ mod tests {
 
     #[test]
     fn every_row_runs_once() {
-        let mut w = Workers::new(2).unwrap();
+        // Three workers at work, whatever the cores.
+        let mut w = Workers::start(3).unwrap();
         for n in [0, 1, 3, 4, 5, 9, 17, 1000] {
             for _ in 0..20 {
                 let mut hits = vec![0u32; n];
@@ -199,7 +218,7 @@ mod tests {
 
     #[test]
     fn caller_and_worker_both_take_rows() {
-        let mut w = Workers::new(1).unwrap();
+        let mut w = Workers::start(1).unwrap();
         let mut by = vec![None; 400];
         for_each_shared(Some(&mut w), by.iter_mut(), |t| {
             thread::sleep(std::time::Duration::from_micros(50));
@@ -213,7 +232,7 @@ mod tests {
     #[test]
     fn tiny_batches_end_before_the_workers_wake() {
         // Mostly done by the caller before a worker gets in; the late ones find them closed.
-        let mut w = Workers::new(2).unwrap();
+        let mut w = Workers::start(2).unwrap();
         for _ in 0..2000 {
             let mut hits = [0u32; 6];
             for_each_shared(Some(&mut w), hits.iter_mut(), |h| *h += 1);
@@ -222,8 +241,22 @@ mod tests {
     }
 
     #[test]
+    fn at_most_one_thread_per_core_steps() {
+        let cores = thread::available_parallelism().map_or(1, |c| c.get());
+        let mut w = Workers::new(cores + 2).unwrap();
+        assert_eq!(w.handles.len(), cores - 1);
+        let mut by = vec![None; 200];
+        for_each_shared(Some(&mut w), by.iter_mut(), |t| {
+            thread::sleep(std::time::Duration::from_micros(50));
+            *t = Some(thread::current().id());
+        });
+        let threads: std::collections::HashSet<_> = by.iter().flatten().collect();
+        assert!(threads.len() <= cores);
+    }
+
+    #[test]
     fn a_panicking_row_reaches_the_caller() {
-        let mut w = Workers::new(1).unwrap();
+        let mut w = Workers::start(1).unwrap();
         let rows: Vec<usize> = (0..64).collect();
         for bad in [2, 60] {
             let run = || for_each_shared(Some(&mut w), rows.iter(), |&i| assert!(i != bad));

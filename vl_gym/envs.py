@@ -256,7 +256,7 @@ class GalleryVectorEnv(VectorEnv):
 
     @property
     def num_threads(self) -> int:
-        """Threads stepping the batch, the calling thread included."""
+        """Threads asked for, the calling thread included (no more than one per core run)."""
         return self._core.num_threads
 
     def _infos(self, rows: np.ndarray, mask: np.ndarray) -> dict[str, Any]:
