@@ -162,7 +162,12 @@ where
         if claim[0].is_none() {
             return;
         }
-        claim.into_iter().flatten().for_each(&f);
+        // In increasing order either way, as memory is best read forwards.
+        if front {
+            claim.into_iter().flatten().for_each(&f);
+        } else {
+            claim.into_iter().rev().flatten().for_each(&f);
+        }
     };
     let back = || drain(false);
     let back: &(dyn Fn() + Sync) = &back;
