@@ -56,6 +56,9 @@ struct Shared {
     /// `slot.batch`, readable without the lock by a worker waiting for the next batch.
     opened: AtomicU64,
     stop: AtomicBool,
+    /// Times a worker found nothing to do (for the tests: an idle worker must sleep).
+    #[cfg(test)]
+    idle: AtomicU64,
 }
 
 fn lock(slot: &Mutex<Slot>) -> MutexGuard<'_, Slot> {
@@ -79,7 +82,14 @@ impl Workers {
     /// Starts `n` worker threads.
     fn start(n: usize) -> std::io::Result<Self> {
         let slot = Slot { batch: 0, job: None, inside: 0, panicked: false };
-        let shared = Arc::new(Shared { slot: Mutex::new(slot), left: Condvar::new(), opened: AtomicU64::new(0), stop: AtomicBool::new(false) });
+        let shared = Arc::new(Shared {
+            slot: Mutex::new(slot),
+            left: Condvar::new(),
+            opened: AtomicU64::new(0),
+            stop: AtomicBool::new(false),
+            #[cfg(test)]
+            idle: AtomicU64::new(0),
+        });
         let handles = (0..n)
             .map(|i| {
                 let shared = Arc::clone(&shared);
@@ -111,13 +121,20 @@ fn work(shared: &Shared) {
                     (seen, slot.inside) = (slot.batch, slot.inside + 1);
                     Some(job)
                 }
-                _ => None,
+                // Done with this batch, or it closed before this worker got in: either way
+                // the next one to watch for is the one after it.
+                _ => {
+                    seen = slot.batch;
+                    None
+                }
             }
         };
         let Some(job) = job else {
             if shared.stop.load(Ordering::Acquire) {
                 return;
             }
+            #[cfg(test)]
+            shared.idle.fetch_add(1, Ordering::Relaxed);
             let since = Instant::now();
             while shared.opened.load(Ordering::Acquire) == seen && since.elapsed() < WATCH {
                 thread::yield_now();
@@ -243,6 +260,20 @@ mod tests {
             for_each_shared(Some(&mut w), hits.iter_mut(), |h| *h += 1);
             assert_eq!(hits, [1; 6]);
         }
+    }
+
+    #[test]
+    fn idle_workers_sleep() {
+        let mut w = Workers::start(2).unwrap();
+        // Batches that end before a worker gets in, then batches it joins.
+        for n in [6, 6, 6, 400] {
+            let mut hits = vec![0u32; n];
+            for_each_shared(Some(&mut w), hits.iter_mut(), |h| *h += 1);
+        }
+        thread::sleep(Duration::from_millis(20));
+        let before = w.shared.idle.load(Ordering::Relaxed);
+        thread::sleep(Duration::from_millis(50));
+        assert_eq!(w.shared.idle.load(Ordering::Relaxed), before, "a worker kept looking for work");
     }
 
     #[test]
