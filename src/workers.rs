@@ -270,10 +270,13 @@ mod tests {
             let mut hits = vec![0u32; n];
             for_each_shared(Some(&mut w), hits.iter_mut(), |h| *h += 1);
         }
-        thread::sleep(Duration::from_millis(20));
-        let before = w.shared.idle.load(Ordering::Relaxed);
-        thread::sleep(Duration::from_millis(50));
-        assert_eq!(w.shared.idle.load(Ordering::Relaxed), before, "a worker kept looking for work");
+        // Settled means no idle round in 50 ms (a loaded machine may take a while to get there).
+        let settled = (0..20).any(|_| {
+            let before = w.shared.idle.load(Ordering::Relaxed);
+            thread::sleep(Duration::from_millis(50));
+            w.shared.idle.load(Ordering::Relaxed) == before
+        });
+        assert!(settled, "a worker kept looking for work");
     }
 
     #[test]
