@@ -70,8 +70,6 @@ pub struct VecEnv {
     started: bool,
 }
 
-
-
 impl VecEnv {
     /// `num_envs` copies of `cfg`, stepped by `threads` threads, the calling one included
     /// (0: one per core; threads beyond one per core are not started, as threads sharing a
