@@ -236,21 +236,22 @@ impl Gallery {
     fn nearest(&self, p: Vec2, candidates: impl Iterator<Item = usize>) -> f64 {
         let (mut best, mut at) = (f64::INFINITY, None);
         for i in candidates {
-            let (a, d) = (self.segments[i].a(), self.segments[i].b() - self.segments[i].a());
+            let sg = &self.segments[i];
+            let (a, d) = (sg.a(), sg.b() - sg.a());
             let t = ((p - a).dot(&d) / d.norm_squared()).clamp(0.0, 1.0);
             let r = p - (a + t * d);
             let dist2 = r.norm_squared();
             if dist2 < best {
-                (best, at) = (dist2, Some((i, t, r)));
+                (best, at) = (dist2, Some((i, t, r, d)));
             }
         }
-        let Some((i, t, r)) = at else { return f64::INFINITY };
+        let Some((i, t, r, d)) = at else { return f64::INFINITY };
         let n = if t <= 0.0 {
             from_f32(self.end_normals[i][0])
         } else if t >= 1.0 {
             from_f32(self.end_normals[i][1])
         } else {
-            left_of(self.segments[i].b() - self.segments[i].a())
+            left_of(d)
         };
         if r.dot(&n) < 0.0 { -best.sqrt() } else { best.sqrt() }
     }
