@@ -20,10 +20,6 @@ use std::time::{Duration, Instant};
 /// them runs slowly.
 const GROUP: usize = 8;
 
-/// Batches of at most this many rows run on the calling thread alone (measured: sharing is
-/// slower at 2 and 4 rows of ~4 us, faster from 8).
-const MIN_SHARED: usize = 4;
-
 /// How long a worker watches for the next batch before it sleeps: long enough to catch batch
 /// steps that follow each other closely (a wake-up costs ~10-20 us here), short enough to cost
 /// a training loop's own threads little.
@@ -158,7 +154,7 @@ fn work(shared: &Shared) {
 }
 
 /// Calls `f` on every row of `rows`, on the calling thread and on whichever `workers` wake
-/// in time (on the calling thread alone without workers or for a few rows). A panic in a row
+/// in time (on the calling thread alone without workers or for a single row). A panic in a row
 /// reaches the caller. The workers serve one batch at a time, hence `&mut`.
 pub fn for_each_shared<I, F>(workers: Option<&mut Workers>, rows: I, f: F)
 where
@@ -166,7 +162,7 @@ where
     I::Item: Send,
     F: Fn(I::Item) + Sync,
 {
-    let Some(w) = workers.filter(|w| rows.len() > MIN_SHARED && !w.handles.is_empty()) else {
+    let Some(w) = workers.filter(|w| rows.len() > 1 && !w.handles.is_empty()) else {
         return rows.for_each(f);
     };
     let (rows, threads) = (Mutex::new(rows), w.handles.len() + 1);

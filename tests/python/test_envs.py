@@ -143,8 +143,7 @@ def test_pickle_roundtrip_reproduces_episode():
 
 
 def test_vector_env_matches_single_envs_and_threads():
-    # More envs than the calling thread takes alone (4), so that the threads really share the
-    # batch; one thread runs it on the calling thread.
+    # Enough envs for the threads to share the batch; one thread runs it on the calling thread.
     n, steps = 20, 60
     acts = _random_actions(gym.spaces.Box(-1, 1, (n, 4)), steps, seed=1)
     singles = [vl_gym.GalleryEnv() for _ in range(n)]
