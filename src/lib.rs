@@ -5,31 +5,42 @@
 //! Applied Sciences 2018, 8(7), 1109). Agents are fitted into rigid virtual links joined by
 //! virtual joints; changing a joint angle reconfigures the formation.
 //!
-//! Layers, each depending only on those before it: [`geometry`] (SE(2), rigid fit) →
-//! [`linkage`] (links, kinematics, two-stage fit) → [`controller`] (one control period);
-//! beside the controller sit [`agents`], [`gallery`] and [`planner`]; [`scenario`] turns a
-//! config into a run. The `python` feature adds the `vl_gym._core` extension module.
+//! Layers, each depending only on those before it:
+//! - [`sim`]: the paper's method ([`geometry`] → [`linkage`] → [`controller`], with
+//!   [`agents`], [`planner`] (the reference schedules) and [`communication`]);
+//! - [`world`]: galleries and courses;
+//! - [`scenario`]: a paper scenario (sim plus an optional gallery) run whole;
+//! - [`task`]: the RL task over one and many episodes.
 //!
+//! The `python` feature adds the `vl_gym._core` extension module.
 //! Units are SI (m, s, rad); degrees appear only in config keys ending in `_deg`.
 
-pub mod agents;
-pub mod communication;
-pub mod controller;
-pub mod course;
-pub mod env;
 pub mod error;
-pub mod gallery;
-pub mod geometry;
-pub mod grid;
-pub mod linkage;
-pub mod planner;
-pub mod render;
 pub mod scenario;
-pub mod vec_env;
-pub mod workers;
+pub mod sim;
+pub mod task;
+pub mod world;
 
 #[cfg(feature = "python")]
 mod python;
+
+// The flat paths of earlier versions keep working.
+pub use sim::schedules as planner;
+pub use sim::{agents, communication, controller, geometry, linkage};
+pub use task::{env, render, vec_env};
+
+/// The flat path of earlier versions: [`world::course`] with its config and generator.
+pub mod course {
+    pub use crate::world::config::{CourseConfig, RandomGalleryConfig};
+    pub use crate::world::course::*;
+    pub use crate::world::generator::random_course;
+}
+
+/// The flat path of earlier versions: [`world::gallery`] with its config types.
+pub mod gallery {
+    pub use crate::world::config::{GalleryConfig, WallConfig};
+    pub use crate::world::gallery::*;
+}
 
 pub use error::{ConfigError, Result};
 pub use geometry::{Pose2, Vec2, rigid_fit};

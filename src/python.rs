@@ -3,11 +3,12 @@
 //! It converts arguments, releases the GIL around simulation work and maps every core error
 //! to `ValueError` in one place ([`value_error`]).
 
-use crate::course::{Course, CourseConfig};
-use crate::env::{ActionError, EnvConfig, GalleryEnv, INFO_KEYS};
+use crate::world::config::CourseConfig;
+use crate::world::course::Course;
+use crate::task::env::{ActionError, EnvConfig, GalleryEnv, INFO_KEYS};
 use crate::error::ConfigError;
 use crate::scenario::{BUILTIN_SCENARIOS, Scenario, ScenarioConfig};
-use crate::vec_env::{AutoresetMode, StepBuffers, VecEnv};
+use crate::task::vec_env::{AutoresetMode, StepBuffers, VecEnv};
 use numpy::{
     IntoPyArray, PyArray3, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyReadwriteArray1, PyReadwriteArray2,
 };
@@ -77,7 +78,7 @@ fn course_dict<'py>(py: Python<'py>, c: &Course) -> PyResult<Bound<'py, PyDict>>
 
 fn state_dict<'py>(py: Python<'py>, e: &GalleryEnv) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
-    let flat = |v: &[crate::geometry::Vec2]| v.iter().flat_map(|p| [p.x, p.y]).collect::<Vec<f64>>();
+    let flat = |v: &[crate::sim::geometry::Vec2]| v.iter().flat_map(|p| [p.x, p.y]).collect::<Vec<f64>>();
     let n = e.positions().len();
     d.set_item("positions", flat(e.positions()).into_pyarray(py).reshape([n, 2])?)?;
     d.set_item("placeholders", flat(e.placeholders()).into_pyarray(py).reshape([n, 2])?)?;
@@ -90,7 +91,7 @@ fn render_array<'py>(py: Python<'py>, e: &GalleryEnv, width: usize, height: usiz
     if !(1..=4096).contains(&width) || !(1..=4096).contains(&height) || !(0.1..=1000.0).contains(&span_m) {
         return Err(PyValueError::new_err("render needs 1 <= width, height <= 4096 and 0.1 <= span_m <= 1000"));
     }
-    let px = crate::render::render(e, width, height, span_m);
+    let px = crate::task::render::render(e, width, height, span_m);
     px.into_pyarray(py).reshape([height, width, 3])
 }
 

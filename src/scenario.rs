@@ -2,14 +2,16 @@
 //! simulation, and the run of a whole scenario with its per-step records and metrics
 //! (the paper's §4 simulations).
 
-use crate::agents::AgentConfig;
-use crate::communication::{Communication, CommunicationConfig};
-use crate::controller::{Controller, ControllerConfig, FitMode};
+use crate::sim::agents::AgentConfig;
+use crate::sim::communication::{Communication, CommunicationConfig};
+use crate::sim::controller::{Controller, ControllerConfig, FitMode};
 use crate::error::{ConfigError, Result, require_non_negative, require_positive};
-use crate::gallery::{Gallery, GalleryConfig, agent_collisions};
-use crate::geometry::{Vec2, wrap_angle};
-use crate::linkage::{Linkage, LinkageConfig};
-use crate::planner::{Reference, Schedule, ScheduleConfig};
+use crate::world::build::build_gallery;
+use crate::world::config::GalleryConfig;
+use crate::world::gallery::{Gallery, agent_collisions};
+use crate::sim::geometry::{Vec2, wrap_angle};
+use crate::sim::linkage::{Linkage, LinkageConfig};
+use crate::sim::schedules::{Reference, Schedule, ScheduleConfig};
 use rand::{RngExt, SeedableRng, rngs::StdRng};
 use serde::{Deserialize, Serialize};
 
@@ -162,7 +164,7 @@ impl Scenario {
             }
         }
         let schedule = Schedule::new(&cfg.schedule, linkage.n_joints())?;
-        let gallery = Gallery::from_config(&cfg.gallery)?;
+        let gallery = build_gallery(&cfg.gallery)?;
         cfg.communication.validate()?;
         require_positive("metrics.formation_tolerance_m", cfg.metrics.formation_tolerance_m)?;
         require_non_negative("metrics.settle_s", cfg.metrics.settle_s)?;
@@ -404,7 +406,7 @@ impl Trajectory {
         t: f64,
         positions: &[Vec2],
         ctrl: &Controller,
-        desired: &crate::geometry::Pose2,
+        desired: &crate::sim::geometry::Pose2,
         theta_desired: &[f64],
         clearance: &[f64],
         min_clearance: f64,

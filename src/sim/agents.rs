@@ -2,7 +2,7 @@
 //! explicit Euler. Project extensions: a speed limit, velocity noise and failed agents.
 
 use crate::error::{ConfigError, Result, require_non_negative, require_positive};
-use crate::geometry::Vec2;
+use crate::sim::geometry::Vec2;
 use rand::Rng;
 use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};

@@ -6,8 +6,8 @@
 //! 4. run each agent's local controller `u_i = ṗ_i^d + k_p (p_i^d − p_i)`.
 
 use crate::error::{Result, require_positive};
-use crate::geometry::{Pose2, Vec2, rigid_fit_by};
-use crate::linkage::Linkage;
+use crate::sim::geometry::{Pose2, Vec2, rigid_fit_by};
+use crate::sim::linkage::Linkage;
 use serde::{Deserialize, Serialize};
 
 /// How the formation is fitted.

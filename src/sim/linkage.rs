@@ -13,7 +13,7 @@
 //! - k = 1 is the virtual structure.
 
 use crate::error::{ConfigError, Result, require_positive};
-use crate::geometry::{FitSums, Pose2, Vec2, rigid_fit_row};
+use crate::sim::geometry::{FitSums, Pose2, Vec2, rigid_fit_row};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 

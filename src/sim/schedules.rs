@@ -7,7 +7,7 @@
 //! ψ = h + π − θ₁/2 (for k = 1, ψ = h + π/2: the link abreast of the direction of travel).
 
 use crate::error::{ConfigError, Result, require_positive};
-use crate::geometry::{Pose2, Vec2, wrap_angle};
+use crate::sim::geometry::{Pose2, Vec2, wrap_angle};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 

@@ -9,15 +9,18 @@
 //!
 //! This file knows nothing of batching or Python: it writes into slices it is given.
 
-use crate::agents::AgentConfig;
-use crate::communication::CommunicationConfig;
-use crate::controller::{Controller, ControllerConfig};
-use crate::course::{Course, CourseConfig, random_course};
+use crate::sim::agents::AgentConfig;
+use crate::sim::communication::CommunicationConfig;
+use crate::sim::controller::{Controller, ControllerConfig};
+use crate::world::build::build_course;
+use crate::world::config::CourseConfig;
+use crate::world::course::Course;
+use crate::world::generator::random_course;
 use crate::error::{ConfigError, Result, require_non_negative, require_positive};
-use crate::gallery::{QUERY_REACH, agent_collisions};
-use crate::geometry::{Pose2, Vec2, wrap_angle};
-use crate::linkage::{Linkage, LinkageConfig};
-use crate::planner::attitude_from_heading;
+use crate::world::gallery::{QUERY_REACH, agent_collisions};
+use crate::sim::geometry::{Pose2, Vec2, wrap_angle};
+use crate::sim::linkage::{Linkage, LinkageConfig};
+use crate::sim::schedules::attitude_from_heading;
 use rand::{SeedableRng, rngs::StdRng};
 use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
@@ -358,7 +361,7 @@ impl GalleryEnv {
         // Fixed courses are built (and explicit walls validated) once, here.
         let fixed_course = match &cfg.gallery {
             CourseConfig::Random(_) => None,
-            fixed => Some(Arc::new(Course::from_config(fixed, passable_half_width, &mut StdRng::seed_from_u64(0))?)),
+            fixed => Some(Arc::new(build_course(fixed, passable_half_width, &mut StdRng::seed_from_u64(0))?)),
         };
         // Until the first reset, the fixed course or (a placeholder) the paper's.
         let course = fixed_course.clone().unwrap_or_else(|| Arc::new(Course::paper()));
@@ -516,7 +519,7 @@ impl GalleryEnv {
 
     /// Builds a course from `cfg` for this env's formation; random ones draw from its RNG.
     pub fn course_from_config(&mut self, cfg: &CourseConfig) -> Result<Course> {
-        Course::from_config(cfg, self.passable_half_width, &mut self.rng)
+        build_course(cfg, self.passable_half_width, &mut self.rng)
     }
 
     /// Starts an episode. `seed` reseeds the env's RNG; `course` replaces the configured

@@ -1,12 +1,12 @@
 //! MANY gallery episodes: B [`GalleryEnv`]s stepped in parallel, on the calling thread and
-//! worker threads (see [`workers`](crate::workers)), writing into caller-owned buffers (no
+//! worker threads (see [`workers`](crate::task::workers)), writing into caller-owned buffers (no
 //! allocation per step), with Gymnasium's autoreset modes.
 //!
 //! Every env has its own RNG, so results are bit-identical whatever the thread count.
 
-use crate::env::{ActionError, EnvConfig, GalleryEnv, INFO_KEYS, check_action};
+use crate::task::env::{ActionError, EnvConfig, GalleryEnv, INFO_KEYS, check_action};
 use crate::error::{ConfigError, Result};
-use crate::workers::{Workers, for_each_shared};
+use crate::task::workers::{Workers, for_each_shared};
 
 /// When a finished sub-env starts its next episode (Gymnasium's `AutoresetMode`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

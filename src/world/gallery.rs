@@ -2,8 +2,8 @@
 //! and agent–wall / agent–agent collisions.
 
 use crate::error::{ConfigError, Result};
-use crate::geometry::{Vec2, from_f32, round_f32, to_f32};
-use crate::grid::{BoxGrid, SegmentGrid};
+use crate::sim::geometry::{Vec2, from_f32, round_f32, to_f32};
+use crate::world::grid::{BoxGrid, SegmentGrid};
 use serde::{Deserialize, Serialize};
 
 /// Which side of a wall polyline, walking from its first point to its last, is solid.
@@ -14,37 +14,6 @@ pub enum Side {
     Left,
     /// Solid to the right of the walking direction.
     Right,
-}
-
-/// One wall as given in a config.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct WallConfig {
-    /// Polyline vertices `[x, y]` (m), at least two.
-    pub points: Vec<[f64; 2]>,
-    /// The solid side.
-    pub solid: Side,
-}
-
-/// Gallery choice in a config.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
-pub enum GalleryConfig {
-    /// Open plane: no walls.
-    None {},
-    /// The paper's gallery (§4.2, as reconstructed in equations.md).
-    Paper {},
-    /// Walls given explicitly.
-    Walls {
-        /// The walls.
-        walls: Vec<WallConfig>,
-    },
-}
-
-impl Default for GalleryConfig {
-    fn default() -> Self {
-        GalleryConfig::None {}
-    }
 }
 
 /// Upper wall of the paper's gallery; the lower wall is its mirror in y = 0.
@@ -166,22 +135,6 @@ pub struct Gallery {
 }
 
 impl Gallery {
-    /// Builds and validates the gallery a config names.
-    pub fn from_config(cfg: &GalleryConfig) -> Result<Self> {
-        match cfg {
-            GalleryConfig::None {} => Ok(Self::default()),
-            GalleryConfig::Paper {} => Ok(Self::paper()),
-            GalleryConfig::Walls { walls } => {
-                let walls = walls
-                    .iter()
-                    .enumerate()
-                    .map(|(i, w)| Wall::new(&w.points, w.solid, &format!("gallery.walls[{i}]")))
-                    .collect::<Result<Vec<_>>>()?;
-                Ok(Self::from_walls(walls))
-            }
-        }
-    }
-
     /// The paper's gallery: the upper wall of [`PAPER_UPPER_WALL`] (solid above) and its mirror.
     pub fn paper() -> Self {
         let lower: Vec<[f64; 2]> = PAPER_UPPER_WALL.iter().map(|p| [p[0], -p[1]]).collect();
@@ -441,9 +394,9 @@ mod tests {
     #[test]
     fn capped_queries_agree_with_full_scans() {
         let random = (0..5u64).map(|seed| {
-            let cfg = crate::course::RandomGalleryConfig { difficulty: seed as f64 / 4.0, ..Default::default() };
+            let cfg = crate::world::config::RandomGalleryConfig { difficulty: seed as f64 / 4.0, ..Default::default() };
             let mut rng = <rand::rngs::StdRng as rand::SeedableRng>::seed_from_u64(seed + 5);
-            crate::course::random_course(&cfg, 0.23, &mut rng).gallery
+            crate::world::generator::random_course(&cfg, 0.23, &mut rng).gallery
         });
         for g in std::iter::once(Gallery::paper()).chain(random) {
             // Within the walls' extent: beyond their open ends the side is a convention.

@@ -5,7 +5,7 @@
 //! one cell's list answers them); [`BoxGrid`] lists each segment in the cells its bounding
 //! box overlaps (box queries: every segment in a box, once per cell of the box listing it).
 
-use crate::geometry::Vec2;
+use crate::sim::geometry::Vec2;
 
 /// Most cells a grid allocates (the cell side grows beyond it).
 const MAX_CELLS: f64 = 4e6;
@@ -204,11 +204,6 @@ impl SegmentGrid {
     /// Number of cells.
     pub fn len(&self) -> usize {
         self.layout.nx * self.layout.ny
-    }
-
-    /// Whether the grid has no cells (never: it always has at least one).
-    pub fn is_empty(&self) -> bool {
-        self.len() == 0
     }
 
     /// Centre of cell `c`.

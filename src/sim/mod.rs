@@ -1,0 +1,10 @@
+//! The paper's method, nothing about RL or galleries: planar poses and the rigid fit, the
+//! virtual linkage, one control period, the agents, the reference schedules and the cost of
+//! reconfiguration in bits.
+
+pub mod agents;
+pub mod communication;
+pub mod controller;
+pub mod geometry;
+pub mod linkage;
+pub mod schedules;

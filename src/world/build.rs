@@ -1,0 +1,41 @@
+//! Configs to worlds: a scenario's [`GalleryConfig`] to a [`Gallery`], the task's
+//! [`CourseConfig`] to a [`Course`] (fixed, explicit or generated).
+
+use crate::error::Result;
+use crate::sim::geometry::Vec2;
+use crate::world::config::{CourseConfig, GalleryConfig, WallConfig};
+use crate::world::course::Course;
+use crate::world::gallery::{Gallery, Wall};
+use crate::world::generator::random_course;
+use rand::Rng;
+
+/// Builds and validates the gallery a config names.
+pub fn build_gallery(cfg: &GalleryConfig) -> Result<Gallery> {
+    match cfg {
+        GalleryConfig::None {} => Ok(Gallery::default()),
+        GalleryConfig::Paper {} => Ok(Gallery::paper()),
+        GalleryConfig::Walls { walls } => {
+            Ok(Gallery::from_walls(walls_of(walls)?))
+        }
+    }
+}
+
+/// Builds the course a config names; random courses draw from `rng`. `passable_half_width`
+/// is the formation's half-span at θ_min plus the agent radius (m).
+pub fn build_course(cfg: &CourseConfig, passable_half_width: f64, rng: &mut impl Rng) -> Result<Course> {
+    match cfg {
+        CourseConfig::Paper {} => Ok(Course::paper()),
+        CourseConfig::Random(r) => Ok(random_course(r, passable_half_width, rng)),
+        CourseConfig::Walls { walls, centerline, start_s, exit_s } => {
+            let cl: Vec<Vec2> = centerline.iter().map(|p| Vec2::new(p[0], p[1])).collect();
+            let length: f64 = cl.windows(2).map(|w| (w[1] - w[0]).norm()).sum();
+            Course::new(Gallery::from_walls(walls_of(walls)?), cl, *start_s, exit_s.unwrap_or(length - 0.5), "gallery")
+        }
+    }
+}
+
+
+/// Validated walls, named `gallery.walls[i]` in errors.
+fn walls_of(cfg: &[WallConfig]) -> Result<Vec<Wall>> {
+    cfg.iter().enumerate().map(|(i, w)| Wall::new(&w.points, w.solid, &format!("gallery.walls[{i}]"))).collect()
+}
