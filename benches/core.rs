@@ -77,7 +77,7 @@ fn main() {
         let (mut obs, mut info) = (vec![0.0f32; b * od], vec![0.0; b * id]);
         let (mut fo, mut fi) = (vec![0.0f32; b * od], vec![0.0; b * id]);
         let (mut rew, mut te, mut tr, mut hf) = (vec![0.0; b], vec![false; b], vec![false; b], vec![false; b]);
-        v.reset(&(0..b as u64).map(Some).collect::<Vec<_>>(), None, &mut obs, &mut info);
+        v.reset(&(0..b as u64).map(Some).collect::<Vec<_>>(), None, None, &mut obs, &mut info).unwrap();
         let actions: Vec<Vec<f32>> =
             (0..64).map(|_| (0..b * ad).map(|_| rng.random_range(-1.0..1.0)).collect()).collect();
         let mut k = 0;

@@ -9,7 +9,7 @@ fn main() {
     let (od, id, ad) = (v.observation_dim(), v.info_dim(), v.action_dim());
     let (mut obs, mut info, mut fo, mut fi) = (vec![0.0f32; b * od], vec![0.0; b * id], vec![0.0f32; b * od], vec![0.0; b * id]);
     let (mut rew, mut te, mut tr, mut hf) = (vec![0.0; b], vec![false; b], vec![false; b], vec![false; b]);
-    v.reset(&(0..b as u64).map(Some).collect::<Vec<_>>(), None, &mut obs, &mut info);
+    v.reset(&(0..b as u64).map(Some).collect::<Vec<_>>(), None, None, &mut obs, &mut info).unwrap();
     let mut rng = rand::rngs::StdRng::seed_from_u64(0);
     let mut a = vec![0.0f32; b * ad];
     let steps: usize = std::env::args().nth(1).and_then(|s| s.parse().ok()).unwrap_or(100);

@@ -50,3 +50,23 @@ pub fn require_non_negative(key: &str, value: f64) -> Result<()> {
         Err(ConfigError::new(key, format!("must be a finite number >= 0, got {value}")))
     }
 }
+
+/// Deserialises a config from parsed JSON or TOML; an error names the key, under `prefix`
+/// (e.g. `gallery`) when given.
+pub fn from_value<T: serde::de::DeserializeOwned>(value: serde_json::Value, prefix: &str) -> Result<T> {
+    serde_path_to_error::deserialize(value).map_err(|e| {
+        let path = e.path().to_string();
+        let key = match (prefix, path.as_str()) {
+            (p, ".") => p.to_string(),
+            ("", k) => k.to_string(),
+            (p, k) => format!("{p}.{k}"),
+        };
+        ConfigError::new(key, e.into_inner().to_string())
+    })
+}
+
+/// Parses JSON text into a config; errors name the key, under `prefix` when given.
+pub fn from_json<T: serde::de::DeserializeOwned>(text: &str, prefix: &str) -> Result<T> {
+    let value = serde_json::from_str(text).map_err(|e| ConfigError::new(prefix, format!("invalid JSON: {e}")))?;
+    from_value(value, prefix)
+}

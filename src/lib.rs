@@ -27,7 +27,13 @@ mod python;
 // The flat paths of earlier versions keep working.
 pub use sim::schedules as planner;
 pub use sim::{agents, communication, controller, geometry, linkage};
-pub use task::{env, render, vec_env};
+pub use task::{render, vec_env};
+
+/// The flat path of earlier versions: [`task::env`] with its config.
+pub mod env {
+    pub use crate::task::config::*;
+    pub use crate::task::env::*;
+}
 
 /// The flat path of earlier versions: [`world::course`] with its config and generator.
 pub mod course {

@@ -1,28 +1,50 @@
 //! The `vl_gym._core` extension module: the only file that knows PyO3.
 //!
-//! It converts arguments, releases the GIL around simulation work and maps every core error
-//! to `ValueError` in one place ([`value_error`]).
+//! It converts arguments, releases the GIL around simulation work and maps core errors to
+//! Python exceptions in one place ([`config_error`], [`step_error`]).
 
+use crate::error::{ConfigError, from_json};
+use crate::scenario::{BUILTIN_SCENARIOS, Scenario, ScenarioConfig};
+use crate::sim::linkage::{LINKAGE_NAMES, named_linkage};
+use crate::sim::schedules::{PAPER_SPEED_MPS, paper_theta_keyframes};
+use crate::task::config::EnvConfig;
+use crate::task::env::{GalleryEnv, StepError, Task};
+use crate::task::spec::{Dtype, INFO, INFO_KEYS, Value};
+use crate::task::vec_env::{AutoresetMode, StepBuffers, VecEnv};
 use crate::world::config::CourseConfig;
 use crate::world::course::Course;
-use crate::task::env::{ActionError, EnvConfig, GalleryEnv, INFO_KEYS};
-use crate::error::ConfigError;
-use crate::scenario::{BUILTIN_SCENARIOS, Scenario, ScenarioConfig};
-use crate::task::vec_env::{AutoresetMode, StepBuffers, VecEnv};
 use numpy::{
     IntoPyArray, PyArray3, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyReadwriteArray1, PyReadwriteArray2,
 };
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{PyDict, PyList};
 
-/// The one place core errors become Python exceptions.
-fn value_error(e: ConfigError) -> PyErr {
-    PyValueError::new_err(e.to_string())
+pyo3::create_exception!(
+    _core,
+    PyConfigError,
+    PyValueError,
+    "A bad config value, argument or input; `key` names the config key at fault (may be empty)."
+);
+
+/// The one place config errors become Python exceptions: a `ConfigError(ValueError)` with `.key`.
+fn config_error(e: ConfigError) -> PyErr {
+    let err = PyConfigError::new_err(e.to_string());
+    Python::attach(|py| err.value(py).setattr("key", &e.key)).map_or_else(|set| set, |_| err)
 }
 
-fn action_error(e: ActionError) -> PyErr {
-    PyValueError::new_err(e.0)
+/// A refused step: `ValueError` for a malformed action, gymnasium's `ResetNeeded` when the
+/// episode has not started or has ended.
+fn step_error(e: StepError) -> PyErr {
+    match e {
+        StepError::BadAction(m) => PyValueError::new_err(m),
+        StepError::ResetNeeded(m) => Python::attach(|py| {
+            match py.import("gymnasium.error").and_then(|m| m.getattr("ResetNeeded")) {
+                Ok(cls) => PyErr::from_type(cls.cast_into().expect("ResetNeeded is a type"), m),
+                Err(import) => import,
+            }
+        }),
+    }
 }
 
 /// A writable contiguous numpy buffer as a slice, or a ValueError naming it.
@@ -37,32 +59,12 @@ macro_rules! slice_mut {
 }
 
 fn parse_env_config(json: &str) -> PyResult<EnvConfig> {
-    EnvConfig::from_json(json).map_err(value_error)
+    EnvConfig::from_json(json).map_err(config_error)
 }
 
-/// A course config from JSON, validated; errors name the key under `gallery`.
-fn parse_course(json: &str) -> PyResult<CourseConfig> {
-    let cfg: CourseConfig = serde_json::from_str::<serde_json::Value>(json)
-        .map_err(|e| ConfigError::new("gallery", format!("invalid JSON: {e}")))
-        .and_then(|v| serde_path_to_error::deserialize(v).map_err(|e| {
-            ConfigError::new(format!("gallery.{}", e.path()).trim_end_matches('.'), e.into_inner().to_string())
-        }))
-        .map_err(value_error)?;
-    if let CourseConfig::Random(r) = &cfg {
-        r.validate("gallery").map_err(value_error)?;
-    }
-    Ok(cfg)
-}
-
-/// Resets `env` with this episode's course built from `cfg` (random ones from the env's own
-/// RNG, after reseeding), exactly as a configured course would be.
-fn reset_with_course(env: &mut GalleryEnv, seed: Option<u64>, cfg: &CourseConfig, obs: &mut [f32], info: &mut [f64]) -> PyResult<()> {
-    if let Some(s) = seed {
-        env.reseed(s);
-    }
-    let course = env.course_from_config(cfg).map_err(value_error)?;
-    env.reset(None, Some(course), obs, info);
-    Ok(())
+/// A course config from JSON; errors name the key under `gallery`.
+fn parse_course(json: Option<&str>) -> PyResult<Option<CourseConfig>> {
+    json.map(|j| from_json(j, "gallery")).transpose().map_err(config_error)
 }
 
 fn course_dict<'py>(py: Python<'py>, c: &Course) -> PyResult<Bound<'py, PyDict>> {
@@ -95,6 +97,85 @@ fn render_array<'py>(py: Python<'py>, e: &GalleryEnv, width: usize, height: usiz
     px.into_pyarray(py).reshape([height, width, 3])
 }
 
+fn values<'py>(py: Python<'py>, vs: &[Value]) -> PyResult<Bound<'py, PyList>> {
+    let list = PyList::empty(py);
+    for v in vs {
+        let d = PyDict::new(py);
+        d.set_item("name", v.name)?;
+        d.set_item("label", &v.label)?;
+        d.set_item("index", v.index)?;
+        d.set_item("station_m", v.station_m)?;
+        d.set_item("unit", v.unit)?;
+        d.set_item("doc", v.doc)?;
+        d.set_item("low", v.low)?;
+        d.set_item("high", v.high)?;
+        list.append(d)?;
+    }
+    Ok(list)
+}
+
+/// The env's interface for a config, without building an env: every observation, action and
+/// info entry with its name, unit and bounds or dtype, and the task's constants.
+#[pyfunction]
+fn env_spec<'py>(py: Python<'py>, config_json: &str) -> PyResult<Bound<'py, PyDict>> {
+    let task = Task::new(parse_env_config(config_json)?).map_err(config_error)?;
+    let s = &task.spec;
+    let d = PyDict::new(py);
+    d.set_item("observation", values(py, &s.observation())?)?;
+    d.set_item("observation_names", s.observation_names())?;
+    d.set_item("action", values(py, &s.action())?)?;
+    let info = PyList::empty(py);
+    for e in &INFO {
+        let dtype = match e.dtype {
+            Dtype::Bool => "bool",
+            Dtype::Int => "int64",
+            Dtype::Float => "float64",
+        };
+        info.append((e.name, dtype, e.unit, e.doc))?;
+    }
+    d.set_item("info", info)?;
+    d.set_item("env_step_s", s.env_step_s)?;
+    d.set_item("max_episode_steps", s.max_episode_steps)?;
+    d.set_item("stations_m", s.stations_m.clone())?;
+    d.set_item("n_joints", s.n_joints)?;
+    d.set_item("theta_min_rad", task.theta_min)?;
+    d.set_item("passable_half_width_m", task.passable_half_width)?;
+    Ok(d)
+}
+
+/// Validates an env config (no env built) and returns it as JSON with every default filled.
+#[pyfunction]
+fn env_config(config_json: &str) -> PyResult<String> {
+    let task = Task::new(parse_env_config(config_json)?).map_err(config_error)?;
+    Ok(serde_json::to_string(&task.cfg).expect("configs serialise"))
+}
+
+/// The formation's half-span across its heading at each joint angle θ₁ in `thetas` (rad), m.
+#[pyfunction]
+fn half_spans(config_json: &str, thetas: Vec<f64>) -> PyResult<Vec<f64>> {
+    let task = Task::new(parse_env_config(config_json)?).map_err(config_error)?;
+    Ok(thetas.iter().map(|&t| task.half_span(t)).collect())
+}
+
+/// The named formations as `{name: linkage JSON}`.
+#[pyfunction]
+fn named_linkages(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
+    let d = PyDict::new(py);
+    for name in LINKAGE_NAMES {
+        d.set_item(name, serde_json::to_string(&named_linkage(name)).expect("linkages serialise"))?;
+    }
+    Ok(d)
+}
+
+/// The paper's gallery schedule, Eqs. (13) and (15): speed (m/s) and θ keyframes `[t_s, deg]`.
+#[pyfunction]
+fn paper_schedule(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("speed_mps", PAPER_SPEED_MPS)?;
+    d.set_item("theta_keyframes_deg", paper_theta_keyframes())?;
+    Ok(d)
+}
+
 /// One gallery episode (the core of `vl_gym.GalleryEnv`).
 #[pyclass(module = "vl_gym._core", name = "GalleryEnv")]
 struct PyGalleryEnv {
@@ -106,7 +187,7 @@ impl PyGalleryEnv {
     #[new]
     #[pyo3(signature = (config_json, seed=None))]
     fn new(config_json: &str, seed: Option<u64>) -> PyResult<Self> {
-        Ok(Self { env: GalleryEnv::new(parse_env_config(config_json)?, seed).map_err(value_error)? })
+        Ok(Self { env: GalleryEnv::new(parse_env_config(config_json)?, seed).map_err(config_error)? })
     }
 
     #[getter]
@@ -117,36 +198,18 @@ impl PyGalleryEnv {
     fn action_dim(&self) -> usize {
         self.env.action_dim()
     }
-    #[getter]
-    fn observation_names(&self) -> Vec<String> {
-        self.env.observation_names()
-    }
-    #[getter]
-    fn observation_bounds(&self) -> (Vec<f32>, Vec<f32>) {
-        self.env.observation_bounds()
-    }
-    #[getter]
-    fn config_json(&self) -> String {
-        serde_json::to_string(self.env.config()).expect("configs serialise")
-    }
-    #[getter]
-    fn passable_half_width(&self) -> f64 {
-        self.env.passable_half_width()
-    }
     fn half_span(&self, theta: f64) -> f64 {
-        self.env.half_span(theta)
+        self.env.task().half_span(theta)
     }
 
     /// Resets into `obs`/`info`; `gallery_json` is a course config for this episode only.
     #[pyo3(signature = (obs, info, seed=None, gallery_json=None))]
     fn reset(&mut self, mut obs: PyReadwriteArray1<f32>, mut info: PyReadwriteArray1<f64>, seed: Option<u64>, gallery_json: Option<&str>) -> PyResult<()> {
-        let course = gallery_json.map(parse_course).transpose()?;
+        let course = parse_course(gallery_json)?;
+        let source = course.map(|c| self.env.task().course_source(&c)).transpose().map_err(config_error)?;
         let o = slice_mut!(obs, "obs", self.env.observation_dim());
         let i = slice_mut!(info, "info", INFO_KEYS.len());
-        match course {
-            Some(c) => reset_with_course(&mut self.env, seed, &c, o, i)?,
-            None => self.env.reset(seed, None, o, i),
-        }
+        self.env.reset(seed, source.as_ref(), o, i);
         Ok(())
     }
 
@@ -155,7 +218,7 @@ impl PyGalleryEnv {
         let a = action.as_slice().map_err(|_| PyValueError::new_err("action must be contiguous"))?;
         let o = slice_mut!(obs, "obs", self.env.observation_dim());
         let i = slice_mut!(info, "info", INFO_KEYS.len());
-        let r = self.env.step(a, o, i).map_err(action_error)?;
+        let r = self.env.step(a, o, i).map_err(step_error)?;
         Ok((r.reward, r.terminated, r.truncated))
     }
 
@@ -181,9 +244,9 @@ impl PyVecEnv {
     #[new]
     #[pyo3(signature = (config_json, num_envs, num_threads=0, autoreset_mode="next_step"))]
     fn new(config_json: &str, num_envs: usize, num_threads: usize, autoreset_mode: &str) -> PyResult<Self> {
-        let mode = AutoresetMode::parse(autoreset_mode).map_err(value_error)?;
+        let mode = AutoresetMode::parse(autoreset_mode).map_err(config_error)?;
         let cfg = parse_env_config(config_json)?;
-        Ok(Self { inner: VecEnv::new(&cfg, num_envs, num_threads, mode).map_err(value_error)? })
+        Ok(Self { inner: VecEnv::new(&cfg, num_envs, num_threads, mode).map_err(config_error)? })
     }
 
     #[getter]
@@ -207,34 +270,13 @@ impl PyVecEnv {
     /// replaces the course of every reset sub-env for this episode.
     #[pyo3(signature = (seeds, obs, info, mask=None, gallery_json=None))]
     fn reset(&mut self, py: Python<'_>, seeds: Vec<Option<u64>>, mut obs: PyReadwriteArray2<f32>, mut info: PyReadwriteArray2<f64>, mask: Option<PyReadonlyArray1<bool>>, gallery_json: Option<&str>) -> PyResult<()> {
-        let b = self.inner.num_envs();
-        if seeds.len() != b {
-            return Err(PyValueError::new_err(format!("seeds has {} entries, expected {b}", seeds.len())));
-        }
-        let (od, id) = (self.inner.observation_dim(), self.inner.info_dim());
-        let m = mask.as_ref().map(|m| m.as_slice().map(|s| s.to_vec())).transpose().map_err(|_| PyValueError::new_err("reset_mask must be contiguous"))?;
-        if let Some(m) = &m {
-            if m.len() != b {
-                return Err(PyValueError::new_err(format!("reset_mask has {} entries, expected {b}", m.len())));
-            }
-        }
+        let course = parse_course(gallery_json)?;
+        let (b, od, id) = (self.inner.num_envs(), self.inner.observation_dim(), self.inner.info_dim());
+        let m = mask.as_ref().map(|m| m.as_slice()).transpose().map_err(|_| PyValueError::new_err("reset_mask must be contiguous"))?;
         let o = slice_mut!(obs, "obs", b * od);
         let inf = slice_mut!(info, "info", b * id);
-        match gallery_json {
-            None => py.detach(|| self.inner.reset(&seeds, m.as_deref(), o, inf)),
-            Some(j) => {
-                let cfg = parse_course(j)?;
-                for i in 0..b {
-                    if m.as_ref().is_none_or(|m| m[i]) {
-                        let env = &mut self.inner.envs_mut()[i];
-                        reset_with_course(env, seeds[i], &cfg, &mut o[i * od..(i + 1) * od], &mut inf[i * id..(i + 1) * id])?;
-                        self.inner.mark_reset(i);
-                    }
-                }
-                self.inner.mark_started();
-            }
-        }
-        Ok(())
+        let inner = &mut self.inner;
+        py.detach(|| inner.reset(&seeds, m, course.as_ref(), o, inf)).map_err(config_error)
     }
 
     /// Steps all sub-envs (GIL released), writing into the given buffers.
@@ -265,7 +307,7 @@ impl PyVecEnv {
             has_final: slice_mut!(has_final, "has_final", b),
         };
         let inner = &mut self.inner;
-        py.detach(|| inner.step(a, out)).map_err(action_error)
+        py.detach(|| inner.step(a, out)).map_err(step_error)
     }
 
     fn course<'py>(&self, py: Python<'py>, index: usize) -> PyResult<Bound<'py, PyDict>> {
@@ -291,20 +333,20 @@ fn parse(text: &str, format: &str) -> PyResult<ScenarioConfig> {
         "json" => ScenarioConfig::from_json(text),
         other => Err(ConfigError::new("format", format!("must be 'toml' or 'json', got '{other}'"))),
     }
-    .map_err(value_error)
+    .map_err(config_error)
 }
 
 /// Validates a scenario config and returns it as JSON with every default filled in.
 #[pyfunction]
 fn load_scenario(text: &str, format: &str) -> PyResult<String> {
-    let sc = Scenario::new(parse(text, format)?).map_err(value_error)?;
+    let sc = Scenario::new(parse(text, format)?).map_err(config_error)?;
     Ok(serde_json::to_string(sc.config()).expect("configs serialise"))
 }
 
 /// Runs a scenario; returns a dict of numpy arrays plus `metrics_json` and `config_json`.
 #[pyfunction]
 fn run_scenario<'py>(py: Python<'py>, text: &str, format: &str) -> PyResult<Bound<'py, PyDict>> {
-    let sc = Scenario::new(parse(text, format)?).map_err(value_error)?;
+    let sc = Scenario::new(parse(text, format)?).map_err(config_error)?;
     let tr = py.detach(|| sc.run());
     let (t, n, k) = (tr.t.len(), tr.n, tr.k);
     let out = PyDict::new(py);
@@ -338,7 +380,7 @@ fn run_scenario<'py>(py: Python<'py>, text: &str, format: &str) -> PyResult<Boun
     Ok(out)
 }
 
-/// The built-in scenarios as `{name: toml_text}`.
+/// The built-in scenarios as `{name: toml_text}`, in the paper's order.
 #[pyfunction]
 fn builtin_scenarios(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
     let d = PyDict::new(py);
@@ -357,10 +399,16 @@ fn default_env_config() -> String {
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add("ConfigError", m.py().get_type::<PyConfigError>())?;
     m.add_function(wrap_pyfunction!(load_scenario, m)?)?;
     m.add_function(wrap_pyfunction!(run_scenario, m)?)?;
     m.add_function(wrap_pyfunction!(builtin_scenarios, m)?)?;
     m.add_function(wrap_pyfunction!(default_env_config, m)?)?;
+    m.add_function(wrap_pyfunction!(env_config, m)?)?;
+    m.add_function(wrap_pyfunction!(env_spec, m)?)?;
+    m.add_function(wrap_pyfunction!(half_spans, m)?)?;
+    m.add_function(wrap_pyfunction!(named_linkages, m)?)?;
+    m.add_function(wrap_pyfunction!(paper_schedule, m)?)?;
     m.add("INFO_KEYS", INFO_KEYS.to_vec())?;
     m.add_class::<PyGalleryEnv>()?;
     m.add_class::<PyVecEnv>()?;

@@ -5,7 +5,7 @@
 use crate::sim::agents::AgentConfig;
 use crate::sim::communication::{Communication, CommunicationConfig};
 use crate::sim::controller::{Controller, ControllerConfig, FitMode};
-use crate::error::{ConfigError, Result, require_non_negative, require_positive};
+use crate::error::{ConfigError, Result, from_json, from_value, require_non_negative, require_positive};
 use crate::world::build::build_gallery;
 use crate::world::config::GalleryConfig;
 use crate::world::gallery::{Gallery, agent_collisions};
@@ -107,26 +107,17 @@ pub struct ScenarioConfig {
     pub metrics: MetricsConfig,
 }
 
-fn from_value(value: serde_json::Value) -> Result<ScenarioConfig> {
-    serde_path_to_error::deserialize(value).map_err(|e| {
-        let key = e.path().to_string();
-        ConfigError::new(if key == "." { String::new() } else { key }, e.into_inner().to_string())
-    })
-}
-
 impl ScenarioConfig {
     /// Parses TOML text; errors name the key.
     pub fn from_toml(text: &str) -> Result<Self> {
         let value: serde_json::Value =
             toml::from_str(text).map_err(|e| ConfigError::new("", format!("invalid TOML: {e}")))?;
-        from_value(value)
+        from_value(value, "")
     }
 
     /// Parses JSON text; errors name the key.
     pub fn from_json(text: &str) -> Result<Self> {
-        let value: serde_json::Value =
-            serde_json::from_str(text).map_err(|e| ConfigError::new("", format!("invalid JSON: {e}")))?;
-        from_value(value)
+        from_json(text, "")
     }
 
     /// Number of simulator steps.

@@ -55,14 +55,8 @@ fn single_env(cfg: EnvConfig, seeds: &[u64], course: Option<&CourseConfig>) -> S
     let mut h = Hash::new();
     let mut rng = StdRng::seed_from_u64(99);
     for &s in seeds {
-        match course {
-            Some(c) => {
-                env.reseed(s);
-                let built = env.course_from_config(c).unwrap();
-                env.reset(None, Some(built), &mut obs, &mut info);
-            }
-            None => env.reset(Some(s), None, &mut obs, &mut info),
-        }
+        let source = course.map(|c| env.task().course_source(c).unwrap());
+        env.reset(Some(s), source.as_ref(), &mut obs, &mut info);
         h.f32s(&obs);
         h.f64s(&info);
         for _ in 0..150 {
@@ -91,7 +85,7 @@ fn batch(cfg: &EnvConfig, b: usize, threads: usize, mode: AutoresetMode, steps: 
     let (mut fo, mut fi) = (vec![0.0f32; b * od], vec![0.0f64; b * id]);
     let (mut r, mut te, mut tr, mut hf) = (vec![0.0; b], vec![false; b], vec![false; b], vec![false; b]);
     let seeds: Vec<Option<u64>> = (0..b as u64).map(|i| Some(100 + i)).collect();
-    v.reset(&seeds, None, &mut obs, &mut info);
+    v.reset(&seeds, None, None, &mut obs, &mut info).unwrap();
     let mut h = Hash::new();
     h.f32s(&obs);
     h.f64s(&info);
@@ -101,7 +95,7 @@ fn batch(cfg: &EnvConfig, b: usize, threads: usize, mode: AutoresetMode, steps: 
             let mask: Vec<bool> = (0..b).map(|i| v.needs_reset(i) || (t == steps / 2 && i % 3 == 0)).collect();
             if mask.iter().any(|&m| m) {
                 let s: Vec<Option<u64>> = (0..b as u64).map(|i| Some(1000 + t as u64 * 31 + i)).collect();
-                v.reset(&s, Some(&mask), &mut obs, &mut info);
+                v.reset(&s, Some(&mask), None, &mut obs, &mut info).unwrap();
             }
         }
         let a = actions(&mut rng, b * ad);

@@ -54,6 +54,20 @@ impl LinkageConfig {
     }
 }
 
+/// Names of the formations of the paper's gallery simulations ([`named_linkage`]).
+pub const LINKAGE_NAMES: [&str; 2] = ["2link", "3link"];
+
+/// A named formation, spaced 0.1 m: `2link`, the paper's 9 agents in two links of 5
+/// (§4.3.1), or `3link`, links of 5, 3 and 3 agents (§4.3.2).
+pub fn named_linkage(name: &str) -> Option<LinkageConfig> {
+    let link = |agents: std::ops::RangeInclusive<usize>| LinkConfig { agents: agents.collect(), spacing_m: 0.1 };
+    match name {
+        "2link" => Some(LinkageConfig { n_agents: 9, links: vec![link(0..=4), link(4..=8)] }),
+        "3link" => Some(LinkageConfig { n_agents: 9, links: vec![link(0..=4), link(4..=6), link(6..=8)] }),
+        _ => None,
+    }
+}
+
 /// A validated link.
 #[derive(Clone, Debug)]
 pub struct Link {

@@ -53,8 +53,11 @@ pub fn paper_theta_keyframes() -> Keyframes {
 fn default_keyframes() -> Vec<Keyframes> {
     vec![paper_theta_keyframes()]
 }
+/// The paper's gallery speed along +x (m/s), Eq. (13).
+pub const PAPER_SPEED_MPS: f64 = 0.2;
+
 fn default_velocity() -> [f64; 2] {
-    [0.2, 0.0]
+    [PAPER_SPEED_MPS, 0.0]
 }
 fn default_center() -> [f64; 2] {
     [0.0, 1.0]

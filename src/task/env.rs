@@ -2,221 +2,31 @@
 //! formation's trajectory, heading and joint angles — through an obstacle gallery.
 //!
 //! Each env step holds the action for `frame_skip` simulator steps. The action (float32 in
-//! [−1, 1]) is `[forward speed, lateral speed, heading rate, joint rate 1, …]`, scaled to the
-//! configured limits and integrated into the reference (position of the tip, heading h, joint
-//! angles θ clamped to [θ_min, 180°]); the attitude follows Eq. (14). The observation layout
-//! is [`GalleryEnv::observation_names`]; info entries are [`INFO_KEYS`].
+//! [−1, 1]) is [`ACTION`](crate::task::spec::ACTION): forward speed, lateral speed, heading
+//! rate and a rate per joint, scaled to the configured limits and integrated into the
+//! reference (position of the tip, heading h, joint angles θ clamped to [θ_min, 180°]); the
+//! attitude follows Eq. (14). The observation and info rows are written as
+//! [`spec`](crate::task::spec) lays them out, from the [`Readings`] of the step.
 //!
 //! This file knows nothing of batching or Python: it writes into slices it is given.
 
-use crate::sim::agents::AgentConfig;
-use crate::sim::communication::CommunicationConfig;
-use crate::sim::controller::{Controller, ControllerConfig};
-use crate::world::build::build_course;
+use crate::error::Result;
+use crate::sim::controller::Controller;
+use crate::sim::geometry::{Pose2, Vec2, wrap_angle};
+use crate::sim::linkage::Linkage;
+use crate::sim::schedules::attitude_from_heading;
+use crate::task::config::EnvConfig;
+use crate::task::spec::{EnvSpec, Readings, RewardTerms};
+use crate::world::build::CourseSource;
 use crate::world::config::CourseConfig;
 use crate::world::course::Course;
-use crate::world::generator::random_course;
-use crate::error::{ConfigError, Result, require_non_negative, require_positive};
-use crate::world::gallery::{QUERY_REACH, agent_collisions};
-use crate::sim::geometry::{Pose2, Vec2, wrap_angle};
-use crate::sim::linkage::{Linkage, LinkageConfig};
-use crate::sim::schedules::attitude_from_heading;
+use crate::world::gallery::agent_collisions;
 use rand::{SeedableRng, rngs::StdRng};
 use rand_distr::{Distribution, StandardNormal};
-use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 use std::sync::Arc;
 
-/// Action scaling and joint limits.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct ActionLimits {
-    /// Forward speed at action +1 (m/s). Default 0.4.
-    pub max_speed_mps: f64,
-    /// Forward speed at action −1 (m/s). Default 0 (no reversing).
-    pub min_speed_mps: f64,
-    /// Lateral speed at action ±1 (m/s). Default 0.2.
-    pub max_lateral_mps: f64,
-    /// Heading rate at action ±1 (deg/s). Default 45.
-    pub max_heading_rate_deg: f64,
-    /// Joint-angle rate at action ±1 (deg/s). Default 40.
-    pub max_joint_rate_deg: f64,
-    /// Smallest joint angle θ_min (deg); the largest is 180. Default 60.
-    pub theta_min_deg: f64,
-}
-
-impl Default for ActionLimits {
-    fn default() -> Self {
-        Self {
-            max_speed_mps: 0.4,
-            min_speed_mps: 0.0,
-            max_lateral_mps: 0.2,
-            max_heading_rate_deg: 45.0,
-            max_joint_rate_deg: 40.0,
-            theta_min_deg: 60.0,
-        }
-    }
-}
-
-/// Reward weights; each term is reported separately in `info`.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct RewardConfig {
-    /// Per metre of progress of the agents' mean arc length. Default 10.
-    pub progress: f64,
-    /// Per square metre swept: the formation's width across the direction of travel times
-    /// the metres of progress made. Default 5.
-    pub coverage: f64,
-    /// Penalty per collision (agent touching a wall, or an overlapping pair). Default 10.
-    pub collision: f64,
-    /// Penalty per metre the smallest agent-to-wall clearance falls below
-    /// `clearance_margin_m`, per step: near misses cost before they become collisions. Default 20.
-    pub clearance: f64,
-    /// The clearance below which `clearance` applies (m), at most 0.2 − the agent radius
-    /// (clearances are read up to that). Default 0.03.
-    pub clearance_margin_m: f64,
-    /// Penalty per metre of max tracking error, per step. Default 10.
-    pub tracking: f64,
-    /// Penalty on the mean squared change of the action between steps. Default 0.05.
-    pub smoothness: f64,
-    /// Bonus once every agent is past the exit. Default 10.
-    pub success: f64,
-}
-
-impl Default for RewardConfig {
-    fn default() -> Self {
-        Self {
-            progress: 10.0,
-            coverage: 5.0,
-            collision: 10.0,
-            clearance: 20.0,
-            clearance_margin_m: 0.03,
-            tracking: 10.0,
-            smoothness: 0.05,
-            success: 10.0,
-        }
-    }
-}
-
-/// Look-ahead sensing: at each station (m along the heading from the tip; negative is
-/// behind) a ray to the left and one to the right measure the free distance to the walls.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct SensingConfig {
-    /// Stations along the heading (m), in increasing order. Default [−0.4, 0, 0.3, 0.6, 0.9, 1.2, 1.6, 2.0].
-    pub stations_m: Vec<f64>,
-    /// Ray length; longer distances read as this (m). Default 1.
-    pub max_range_m: f64,
-}
-
-impl Default for SensingConfig {
-    fn default() -> Self {
-        Self { stations_m: vec![-0.4, 0.0, 0.3, 0.6, 0.9, 1.2, 1.6, 2.0], max_range_m: 1.0 }
-    }
-}
-
-fn paper_linkage() -> LinkageConfig {
-    LinkageConfig::uniform(9, 2, 0.1).expect("the paper's linkage is valid")
-}
-fn default_dt() -> f64 {
-    0.01
-}
-fn default_frame_skip() -> usize {
-    10
-}
-fn default_max_steps() -> usize {
-    400
-}
-fn default_true() -> bool {
-    true
-}
-
-/// The gallery environment's config. Every key has a default.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct EnvConfig {
-    /// The formation. Default: the paper's 9 agents in 2 links of 0.4 m.
-    #[serde(default = "paper_linkage")]
-    pub linkage: LinkageConfig,
-    /// Simulator step (s). Default 0.01.
-    #[serde(default = "default_dt")]
-    pub dt: f64,
-    /// Simulator steps per env step. Default 10.
-    #[serde(default = "default_frame_skip")]
-    pub frame_skip: usize,
-    /// Env steps before truncation. Default 400 (40 s).
-    #[serde(default = "default_max_steps")]
-    pub max_episode_steps: usize,
-    /// Formation controller.
-    #[serde(default)]
-    pub controller: ControllerConfig,
-    /// Agent dynamics.
-    #[serde(default)]
-    pub agents: AgentConfig,
-    /// Action scaling.
-    #[serde(default)]
-    pub limits: ActionLimits,
-    /// The course: `paper`, `random` (default) or explicit `walls`.
-    #[serde(default)]
-    pub gallery: CourseConfig,
-    /// Look-ahead sensing.
-    #[serde(default)]
-    pub sensing: SensingConfig,
-    /// Reward weights.
-    #[serde(default)]
-    pub reward: RewardConfig,
-    /// End the episode at the first collision. Default true.
-    #[serde(default = "default_true")]
-    pub terminate_on_collision: bool,
-    /// Standard deviation of the agents' start positions around their placeholders (m). Default 0.
-    #[serde(default)]
-    pub start_noise_m: f64,
-    /// Bit accounting for the joint-angle broadcasts.
-    #[serde(default)]
-    pub communication: CommunicationConfig,
-}
-
-impl Default for EnvConfig {
-    fn default() -> Self {
-        serde_json::from_str("{}").expect("defaults deserialise")
-    }
-}
-
-impl EnvConfig {
-    /// Parses JSON text; errors name the key.
-    pub fn from_json(text: &str) -> Result<Self> {
-        let value: serde_json::Value =
-            serde_json::from_str(text).map_err(|e| ConfigError::new("", format!("invalid JSON: {e}")))?;
-        serde_path_to_error::deserialize(value).map_err(|e| {
-            let key = e.path().to_string();
-            ConfigError::new(if key == "." { String::new() } else { key }, e.into_inner().to_string())
-        })
-    }
-}
-
-/// Names of the info entries, in the order [`GalleryEnv::step`] writes them.
-/// `min_clearance` is the smallest agent-to-wall clearance (m), read up to
-/// [`QUERY_REACH`] minus the agent radius (0.17 m by default; larger reads as that).
-pub const INFO_KEYS: [&str; 18] = [
-    "success",
-    "collisions",
-    "wall_collisions",
-    "agent_collisions",
-    "min_clearance",
-    "tracking_error",
-    "coverage",
-    "progress",
-    "bits_broadcast",
-    "time",
-    "theta_min_reached",
-    "reward_progress",
-    "reward_coverage",
-    "reward_collision",
-    "reward_clearance",
-    "reward_tracking",
-    "reward_smoothness",
-    "reward_success",
-];
+pub use crate::task::spec::INFO_KEYS;
 
 /// The outcome of one env step.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -229,13 +39,20 @@ pub struct StepOutcome {
     pub truncated: bool,
 }
 
-/// An invalid action: names the entry and what is wrong.
+/// Why a step was refused; nothing changed.
 #[derive(Clone, Debug, PartialEq)]
-pub struct ActionError(pub String);
+pub enum StepError {
+    /// The action is malformed: names the entry and what is wrong.
+    BadAction(String),
+    /// The episode has not started or has ended: reset first.
+    ResetNeeded(String),
+}
 
-impl std::fmt::Display for ActionError {
+impl std::fmt::Display for StepError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(&self.0)
+        match self {
+            Self::BadAction(m) | Self::ResetNeeded(m) => f.write_str(m),
+        }
     }
 }
 
@@ -253,14 +70,51 @@ impl Reference {
     }
 }
 
+/// What every env of one config shares, read-only: the validated config, its linkage, its
+/// interface and where its courses come from. Built without an env (e.g. to read the spec).
+#[derive(Debug)]
+pub struct Task {
+    /// The config.
+    pub cfg: EnvConfig,
+    /// The formation.
+    pub linkage: Linkage,
+    /// The observation, info and action layout.
+    pub spec: EnvSpec,
+    /// The configured courses.
+    pub courses: CourseSource,
+    /// θ_min (rad).
+    pub theta_min: f64,
+    /// Half-span at θ_min plus the agent radius: the narrowest half-corridor it fits (m).
+    pub passable_half_width: f64,
+}
+
+impl Task {
+    /// Validates `cfg`; a fixed course (and explicit walls) is built here, once.
+    pub fn new(cfg: EnvConfig) -> Result<Self> {
+        let linkage = cfg.validate()?;
+        let theta_min = cfg.limits.theta_min_deg.to_radians();
+        let passable_half_width = half_span(&linkage, theta_min) + cfg.agents.radius_m;
+        let courses = CourseSource::new(&cfg.gallery, passable_half_width)?;
+        let spec = EnvSpec::new(&cfg, linkage.n_joints());
+        Ok(Self { cfg, linkage, spec, courses, theta_min, passable_half_width })
+    }
+
+    /// A course config for single episodes, validated (fixed ones built) for this formation.
+    pub fn course_source(&self, cfg: &CourseConfig) -> Result<CourseSource> {
+        CourseSource::new(cfg, self.passable_half_width)
+    }
+
+    /// The formation's half-span across its heading at joint angle θ₁ = `theta` (m).
+    pub fn half_span(&self, theta: f64) -> f64 {
+        half_span(&self.linkage, theta)
+    }
+}
+
 /// One gallery episode at a time.
 #[derive(Debug)]
 pub struct GalleryEnv {
-    // Config, linkage and a fixed course are shared with sibling envs (read-only).
-    cfg: Arc<EnvConfig>,
-    linkage: Linkage,
+    task: Arc<Task>,
     course: Arc<Course>,
-    fixed_course: Option<Arc<Course>>,
     ctrl: Controller,
     rng: StdRng,
     positions: Vec<Vec2>,
@@ -275,146 +129,62 @@ pub struct GalleryEnv {
     steps: usize,
     mean_s: f64,
     bits: f64,
-    theta_min: f64,
-    passable_half_width: f64,
     needs_reset: bool,
-}
-
-/// What sibling envs share.
-struct Shared {
-    cfg: Arc<EnvConfig>,
-    linkage: Linkage,
-    course: Arc<Course>,
-    fixed_course: Option<Arc<Course>>,
-    theta_min: f64,
-    passable_half_width: f64,
-}
-
-/// Observation entries before the look-ahead rays (see [`GalleryEnv::observation_names`]).
-const fn head_len(nj: usize) -> usize {
-    3 + 2 * nj + 3 + 1
 }
 
 impl GalleryEnv {
     /// Validates `cfg` and builds an env seeded with `seed` (from entropy if `None`).
     /// Call [`reset`](Self::reset) before stepping.
     pub fn new(cfg: EnvConfig, seed: Option<u64>) -> Result<Self> {
-        require_positive("dt", cfg.dt)?;
-        if cfg.frame_skip == 0 {
-            return Err(ConfigError::new("frame_skip", "must be >= 1"));
-        }
-        if cfg.max_episode_steps == 0 {
-            return Err(ConfigError::new("max_episode_steps", "must be >= 1"));
-        }
-        let linkage = Linkage::new(&cfg.linkage)?;
-        cfg.controller.validate(cfg.dt)?;
-        cfg.agents.validate(linkage.n_agents())?;
-        let l = &cfg.limits;
-        require_positive("limits.max_speed_mps", l.max_speed_mps)?;
-        require_non_negative("limits.min_speed_mps", l.min_speed_mps)?;
-        if l.min_speed_mps > l.max_speed_mps {
-            return Err(ConfigError::new("limits.min_speed_mps", "must not exceed max_speed_mps"));
-        }
-        require_non_negative("limits.max_lateral_mps", l.max_lateral_mps)?;
-        require_non_negative("limits.max_heading_rate_deg", l.max_heading_rate_deg)?;
-        require_non_negative("limits.max_joint_rate_deg", l.max_joint_rate_deg)?;
-        if !(l.theta_min_deg > 0.0 && l.theta_min_deg <= 180.0) {
-            return Err(ConfigError::new("limits.theta_min_deg", format!("must lie in (0, 180], got {}", l.theta_min_deg)));
-        }
-        let st = &cfg.sensing.stations_m;
-        if st.iter().any(|s| !s.is_finite()) {
-            return Err(ConfigError::new("sensing.stations_m", "must be finite"));
-        }
-        if st.windows(2).any(|w| w[0] >= w[1]) {
-            return Err(ConfigError::new("sensing.stations_m", format!("must be increasing, got {st:?}")));
-        }
-        require_positive("sensing.max_range_m", cfg.sensing.max_range_m)?;
-        let r = &cfg.reward;
-        for (k, v) in [
-            ("reward.progress", r.progress),
-            ("reward.coverage", r.coverage),
-            ("reward.collision", r.collision),
-            ("reward.clearance", r.clearance),
-            ("reward.clearance_margin_m", r.clearance_margin_m),
-            ("reward.tracking", r.tracking),
-            ("reward.smoothness", r.smoothness),
-            ("reward.success", r.success),
-        ] {
-            if !v.is_finite() {
-                return Err(ConfigError::new(k, "must be finite"));
-            }
-        }
-        let read_up_to = QUERY_REACH - cfg.agents.radius_m;
-        if r.clearance_margin_m > read_up_to {
-            return Err(ConfigError::new(
-                "reward.clearance_margin_m",
-                format!("must not exceed {read_up_to:.3} m (clearances are read up to {QUERY_REACH} m minus the agent radius)"),
-            ));
-        }
-        require_non_negative("start_noise_m", cfg.start_noise_m)?;
-        cfg.communication.validate()?;
-        if let CourseConfig::Random(rc) = &cfg.gallery {
-            rc.validate("gallery")?;
-        }
-        let theta_min = cfg.limits.theta_min_deg.to_radians();
-        let passable_half_width = half_span(&linkage, theta_min) + cfg.agents.radius_m;
-        // Fixed courses are built (and explicit walls validated) once, here.
-        let fixed_course = match &cfg.gallery {
-            CourseConfig::Random(_) => None,
-            fixed => Some(Arc::new(build_course(fixed, passable_half_width, &mut StdRng::seed_from_u64(0))?)),
-        };
-        // Until the first reset, the fixed course or (a placeholder) the paper's.
-        let course = fixed_course.clone().unwrap_or_else(|| Arc::new(Course::paper()));
-        let shared = Shared { cfg: Arc::new(cfg), linkage, course, fixed_course, theta_min, passable_half_width };
-        Ok(Self::fresh(shared, seed))
+        Ok(Self::with_task(Arc::new(Task::new(cfg)?), seed))
     }
 
-    /// A fresh env with this one's config, linkage and fixed course (shared, not copied),
-    /// seeded with `seed` (from entropy if `None`). Call [`reset`](Self::reset) before stepping.
-    pub fn sibling(&self, seed: Option<u64>) -> Self {
-        let shared = Shared {
-            cfg: self.cfg.clone(),
-            linkage: self.linkage.clone(),
-            course: self.course.clone(),
-            fixed_course: self.fixed_course.clone(),
-            theta_min: self.theta_min,
-            passable_half_width: self.passable_half_width,
-        };
-        Self::fresh(shared, seed)
-    }
-
-    fn fresh(s: Shared, seed: Option<u64>) -> Self {
-        let (n, nj) = (s.linkage.n_agents(), s.linkage.n_joints());
+    /// A fresh env of a shared task, seeded with `seed` (from entropy if `None`). Call
+    /// [`reset`](Self::reset) before stepping.
+    pub fn with_task(task: Arc<Task>, seed: Option<u64>) -> Self {
+        let (n, nj) = (task.linkage.n_agents(), task.linkage.n_joints());
         let positions = vec![Vec2::zeros(); n];
         let reference = Reference { position: Vec2::zeros(), heading: 0.0, theta: vec![PI; nj] };
+        let act_dim = task.spec.action_dim();
+        // Until the first reset, the fixed course or (a placeholder) the paper's.
+        let course = match &task.courses {
+            CourseSource::Fixed(c) => c.clone(),
+            CourseSource::Random(..) => Arc::new(Course::paper()),
+        };
         Self {
-            ctrl: Controller::new(s.linkage.clone(), s.cfg.controller.clone(), &positions),
+            ctrl: Controller::new(task.linkage.clone(), task.cfg.controller.clone(), &positions),
             rng: StdRng::seed_from_u64(seed.unwrap_or_else(rand::random)),
             u: positions.clone(),
             clearance: vec![0.0; n],
-            rays: vec![(0.0, 0.0); s.cfg.sensing.stations_m.len()],
+            rays: vec![(0.0, 0.0); task.spec.stations_m.len()],
             next: reference.clone(),
             theta_start: reference.theta.clone(),
             reference,
             positions,
-            prev_action: vec![0.0; 3 + nj],
-            action: vec![0.0; 3 + nj],
+            prev_action: vec![0.0; act_dim],
+            action: vec![0.0; act_dim],
             steps: 0,
             mean_s: 0.0,
             bits: 0.0,
-            theta_min: s.theta_min,
-            passable_half_width: s.passable_half_width,
             needs_reset: true,
-            cfg: s.cfg,
-            linkage: s.linkage,
-            course: s.course,
-            fixed_course: s.fixed_course,
+            course,
+            task,
         }
+    }
+
+    /// What this env shares with the others of its config.
+    pub fn task(&self) -> &Arc<Task> {
+        &self.task
     }
 
     /// The config.
     pub fn config(&self) -> &EnvConfig {
-        &self.cfg
+        &self.task.cfg
+    }
+
+    /// The observation, info and action layout.
+    pub fn spec(&self) -> &EnvSpec {
+        &self.task.spec
     }
 
     /// The current episode's course.
@@ -424,7 +194,7 @@ impl GalleryEnv {
 
     /// The linkage.
     pub fn linkage(&self) -> &Linkage {
-        &self.linkage
+        &self.task.linkage
     }
 
     /// Agent positions (m).
@@ -447,104 +217,36 @@ impl GalleryEnv {
         self.steps
     }
 
-    /// The formation's half-span across its heading at joint angle θ₁ = `theta` (m).
-    pub fn half_span(&self, theta: f64) -> f64 {
-        half_span(&self.linkage, theta)
-    }
-
-    /// Half-span at θ_min plus the agent radius: the narrowest half-corridor it fits (m).
-    pub fn passable_half_width(&self) -> f64 {
-        self.passable_half_width
-    }
-
     /// Action dimension: 3 + (k − 1).
     pub fn action_dim(&self) -> usize {
-        3 + self.linkage.n_joints()
+        self.task.spec.action_dim()
     }
 
     /// Observation dimension.
     pub fn observation_dim(&self) -> usize {
-        head_len(self.linkage.n_joints()) + 2 * self.cfg.sensing.stations_m.len() + 1 + self.action_dim()
-    }
-
-    /// Names of the observation entries, in order, with their units.
-    pub fn observation_names(&self) -> Vec<String> {
-        let nj = self.linkage.n_joints();
-        let mut v = vec![
-            "progress: tip arc length from start to exit, 0..1 (clipped to [-1, 2])".to_string(),
-            "lateral: tip offset from the centre line, m, + left (clipped to [-2, 2])".to_string(),
-            "heading: reference heading minus centre-line direction at the tip, rad".to_string(),
-        ];
-        v.extend((0..nj).map(|j| format!("theta_cmd[{j}]: commanded joint angle, (theta - theta_min)/(pi - theta_min), 0..1")));
-        v.extend((0..nj).map(|j| format!("theta_real[{j}]: measured joint angle, same scale (clipped to [-1, 2])")));
-        v.push("pose_err_x: fitted minus commanded tip, along the heading, m (clipped to [-1, 1])".into());
-        v.push("pose_err_y: fitted minus commanded tip, across the heading, m (clipped to [-1, 1])".into());
-        v.push("pose_err_psi: fitted minus commanded attitude, rad".into());
-        v.push("tracking: max agent-to-placeholder distance over the last step, m (clipped to [0, 1])".into());
-        for s in &self.cfg.sensing.stations_m {
-            v.push(format!("wall_left@{s:+.2}m: free distance to the left of the heading line, m"));
-            v.push(format!("wall_right@{s:+.2}m: free distance to the right, m"));
-        }
-        v.push("time_left: fraction of the time limit remaining".into());
-        v.extend((0..self.action_dim()).map(|i| format!("prev_action[{i}]")));
-        v
-    }
-
-    /// Lower and upper bounds of every observation entry.
-    pub fn observation_bounds(&self) -> (Vec<f32>, Vec<f32>) {
-        let nj = self.linkage.n_joints();
-        let pi = PI as f32;
-        let mut lo = vec![-1.0, -2.0, -pi];
-        let mut hi = vec![2.0, 2.0, pi];
-        lo.extend(std::iter::repeat_n(0.0, nj));
-        hi.extend(std::iter::repeat_n(1.0, nj));
-        lo.extend(std::iter::repeat_n(-1.0, nj));
-        hi.extend(std::iter::repeat_n(2.0, nj));
-        lo.extend([-1.0, -1.0, -pi, 0.0]);
-        hi.extend([1.0, 1.0, pi, 1.0]);
-        let m = 2 * self.cfg.sensing.stations_m.len();
-        lo.extend(std::iter::repeat_n(0.0, m));
-        hi.extend(std::iter::repeat_n(self.cfg.sensing.max_range_m as f32, m));
-        lo.push(0.0);
-        hi.push(1.0);
-        lo.extend(std::iter::repeat_n(-1.0, self.action_dim()));
-        hi.extend(std::iter::repeat_n(1.0, self.action_dim()));
-        (lo, hi)
-    }
-
-    /// Reseeds the env's RNG (as `reset` with a seed does).
-    pub fn reseed(&mut self, seed: u64) {
-        self.rng = StdRng::seed_from_u64(seed);
-    }
-
-    /// Builds a course from `cfg` for this env's formation; random ones draw from its RNG.
-    pub fn course_from_config(&mut self, cfg: &CourseConfig) -> Result<Course> {
-        build_course(cfg, self.passable_half_width, &mut self.rng)
+        self.task.spec.observation_dim()
     }
 
     /// Starts an episode. `seed` reseeds the env's RNG; `course` replaces the configured
-    /// gallery for this episode only. Writes the first observation and info.
-    pub fn reset(&mut self, seed: Option<u64>, course: Option<Course>, obs: &mut [f32], info: &mut [f64]) {
+    /// courses for this episode only (random ones draw from the reseeded RNG). Writes the
+    /// first observation and info.
+    pub fn reset(&mut self, seed: Option<u64>, course: Option<&CourseSource>, obs: &mut [f32], info: &mut [f64]) {
         if let Some(s) = seed {
             self.rng = StdRng::seed_from_u64(s);
         }
-        self.course = match (course, &self.fixed_course, &self.cfg.gallery) {
-            (Some(c), _, _) => Arc::new(c),
-            (None, Some(fixed), _) => fixed.clone(),
-            (None, None, CourseConfig::Random(rc)) => Arc::new(random_course(rc, self.passable_half_width, &mut self.rng)),
-            (None, None, _) => unreachable!("non-random courses are fixed at construction"),
-        };
+        self.course = course.unwrap_or(&self.task.courses).draw(&mut self.rng);
         let (start, heading) = self.course.point_at(self.course.start_s);
-        let nj = self.linkage.n_joints();
-        self.reference = Reference { position: start, heading, theta: vec![PI; nj] };
+        let linkage = &self.task.linkage;
+        self.reference = Reference { position: start, heading, theta: vec![PI; linkage.n_joints()] };
         self.next = self.reference.clone();
-        let mut frames = vec![Pose2::IDENTITY; self.linkage.k()];
-        self.linkage.link_frames(&self.reference.pose(), &self.reference.theta, &mut frames);
-        self.linkage.placeholders_from_frames(&frames, &mut self.positions);
-        if self.cfg.start_noise_m > 0.0 {
+        let mut frames = vec![Pose2::IDENTITY; linkage.k()];
+        linkage.link_frames(&self.reference.pose(), &self.reference.theta, &mut frames);
+        linkage.placeholders_from_frames(&frames, &mut self.positions);
+        let noise = self.task.cfg.start_noise_m;
+        if noise > 0.0 {
             for p in self.positions.iter_mut() {
                 let (a, b): (f64, f64) = (StandardNormal.sample(&mut self.rng), StandardNormal.sample(&mut self.rng));
-                *p += self.cfg.start_noise_m * Vec2::new(a, b);
+                *p += noise * Vec2::new(a, b);
             }
         }
         self.ctrl.reset(&self.positions);
@@ -556,30 +258,30 @@ impl GalleryEnv {
         self.needs_reset = false;
         let tracking = self.tracking_now();
         let (wall, pair, min_clear) = self.collisions();
-        let terms = [0.0; 7];
         let dir = self.heading_dir();
-        self.write_info(info, false, wall, pair, min_clear, tracking, self.coverage(dir), &terms);
-        self.write_observation(obs, tracking, dir);
+        let coverage = self.coverage(dir);
+        self.write(obs, info, false, wall, pair, min_clear, tracking, coverage, dir, RewardTerms::default());
     }
 
     /// One env step: checks the action (every entry finite; values outside [−1, 1] are
-    /// clipped), runs `frame_skip` simulator steps, writes observation and info. On a bad
-    /// action nothing changes.
-    pub fn step(&mut self, action: &[f32], obs: &mut [f32], info: &mut [f64]) -> std::result::Result<StepOutcome, ActionError> {
+    /// clipped), runs `frame_skip` simulator steps, writes observation and info. On a refused
+    /// step nothing changes.
+    pub fn step(&mut self, action: &[f32], obs: &mut [f32], info: &mut [f64]) -> std::result::Result<StepOutcome, StepError> {
         check_action(action, self.action_dim())?;
         if self.needs_reset {
-            return Err(ActionError("step() called before reset() or after the episode ended; call reset()".into()));
+            return Err(StepError::ResetNeeded("step() called before reset() or after the episode ended; call reset()".into()));
         }
         for (a, &x) in self.action.iter_mut().zip(action) {
             *a = x.clamp(-1.0, 1.0);
         }
-        let lim = &self.cfg.limits;
+        let cfg = &self.task.cfg;
+        let lim = &cfg.limits;
         let a = &self.action;
         let speed = lim.min_speed_mps + 0.5 * (a[0] as f64 + 1.0) * (lim.max_speed_mps - lim.min_speed_mps);
         let lateral = a[1] as f64 * lim.max_lateral_mps;
         let turn = a[2] as f64 * lim.max_heading_rate_deg.to_radians();
         let joint_rate = lim.max_joint_rate_deg.to_radians();
-        let dt = self.cfg.dt;
+        let (dt, theta_min) = (cfg.dt, self.task.theta_min);
         self.theta_start.copy_from_slice(&self.reference.theta);
         let mut tracking = 0.0f64;
         // The heading turns by the same angle every simulator step of this env step: rotate
@@ -587,51 +289,51 @@ impl GalleryEnv {
         let (mut s, mut c) = self.reference.heading.sin_cos();
         let (sd, cd) = (dt * turn).sin_cos();
         let mut now = self.reference.pose();
-        for _ in 0..self.cfg.frame_skip {
+        for _ in 0..cfg.frame_skip {
             self.next.position = self.reference.position + dt * Vec2::new(c * speed - s * lateral, s * speed + c * lateral);
             self.next.heading = wrap_angle(self.reference.heading + dt * turn);
             (s, c) = (s * cd + c * sd, c * cd - s * sd);
             for (j, th) in self.next.theta.iter_mut().enumerate() {
-                *th = (self.reference.theta[j] + dt * joint_rate * self.action[3 + j] as f64).clamp(self.theta_min, PI);
+                *th = (self.reference.theta[j] + dt * joint_rate * self.action[3 + j] as f64).clamp(theta_min, PI);
             }
             let next = self.next.pose();
             self.ctrl.step(&self.positions, &now, &self.reference.theta, &next, &self.next.theta, dt, &mut self.u);
             tracking = tracking.max(self.tracking_now());
-            let t = self.steps as f64 * self.cfg.frame_skip as f64 * dt;
-            self.cfg.agents.integrate(&mut self.positions, &mut self.u, t, dt, &mut self.rng);
+            let t = self.steps as f64 * cfg.frame_skip as f64 * dt;
+            cfg.agents.integrate(&mut self.positions, &mut self.u, t, dt, &mut self.rng);
             std::mem::swap(&mut self.reference, &mut self.next);
             now = next;
         }
         self.steps += 1;
         if self.reference.theta != self.theta_start {
             // One broadcast of the new joint angles to the k link servers.
-            self.bits += (self.linkage.k() as u64 * self.cfg.communication.bits_per_coordinate as u64) as f64;
+            self.bits += (self.task.linkage.k() as u64 * cfg.communication.bits_per_coordinate as u64) as f64;
         }
         let (wall, pair, min_clear) = self.collisions();
         let (mean_s, success) = self.arc_lengths();
         let dir = self.heading_dir();
         let coverage = self.coverage(dir);
-        let w = &self.cfg.reward;
+        let cfg = &self.task.cfg;
+        let w = &cfg.reward;
         let smooth: f32 = self.action.iter().zip(&self.prev_action).map(|(a, b)| (a - b) * (a - b)).sum::<f32>()
             / self.action.len() as f32;
-        let terms = [
-            w.progress * (mean_s - self.mean_s),
-            w.coverage * coverage * (mean_s - self.mean_s).max(0.0),
-            -w.collision * (wall + pair) as f64,
-            -w.clearance * (w.clearance_margin_m - min_clear).max(0.0),
-            -w.tracking * tracking,
-            -w.smoothness * smooth as f64,
-            if success { w.success } else { 0.0 },
-        ];
+        let terms = RewardTerms {
+            progress: w.progress * (mean_s - self.mean_s),
+            coverage: w.coverage * coverage * (mean_s - self.mean_s).max(0.0),
+            collision: -w.collision * (wall + pair) as f64,
+            clearance: -w.clearance * (w.clearance_margin_m - min_clear).max(0.0),
+            tracking: -w.tracking * tracking,
+            smoothness: -w.smoothness * smooth as f64,
+            success: if success { w.success } else { 0.0 },
+        };
         self.mean_s = mean_s;
         self.prev_action.copy_from_slice(&self.action);
         let collided = wall + pair > 0;
-        let terminated = success || (collided && self.cfg.terminate_on_collision);
-        let truncated = !terminated && self.steps >= self.cfg.max_episode_steps;
+        let terminated = success || (collided && cfg.terminate_on_collision);
+        let truncated = !terminated && self.steps >= cfg.max_episode_steps;
         self.needs_reset = terminated || truncated;
-        self.write_info(info, success, wall, pair, min_clear, tracking, coverage, &terms);
-        self.write_observation(obs, tracking, dir);
-        Ok(StepOutcome { reward: terms.iter().sum(), terminated, truncated })
+        self.write(obs, info, success, wall, pair, min_clear, tracking, coverage, dir, terms);
+        Ok(StepOutcome { reward: terms.sum(), terminated, truncated })
     }
 
     fn tracking_now(&self) -> f64 {
@@ -640,7 +342,7 @@ impl GalleryEnv {
     }
 
     fn collisions(&mut self) -> (usize, usize, f64) {
-        let r = self.cfg.agents.radius_m;
+        let r = self.task.cfg.agents.radius_m;
         let min = self.course.gallery.clearances_capped(&self.positions, r, &mut self.clearance);
         let wall = self.clearance.iter().filter(|&&c| c < 0.0).count();
         (wall, agent_collisions(&self.positions, r), min)
@@ -674,9 +376,13 @@ impl GalleryEnv {
         hi - lo
     }
 
+    /// Measures what the observation reads (the look-ahead rays, the fitted tip on the
+    /// course) and writes the observation and info rows; `dir` is the unit vector along the
+    /// reference heading.
     #[allow(clippy::too_many_arguments)]
-    fn write_info(
-        &self,
+    fn write(
+        &mut self,
+        obs: &mut [f32],
         info: &mut [f64],
         success: bool,
         wall: usize,
@@ -684,79 +390,51 @@ impl GalleryEnv {
         min_clear: f64,
         tracking: f64,
         coverage: f64,
-        terms: &[f64; 7],
+        dir: Vec2,
+        reward: RewardTerms,
     ) {
-        let c = &self.course;
-        let progress = (self.mean_s - c.start_s) / (c.exit_s - c.start_s);
-        let time = self.steps as f64 * self.cfg.frame_skip as f64 * self.cfg.dt;
-        let at_min = self.reference.theta.iter().any(|&t| t <= self.theta_min + 1e-9);
-        let head = [
-            success as u8 as f64,
-            (wall + pair) as f64,
-            wall as f64,
-            pair as f64,
-            min_clear,
-            tracking,
-            coverage,
-            progress,
-            self.bits,
-            time,
-            at_min as u8 as f64,
-        ];
-        info[..head.len()].copy_from_slice(&head);
-        info[head.len()..INFO_KEYS.len()].copy_from_slice(terms);
-    }
-
-    /// Writes the observation; `dir` is the unit vector along the reference heading.
-    fn write_observation(&mut self, obs: &mut [f32], tracking: f64, dir: Vec2) {
-        let (co, s) = (dir.x, dir.y);
-        let range = self.cfg.sensing.max_range_m;
-        self.course.gallery.station_rays(self.reference.position, dir, &self.cfg.sensing.stations_m, range, &mut self.rays);
-        let nj = self.linkage.n_joints();
-        let c = &self.course;
+        let task = &*self.task;
+        let (cfg, c) = (&task.cfg, &*self.course);
+        let sensing = &cfg.sensing;
+        c.gallery.station_rays(self.reference.position, dir, &sensing.stations_m, sensing.max_range_m, &mut self.rays);
         let fitted = self.ctrl.fitted_pose();
         let tip = c.project(fitted.origin());
-        let scale = PI - self.theta_min;
-        let norm_theta = |t: f64| if scale > 0.0 { (t - self.theta_min) / scale } else { 1.0 };
-        let mut i = 0;
-        let mut put = |v: f64, lo: f64, hi: f64| {
-            obs[i] = v.clamp(lo, hi) as f32;
-            i += 1;
-        };
-        put((tip.s - c.start_s) / (c.exit_s - c.start_s), -1.0, 2.0);
-        put(tip.lateral, -2.0, 2.0);
-        put(wrap_angle(self.reference.heading - tip.heading), -PI, PI);
-        for j in 0..nj {
-            put(norm_theta(self.reference.theta[j]), 0.0, 1.0);
-        }
-        for j in 0..nj {
-            put(norm_theta(self.ctrl.theta_real(j)), -1.0, 2.0);
-        }
         let cmd = self.ctrl.commanded_pose();
         let d = fitted.origin() - cmd.origin();
-        put(co * d.x + s * d.y, -1.0, 1.0);
-        put(-s * d.x + co * d.y, -1.0, 1.0);
-        put(cmd.angle_to(&fitted), -PI, PI);
-        put(tracking, 0.0, 1.0);
-        for &(l, r) in &self.rays {
-            put(l, 0.0, range);
-            put(r, 0.0, range);
-        }
-        put(1.0 - self.steps as f64 / self.cfg.max_episode_steps as f64, 0.0, 1.0);
-        for &a in &self.prev_action {
-            put(a as f64, -1.0, 1.0);
-        }
-        debug_assert_eq!(i, obs.len());
+        let r = Readings {
+            theta_min: task.theta_min,
+            tip_progress: (tip.s - c.start_s) / (c.exit_s - c.start_s),
+            tip_lateral: tip.lateral,
+            heading_error: wrap_angle(self.reference.heading - tip.heading),
+            theta_cmd: &self.reference.theta,
+            controller: &self.ctrl,
+            pose_error: [dir.x * d.x + dir.y * d.y, -dir.y * d.x + dir.x * d.y, cmd.angle_to(&fitted)],
+            tracking,
+            rays: &self.rays,
+            time_left: 1.0 - self.steps as f64 / cfg.max_episode_steps as f64,
+            prev_action: &self.prev_action,
+            success,
+            wall_collisions: wall,
+            agent_collisions: pair,
+            min_clearance: min_clear,
+            coverage,
+            progress: (self.mean_s - c.start_s) / (c.exit_s - c.start_s),
+            bits: self.bits,
+            time_s: self.steps as f64 * cfg.frame_skip as f64 * cfg.dt,
+            reward,
+        };
+        task.spec.write_info(&r, info);
+        task.spec.write_observation(&r, obs);
     }
 }
 
 /// Checks an action's length and that every entry is finite.
-pub fn check_action(action: &[f32], dim: usize) -> std::result::Result<(), ActionError> {
+pub fn check_action(action: &[f32], dim: usize) -> std::result::Result<(), StepError> {
     if action.len() != dim {
-        return Err(ActionError(format!("action has {} entries, expected {dim}", action.len())));
+        return Err(StepError::BadAction(format!("action has {} entries, expected {dim}", action.len())));
     }
     if let Some(i) = action.iter().position(|a| !a.is_finite()) {
-        return Err(ActionError(format!("action[{i}] is {} (must be finite)", action[i])));
+        return Err(StepError::BadAction(format!("action[{i}] is {} (must be finite)", action[i])));
     }
     Ok(())
 }
@@ -789,12 +467,12 @@ mod tests {
     #[test]
     fn dims_and_names_agree() {
         let (e, _, _) = env(EnvConfig::default());
-        assert_eq!(e.observation_names().len(), e.observation_dim());
-        let (lo, hi) = e.observation_bounds();
+        assert_eq!(e.spec().observation_names().len(), e.observation_dim());
+        let (lo, hi) = e.spec().observation_bounds();
         assert_eq!((lo.len(), hi.len()), (e.observation_dim(), e.observation_dim()));
-        assert_eq!(e.action_dim(), 4);
-        assert!((e.half_span(PI) - 0.4).abs() < 1e-12);
-        assert!((e.half_span(PI / 3.0) - 0.2).abs() < 1e-12);
+        assert_eq!((e.observation_dim(), e.action_dim()), (30, 4));
+        assert!((e.task().half_span(PI) - 0.4).abs() < 1e-12);
+        assert!((e.task().half_span(PI / 3.0) - 0.2).abs() < 1e-12);
     }
 
     #[test]

@@ -1,7 +1,9 @@
-//! The RL task: one gallery episode ([`env`]), many at once ([`vec_env`]) and its frames
-//! ([`render`]).
+//! The RL task: its config ([`config`]), the table of its interface ([`spec`]), one gallery
+//! episode ([`env`]), many at once ([`vec_env`]) and its frames ([`render`]).
 
+pub mod config;
 pub mod env;
 pub mod render;
+pub mod spec;
 pub mod vec_env;
 pub(crate) mod workers;

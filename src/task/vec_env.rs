@@ -4,8 +4,12 @@
 //!
 //! Every env has its own RNG, so results are bit-identical whatever the thread count.
 
-use crate::task::env::{ActionError, EnvConfig, GalleryEnv, INFO_KEYS, check_action};
 use crate::error::{ConfigError, Result};
+use crate::task::config::EnvConfig;
+use crate::task::env::{GalleryEnv, StepError, Task, check_action};
+use crate::task::spec::INFO_KEYS;
+use crate::world::config::CourseConfig;
+use std::sync::Arc;
 use crate::task::workers::{Workers, for_each_shared};
 
 /// When a finished sub-env starts its next episode (Gymnasium's `AutoresetMode`).
@@ -78,9 +82,8 @@ impl VecEnv {
         if num_envs == 0 {
             return Err(ConfigError::new("num_envs", "must be >= 1"));
         }
-        let first = GalleryEnv::new(cfg.clone(), None)?;
-        let mut envs: Vec<GalleryEnv> = (1..num_envs).map(|_| first.sibling(None)).collect();
-        envs.insert(0, first);
+        let task = Arc::new(Task::new(cfg.clone())?);
+        let envs: Vec<GalleryEnv> = (0..num_envs).map(|_| GalleryEnv::with_task(task.clone(), None)).collect();
         let threads = if threads == 0 { std::thread::available_parallelism().map_or(1, |n| n.get()) } else { threads };
         let workers = (threads > 1)
             .then(|| Workers::new(threads - 1))
@@ -125,55 +128,59 @@ impl VecEnv {
         &self.envs
     }
 
-    /// Mutable sub-envs (for per-env resets with an explicit course).
-    pub fn envs_mut(&mut self) -> &mut [GalleryEnv] {
-        &mut self.envs
-    }
-
     /// Resets the sub-envs where `mask` is true (all if `None`), seeding sub-env i with
-    /// `seeds[i]` when given. Rows of the other sub-envs are left untouched.
-    pub fn reset(&mut self, seeds: &[Option<u64>], mask: Option<&[bool]>, obs: &mut [f32], info: &mut [f64]) {
+    /// `seeds[i]` when given; `course` replaces the configured courses of the reset sub-envs
+    /// for this episode (random ones drawn from each sub-env's reseeded RNG). Rows of the
+    /// other sub-envs are left untouched. A bad `course` or a wrong length is an error that
+    /// changes nothing.
+    pub fn reset(
+        &mut self,
+        seeds: &[Option<u64>],
+        mask: Option<&[bool]>,
+        course: Option<&CourseConfig>,
+        obs: &mut [f32],
+        info: &mut [f64],
+    ) -> Result<()> {
+        let b = self.envs.len();
+        if seeds.len() != b {
+            return Err(ConfigError::new("seed", format!("has {} entries, expected {b}", seeds.len())));
+        }
+        if let Some(m) = mask.filter(|m| m.len() != b) {
+            return Err(ConfigError::new("reset_mask", format!("has {} entries, expected {b}", m.len())));
+        }
+        let source = course.map(|c| self.envs[0].task().course_source(c)).transpose()?;
         let (od, id) = (self.obs_dim, INFO_KEYS.len());
         let rows = self.envs.iter_mut().zip(obs.chunks_mut(od)).zip(info.chunks_mut(id)).zip(self.done.iter_mut());
         for_each_shared(self.workers.as_mut(), rows.enumerate(), |(i, (((env, o), inf), d))| {
             if mask.is_none_or(|m| m[i]) {
-                env.reset(seeds.get(i).copied().flatten(), None, o, inf);
+                env.reset(seeds[i], source.as_ref(), o, inf);
                 *d = false;
             }
         });
         self.started = true;
-    }
-
-    /// Records that every sub-env has been reset by the caller.
-    pub fn mark_started(&mut self) {
-        self.started = true;
-    }
-
-    /// Marks sub-env `i` as freshly reset by the caller (after resetting it directly).
-    pub fn mark_reset(&mut self, i: usize) {
-        self.done[i] = false;
+        Ok(())
     }
 
     /// Steps every sub-env with its row of `actions` [B, act_dim]. All actions are checked
     /// first; on an error nothing changes.
-    pub fn step(&mut self, actions: &[f32], out: StepBuffers<'_>) -> std::result::Result<(), ActionError> {
+    pub fn step(&mut self, actions: &[f32], out: StepBuffers<'_>) -> std::result::Result<(), StepError> {
         let (b, ad, od, id) = (self.envs.len(), self.act_dim, self.obs_dim, INFO_KEYS.len());
         if actions.len() != b * ad {
-            return Err(ActionError(format!(
+            return Err(StepError::BadAction(format!(
                 "actions have {} values, expected {b} envs x {ad} = {}",
                 actions.len(),
                 b * ad
             )));
         }
         for (i, a) in actions.chunks(ad).enumerate() {
-            check_action(a, ad).map_err(|e| ActionError(format!("env {i}: {e}")))?;
+            check_action(a, ad).map_err(|e| StepError::BadAction(format!("env {i}: {e}")))?;
         }
         if !self.started {
-            return Err(ActionError("step() called before reset()".into()));
+            return Err(StepError::ResetNeeded("step() called before reset()".into()));
         }
         if self.mode != AutoresetMode::NextStep {
             if let Some(i) = self.done.iter().position(|&d| d) {
-                return Err(ActionError(format!(
+                return Err(StepError::ResetNeeded(format!(
                     "env {i} has ended (or was never reset) and autoreset is off in this mode; \
                      reset it with options={{'reset_mask': ...}}"
                 )));

@@ -3,11 +3,12 @@
 
 use crate::error::Result;
 use crate::sim::geometry::Vec2;
-use crate::world::config::{CourseConfig, GalleryConfig, WallConfig};
+use crate::world::config::{CourseConfig, GalleryConfig, RandomGalleryConfig, WallConfig};
 use crate::world::course::Course;
 use crate::world::gallery::{Gallery, Wall};
 use crate::world::generator::random_course;
-use rand::Rng;
+use rand::{Rng, SeedableRng};
+use std::sync::Arc;
 
 /// Builds and validates the gallery a config names.
 pub fn build_gallery(cfg: &GalleryConfig) -> Result<Gallery> {
@@ -38,4 +39,38 @@ pub fn build_course(cfg: &CourseConfig, passable_half_width: f64, rng: &mut impl
 /// Validated walls, named `gallery.walls[i]` in errors.
 fn walls_of(cfg: &[WallConfig]) -> Result<Vec<Wall>> {
     cfg.iter().enumerate().map(|(i, w)| Wall::new(&w.points, w.solid, &format!("gallery.walls[{i}]"))).collect()
+}
+
+/// Where an episode's course comes from: a course built once, or the generator.
+#[derive(Clone, Debug)]
+pub enum CourseSource {
+    /// The same course every episode.
+    Fixed(Arc<Course>),
+    /// A fresh random course every episode, for a formation of this passable half-width (m).
+    Random(RandomGalleryConfig, f64),
+}
+
+impl CourseSource {
+    /// Validates `cfg` and builds a fixed course once; `passable_half_width` is the
+    /// formation's half-span at θ_min plus the agent radius (m). Errors name keys under `gallery`.
+    pub fn new(cfg: &CourseConfig, passable_half_width: f64) -> Result<Self> {
+        match cfg {
+            CourseConfig::Random(rc) => {
+                rc.validate("gallery")?;
+                Ok(Self::Random(rc.clone(), passable_half_width))
+            }
+            fixed => {
+                let mut unused = rand::rngs::StdRng::seed_from_u64(0);
+                Ok(Self::Fixed(Arc::new(build_course(fixed, passable_half_width, &mut unused)?)))
+            }
+        }
+    }
+
+    /// This episode's course; random ones draw from `rng`.
+    pub fn draw(&self, rng: &mut impl Rng) -> Arc<Course> {
+        match self {
+            Self::Fixed(c) => c.clone(),
+            Self::Random(rc, half_width) => Arc::new(random_course(rc, *half_width, rng)),
+        }
+    }
 }

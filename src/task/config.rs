@@ -1,0 +1,236 @@
+//! The gallery environment's config: every key with its default and unit, validated once.
+
+use crate::error::{ConfigError, Result, from_json, require_non_negative, require_positive};
+use crate::sim::agents::AgentConfig;
+use crate::sim::communication::CommunicationConfig;
+use crate::sim::controller::ControllerConfig;
+use crate::sim::linkage::{Linkage, LinkageConfig, named_linkage};
+use crate::world::config::CourseConfig;
+use crate::world::gallery::QUERY_REACH;
+use serde::{Deserialize, Serialize};
+
+/// Action scaling and joint limits.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ActionLimits {
+    /// Forward speed at action +1 (m/s). Default 0.4.
+    pub max_speed_mps: f64,
+    /// Forward speed at action −1 (m/s). Default 0 (no reversing).
+    pub min_speed_mps: f64,
+    /// Lateral speed at action ±1 (m/s). Default 0.2.
+    pub max_lateral_mps: f64,
+    /// Heading rate at action ±1 (deg/s). Default 45.
+    pub max_heading_rate_deg: f64,
+    /// Joint-angle rate at action ±1 (deg/s). Default 40.
+    pub max_joint_rate_deg: f64,
+    /// Smallest joint angle θ_min (deg); the largest is 180. Default 60.
+    pub theta_min_deg: f64,
+}
+
+impl Default for ActionLimits {
+    fn default() -> Self {
+        Self {
+            max_speed_mps: 0.4,
+            min_speed_mps: 0.0,
+            max_lateral_mps: 0.2,
+            max_heading_rate_deg: 45.0,
+            max_joint_rate_deg: 40.0,
+            theta_min_deg: 60.0,
+        }
+    }
+}
+
+/// Reward weights; each term is reported separately in `info`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RewardConfig {
+    /// Per metre of progress of the agents' mean arc length. Default 10.
+    pub progress: f64,
+    /// Per square metre swept: the formation's width across the direction of travel times
+    /// the metres of progress made. Default 5.
+    pub coverage: f64,
+    /// Penalty per collision (agent touching a wall, or an overlapping pair). Default 10.
+    pub collision: f64,
+    /// Penalty per metre the smallest agent-to-wall clearance falls below
+    /// `clearance_margin_m`, per step: near misses cost before they become collisions. Default 20.
+    pub clearance: f64,
+    /// The clearance below which `clearance` applies (m), at most 0.2 − the agent radius
+    /// (clearances are read up to that). Default 0.03.
+    pub clearance_margin_m: f64,
+    /// Penalty per metre of max tracking error, per step. Default 10.
+    pub tracking: f64,
+    /// Penalty on the mean squared change of the action between steps. Default 0.05.
+    pub smoothness: f64,
+    /// Bonus once every agent is past the exit. Default 10.
+    pub success: f64,
+}
+
+impl Default for RewardConfig {
+    fn default() -> Self {
+        Self {
+            progress: 10.0,
+            coverage: 5.0,
+            collision: 10.0,
+            clearance: 20.0,
+            clearance_margin_m: 0.03,
+            tracking: 10.0,
+            smoothness: 0.05,
+            success: 10.0,
+        }
+    }
+}
+
+/// Look-ahead sensing: at each station (m along the heading from the tip; negative is
+/// behind) a ray to the left and one to the right measure the free distance to the walls.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SensingConfig {
+    /// Stations along the heading (m), in increasing order. Default [−0.4, 0, 0.3, 0.6, 0.9, 1.2, 1.6, 2.0].
+    pub stations_m: Vec<f64>,
+    /// Ray length; longer distances read as this (m). Default 1.
+    pub max_range_m: f64,
+}
+
+impl Default for SensingConfig {
+    fn default() -> Self {
+        Self { stations_m: vec![-0.4, 0.0, 0.3, 0.6, 0.9, 1.2, 1.6, 2.0], max_range_m: 1.0 }
+    }
+}
+
+fn paper_linkage() -> LinkageConfig {
+    named_linkage("2link").expect("the paper's linkage is named")
+}
+fn default_dt() -> f64 {
+    0.01
+}
+fn default_frame_skip() -> usize {
+    10
+}
+fn default_max_steps() -> usize {
+    400
+}
+fn default_true() -> bool {
+    true
+}
+
+/// The gallery environment's config. Every key has a default.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EnvConfig {
+    /// The formation. Default: the paper's 9 agents in 2 links of 0.4 m.
+    #[serde(default = "paper_linkage")]
+    pub linkage: LinkageConfig,
+    /// Simulator step (s). Default 0.01.
+    #[serde(default = "default_dt")]
+    pub dt: f64,
+    /// Simulator steps per env step. Default 10.
+    #[serde(default = "default_frame_skip")]
+    pub frame_skip: usize,
+    /// Env steps before truncation. Default 400 (40 s).
+    #[serde(default = "default_max_steps")]
+    pub max_episode_steps: usize,
+    /// Formation controller.
+    #[serde(default)]
+    pub controller: ControllerConfig,
+    /// Agent dynamics.
+    #[serde(default)]
+    pub agents: AgentConfig,
+    /// Action scaling.
+    #[serde(default)]
+    pub limits: ActionLimits,
+    /// The course: `paper`, `random` (default) or explicit `walls`.
+    #[serde(default)]
+    pub gallery: CourseConfig,
+    /// Look-ahead sensing.
+    #[serde(default)]
+    pub sensing: SensingConfig,
+    /// Reward weights.
+    #[serde(default)]
+    pub reward: RewardConfig,
+    /// End the episode at the first collision. Default true.
+    #[serde(default = "default_true")]
+    pub terminate_on_collision: bool,
+    /// Standard deviation of the agents' start positions around their placeholders (m). Default 0.
+    #[serde(default)]
+    pub start_noise_m: f64,
+    /// Bit accounting for the joint-angle broadcasts.
+    #[serde(default)]
+    pub communication: CommunicationConfig,
+}
+
+impl Default for EnvConfig {
+    fn default() -> Self {
+        serde_json::from_str("{}").expect("defaults deserialise")
+    }
+}
+
+impl EnvConfig {
+    /// Parses JSON text; errors name the key.
+    pub fn from_json(text: &str) -> Result<Self> {
+        from_json(text, "")
+    }
+
+    /// Checks every key (except explicit walls, checked when the course is built); returns
+    /// the validated linkage.
+    pub fn validate(&self) -> Result<Linkage> {
+        let cfg = self;
+        require_positive("dt", cfg.dt)?;
+        if cfg.frame_skip == 0 {
+            return Err(ConfigError::new("frame_skip", "must be >= 1"));
+        }
+        if cfg.max_episode_steps == 0 {
+            return Err(ConfigError::new("max_episode_steps", "must be >= 1"));
+        }
+        let linkage = Linkage::new(&cfg.linkage)?;
+        cfg.controller.validate(cfg.dt)?;
+        cfg.agents.validate(linkage.n_agents())?;
+        let l = &cfg.limits;
+        require_positive("limits.max_speed_mps", l.max_speed_mps)?;
+        require_non_negative("limits.min_speed_mps", l.min_speed_mps)?;
+        if l.min_speed_mps > l.max_speed_mps {
+            return Err(ConfigError::new("limits.min_speed_mps", "must not exceed max_speed_mps"));
+        }
+        require_non_negative("limits.max_lateral_mps", l.max_lateral_mps)?;
+        require_non_negative("limits.max_heading_rate_deg", l.max_heading_rate_deg)?;
+        require_non_negative("limits.max_joint_rate_deg", l.max_joint_rate_deg)?;
+        if !(l.theta_min_deg > 0.0 && l.theta_min_deg <= 180.0) {
+            return Err(ConfigError::new("limits.theta_min_deg", format!("must lie in (0, 180], got {}", l.theta_min_deg)));
+        }
+        let st = &cfg.sensing.stations_m;
+        if st.iter().any(|s| !s.is_finite()) {
+            return Err(ConfigError::new("sensing.stations_m", "must be finite"));
+        }
+        if st.windows(2).any(|w| w[0] >= w[1]) {
+            return Err(ConfigError::new("sensing.stations_m", format!("must be increasing, got {st:?}")));
+        }
+        require_positive("sensing.max_range_m", cfg.sensing.max_range_m)?;
+        let r = &cfg.reward;
+        for (k, v) in [
+            ("reward.progress", r.progress),
+            ("reward.coverage", r.coverage),
+            ("reward.collision", r.collision),
+            ("reward.clearance", r.clearance),
+            ("reward.clearance_margin_m", r.clearance_margin_m),
+            ("reward.tracking", r.tracking),
+            ("reward.smoothness", r.smoothness),
+            ("reward.success", r.success),
+        ] {
+            if !v.is_finite() {
+                return Err(ConfigError::new(k, "must be finite"));
+            }
+        }
+        let read_up_to = QUERY_REACH - cfg.agents.radius_m;
+        if r.clearance_margin_m > read_up_to {
+            return Err(ConfigError::new(
+                "reward.clearance_margin_m",
+                format!("must not exceed {read_up_to:.3} m (clearances are read up to {QUERY_REACH} m minus the agent radius)"),
+            ));
+        }
+        require_non_negative("start_noise_m", cfg.start_noise_m)?;
+        cfg.communication.validate()?;
+        if let CourseConfig::Random(rc) = &cfg.gallery {
+            rc.validate("gallery")?;
+        }
+        Ok(linkage)
+    }
+}
