@@ -10,8 +10,8 @@ formation's trajectory and joint angles through an obstacle gallery.
 import gymnasium
 
 from ._core import __version__
-from .config import build_env_config
-from .envs import INFO_KEYS, GalleryEnv, GalleryVectorEnv
+from .config import ConfigError, build_env_config
+from .envs import INFO_KEYS, GalleryEnv, GalleryVectorEnv, env_spec
 from .scenarios import Trajectory, builtin_scenarios, load_scenario, run_scenario
 
 for _id, _kwargs in (("vl_gym/Gallery-v0", {}), ("vl_gym/Gallery3Link-v0", {"linkage": "3link"})):
@@ -25,11 +25,13 @@ for _id, _kwargs in (("vl_gym/Gallery-v0", {}), ("vl_gym/Gallery3Link-v0", {"lin
 
 __all__ = [
     "INFO_KEYS",
+    "ConfigError",
     "GalleryEnv",
     "GalleryVectorEnv",
     "Trajectory",
     "__version__",
     "build_env_config",
+    "env_spec",
     "builtin_scenarios",
     "load_scenario",
     "run_scenario",

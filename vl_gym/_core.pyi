@@ -21,6 +21,32 @@ def builtin_scenarios() -> dict[str, str]:
 def default_env_config() -> str:
     """The gallery environment's default config as JSON."""
 
+def env_config(config_json: str) -> str:
+    """Validate an env config (no env built); return it as JSON with every default filled.
+
+    Raises ConfigError naming the offending key."""
+
+def env_spec(config_json: str) -> dict[str, Any]:
+    """The env's interface for a config, without building an env: ``observation`` and
+    ``action`` (one dict per value: name, label, index, station_m, unit, doc, low, high),
+    ``observation_names``, ``info`` ((name, dtype, unit, doc) tuples in write order),
+    ``env_step_s``, ``max_episode_steps``, ``stations_m``, ``n_joints``, ``theta_min_rad``
+    and ``passable_half_width_m``."""
+
+def half_spans(config_json: str, thetas: list[float]) -> list[float]:
+    """The formation's half-span across its heading at each joint angle theta_1 (rad), m."""
+
+def named_linkages() -> dict[str, str]:
+    """The named formations as ``{name: linkage JSON}``."""
+
+def paper_schedule() -> dict[str, Any]:
+    """The paper's gallery schedule: ``speed_mps`` and ``theta_keyframes_deg`` ([t_s, deg] pairs)."""
+
+class ConfigError(ValueError):
+    """A bad config value, argument or input; ``key`` names the config key at fault (may be empty)."""
+
+    key: str
+
 INFO_KEYS: list[str]
 
 class GalleryEnv:
@@ -31,18 +57,11 @@ class GalleryEnv:
     def observation_dim(self) -> int: ...
     @property
     def action_dim(self) -> int: ...
-    @property
-    def observation_names(self) -> list[str]: ...
-    @property
-    def observation_bounds(self) -> tuple[list[float], list[float]]: ...
-    @property
-    def config_json(self) -> str: ...
-    @property
-    def passable_half_width(self) -> float: ...
     def half_span(self, theta: float) -> float: ...
     def reset(self, obs: np.ndarray, info: np.ndarray, seed: int | None = None, gallery_json: str | None = None) -> None: ...
     def step(self, action: np.ndarray, obs: np.ndarray, info: np.ndarray) -> tuple[float, bool, bool]:
-        """Raises ValueError on a non-finite action or one of the wrong length (state unchanged)."""
+        """Raises ValueError on a non-finite action or one of the wrong length, and
+        gymnasium.error.ResetNeeded before a reset or after the episode ended (state unchanged)."""
     def course(self) -> dict[str, Any]: ...
     def state(self) -> dict[str, Any]: ...
     def render(self, width: int, height: int, span_m: float) -> np.ndarray: ...

@@ -17,15 +17,15 @@ from __future__ import annotations
 
 import json
 import math
-import re
 from typing import Any
 
 import numpy as np
 
 from . import _core
 
-PAPER_KEYFRAMES = [(0.0, 180.0), (4.0, 180.0), (10.0, 60.0), (20.0, 60.0)]
-PAPER_SPEED = 0.2
+_PAPER = _core.paper_schedule()
+PAPER_KEYFRAMES = [tuple(k) for k in _PAPER["theta_keyframes_deg"]]
+PAPER_SPEED = _PAPER["speed_mps"]
 
 
 def _find(env: Any, attr: str) -> Any:
@@ -41,29 +41,29 @@ def _find(env: Any, attr: str) -> Any:
 
 
 class _Planner:
-    """Shared plumbing: the env's config, the observation layout and action scaling."""
+    """Shared plumbing: the env's interface (observation layout, action scaling) and config."""
 
     def __init__(self, env: Any):
         self.config: dict[str, Any] = _find(env, "config")
-        core = _core.GalleryEnv(json.dumps(self.config), 0)
-        self.names = [n.split(":")[0] for n in core.observation_names]
-        self.index = {n: i for i, n in enumerate(self.names)}
-        lim = self.config["limits"]
-        self.v_min, self.v_max = lim["min_speed_mps"], lim["max_speed_mps"]
-        self.lat_max = lim["max_lateral_mps"]
-        self.turn_max = math.radians(lim["max_heading_rate_deg"])
-        self.rate_max = math.radians(lim["max_joint_rate_deg"])
-        self.theta_min = math.radians(lim["theta_min_deg"])
-        self.n_joints = len(self.config["linkage"]["links"]) - 1
-        self.env_dt = self.config["dt"] * self.config["frame_skip"]
-        self.horizon_s = self.config["max_episode_steps"] * self.env_dt
-        self.stations = [float(m.group(1)) for n in self.names if (m := re.match(r"wall_left@([+-][\d.]+)m", n))]
-        self.left = [self.index[n] for n in self.names if n.startswith("wall_left@")]
-        self.right = [self.index[n] for n in self.names if n.startswith("wall_right@")]
+        spec: dict[str, Any] = _find(env, "interface")
+        obs = spec["observation"]
+        self.index = {v["label"]: i for i, v in enumerate(obs)}
+        act = {v["label"]: v for v in spec["action"]}
+        self.v_min, self.v_max = act["speed"]["low"], act["speed"]["high"]
+        self.lat_max = act["lateral"]["high"]
+        self.turn_max = act["heading_rate"]["high"]
+        self.n_joints = spec["n_joints"]
+        self.rate_max = act["joint_rate[0]"]["high"] if self.n_joints else 0.0
+        self.theta_min = spec["theta_min_rad"]
+        self.env_dt = spec["env_step_s"]
+        self.horizon_s = spec["max_episode_steps"] * self.env_dt
+        self.left = [i for i, v in enumerate(obs) if v["name"] == "wall_left"]
+        self.right = [i for i, v in enumerate(obs) if v["name"] == "wall_right"]
+        self.stations = [obs[i]["station_m"] for i in self.left]
         self.radius = self.config["agents"]["radius_m"]
         # Half-span of the formation against theta_1, tabulated once.
         self._thetas = np.linspace(self.theta_min, math.pi, 121)
-        self._spans = np.array([core.half_span(t) for t in self._thetas])
+        self._spans = np.array(_core.half_spans(json.dumps(self.config), self._thetas.tolist()))
 
     def col(self, obs: np.ndarray, name: str) -> np.ndarray:
         return obs[:, self.index[name]]

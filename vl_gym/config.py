@@ -25,45 +25,42 @@ try:  # Python >= 3.11
 except ModuleNotFoundError:  # pragma: no cover
     import tomli as tomllib
 
-LINKAGES = {
-    "2link": {
-        "n_agents": 9,
-        "links": [{"agents": [0, 1, 2, 3, 4], "spacing_m": 0.1}, {"agents": [4, 5, 6, 7, 8], "spacing_m": 0.1}],
-    },
-    "3link": {
-        "n_agents": 9,
-        "links": [
-            {"agents": [0, 1, 2, 3, 4], "spacing_m": 0.1},
-            {"agents": [4, 5, 6], "spacing_m": 0.1},
-            {"agents": [6, 7, 8], "spacing_m": 0.1},
-        ],
-    },
-}
+LINKAGES: dict[str, dict[str, Any]] = {k: json.loads(v) for k, v in _core.named_linkages().items()}
+"""The named formations (``linkage="2link"``), as the core defines them."""
+
+ConfigError = _core.ConfigError
+
+
+def config_error(key: str, reason: str) -> ConfigError:
+    """A ``ConfigError`` (a ``ValueError``) for ``key``, as the core raises them."""
+    err = ConfigError(f"{key}: {reason}" if key else reason)
+    err.key = key
+    return err
 
 
 def read_config_file(path: str | os.PathLike) -> dict[str, Any]:
     """A ``.toml`` or ``.json`` file as a dict; ``ValueError`` if it is missing or of another kind."""
     p = Path(path)
     if not p.is_file():
-        raise ValueError(f"config file {str(p)!r} does not exist")
+        raise config_error("config", f"file {str(p)!r} does not exist")
     if p.suffix == ".toml":
         return tomllib.loads(p.read_text())
     if p.suffix == ".json":
         return json.loads(p.read_text())
-    raise ValueError(f"config file {str(p)!r} must end in .toml or .json")
+    raise config_error("config", f"file {str(p)!r} must end in .toml or .json")
 
 
 def gallery_config(gallery: Any) -> dict[str, Any]:
     """Normalise a gallery shorthand (``"paper"``, ``"random"`` or a dict) to a course config."""
     if isinstance(gallery, str):
         if gallery not in ("paper", "random"):
-            raise ValueError(f"gallery: must be 'paper', 'random' or a dict, got {gallery!r}")
+            raise config_error("gallery", f"must be 'paper', 'random' or a dict, got {gallery!r}")
         return {"kind": gallery}
     if isinstance(gallery, Mapping):
         g = dict(gallery)
         g.setdefault("kind", "walls" if "walls" in g else "random")
         return g
-    raise ValueError(f"gallery: must be 'paper', 'random' or a dict, not {type(gallery).__name__}")
+    raise config_error("gallery", f"must be 'paper', 'random' or a dict, not {type(gallery).__name__}")
 
 
 def _merge(base: dict[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
@@ -89,7 +86,7 @@ def build_env_config(config: str | os.PathLike | Mapping[str, Any] | None = None
     linkage = kwargs.pop("linkage", None)
     if isinstance(linkage, str):
         if linkage not in LINKAGES:
-            raise ValueError(f"linkage: must be one of {sorted(LINKAGES)} or a dict, got {linkage!r}")
+            raise config_error("linkage", f"must be one of {sorted(LINKAGES)} or a dict, got {linkage!r}")
         linkage = LINKAGES[linkage]
     if linkage is not None:
         cfg["linkage"] = copy.deepcopy(dict(linkage))
@@ -97,8 +94,7 @@ def build_env_config(config: str | os.PathLike | Mapping[str, Any] | None = None
     if difficulty is not None:
         g = cfg.setdefault("gallery", {"kind": "random"})
         if g.get("kind") != "random":
-            raise ValueError(f"difficulty: applies to random galleries only, but gallery is {g.get('kind')!r}")
+            raise config_error("difficulty", f"applies to random galleries only, but gallery is {g.get('kind')!r}")
         g["difficulty"] = difficulty
-    # Let the core fill defaults and reject unknown keys (ValueError naming the key).
-    full = json.loads(_core.GalleryEnv(json.dumps(cfg), 0).config_json)
-    return full
+    # The core fills defaults and rejects unknown keys and bad values (naming the key).
+    return json.loads(_core.env_config(json.dumps(cfg)))

@@ -42,17 +42,26 @@ from . import _core
 from .config import build_env_config, gallery_config
 
 INFO_KEYS: list[str] = list(_core.INFO_KEYS)
-_INT_INFO = {"collisions", "wall_collisions", "agent_collisions"}
-_BOOL_INFO = {"success", "theta_min_reached"}
 RENDER_SIZE = (480, 288)
 RENDER_SPAN_M = 4.0
 
 
-def _spaces(core) -> tuple[spaces.Box, spaces.Box]:
-    lo, hi = core.observation_bounds
-    obs = spaces.Box(np.asarray(lo, np.float32), np.asarray(hi, np.float32), dtype=np.float32)
-    act = spaces.Box(-1.0, 1.0, (core.action_dim,), dtype=np.float32)
-    return obs, act
+def env_spec(config: dict[str, Any]) -> dict[str, Any]:
+    """The env's interface for a full config (see ``_core.env_spec``): observation, action
+    and info entries with names, units, bounds and dtypes, and the task's constants."""
+    return _core.env_spec(json.dumps(config))
+
+
+def _spaces(spec: dict[str, Any]) -> tuple[spaces.Box, spaces.Box]:
+    lo = np.array([v["low"] for v in spec["observation"]], np.float32)
+    hi = np.array([v["high"] for v in spec["observation"]], np.float32)
+    act = spaces.Box(-1.0, 1.0, (len(spec["action"]),), dtype=np.float32)
+    return spaces.Box(lo, hi, dtype=np.float32), act
+
+
+def _info_types(spec: dict[str, Any]) -> list[tuple[str, np.dtype]]:
+    """(key, dtype) of every info entry, in the order the core writes them."""
+    return [(name, np.dtype(dtype)) for name, dtype, _, _ in spec["info"]]
 
 
 def _check_action(action: Any, shape: tuple[int, ...]) -> np.ndarray:
@@ -134,18 +143,17 @@ class GalleryEnv(gym.Env):
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
         self.config = build_env_config(config, **kwargs)
         self._core = _core.GalleryEnv(json.dumps(self.config), seed)
-        self.observation_space, self.action_space = _spaces(self._core)
-        self.observation_names: list[str] = list(self._core.observation_names)
+        self.interface = env_spec(self.config)
+        self.observation_space, self.action_space = _spaces(self.interface)
+        self.observation_names: list[str] = list(self.interface["observation_names"])
+        self._info_types = [(k, {np.bool_: bool, np.int64: int}.get(t.type, float)) for k, t in _info_types(self.interface)]
         self.render_mode = render_mode
         self._info = np.zeros(len(INFO_KEYS), np.float64)
         self._viewer: _Viewer | None = None
         self._init_args = (config, render_mode, seed, kwargs)
 
     def _info_dict(self) -> dict[str, Any]:
-        out: dict[str, Any] = {}
-        for k, v in zip(INFO_KEYS, self._info.tolist()):
-            out[k] = bool(v) if k in _BOOL_INFO else int(v) if k in _INT_INFO else v
-        return out
+        return {k: cast(v) for (k, cast), v in zip(self._info_types, self._info.tolist())}
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         """Start an episode; ``options={"gallery": ...}`` sets this episode's gallery."""
@@ -249,7 +257,9 @@ class GalleryVectorEnv(VectorEnv):
         self.render_mode = render_mode
         self.copy = copy
         self.metadata = {**self.metadata, "autoreset_mode": mode}
-        self.single_observation_space, self.single_action_space = _spaces(_core.GalleryEnv(json.dumps(self.config), 0))
+        self.interface = env_spec(self.config)
+        self._info_types = _info_types(self.interface)
+        self.single_observation_space, self.single_action_space = _spaces(self.interface)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self._all = np.ones(self.num_envs, np.bool_)
@@ -261,9 +271,8 @@ class GalleryVectorEnv(VectorEnv):
 
     def _infos(self, rows: np.ndarray, mask: np.ndarray) -> dict[str, Any]:
         out: dict[str, Any] = {}
-        for j, k in enumerate(INFO_KEYS):
-            col = rows[:, j]
-            out[k] = col.astype(np.bool_) if k in _BOOL_INFO else col.astype(np.int64) if k in _INT_INFO else col.copy()
+        for j, (k, dtype) in enumerate(self._info_types):
+            out[k] = rows[:, j].astype(dtype)
             out[f"_{k}"] = mask.copy()
         return out
 

@@ -8,15 +8,13 @@ It works with ``VecNormalize``, ``VecMonitor`` and ``EvalCallback``.
 
 from __future__ import annotations
 
-import json
 from typing import Any, Iterable, Sequence
 
 import numpy as np
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
-from . import _core
 from .config import build_env_config
-from .envs import INFO_KEYS, RENDER_SIZE, RENDER_SPAN_M, _Batch, _check_action, _gallery_json, _spaces
+from .envs import INFO_KEYS, RENDER_SIZE, RENDER_SPAN_M, _Batch, _check_action, _gallery_json, _spaces, env_spec
 
 _EPISODE_KEYS = ("success", "collisions", "min_clearance", "tracking_error", "coverage", "progress", "bits_broadcast", "time")
 
@@ -39,7 +37,8 @@ class GallerySB3VecEnv(VecEnv):
         self._batch = _Batch(self.config, num_envs, num_threads, "same_step")
         self._core = self._batch.core
         self.render_mode = render_mode
-        obs_space, act_space = _spaces(_core.GalleryEnv(json.dumps(self.config), 0))
+        self.interface = env_spec(self.config)
+        obs_space, act_space = _spaces(self.interface)
         self._actions: np.ndarray | None = None
         self._key = {k: j for j, k in enumerate(INFO_KEYS)}
         self.fixed_seed = fixed_seed
