@@ -475,3 +475,28 @@ impl EnvSpec {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_table_sizes_names_and_bounds_every_value() {
+        let cfg = EnvConfig { sensing: crate::task::config::SensingConfig { stations_m: vec![-0.5, 0.25, 1.0], max_range_m: 2.5 }, ..Default::default() };
+        let spec = EnvSpec::new(&cfg, 2);
+        let obs = spec.observation();
+        assert_eq!((obs.len(), spec.observation_dim(), spec.action_dim()), (3 + 4 + 4 + 6 + 1 + 5, 23, 5));
+        let labels: Vec<&str> = obs.iter().map(|v| v.label.as_str()).collect();
+        assert_eq!(&labels[..5], ["progress", "lateral", "heading", "theta_cmd[0]", "theta_cmd[1]"]);
+        assert_eq!(&labels[11..17], ["wall_left@-0.50m", "wall_right@-0.50m", "wall_left@+0.25m", "wall_right@+0.25m", "wall_left@+1.00m", "wall_right@+1.00m"]);
+        assert_eq!((obs[12].station_m, obs[12].high), (Some(-0.5), 2.5));
+        assert_eq!(labels.last(), Some(&"prev_action[4]"));
+        let act = spec.action();
+        assert_eq!((act[0].low, act[0].high, act[1].low), (0.0, 0.4, -0.2));
+        assert_eq!((act[4].label.as_str(), act[4].high), ("joint_rate[1]", 40f64.to_radians()));
+        assert_eq!(INFO_KEYS[..2], ["success", "collisions"]);
+        assert_eq!(INFO_KEYS.len(), spec.info_dim());
+        let (lo, hi) = spec.observation_bounds();
+        assert!(lo.iter().zip(&hi).all(|(l, h)| l < h));
+    }
+}

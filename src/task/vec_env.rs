@@ -219,3 +219,183 @@ impl VecEnv {
         self.done[i]
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::task::env::StepOutcome;
+
+    /// A batch with its buffers.
+    struct Run {
+        v: VecEnv,
+        obs: Vec<f32>,
+        info: Vec<f64>,
+        r: Vec<f64>,
+        te: Vec<bool>,
+        tr: Vec<bool>,
+        fo: Vec<f32>,
+        fi: Vec<f64>,
+        hf: Vec<bool>,
+    }
+
+    impl Run {
+        fn new(cfg: &EnvConfig, b: usize, threads: usize, mode: AutoresetMode) -> Self {
+            let v = VecEnv::new(cfg, b, threads, mode).unwrap();
+            let (od, id) = (v.observation_dim(), v.info_dim());
+            Self {
+                v,
+                obs: vec![0.0; b * od],
+                info: vec![0.0; b * id],
+                r: vec![0.0; b],
+                te: vec![false; b],
+                tr: vec![false; b],
+                fo: vec![0.0; b * od],
+                fi: vec![0.0; b * id],
+                hf: vec![false; b],
+            }
+        }
+        fn reset(&mut self, seeds: &[Option<u64>], mask: Option<&[bool]>) -> Result<()> {
+            self.v.reset(seeds, mask, None, &mut self.obs, &mut self.info)
+        }
+        fn step(&mut self, actions: &[f32]) -> std::result::Result<(), StepError> {
+            let out = StepBuffers {
+                obs: &mut self.obs,
+                rewards: &mut self.r,
+                terminated: &mut self.te,
+                truncated: &mut self.tr,
+                info: &mut self.info,
+                final_obs: &mut self.fo,
+                final_info: &mut self.fi,
+                has_final: &mut self.hf,
+            };
+            self.v.step(actions, out)
+        }
+        fn row(&self, i: usize) -> &[f32] {
+            let od = self.v.observation_dim();
+            &self.obs[i * od..(i + 1) * od]
+        }
+    }
+
+    /// Episodes of two steps, so that every env ends on steps 2, 4, ...
+    fn short() -> EnvConfig {
+        EnvConfig { max_episode_steps: 2, ..Default::default() }
+    }
+
+    fn actions(b: usize, t: usize) -> Vec<f32> {
+        (0..b * 4).map(|k| (((k * 7 + t * 3) % 11) as f32 / 5.0) - 1.0).collect()
+    }
+
+    /// A single env stepped with the same actions: (obs, outcome) per step, resets by seed.
+    fn single(cfg: &EnvConfig, seed: u64, acts: &[Vec<f32>]) -> Vec<(Vec<f32>, StepOutcome)> {
+        let mut e = GalleryEnv::new(cfg.clone(), None).unwrap();
+        let (mut o, mut i) = (vec![0.0; e.observation_dim()], vec![0.0; INFO_KEYS.len()]);
+        e.reset(Some(seed), None, &mut o, &mut i);
+        acts.iter().map(|a| e.step(a, &mut o, &mut i).map(|s| (o.clone(), s)).unwrap()).collect()
+    }
+
+    #[test]
+    fn next_step_resets_on_the_step_after_the_end() {
+        let cfg = short();
+        let mut run = Run::new(&cfg, 3, 1, AutoresetMode::NextStep);
+        run.reset(&[Some(1), Some(2), Some(3)], None).unwrap();
+        let acts: Vec<Vec<f32>> = (0..2).map(|t| actions(1, t)).collect();
+        let want = single(&cfg, 2, &acts);
+        for (t, a) in acts.iter().enumerate() {
+            run.step(&a.repeat(3)).unwrap();
+            assert_eq!((run.row(1), run.r[1], run.tr[1]), (&want[t].0[..], want[t].1.reward, want[t].1.truncated));
+        }
+        assert!(run.tr.iter().all(|&t| t) && !run.hf.iter().any(|&h| h));
+        run.step(&actions(3, 5)).unwrap();
+        // The step after the end returns the next episode's first observation, reward 0.
+        assert!(run.r.iter().all(|&r| r == 0.0) && !run.te.iter().any(|&t| t) && !run.tr.iter().any(|&t| t));
+        assert!(run.info.chunks(INFO_KEYS.len()).all(|i| i[INFO_KEYS.iter().position(|&k| k == "time").unwrap()] == 0.0));
+    }
+
+    #[test]
+    fn same_step_returns_the_final_row_and_the_next_episode() {
+        let cfg = short();
+        let mut run = Run::new(&cfg, 2, 2, AutoresetMode::SameStep);
+        run.reset(&[Some(4), Some(5)], None).unwrap();
+        let acts: Vec<Vec<f32>> = (0..2).map(|t| actions(1, t)).collect();
+        let want = single(&cfg, 5, &acts);
+        run.step(&acts[0].repeat(2)).unwrap();
+        assert!(!run.hf.iter().any(|&h| h));
+        run.step(&acts[1].repeat(2)).unwrap();
+        let od = run.v.observation_dim();
+        assert!(run.hf.iter().all(|&h| h) && run.tr.iter().all(|&t| t));
+        assert_eq!(&run.fo[od..], &want[1].0[..], "final observation");
+        assert_ne!(run.row(1), &want[1].0[..], "the row holds the next episode");
+        run.step(&actions(2, 2)).unwrap();
+        assert!(!run.hf.iter().any(|&h| h) && run.r.iter().all(|&r| r != 0.0));
+    }
+
+    #[test]
+    fn disabled_needs_a_masked_reset_and_masks_touch_only_their_rows() {
+        let mut run = Run::new(&short(), 3, 1, AutoresetMode::Disabled);
+        assert!(matches!(run.step(&actions(3, 0)), Err(StepError::ResetNeeded(_))));
+        run.reset(&[Some(1), Some(2), Some(3)], None).unwrap();
+        run.step(&actions(3, 0)).unwrap();
+        run.step(&actions(3, 1)).unwrap();
+        let before = run.obs.clone();
+        assert!(matches!(run.step(&actions(3, 2)), Err(StepError::ResetNeeded(m)) if m.contains("env 0")));
+        assert_eq!(run.obs, before, "a refused step writes nothing");
+        // Bad masks and seed lists are errors that change nothing.
+        assert_eq!(run.reset(&[None; 3], Some(&[true, false])).unwrap_err().key, "reset_mask");
+        assert_eq!(run.reset(&[None; 2], None).unwrap_err().key, "seed");
+        assert_eq!(run.obs, before);
+        run.reset(&[Some(9), Some(9), Some(9)], Some(&[false, true, false])).unwrap();
+        let od = run.v.observation_dim();
+        assert_eq!(&run.obs[..od], &before[..od]);
+        assert_eq!(&run.obs[2 * od..], &before[2 * od..]);
+        assert_ne!(&run.obs[od..2 * od], &before[od..2 * od]);
+        assert!(run.v.needs_reset(0) && !run.v.needs_reset(1) && run.v.needs_reset(2));
+        run.reset(&[Some(9); 3], Some(&[true, false, true])).unwrap();
+        // Rows reset with the same seed draw the same gallery. (Their first observations can
+        // still differ: the tracking entry reads the previous episode's placeholders.)
+        let envs = run.v.envs();
+        assert_eq!(envs[0].course().centerline(), envs[2].course().centerline());
+        assert_eq!(envs[0].positions(), envs[2].positions());
+        run.step(&actions(3, 3)).unwrap();
+    }
+
+    #[test]
+    fn a_bad_course_changes_nothing() {
+        let mut run = Run::new(&EnvConfig::default(), 2, 1, AutoresetMode::NextStep);
+        run.reset(&[Some(1), Some(2)], None).unwrap();
+        let before = run.obs.clone();
+        let bad = CourseConfig::Random(crate::world::config::RandomGalleryConfig { difficulty: 2.0, ..Default::default() });
+        let e = run.v.reset(&[Some(3), Some(4)], None, Some(&bad), &mut run.obs, &mut run.info).unwrap_err();
+        assert_eq!(e.key, "gallery.difficulty");
+        assert_eq!(run.obs, before);
+    }
+
+    #[test]
+    fn batched_equals_single_at_every_thread_count() {
+        let cfg = EnvConfig::default();
+        let b = 9;
+        let acts: Vec<Vec<f32>> = (0..25).map(|t| actions(b, t)).collect();
+        let mut rows = Vec::new();
+        for threads in [1, 2, 4] {
+            let mut run = Run::new(&cfg, b, threads, AutoresetMode::Disabled);
+            run.reset(&(0..b as u64).map(|i| Some(40 + i)).collect::<Vec<_>>(), None).unwrap();
+            let mut all = Vec::new();
+            for a in &acts {
+                if run.step(a).is_err() {
+                    break;
+                }
+                all.push((run.obs.clone(), run.r.clone()));
+            }
+            rows.push(all);
+        }
+        assert!(rows.len() == 3 && rows[0] == rows[1] && rows[0] == rows[2] && !rows[0].is_empty());
+        // Row i of the batch is the single env seeded 40 + i.
+        for i in [0, 4, 8] {
+            let mine: Vec<Vec<f32>> = acts.iter().map(|a| a[i * 4..(i + 1) * 4].to_vec()).take(rows[0].len()).collect();
+            let want = single(&cfg, 40 + i as u64, &mine);
+            let od = want[0].0.len();
+            for (t, (obs, r)) in rows[0].iter().enumerate() {
+                assert_eq!((&obs[i * od..(i + 1) * od], r[i]), (&want[t].0[..], want[t].1.reward));
+            }
+        }
+    }
+}

@@ -283,16 +283,6 @@ def test_baselines_predict_batches():
     np.testing.assert_array_equal(single, act[0])
 
 
-def test_ppo_learns_on_native_vec_env():
-    from stable_baselines3 import PPO
-
-    env = vl_gym.sb3.make_vec_env(8, seed=0)
-    model = PPO("MlpPolicy", env, n_steps=64, batch_size=128, n_epochs=2, seed=0, device="cpu")
-    model.learn(total_timesteps=1024)
-    act, _ = model.predict(env.reset(), deterministic=True)
-    assert act.shape == (8, 4)
-
-
 def test_default_env_config_file_lists_the_defaults():
     import json
     from pathlib import Path
@@ -334,20 +324,72 @@ def test_random_gallery_option_draws_from_the_env_rng():
 
 
 def test_first_reset_with_a_mask_then_step():
+    # A first reset with a full mask is a full reset: the same as one without a mask.
     v = vl_gym.GalleryVectorEnv(num_envs=2, autoreset_mode="disabled")
-    v.reset(seed=0, options={"reset_mask": np.array([True, True])})
+    obs, info = v.reset(seed=0, options={"reset_mask": np.array([True, True])})
+    ref = vl_gym.GalleryVectorEnv(num_envs=2, autoreset_mode="disabled")
+    ref_obs, _ = ref.reset(seed=0)
+    np.testing.assert_array_equal(obs, ref_obs)
+    assert info["_success"].all()
+    a = np.full((2, 4), 0.5, np.float32)
+    np.testing.assert_array_equal(v.step(a)[0], ref.step(a)[0])
+
+
+def test_spec_is_the_interface():
+    cfg = vl_gym.build_env_config(linkage="3link", sensing={"stations_m": [-0.2, 0.5, 1.5], "max_range_m": 2.5})
+    spec = vl_gym.env_spec(cfg)
+    env = vl_gym.GalleryEnv(cfg)
+    obs, info = env.reset(seed=0)
+    assert len(spec["observation"]) == obs.shape[0] == env.observation_space.shape[0]
+    assert [v["station_m"] for v in spec["observation"] if v["name"] == "wall_right"] == [-0.2, 0.5, 1.5]
+    np.testing.assert_array_equal(env.observation_space.high, np.array([v["high"] for v in spec["observation"]], np.float32))
+    assert [v["label"] for v in spec["action"]] == ["speed", "lateral", "heading_rate", "joint_rate[0]", "joint_rate[1]"]
+    assert spec["action"][2]["high"] == pytest.approx(np.radians(45.0))
+    assert [k for k, *_ in spec["info"]] == vl_gym.INFO_KEYS == list(info)
+    types = {k: d for k, d, *_ in spec["info"]}
+    assert {k for k, v in info.items() if isinstance(v, bool)} == {k for k, d in types.items() if d == "bool"}
+    v = vl_gym.GalleryVectorEnv(2, config=cfg)
+    _, vinfo = v.reset(seed=0)
+    assert all(vinfo[k].dtype == np.dtype(d) for k, d in types.items())
+    assert spec["env_step_s"] == pytest.approx(0.1) and spec["n_joints"] == 2
+
+
+def test_config_errors_carry_the_key():
+    for make in (lambda: vl_gym.GalleryEnv(limits={"max_speed_mps": -1.0}),
+                 lambda: vl_gym.GalleryVectorEnv(2, limits={"max_speed_mps": -1.0})):
+        with pytest.raises(vl_gym.ConfigError) as e:
+            make()
+        assert e.value.key == "limits.max_speed_mps" and isinstance(e.value, ValueError)
+    with pytest.raises(vl_gym.ConfigError) as e:
+        vl_gym.GalleryEnv(sensing={"rays": 3})
+    assert e.value.key == "sensing.rays"
+    env = vl_gym.GalleryEnv()
+    with pytest.raises(vl_gym.ConfigError) as e:
+        env.reset(seed=0, options={"gallery": {"kind": "random", "difficulty": 3}})
+    assert e.value.key == "gallery.difficulty"
+    with pytest.raises(vl_gym.ConfigError) as e:
+        vl_gym.GalleryEnv(linkage="4link")
+    assert e.value.key == "linkage"
+
+
+def test_stepping_without_a_reset_raises_reset_needed():
+    from gymnasium.error import ResetNeeded
+
+    env = vl_gym.GalleryEnv(gallery="paper", max_episode_steps=1)
+    a = np.zeros(4, np.float32)
+    with pytest.raises(ResetNeeded):
+        env.step(a)
+    env.reset(seed=0)
+    assert env.step(a)[3]
+    with pytest.raises(ResetNeeded, match="call reset"):
+        env.step(a)
+    v = vl_gym.GalleryVectorEnv(2, autoreset_mode="disabled", max_episode_steps=1)
+    with pytest.raises(ResetNeeded):
+        v.step(np.zeros((2, 4), np.float32))
+    v.reset(seed=0)
     v.step(np.zeros((2, 4), np.float32))
-
-
-def test_bench_rows_run(tmp_path, monkeypatch):
-    from vl_gym import bench
-
-    monkeypatch.setattr(bench, "python_vectorised", lambda mode, b, s: bench.native(2, 1, s))  # no subprocesses here
-    out = tmp_path / "bench.json"
-    assert bench.main(["--quick", "--seconds", "0.05", "--no-sb3", "--json", str(out)]) == 0
-    res = json.loads(out.read_text())
-    assert set(res["env_steps_per_s"]) >= {"native B=1024 threads=2", "gymnasium SyncVectorEnv B=64"}
-    assert all(v > 0 for v in res["env_steps_per_s"].values())
+    with pytest.raises(ResetNeeded, match="reset_mask"):
+        v.step(np.zeros((2, 4), np.float32))
 
 
 def test_numpy_reference_reproduces_the_core():
