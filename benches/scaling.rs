@@ -56,7 +56,8 @@ fn control_period(l: Linkage) -> f64 {
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
-    let json = args.iter().position(|a| a == "--json").map(|i| args.get(i + 1).expect("--json needs a file name").clone());
+    let json =
+        args.iter().position(|a| a == "--json").map(|i| args.get(i + 1).expect("--json needs a file name").clone());
     println!("1. control period against N (links of 5 agents)");
     println!("{:>8} {:>6} {:>14} {:>16}", "N", "k", "period (us)", "per agent (ns)");
     let (mut by_n, mut per_agent) = (Vec::new(), Vec::new());
@@ -87,7 +88,10 @@ fn main() {
     }
 
     println!("\n3. fitting: virtual structure (k = 1) against the linkage's two stages");
-    println!("{:>8} {:>6} {:>12} {:>12} {:>14} {:>14} {:>10}", "N", "k", "VS (us)", "VL (us)", "crit. path", "A on 2 thr", "VS/crit");
+    println!(
+        "{:>8} {:>6} {:>12} {:>12} {:>14} {:>14} {:>10}",
+        "N", "k", "VS (us)", "VL (us)", "crit. path", "A on 2 thr", "VS/crit"
+    );
     let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
     for (n, per_link) in [(9, 5), (101, 11), (1001, 101), (1001, 11), (10001, 1001), (10001, 101)] {
         let l = chain(n, per_link);

@@ -33,14 +33,16 @@ fn main() {
         let rss0 = rss_bytes();
         let mut v = VecEnv::new(&cfg, b, threads, AutoresetMode::SameStep).unwrap();
         let (od, id, ad) = (v.observation_dim(), v.info_dim(), v.action_dim());
-        let (mut obs, mut info, mut fo, mut fi) = (vec![0.0f32; b * od], vec![0.0; b * id], vec![0.0f32; b * od], vec![0.0; b * id]);
+        let (mut obs, mut info, mut fo, mut fi) =
+            (vec![0.0f32; b * od], vec![0.0; b * id], vec![0.0f32; b * od], vec![0.0; b * id]);
         let (mut rew, mut te, mut tr, mut hf) = (vec![0.0; b], vec![false; b], vec![false; b], vec![false; b]);
         v.reset(&(0..b as u64).map(Some).collect::<Vec<_>>(), None, None, &mut obs, &mut info).unwrap();
         if std::env::var("RSS").is_ok() {
             println!("B={b}: {:.1} KB per env after the reset", (rss_bytes() - rss0) / b as f64 / 1024.0);
         }
         let mut rng = rand::rngs::StdRng::seed_from_u64(0);
-        let actions: Vec<Vec<f32>> = (0..16).map(|_| (0..b * ad).map(|_| rng.random_range(-1.0..1.0)).collect()).collect();
+        let actions: Vec<Vec<f32>> =
+            (0..16).map(|_| (0..b * ad).map(|_| rng.random_range(-1.0..1.0)).collect()).collect();
         let n = (400_000 / b).max(20);
         let mut timed = std::time::Duration::ZERO;
         for k in 0..n + n / 10 {
@@ -48,7 +50,16 @@ fn main() {
                 junk.iter_mut().step_by(8).for_each(|x| *x += 1.0);
             }
             let start = std::time::Instant::now();
-            let out = StepBuffers { obs: &mut obs, rewards: &mut rew, terminated: &mut te, truncated: &mut tr, info: &mut info, final_obs: &mut fo, final_info: &mut fi, has_final: &mut hf };
+            let out = StepBuffers {
+                obs: &mut obs,
+                rewards: &mut rew,
+                terminated: &mut te,
+                truncated: &mut tr,
+                info: &mut info,
+                final_obs: &mut fo,
+                final_info: &mut fi,
+                has_final: &mut hf,
+            };
             v.step(&actions[k % 16], out).unwrap();
             // The first tenth warms up.
             if k >= n / 10 {

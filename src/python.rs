@@ -38,12 +38,12 @@ fn config_error(e: ConfigError) -> PyErr {
 fn step_error(e: StepError) -> PyErr {
     match e {
         StepError::BadAction(m) => PyValueError::new_err(m),
-        StepError::ResetNeeded(m) => Python::attach(|py| {
-            match py.import("gymnasium.error").and_then(|m| m.getattr("ResetNeeded")) {
+        StepError::ResetNeeded(m) => {
+            Python::attach(|py| match py.import("gymnasium.error").and_then(|m| m.getattr("ResetNeeded")) {
                 Ok(cls) => PyErr::from_type(cls.cast_into().expect("ResetNeeded is a type"), m),
                 Err(import) => import,
-            }
-        }),
+            })
+        }
     }
 }
 
@@ -89,7 +89,13 @@ fn state_dict<'py>(py: Python<'py>, e: &GalleryEnv) -> PyResult<Bound<'py, PyDic
     Ok(d)
 }
 
-fn render_array<'py>(py: Python<'py>, e: &GalleryEnv, width: usize, height: usize, span_m: f64) -> PyResult<Bound<'py, PyArray3<u8>>> {
+fn render_array<'py>(
+    py: Python<'py>,
+    e: &GalleryEnv,
+    width: usize,
+    height: usize,
+    span_m: f64,
+) -> PyResult<Bound<'py, PyArray3<u8>>> {
     if !(1..=4096).contains(&width) || !(1..=4096).contains(&height) || !(0.1..=1000.0).contains(&span_m) {
         return Err(PyValueError::new_err("render needs 1 <= width, height <= 4096 and 0.1 <= span_m <= 1000"));
     }
@@ -204,7 +210,13 @@ impl PyGalleryEnv {
 
     /// Resets into `obs`/`info`; `gallery_json` is a course config for this episode only.
     #[pyo3(signature = (obs, info, seed=None, gallery_json=None))]
-    fn reset(&mut self, mut obs: PyReadwriteArray1<f32>, mut info: PyReadwriteArray1<f64>, seed: Option<u64>, gallery_json: Option<&str>) -> PyResult<()> {
+    fn reset(
+        &mut self,
+        mut obs: PyReadwriteArray1<f32>,
+        mut info: PyReadwriteArray1<f64>,
+        seed: Option<u64>,
+        gallery_json: Option<&str>,
+    ) -> PyResult<()> {
         let course = parse_course(gallery_json)?;
         let source = course.map(|c| self.env.task().course_source(&c)).transpose().map_err(config_error)?;
         let o = slice_mut!(obs, "obs", self.env.observation_dim());
@@ -214,7 +226,12 @@ impl PyGalleryEnv {
     }
 
     /// Steps into `obs`/`info`; returns (reward, terminated, truncated).
-    fn step(&mut self, action: PyReadonlyArray1<f32>, mut obs: PyReadwriteArray1<f32>, mut info: PyReadwriteArray1<f64>) -> PyResult<(f64, bool, bool)> {
+    fn step(
+        &mut self,
+        action: PyReadonlyArray1<f32>,
+        mut obs: PyReadwriteArray1<f32>,
+        mut info: PyReadwriteArray1<f64>,
+    ) -> PyResult<(f64, bool, bool)> {
         let a = action.as_slice().map_err(|_| PyValueError::new_err("action must be contiguous"))?;
         let o = slice_mut!(obs, "obs", self.env.observation_dim());
         let i = slice_mut!(info, "info", INFO_KEYS.len());
@@ -228,7 +245,13 @@ impl PyGalleryEnv {
     fn state<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         state_dict(py, &self.env)
     }
-    fn render<'py>(&self, py: Python<'py>, width: usize, height: usize, span_m: f64) -> PyResult<Bound<'py, PyArray3<u8>>> {
+    fn render<'py>(
+        &self,
+        py: Python<'py>,
+        width: usize,
+        height: usize,
+        span_m: f64,
+    ) -> PyResult<Bound<'py, PyArray3<u8>>> {
         render_array(py, &self.env, width, height, span_m)
     }
 }
@@ -269,10 +292,22 @@ impl PyVecEnv {
     /// Resets where `mask` is true (all if None); `seeds[i]` seeds sub-env i; `gallery_json`
     /// replaces the course of every reset sub-env for this episode.
     #[pyo3(signature = (seeds, obs, info, mask=None, gallery_json=None))]
-    fn reset(&mut self, py: Python<'_>, seeds: Vec<Option<u64>>, mut obs: PyReadwriteArray2<f32>, mut info: PyReadwriteArray2<f64>, mask: Option<PyReadonlyArray1<bool>>, gallery_json: Option<&str>) -> PyResult<()> {
+    fn reset(
+        &mut self,
+        py: Python<'_>,
+        seeds: Vec<Option<u64>>,
+        mut obs: PyReadwriteArray2<f32>,
+        mut info: PyReadwriteArray2<f64>,
+        mask: Option<PyReadonlyArray1<bool>>,
+        gallery_json: Option<&str>,
+    ) -> PyResult<()> {
         let course = parse_course(gallery_json)?;
         let (b, od, id) = (self.inner.num_envs(), self.inner.observation_dim(), self.inner.info_dim());
-        let m = mask.as_ref().map(|m| m.as_slice()).transpose().map_err(|_| PyValueError::new_err("reset_mask must be contiguous"))?;
+        let m = mask
+            .as_ref()
+            .map(|m| m.as_slice())
+            .transpose()
+            .map_err(|_| PyValueError::new_err("reset_mask must be contiguous"))?;
         let o = slice_mut!(obs, "obs", b * od);
         let inf = slice_mut!(info, "info", b * id);
         let inner = &mut self.inner;
@@ -316,14 +351,23 @@ impl PyVecEnv {
     fn state<'py>(&self, py: Python<'py>, index: usize) -> PyResult<Bound<'py, PyDict>> {
         state_dict(py, self.env(index)?)
     }
-    fn render<'py>(&self, py: Python<'py>, index: usize, width: usize, height: usize, span_m: f64) -> PyResult<Bound<'py, PyArray3<u8>>> {
+    fn render<'py>(
+        &self,
+        py: Python<'py>,
+        index: usize,
+        width: usize,
+        height: usize,
+        span_m: f64,
+    ) -> PyResult<Bound<'py, PyArray3<u8>>> {
         render_array(py, self.env(index)?, width, height, span_m)
     }
 }
 
 impl PyVecEnv {
     fn env(&self, i: usize) -> PyResult<&GalleryEnv> {
-        self.inner.envs().get(i).ok_or_else(|| PyValueError::new_err(format!("env index {i} out of range for {} envs", self.inner.num_envs())))
+        self.inner.envs().get(i).ok_or_else(|| {
+            PyValueError::new_err(format!("env index {i} out of range for {} envs", self.inner.num_envs()))
+        })
     }
 }
 

@@ -2,16 +2,16 @@
 //! simulation, and the run of a whole scenario with its per-step records and metrics
 //! (the paper's §4 simulations).
 
+use crate::error::{ConfigError, Result, from_json, from_value, require_non_negative, require_positive};
 use crate::sim::agents::AgentConfig;
 use crate::sim::communication::{Communication, CommunicationConfig};
 use crate::sim::controller::{Controller, ControllerConfig, FitMode};
-use crate::error::{ConfigError, Result, from_json, from_value, require_non_negative, require_positive};
-use crate::world::build::build_gallery;
-use crate::world::config::GalleryConfig;
-use crate::world::gallery::{Gallery, agent_collisions};
 use crate::sim::geometry::{Vec2, wrap_angle};
 use crate::sim::linkage::{Linkage, LinkageConfig};
 use crate::sim::schedules::{Reference, Schedule, ScheduleConfig};
+use crate::world::build::build_gallery;
+use crate::world::config::GalleryConfig;
+use crate::world::gallery::{Gallery, agent_collisions};
 use rand::{RngExt, SeedableRng, rngs::StdRng};
 use serde::{Deserialize, Serialize};
 
@@ -245,8 +245,7 @@ impl Scenario {
         };
         let after = |i: usize| settled(tr.t[i]);
         let nj = self.linkage.n_joints().max(1);
-        let joint_err: Vec<f64> =
-            tr.theta_real.iter().zip(&tr.theta_desired).map(|(r, d)| wrap_angle(r - d)).collect();
+        let joint_err: Vec<f64> = tr.theta_real.iter().zip(&tr.theta_desired).map(|(r, d)| wrap_angle(r - d)).collect();
         let formation_time_s = match tr.tracking_max.iter().rposition(|&e| e > tol) {
             None => Some(0.0),
             Some(last) if last + 1 < tr.t.len() => Some(tr.t[last + 1]),

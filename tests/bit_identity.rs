@@ -160,7 +160,11 @@ fn record() -> BTreeMap<String, String> {
     let random_course: CourseConfig = serde_json::from_str(r#"{"kind": "random", "difficulty": 0.8}"#).unwrap();
     m.insert("random_course_per_episode".into(), single_env(EnvConfig::default(), &[5, 6, 7], Some(&random_course)));
     let cfg = EnvConfig::default();
-    for (name, mode) in [("next_step", AutoresetMode::NextStep), ("same_step", AutoresetMode::SameStep), ("disabled", AutoresetMode::Disabled)] {
+    for (name, mode) in [
+        ("next_step", AutoresetMode::NextStep),
+        ("same_step", AutoresetMode::SameStep),
+        ("disabled", AutoresetMode::Disabled),
+    ] {
         for threads in [1, 2, 3] {
             m.insert(format!("vec_{name}_b13_t{threads}"), batch(&cfg, 13, threads, mode, 90));
         }

@@ -36,7 +36,8 @@ fn link_of_one_agent() {
 
 #[test]
 fn links_not_sharing_their_joint() {
-    let t = GOOD.replace("{ agents = [4, 5, 6, 7, 8], spacing_m = 0.1 }", "{ agents = [5, 6, 7, 8, 4], spacing_m = 0.1 }");
+    let t =
+        GOOD.replace("{ agents = [4, 5, 6, 7, 8], spacing_m = 0.1 }", "{ agents = [5, 6, 7, 8, 4], spacing_m = 0.1 }");
     check(&t, "linkage.links[1].agents", "joint agent");
     let t = GOOD.replace("[4, 5, 6, 7, 8]", "[4, 2, 6, 7, 8]");
     check(&t, "linkage.links[1].agents", "already belongs to link 0");
@@ -55,7 +56,11 @@ fn agent_index_out_of_range() {
 
 #[test]
 fn other_bad_values() {
-    check(&GOOD.replace("spacing_m = 0.1 },\n  { agents = [4", "spacing_m = 0.0 },\n  { agents = [4"), "linkage.links[0].spacing_m", "> 0");
+    check(
+        &GOOD.replace("spacing_m = 0.1 },\n  { agents = [4", "spacing_m = 0.0 },\n  { agents = [4"),
+        "linkage.links[0].spacing_m",
+        "> 0",
+    );
     check(&GOOD.replace("n_agents = 9", "n_agents = 10"), "linkage.links", "agent 9 belongs to no link");
     check(&GOOD.replace("[20.0, 60.0]", "[20.0, 400.0]"), "schedule.theta_keyframes[0][3]", "(0, 360]");
     check(&GOOD.replace("dt = 0.01", "dt = \"fast\""), "dt", "invalid type");

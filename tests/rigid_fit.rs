@@ -18,7 +18,7 @@ fn recovers_random_exact_transforms() {
         let truth = Pose2::new(
             rng.random_range(-10.0..10.0),
             rng.random_range(-10.0..10.0),
-            rng.random_range(-3.14..3.14),
+            rng.random_range(-std::f64::consts::PI..std::f64::consts::PI),
         );
         let world: Vec<Vec2> = body.iter().map(|b| truth.apply(*b)).collect();
         let weights: Vec<f64> = (0..n).map(|_| rng.random_range(0.1..3.0)).collect();
@@ -48,10 +48,20 @@ fn is_the_least_squares_optimum_under_noise() {
             let fit = rigid_fit(&body, &world, w).unwrap();
             let best = fit_cost(&fit, &body, &world, w);
             for step in [1e-3, 1e-5] {
-                for d in [[step, 0.0, 0.0], [-step, 0.0, 0.0], [0.0, step, 0.0], [0.0, -step, 0.0], [0.0, 0.0, step], [0.0, 0.0, -step]] {
+                for d in [
+                    [step, 0.0, 0.0],
+                    [-step, 0.0, 0.0],
+                    [0.0, step, 0.0],
+                    [0.0, -step, 0.0],
+                    [0.0, 0.0, step],
+                    [0.0, 0.0, -step],
+                ] {
                     let p = Pose2::new(fit.x + d[0], fit.y + d[1], fit.theta() + d[2]);
                     let c = fit_cost(&p, &body, &world, w);
-                    assert!(c >= best - 1e-15 * best.max(1.0), "trial {trial}: perturbation {d:?} lowers the cost {best} -> {c}");
+                    assert!(
+                        c >= best - 1e-15 * best.max(1.0),
+                        "trial {trial}: perturbation {d:?} lowers the cost {best} -> {c}"
+                    );
                 }
             }
             // Random joint perturbations too.

@@ -180,6 +180,7 @@ impl Controller {
     /// One control period: fit, feedback-limited move toward the `desired` pose and shape
     /// `theta`, placeholders, and the local control law into `u` (m/s). `desired_next` and
     /// `theta_next` are the reference one step `dt` (s) later, for the feed-forward.
+    #[allow(clippy::too_many_arguments)] // the period's inputs, as the paper's Table 1 lists them
     pub fn step(
         &mut self,
         positions: &[Vec2],

@@ -289,8 +289,11 @@ mod tests {
         for n in 2..8 {
             let body: Vec<Vec2> = (0..n).map(|m| Vec2::new(m as f64 * 0.1, 0.0)).collect();
             // World points off the exact transform, so the fit has something to average.
-            let world: Vec<Vec2> =
-                body.iter().enumerate().map(|(m, b)| truth.apply(*b) + 0.01 * Vec2::new((m as f64).sin(), (2.0 * m as f64).cos())).collect();
+            let world: Vec<Vec2> = body
+                .iter()
+                .enumerate()
+                .map(|(m, b)| truth.apply(*b) + 0.01 * Vec2::new((m as f64).sin(), (2.0 * m as f64).cos()))
+                .collect();
             let (a, b) = (rigid_fit(&body, &world, None).unwrap(), rigid_fit_row(n, 0.1, |m| world[m]).unwrap());
             assert!((a.origin() - b.origin()).norm() < 1e-12 && a.angle_to(&b).abs() < 1e-12, "n = {n}");
         }

@@ -48,8 +48,7 @@ impl LinkageConfig {
             ));
         }
         let per = (n - 1) / k;
-        let links =
-            (0..k).map(|j| LinkConfig { agents: (j * per..=(j + 1) * per).collect(), spacing_m }).collect();
+        let links = (0..k).map(|j| LinkConfig { agents: (j * per..=(j + 1) * per).collect(), spacing_m }).collect();
         Ok(Self { n_agents: n, links })
     }
 }

@@ -166,7 +166,10 @@ impl Schedule {
                     for (m, [t, d]) in kf.iter().enumerate() {
                         validate_angle(&format!("{key}[{m}]"), *d)?;
                         if !t.is_finite() || (m > 0 && *t < kf[m - 1][0]) {
-                            return Err(ConfigError::new(format!("{key}[{m}]"), "keyframe times must be finite and non-decreasing"));
+                            return Err(ConfigError::new(
+                                format!("{key}[{m}]"),
+                                "keyframe times must be finite and non-decreasing",
+                            ));
                         }
                     }
                 }

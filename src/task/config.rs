@@ -194,7 +194,10 @@ impl EnvConfig {
         require_non_negative("limits.max_heading_rate_deg", l.max_heading_rate_deg)?;
         require_non_negative("limits.max_joint_rate_deg", l.max_joint_rate_deg)?;
         if !(l.theta_min_deg > 0.0 && l.theta_min_deg <= 180.0) {
-            return Err(ConfigError::new("limits.theta_min_deg", format!("must lie in (0, 180], got {}", l.theta_min_deg)));
+            return Err(ConfigError::new(
+                "limits.theta_min_deg",
+                format!("must lie in (0, 180], got {}", l.theta_min_deg),
+            ));
         }
         let st = &cfg.sensing.stations_m;
         if st.iter().any(|s| !s.is_finite()) {
@@ -223,7 +226,9 @@ impl EnvConfig {
         if r.clearance_margin_m > read_up_to {
             return Err(ConfigError::new(
                 "reward.clearance_margin_m",
-                format!("must not exceed {read_up_to:.3} m (clearances are read up to {QUERY_REACH} m minus the agent radius)"),
+                format!(
+                    "must not exceed {read_up_to:.3} m (clearances are read up to {QUERY_REACH} m minus the agent radius)"
+                ),
             ));
         }
         require_non_negative("start_noise_m", cfg.start_noise_m)?;

@@ -266,10 +266,17 @@ impl GalleryEnv {
     /// One env step: checks the action (every entry finite; values outside [−1, 1] are
     /// clipped), runs `frame_skip` simulator steps, writes observation and info. On a refused
     /// step nothing changes.
-    pub fn step(&mut self, action: &[f32], obs: &mut [f32], info: &mut [f64]) -> std::result::Result<StepOutcome, StepError> {
+    pub fn step(
+        &mut self,
+        action: &[f32],
+        obs: &mut [f32],
+        info: &mut [f64],
+    ) -> std::result::Result<StepOutcome, StepError> {
         check_action(action, self.action_dim())?;
         if self.needs_reset {
-            return Err(StepError::ResetNeeded("step() called before reset() or after the episode ended; call reset()".into()));
+            return Err(StepError::ResetNeeded(
+                "step() called before reset() or after the episode ended; call reset()".into(),
+            ));
         }
         for (a, &x) in self.action.iter_mut().zip(action) {
             *a = x.clamp(-1.0, 1.0);
@@ -290,7 +297,8 @@ impl GalleryEnv {
         let (sd, cd) = (dt * turn).sin_cos();
         let mut now = self.reference.pose();
         for _ in 0..cfg.frame_skip {
-            self.next.position = self.reference.position + dt * Vec2::new(c * speed - s * lateral, s * speed + c * lateral);
+            self.next.position =
+                self.reference.position + dt * Vec2::new(c * speed - s * lateral, s * speed + c * lateral);
             self.next.heading = wrap_angle(self.reference.heading + dt * turn);
             (s, c) = (s * cd + c * sd, c * cd - s * sd);
             for (j, th) in self.next.theta.iter_mut().enumerate() {

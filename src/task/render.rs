@@ -1,8 +1,8 @@
 //! A small software rasteriser for `render_mode="rgb_array"`: walls, centre line, agents,
 //! links and placeholders, in a view that follows the formation.
 
-use crate::task::env::GalleryEnv;
 use crate::sim::geometry::Vec2;
+use crate::task::env::GalleryEnv;
 
 type Rgb = [u8; 3];
 const BACKGROUND: Rgb = [250, 250, 247];

@@ -241,7 +241,13 @@ pub struct InfoEntry {
     pub read: fn(&Readings) -> f64,
 }
 
-const fn info(name: &'static str, dtype: Dtype, unit: &'static str, doc: &'static str, read: fn(&Readings) -> f64) -> InfoEntry {
+const fn info(
+    name: &'static str,
+    dtype: Dtype,
+    unit: &'static str,
+    doc: &'static str,
+    read: fn(&Readings) -> f64,
+) -> InfoEntry {
     InfoEntry { name, dtype, unit, doc, read }
 }
 
@@ -253,9 +259,13 @@ pub const INFO: [InfoEntry; 18] = [
     }),
     info("wall_collisions", Dtype::Int, "", "agents touching a wall", |r| r.wall_collisions as f64),
     info("agent_collisions", Dtype::Int, "", "overlapping agent pairs", |r| r.agent_collisions as f64),
-    info("min_clearance", Dtype::Float, "m", "smallest agent-to-wall clearance, read up to 0.2 m minus the agent radius", |r| {
-        r.min_clearance
-    }),
+    info(
+        "min_clearance",
+        Dtype::Float,
+        "m",
+        "smallest agent-to-wall clearance, read up to 0.2 m minus the agent radius",
+        |r| r.min_clearance,
+    ),
     info("tracking_error", Dtype::Float, "m", "max agent-to-placeholder distance over the step", |r| r.tracking),
     info("coverage", Dtype::Float, "m", "formation width across the heading", |r| r.coverage),
     info("progress", Dtype::Float, "1", "agents' mean arc length from start (0) to exit (1)", |r| r.progress),
@@ -445,7 +455,10 @@ impl EnvSpec {
     /// Observation labels with unit and meaning, in order.
     pub fn observation_names(&self) -> Vec<String> {
         let unit = |u: &str| if u == "1" { String::new() } else { format!(", {u}") };
-        self.observation().iter().map(|v| format!("{}: {}{} (clipped to [{}, {}])", v.label, v.doc, unit(v.unit), v.low, v.high)).collect()
+        self.observation()
+            .iter()
+            .map(|v| format!("{}: {}{} (clipped to [{}, {}])", v.label, v.doc, unit(v.unit), v.low, v.high))
+            .collect()
     }
 
     /// Observation bounds (f32, as the observation).
@@ -482,13 +495,26 @@ mod tests {
 
     #[test]
     fn the_table_sizes_names_and_bounds_every_value() {
-        let cfg = EnvConfig { sensing: crate::task::config::SensingConfig { stations_m: vec![-0.5, 0.25, 1.0], max_range_m: 2.5 }, ..Default::default() };
+        let cfg = EnvConfig {
+            sensing: crate::task::config::SensingConfig { stations_m: vec![-0.5, 0.25, 1.0], max_range_m: 2.5 },
+            ..Default::default()
+        };
         let spec = EnvSpec::new(&cfg, 2);
         let obs = spec.observation();
         assert_eq!((obs.len(), spec.observation_dim(), spec.action_dim()), (3 + 4 + 4 + 6 + 1 + 5, 23, 5));
         let labels: Vec<&str> = obs.iter().map(|v| v.label.as_str()).collect();
         assert_eq!(&labels[..5], ["progress", "lateral", "heading", "theta_cmd[0]", "theta_cmd[1]"]);
-        assert_eq!(&labels[11..17], ["wall_left@-0.50m", "wall_right@-0.50m", "wall_left@+0.25m", "wall_right@+0.25m", "wall_left@+1.00m", "wall_right@+1.00m"]);
+        assert_eq!(
+            &labels[11..17],
+            [
+                "wall_left@-0.50m",
+                "wall_right@-0.50m",
+                "wall_left@+0.25m",
+                "wall_right@+0.25m",
+                "wall_left@+1.00m",
+                "wall_right@+1.00m"
+            ]
+        );
         assert_eq!((obs[12].station_m, obs[12].high), (Some(-0.5), 2.5));
         assert_eq!(labels.last(), Some(&"prev_action[4]"));
         let act = spec.action();

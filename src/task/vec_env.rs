@@ -8,9 +8,9 @@ use crate::error::{ConfigError, Result};
 use crate::task::config::EnvConfig;
 use crate::task::env::{GalleryEnv, StepError, Task, check_action};
 use crate::task::spec::INFO_KEYS;
+use crate::task::workers::{Workers, for_each_shared};
 use crate::world::config::CourseConfig;
 use std::sync::Arc;
-use crate::task::workers::{Workers, for_each_shared};
 
 /// When a finished sub-env starts its next episode (Gymnasium's `AutoresetMode`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -85,10 +85,9 @@ impl VecEnv {
         let task = Arc::new(Task::new(cfg.clone())?);
         let envs: Vec<GalleryEnv> = (0..num_envs).map(|_| GalleryEnv::with_task(task.clone(), None)).collect();
         let threads = if threads == 0 { std::thread::available_parallelism().map_or(1, |n| n.get()) } else { threads };
-        let workers = (threads > 1)
-            .then(|| Workers::new(threads - 1))
-            .transpose()
-            .map_err(|e| ConfigError::new("num_threads", format!("cannot start {} worker threads: {e}", threads - 1)))?;
+        let workers = (threads > 1).then(|| Workers::new(threads - 1)).transpose().map_err(|e| {
+            ConfigError::new("num_threads", format!("cannot start {} worker threads: {e}", threads - 1))
+        })?;
         let (obs_dim, act_dim) = (envs[0].observation_dim(), envs[0].action_dim());
         Ok(Self { envs, threads, workers, mode, done: vec![true; num_envs], obs_dim, act_dim, started: false })
     }
@@ -308,7 +307,9 @@ mod tests {
         run.step(&actions(3, 5)).unwrap();
         // The step after the end returns the next episode's first observation, reward 0.
         assert!(run.r.iter().all(|&r| r == 0.0) && !run.te.iter().any(|&t| t) && !run.tr.iter().any(|&t| t));
-        assert!(run.info.chunks(INFO_KEYS.len()).all(|i| i[INFO_KEYS.iter().position(|&k| k == "time").unwrap()] == 0.0));
+        assert!(
+            run.info.chunks(INFO_KEYS.len()).all(|i| i[INFO_KEYS.iter().position(|&k| k == "time").unwrap()] == 0.0)
+        );
     }
 
     #[test]
@@ -363,7 +364,8 @@ mod tests {
         let mut run = Run::new(&EnvConfig::default(), 2, 1, AutoresetMode::NextStep);
         run.reset(&[Some(1), Some(2)], None).unwrap();
         let before = run.obs.clone();
-        let bad = CourseConfig::Random(crate::world::config::RandomGalleryConfig { difficulty: 2.0, ..Default::default() });
+        let bad =
+            CourseConfig::Random(crate::world::config::RandomGalleryConfig { difficulty: 2.0, ..Default::default() });
         let e = run.v.reset(&[Some(3), Some(4)], None, Some(&bad), &mut run.obs, &mut run.info).unwrap_err();
         assert_eq!(e.key, "gallery.difficulty");
         assert_eq!(run.obs, before);

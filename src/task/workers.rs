@@ -170,7 +170,15 @@ where
         let claim: [Option<I::Item>; GROUP] = {
             let mut it = rows.lock().unwrap_or_else(PoisonError::into_inner);
             let n = (it.len() / (4 * threads)).clamp(1, GROUP);
-            std::array::from_fn(|k| if k >= n { None } else if front { it.next() } else { it.next_back() })
+            std::array::from_fn(|k| {
+                if k >= n {
+                    None
+                } else if front {
+                    it.next()
+                } else {
+                    it.next_back()
+                }
+            })
         };
         if claim[0].is_none() {
             return;

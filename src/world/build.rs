@@ -15,9 +15,7 @@ pub fn build_gallery(cfg: &GalleryConfig) -> Result<Gallery> {
     match cfg {
         GalleryConfig::None {} => Ok(Gallery::default()),
         GalleryConfig::Paper {} => Ok(Gallery::paper()),
-        GalleryConfig::Walls { walls } => {
-            Ok(Gallery::from_walls(walls_of(walls)?))
-        }
+        GalleryConfig::Walls { walls } => Ok(Gallery::from_walls(walls_of(walls)?)),
     }
 }
 
@@ -34,7 +32,6 @@ pub fn build_course(cfg: &CourseConfig, passable_half_width: f64, rng: &mut impl
         }
     }
 }
-
 
 /// Validated walls, named `gallery.walls[i]` in errors.
 fn walls_of(cfg: &[WallConfig]) -> Result<Vec<Wall>> {

@@ -95,7 +95,10 @@ impl RandomGalleryConfig {
     /// Checks every field; `key` prefixes the names in errors.
     pub fn validate(&self, key: &str) -> Result<()> {
         if !(0.0..=1.0).contains(&self.difficulty) {
-            return Err(ConfigError::new(format!("{key}.difficulty"), format!("must lie in [0, 1], got {}", self.difficulty)));
+            return Err(ConfigError::new(
+                format!("{key}.difficulty"),
+                format!("must lie in [0, 1], got {}", self.difficulty),
+            ));
         }
         if let Some(hi) = self.difficulty_max {
             if !(hi >= self.difficulty && hi <= 1.0) {
@@ -163,4 +166,3 @@ impl Default for CourseConfig {
         CourseConfig::Random(RandomGalleryConfig::default())
     }
 }
-

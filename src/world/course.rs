@@ -64,7 +64,10 @@ impl Course {
         // Vertices to f32 precision, as the walls'.
         let centerline: Vec<Vec2> = centerline.iter().map(|&p| round_f32(p)).collect();
         if centerline.len() < 2 || centerline.iter().any(|p| !p.x.is_finite() || !p.y.is_finite()) {
-            return Err(ConfigError::new(format!("{key}.centerline"), format!("needs at least 2 points within ±{:e}", f32::MAX)));
+            return Err(ConfigError::new(
+                format!("{key}.centerline"),
+                format!("needs at least 2 points within ±{:e}", f32::MAX),
+            ));
         }
         let mut pieces = Vec::with_capacity(centerline.len() - 1);
         let mut length = 0.0;
@@ -75,14 +78,26 @@ impl Course {
                 return Err(ConfigError::new(format!("{key}.centerline"), "has a zero-length segment"));
             }
             let dir = d / len;
-            pieces.push(Piece { a: to_f32(w[0]), dir: to_f32(dir), len: len as f32, heading: dir.y.atan2(dir.x) as f32, s0: length });
+            pieces.push(Piece {
+                a: to_f32(w[0]),
+                dir: to_f32(dir),
+                len: len as f32,
+                heading: dir.y.atan2(dir.x) as f32,
+                s0: length,
+            });
             length += len;
         }
         if !(start_s.is_finite() && (0.0..length).contains(&start_s)) {
-            return Err(ConfigError::new(format!("{key}.start_s"), format!("must lie in [0, {length}), got {start_s}")));
+            return Err(ConfigError::new(
+                format!("{key}.start_s"),
+                format!("must lie in [0, {length}), got {start_s}"),
+            ));
         }
         if !(exit_s.is_finite() && exit_s > start_s) {
-            return Err(ConfigError::new(format!("{key}.exit_s"), format!("must exceed start_s = {start_s}, got {exit_s}")));
+            return Err(ConfigError::new(
+                format!("{key}.exit_s"),
+                format!("must exceed start_s = {start_s}, got {exit_s}"),
+            ));
         }
         let segs: Vec<(Vec2, Vec2)> = centerline.windows(2).map(|w| (w[0], w[1])).collect();
         let index = SegmentGrid::new(&segs, 0.5, PROJECT_REACH);

@@ -17,8 +17,7 @@ pub enum Side {
 }
 
 /// Upper wall of the paper's gallery; the lower wall is its mirror in y = 0.
-pub const PAPER_UPPER_WALL: [[f64; 2]; 6] =
-    [[-0.5, 0.6], [1.0, 0.6], [2.0, 0.3], [3.4, 0.3], [3.9, 0.6], [4.5, 0.6]];
+pub const PAPER_UPPER_WALL: [[f64; 2]; 6] = [[-0.5, 0.6], [1.0, 0.6], [2.0, 0.3], [3.4, 0.3], [3.9, 0.6], [4.5, 0.6]];
 
 /// A validated wall: vertices (to f32 precision: ~1e-7 relative) and the unit normals of
 /// its segments pointing into free space.
@@ -272,7 +271,8 @@ impl Gallery {
                     break;
                 }
                 let v = va + (st - ua) / (ub - ua) * (vb - va);
-                let (side, dist, leaves) = if v >= 0.0 { (&mut o.0, v, n_left > 0.0) } else { (&mut o.1, -v, n_left < 0.0) };
+                let (side, dist, leaves) =
+                    if v >= 0.0 { (&mut o.0, v, n_left > 0.0) } else { (&mut o.1, -v, n_left < 0.0) };
                 if dist < side.abs() {
                     *side = if leaves { -dist } else { dist };
                 }
@@ -319,9 +319,9 @@ fn cell_sides(grid: &SegmentGrid, listed_side: impl Fn(usize) -> i8) -> Vec<i8> 
     let (nx, n) = (grid.nx(), grid.len());
     let mut sides = vec![0i8; n];
     let mut queue = std::collections::VecDeque::with_capacity(n);
-    for c in 0..n {
+    for (c, side) in sides.iter_mut().enumerate() {
         if !grid.in_cell(c).is_empty() {
-            sides[c] = listed_side(c);
+            *side = listed_side(c);
             queue.push_back(c);
         }
     }
@@ -419,7 +419,10 @@ mod tests {
                         let mut out = [(0.0, 0.0); 3];
                         g.station_rays(p - 0.3 * heading, heading, &[-0.2, 0.3, 1.1], 1.3, &mut out);
                         let (l, r) = out[1];
-                        assert!((l - full).abs() < 1e-12 && (r - g.ray(p, -dir, 1.3)).abs() < 1e-12, "station at {p:?}");
+                        assert!(
+                            (l - full).abs() < 1e-12 && (r - g.ray(p, -dir, 1.3)).abs() < 1e-12,
+                            "station at {p:?}"
+                        );
                     }
                     p.y += 0.043;
                 }
