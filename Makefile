@@ -6,7 +6,7 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 OUT    ?= reproduce
 
-.PHONY: main test install rust-test py-test reproduce bench clean
+.PHONY: main test install lint rust-test py-test py-test-fast reproduce bench clean
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -16,7 +16,7 @@ STAMP  := $(VENV)/.installed
 
 # Builds the Rust extension (release) and installs vl-gym with its test extras, editable;
 # again only when the Rust sources or the package metadata change.
-$(STAMP): $(PY) pyproject.toml Cargo.toml $(wildcard src/*.rs) $(wildcard configs/scenarios/*.toml)
+$(STAMP): $(PY) pyproject.toml Cargo.toml $(shell find src -name '*.rs') $(wildcard configs/scenarios/*.toml)
 	$(PY) -m pip install -e ".[test]"
 	touch $@
 
@@ -36,14 +36,26 @@ main: install
 reproduce: install
 	$(VENV)/bin/vl-gym reproduce --out $(OUT)
 
+# Formatting, lints and the extension's type stub against the built module.
+lint: install
+	cargo fmt --check
+	cargo clippy --all-targets --features python -- -D warnings
+	$(VENV)/bin/ruff check .
+	$(VENV)/bin/ruff format --check .
+	$(PY) -m mypy.stubtest vl_gym._core
+
 rust-test:
 	cargo test
 
 py-test: install
 	$(PY) -m pytest -q
 
-# The whole test suite: Rust (no Python needed) then Python.
-test: rust-test py-test
+# The Python suite without the slow tests (PPO, Ray, rl-zoo3), for a quick check.
+py-test-fast: install
+	$(PY) -m pytest -q -m "not slow"
+
+# The whole test suite: checks, Rust (no Python needed), then Python.
+test: lint rust-test py-test
 
 # Throughput: Rust core rows, then the native vector env against SyncVectorEnv.
 bench: install

@@ -32,7 +32,8 @@ def main(argv=None) -> dict:
     best = max(v for k, v in rows.items() if k.startswith("native"))
     result = {
         "num_envs": b,
-        "machine": f"{platform.machine()} {os.cpu_count()} cores, {platform.python_implementation()} {platform.python_version()}",
+        "machine": f"{platform.machine()} {os.cpu_count()} cores, "
+        f"{platform.python_implementation()} {platform.python_version()}",
         "date": time.strftime("%Y-%m-%d"),
         "env_steps_per_s": rows,
         "simulator_steps_per_s_native": best * 10,

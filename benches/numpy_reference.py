@@ -41,7 +41,7 @@ class Poses:
     def apply(self, px, py):
         return self.x + self.c * px - self.s * py, self.y + self.s * px + self.c * py
 
-    def compose(self, o: "Poses") -> "Poses":
+    def compose(self, o: Poses) -> Poses:
         x, y = self.apply(o.x, o.y)
         return Poses(x, y, wrap(self.th + o.th), self.c * o.c - self.s * o.s, self.s * o.c + self.c * o.s)
 
@@ -166,8 +166,11 @@ class NumpyGallery:
         limited = (dist > self.lead_m) | (ang > self.lead_a)
         sd = np.minimum(self.lead_m / np.maximum(dist, 1e-300), 1.0)
         sa = np.minimum(self.lead_a / np.maximum(ang, 1e-300), 1.0)
-        cmd = Poses(np.where(limited, f.x + lx * sd, desired.x), np.where(limited, f.y + ly * sd, desired.y),
-                    np.where(limited, wrap(f.th + turn * sa), desired.th))
+        cmd = Poses(
+            np.where(limited, f.x + lx * sd, desired.x),
+            np.where(limited, f.y + ly * sd, desired.y),
+            np.where(limited, wrap(f.th + turn * sa), desired.th),
+        )
         pdx, pdy = self.placeholders(cmd, rel)
         ndx, ndy = self.placeholders(desired_next, self.relative(theta_next))
         ff = np.where(limited[:, None], 0.0, 1.0)
@@ -244,9 +247,15 @@ class NumpyGallery:
         oy = self.ry[:, None] + self.stations[None, :] * sn[:, None]
         left, right = self.rays(ox, oy, np.broadcast_to(-sn[:, None], ox.shape), np.broadcast_to(cs[:, None], ox.shape))
         w = self.w
-        reward = (w["progress"] * (mean_s - self.mean_s) + w["coverage"] * coverage * np.maximum(mean_s - self.mean_s, 0)
-                  - w["collision"] * (wall + pairs) - w["clearance"] * np.maximum(w["clearance_margin_m"] - clear.min(1), 0)
-                  - w["tracking"] * track - w["smoothness"] * ((a - self.prev_action) ** 2).mean(1) + w["success"] * success)
+        reward = (
+            w["progress"] * (mean_s - self.mean_s)
+            + w["coverage"] * coverage * np.maximum(mean_s - self.mean_s, 0)
+            - w["collision"] * (wall + pairs)
+            - w["clearance"] * np.maximum(w["clearance_margin_m"] - clear.min(1), 0)
+            - w["tracking"] * track
+            - w["smoothness"] * ((a - self.prev_action) ** 2).mean(1)
+            + w["success"] * success
+        )
         self.mean_s, self.prev_action = mean_s, a
         obs = np.concatenate([left, right, track[:, None], coverage[:, None]], 1).astype(np.float32)
         return obs, reward
@@ -261,7 +270,9 @@ def check_against_core(steps: int = 40, num_envs: int = 8, seed: int = 0) -> flo
     ref = NumpyGallery(core.config, course, num_envs)
     ref.reset_at_start()
     rng = np.random.default_rng(seed)
-    worst = np.abs(np.stack([core.state(i)["positions"] for i in range(num_envs)]) - np.stack([ref.px, ref.py], -1)).max()
+    worst = np.abs(
+        np.stack([core.state(i)["positions"] for i in range(num_envs)]) - np.stack([ref.px, ref.py], -1)
+    ).max()
     for _ in range(steps):
         a = rng.uniform(-1, 1, (num_envs, 4)).astype(np.float32)
         core.step(a)
@@ -296,9 +307,17 @@ def main(argv=None) -> dict:
         ref.step(acts[n % len(acts)])
         n += 1
     np_rate = n * b / (time.perf_counter() - t0)
-    res = {"num_envs": b, "max_position_difference_m": err, "rust_env_steps_per_s": core_rate,
-           "numpy_env_steps_per_s": np_rate, "ratio": core_rate / np_rate}
-    print(f"Rust core {core_rate:,.0f} env steps/s, NumPy {np_rate:,.0f} env steps/s: {res['ratio']:.0f}x (B = {b}, paper gallery)")
+    res = {
+        "num_envs": b,
+        "max_position_difference_m": err,
+        "rust_env_steps_per_s": core_rate,
+        "numpy_env_steps_per_s": np_rate,
+        "ratio": core_rate / np_rate,
+    }
+    print(
+        f"Rust core {core_rate:,.0f} env steps/s, NumPy {np_rate:,.0f} env steps/s: "
+        f"{res['ratio']:.0f}x (B = {b}, paper gallery)"
+    )
     if a.json:
         with open(a.json, "w") as f:
             json.dump(res, f, indent=2)

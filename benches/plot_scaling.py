@@ -1,7 +1,7 @@
 """Plots the scaling bench: control-period time against N, and per agent.
 
-    cargo bench --bench scaling -- --json benches/scaling.json
-    python benches/plot_scaling.py benches/scaling.json [--out benches/scaling.png]
+cargo bench --bench scaling -- --json benches/scaling.json
+python benches/plot_scaling.py benches/scaling.json [--out benches/scaling.png]
 """
 
 from __future__ import annotations

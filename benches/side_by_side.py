@@ -31,7 +31,9 @@ def main(argv: list[str] | None = None) -> dict[int, tuple[list[float], list[flo
     for r in range(a.runs):
         order = ("before", "after") if r % 2 == 0 else ("after", "before")
         for which in order:
-            out = subprocess.run([getattr(a, which), str(a.threads), a.sizes], capture_output=True, text=True, check=True).stdout
+            out = subprocess.run(
+                [getattr(a, which), str(a.threads), a.sizes], capture_output=True, text=True, check=True
+            ).stdout
             for m in re.finditer(r"B=\s*(\d+) threads=\d+: ([\d.]+) us", out):
                 times[which].setdefault(int(m.group(1)), []).append(float(m.group(2)))
         print(f"run {r + 1}/{a.runs} done", flush=True)
@@ -39,8 +41,10 @@ def main(argv: list[str] | None = None) -> dict[int, tuple[list[float], list[flo
     for b, before in times["before"].items():
         after = times["after"][b]
         mb, ma = statistics.median(before), statistics.median(after)
-        print(f"B={b:5} threads={a.threads}: before {mb:.2f} (min {min(before):.2f}), after {ma:.2f} "
-              f"(min {min(after):.2f}) us per env step; before/after {mb / ma:.2f}x (min {min(before) / min(after):.2f}x)")
+        print(
+            f"B={b:5} threads={a.threads}: before {mb:.2f} (min {min(before):.2f}), after {ma:.2f} "
+            f"(min {min(after):.2f}) us per env step; before/after {mb / ma:.2f}x (min {min(before) / min(after):.2f}x)"
+        )
         result[b] = (before, after)
     return result
 

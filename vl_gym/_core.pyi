@@ -1,8 +1,25 @@
 """Type stubs for the Rust extension module ``vl_gym._core``."""
 
-from typing import Any
+from typing import Any, final
 
 import numpy as np
+
+__all__ = [
+    "__version__",
+    "ConfigError",
+    "load_scenario",
+    "run_scenario",
+    "builtin_scenarios",
+    "default_env_config",
+    "env_config",
+    "env_spec",
+    "half_spans",
+    "named_linkages",
+    "paper_schedule",
+    "INFO_KEYS",
+    "GalleryEnv",
+    "VecEnv",
+]
 
 __version__: str
 
@@ -49,16 +66,19 @@ class ConfigError(ValueError):
 
 INFO_KEYS: list[str]
 
+@final
 class GalleryEnv:
     """One gallery episode; outputs are written into the arrays passed in."""
 
-    def __init__(self, config_json: str, seed: int | None = None) -> None: ...
+    def __new__(cls, config_json: str, seed: int | None = None) -> GalleryEnv: ...
     @property
     def observation_dim(self) -> int: ...
     @property
     def action_dim(self) -> int: ...
     def half_span(self, theta: float) -> float: ...
-    def reset(self, obs: np.ndarray, info: np.ndarray, seed: int | None = None, gallery_json: str | None = None) -> None: ...
+    def reset(
+        self, obs: np.ndarray, info: np.ndarray, seed: int | None = None, gallery_json: str | None = None
+    ) -> None: ...
     def step(self, action: np.ndarray, obs: np.ndarray, info: np.ndarray) -> tuple[float, bool, bool]:
         """Raises ValueError on a non-finite action or one of the wrong length, and
         gymnasium.error.ResetNeeded before a reset or after the episode ended (state unchanged)."""
@@ -66,10 +86,13 @@ class GalleryEnv:
     def state(self) -> dict[str, Any]: ...
     def render(self, width: int, height: int, span_m: float) -> np.ndarray: ...
 
+@final
 class VecEnv:
     """A batch of gallery episodes stepped on the calling thread and worker threads, with the GIL released."""
 
-    def __init__(self, config_json: str, num_envs: int, num_threads: int = 0, autoreset_mode: str = "next_step") -> None: ...
+    def __new__(
+        cls, config_json: str, num_envs: int, num_threads: int = 0, autoreset_mode: str = "next_step"
+    ) -> VecEnv: ...
     @property
     def num_envs(self) -> int: ...
     @property
@@ -78,11 +101,26 @@ class VecEnv:
     def observation_dim(self) -> int: ...
     @property
     def action_dim(self) -> int: ...
-    def reset(self, seeds: list[int | None], obs: np.ndarray, info: np.ndarray, mask: np.ndarray | None = None,
-              gallery_json: str | None = None) -> None: ...
-    def step(self, actions: np.ndarray, obs: np.ndarray, rewards: np.ndarray, terminated: np.ndarray,
-             truncated: np.ndarray, info: np.ndarray, final_obs: np.ndarray, final_info: np.ndarray,
-             has_final: np.ndarray) -> None: ...
+    def reset(
+        self,
+        seeds: list[int | None],
+        obs: np.ndarray,
+        info: np.ndarray,
+        mask: np.ndarray | None = None,
+        gallery_json: str | None = None,
+    ) -> None: ...
+    def step(
+        self,
+        actions: np.ndarray,
+        obs: np.ndarray,
+        rewards: np.ndarray,
+        terminated: np.ndarray,
+        truncated: np.ndarray,
+        info: np.ndarray,
+        final_obs: np.ndarray,
+        final_info: np.ndarray,
+        has_final: np.ndarray,
+    ) -> None: ...
     def course(self, index: int) -> dict[str, Any]: ...
     def state(self, index: int) -> dict[str, Any]: ...
     def render(self, index: int, width: int, height: int, span_m: float) -> np.ndarray: ...

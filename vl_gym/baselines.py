@@ -92,7 +92,14 @@ class _Planner:
 class PaperSchedule(_Planner):
     """Eqs. 13-15 replayed in time (see the module docstring)."""
 
-    def __init__(self, env: Any, speed: float = PAPER_SPEED, keyframes=PAPER_KEYFRAMES, k_heading: float = 2.0, k_lateral: float = 2.0):
+    def __init__(
+        self,
+        env: Any,
+        speed: float = PAPER_SPEED,
+        keyframes=PAPER_KEYFRAMES,
+        k_heading: float = 2.0,
+        k_lateral: float = 2.0,
+    ):
         super().__init__(env)
         self.speed, self.k_heading, self.k_lateral = speed, k_heading, k_lateral
         self.kf_t = np.array([k[0] for k in keyframes])
@@ -126,7 +133,9 @@ class GeometricPlanner(_Planner):
     theta for which some shift is safe at every station, and steers to the middle of the
     safe shifts."""
 
-    def __init__(self, env: Any, margin_m: float = 0.03, slow_mps: float = 0.08, k_heading: float = 2.0, k_lateral: float = 3.0):
+    def __init__(
+        self, env: Any, margin_m: float = 0.03, slow_mps: float = 0.08, k_heading: float = 2.0, k_lateral: float = 3.0
+    ):
         super().__init__(env)
         self.margin, self.slow = margin_m, slow_mps
         self.k_heading, self.k_lateral = k_heading, k_lateral

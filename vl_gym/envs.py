@@ -103,8 +103,17 @@ class _Batch:
         self.core.reset(seeds, self.obs, self.info, mask, gallery_json)
 
     def step(self, actions: np.ndarray) -> None:
-        self.core.step(actions, self.obs, self.rewards, self.terminated, self.truncated, self.info,
-                       self.final_obs, self.final_info, self.has_final)
+        self.core.step(
+            actions,
+            self.obs,
+            self.rewards,
+            self.terminated,
+            self.truncated,
+            self.info,
+            self.final_obs,
+            self.final_info,
+            self.has_final,
+        )
 
 
 class _Viewer:
@@ -146,7 +155,9 @@ class GalleryEnv(gym.Env):
         self.interface = env_spec(self.config)
         self.observation_space, self.action_space = _spaces(self.interface)
         self.observation_names: list[str] = list(self.interface["observation_names"])
-        self._info_types = [(k, {np.bool_: bool, np.int64: int}.get(t.type, float)) for k, t in _info_types(self.interface)]
+        self._info_types = [
+            (k, {np.bool_: bool, np.int64: int}.get(t.type, float)) for k, t in _info_types(self.interface)
+        ]
         self.render_mode = render_mode
         self._info = np.zeros(len(INFO_KEYS), np.float64)
         self._viewer: _Viewer | None = None
@@ -245,12 +256,17 @@ class GalleryVectorEnv(VectorEnv):
             mode = AutoresetMode(mode)
         except ValueError:
             raise ValueError(
-                f"autoreset_mode must be an AutoresetMode or one of {[m.value for m in AutoresetMode]}, got {autoreset_mode!r}"
+                f"autoreset_mode must be an AutoresetMode or one of {[m.value for m in AutoresetMode]}, "
+                f"got {autoreset_mode!r}"
             ) from None
         if max_episode_steps is not None:
             kwargs["max_episode_steps"] = max_episode_steps
         self.config = build_env_config(config, **kwargs)
-        core_mode = {AutoresetMode.NEXT_STEP: "next_step", AutoresetMode.SAME_STEP: "same_step", AutoresetMode.DISABLED: "disabled"}[mode]
+        core_mode = {
+            AutoresetMode.NEXT_STEP: "next_step",
+            AutoresetMode.SAME_STEP: "same_step",
+            AutoresetMode.DISABLED: "disabled",
+        }[mode]
         self._batch = _Batch(self.config, num_envs, num_threads, core_mode)
         self._core = self._batch.core
         self.num_envs = int(num_envs)
@@ -291,7 +307,10 @@ class GalleryVectorEnv(VectorEnv):
         if "reset_mask" in options:
             mask = options.pop("reset_mask")
             if not isinstance(mask, np.ndarray) or mask.dtype != np.bool_:
-                raise ValueError(f"options['reset_mask'] must be a numpy bool array, got {type(mask).__name__} {getattr(mask, 'dtype', '')}")
+                raise ValueError(
+                    "options['reset_mask'] must be a numpy bool array, "
+                    f"got {type(mask).__name__} {getattr(mask, 'dtype', '')}"
+                )
             if mask.shape != (self.num_envs,):
                 raise ValueError(f"options['reset_mask'] must have shape ({self.num_envs},), got {mask.shape}")
             if not mask.any():

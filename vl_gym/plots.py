@@ -5,8 +5,8 @@ Angles are plotted in degrees."""
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Sequence
 from pathlib import Path
-from typing import Iterable, Sequence
 
 import numpy as np
 
@@ -165,8 +165,9 @@ def save_evaluation_figures(table: dict, trajs: dict, planners: list[str], diffi
     # Trajectories: one row per recorded gallery, one column per planner.
     galleries = sorted({(g, i) for (g, _), ts in trajs.items() for i in range(len(ts))})
     if galleries:
-        fig, axes = plt.subplots(len(galleries), len(planners), figsize=(4.6 * len(planners), 2.6 * len(galleries)),
-                                 squeeze=False)
+        fig, axes = plt.subplots(
+            len(galleries), len(planners), figsize=(4.6 * len(planners), 2.6 * len(galleries)), squeeze=False
+        )
         for r, (g, i) in enumerate(galleries):
             for c, p in enumerate(planners):
                 ax = axes[r, c]

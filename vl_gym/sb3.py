@@ -8,7 +8,8 @@ It works with ``VecNormalize``, ``VecMonitor`` and ``EvalCallback``.
 
 from __future__ import annotations
 
-from typing import Any, Iterable, Sequence
+from collections.abc import Iterable, Sequence
+from typing import Any
 
 import numpy as np
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv
@@ -16,12 +17,22 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 from .config import build_env_config
 from .envs import INFO_KEYS, RENDER_SIZE, RENDER_SPAN_M, _Batch, _check_action, _gallery_json, _spaces, env_spec
 
-_EPISODE_KEYS = ("success", "collisions", "min_clearance", "tracking_error", "coverage", "progress", "bits_broadcast", "time")
+_EPISODE_KEYS = (
+    "success",
+    "collisions",
+    "min_clearance",
+    "tracking_error",
+    "coverage",
+    "progress",
+    "bits_broadcast",
+    "time",
+)
 
 
 class GallerySB3VecEnv(VecEnv):
     """``num_envs`` gallery episodes stepped in Rust. Keyword arguments are env config keys
-    (see :mod:`vl_gym.config`); ``num_threads`` sets the threads stepping the batch, the calling thread included (0: one per core).
+    (see :mod:`vl_gym.config`); ``num_threads`` sets the threads stepping the batch, the calling thread
+    included (0: one per core).
 
     Per-step infos hold only what SB3 needs; the full info of the last step is
     ``self.last_info`` (one array per key of ``INFO_KEYS``). An ended episode's info also
@@ -29,8 +40,15 @@ class GallerySB3VecEnv(VecEnv):
     ``progress``, ``time`` etc. ``fixed_seed`` reseeds env i with ``fixed_seed + i`` at every
     reset: a fixed set of galleries, e.g. for evaluation."""
 
-    def __init__(self, num_envs: int, num_threads: int = 0, config=None, render_mode: str | None = None,
-                 fixed_seed: int | None = None, **kwargs):
+    def __init__(
+        self,
+        num_envs: int,
+        num_threads: int = 0,
+        config=None,
+        render_mode: str | None = None,
+        fixed_seed: int | None = None,
+        **kwargs,
+    ):
         if not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
             raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
         self.config = build_env_config(config, **kwargs)

@@ -4,15 +4,16 @@ from __future__ import annotations
 
 import json
 import os
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Mapping, Union
+from typing import Any
 
 import numpy as np
 
 from . import _core
 
-ConfigLike = Union[str, os.PathLike, Mapping[str, Any]]
+ConfigLike = str | os.PathLike | Mapping[str, Any]
 
 
 def builtin_scenarios() -> dict[str, str]:
@@ -34,8 +35,7 @@ def _config_text(config: ConfigLike) -> tuple[str, str]:
         if str(config) in builtins:
             return builtins[str(config)], "toml"
         raise ValueError(
-            f"{str(config)!r} is neither a .toml/.json file nor a built-in scenario "
-            f"({', '.join(sorted(builtins))})"
+            f"{str(config)!r} is neither a .toml/.json file nor a built-in scenario ({', '.join(sorted(builtins))})"
         )
     raise TypeError(f"config must be a path, a scenario name or a dict, not {type(config).__name__}")
 

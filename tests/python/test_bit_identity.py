@@ -88,11 +88,14 @@ def _sb3():
 
 
 def _record():
-    out = {"single_random": _single(), "single_paper": _single(gallery="paper"),
-           "geometric_d1": _single(GeometricPlanner, difficulty=1.0),
-           "geometric_3link": _single(GeometricPlanner, linkage="3link"),
-           "paper_schedule_paper": _single(PaperSchedule, gallery="paper"),
-           "sb3": _sb3()}
+    out = {
+        "single_random": _single(),
+        "single_paper": _single(gallery="paper"),
+        "geometric_d1": _single(GeometricPlanner, difficulty=1.0),
+        "geometric_3link": _single(GeometricPlanner, linkage="3link"),
+        "paper_schedule_paper": _single(PaperSchedule, gallery="paper"),
+        "sb3": _sb3(),
+    }
     for mode in AutoresetMode:
         out[f"vector_{mode.value}"] = _vector(mode)
     return out

@@ -179,7 +179,13 @@ def test_vector_env_matches_single_envs_and_threads():
 
 
 def test_vector_env_contract():
-    v = gym.make_vec("vl_gym/Gallery-v0", num_envs=4, vectorization_mode="vector_entry_point", autoreset_mode="SameStep", max_episode_steps=20)
+    v = gym.make_vec(
+        "vl_gym/Gallery-v0",
+        num_envs=4,
+        vectorization_mode="vector_entry_point",
+        autoreset_mode="SameStep",
+        max_episode_steps=20,
+    )
     assert v.metadata["autoreset_mode"] == AutoresetMode.SAME_STEP
     assert v.unwrapped.config["max_episode_steps"] == 20
     o, info = v.reset(seed=[1, 2, 3, None])
@@ -284,7 +290,6 @@ def test_baselines_predict_batches():
 
 
 def test_default_env_config_file_lists_the_defaults():
-    import json
     from pathlib import Path
 
     from vl_gym import _core
@@ -342,8 +347,16 @@ def test_spec_is_the_interface():
     obs, info = env.reset(seed=0)
     assert len(spec["observation"]) == obs.shape[0] == env.observation_space.shape[0]
     assert [v["station_m"] for v in spec["observation"] if v["name"] == "wall_right"] == [-0.2, 0.5, 1.5]
-    np.testing.assert_array_equal(env.observation_space.high, np.array([v["high"] for v in spec["observation"]], np.float32))
-    assert [v["label"] for v in spec["action"]] == ["speed", "lateral", "heading_rate", "joint_rate[0]", "joint_rate[1]"]
+    np.testing.assert_array_equal(
+        env.observation_space.high, np.array([v["high"] for v in spec["observation"]], np.float32)
+    )
+    assert [v["label"] for v in spec["action"]] == [
+        "speed",
+        "lateral",
+        "heading_rate",
+        "joint_rate[0]",
+        "joint_rate[1]",
+    ]
     assert spec["action"][2]["high"] == pytest.approx(np.radians(45.0))
     assert [k for k, *_ in spec["info"]] == vl_gym.INFO_KEYS == list(info)
     types = {k: d for k, d, *_ in spec["info"]}
@@ -355,8 +368,10 @@ def test_spec_is_the_interface():
 
 
 def test_config_errors_carry_the_key():
-    for make in (lambda: vl_gym.GalleryEnv(limits={"max_speed_mps": -1.0}),
-                 lambda: vl_gym.GalleryVectorEnv(2, limits={"max_speed_mps": -1.0})):
+    for make in (
+        lambda: vl_gym.GalleryEnv(limits={"max_speed_mps": -1.0}),
+        lambda: vl_gym.GalleryVectorEnv(2, limits={"max_speed_mps": -1.0}),
+    ):
         with pytest.raises(vl_gym.ConfigError) as e:
             make()
         assert e.value.key == "limits.max_speed_mps" and isinstance(e.value, ValueError)
