@@ -116,104 +116,32 @@ fn norm_theta(r: &Readings, t: f64) -> f64 {
     if scale > 0.0 { (t - r.theta_min) / scale } else { 1.0 }
 }
 
+const fn obs(
+    names: &'static [&'static str],
+    per: Per,
+    unit: &'static str,
+    doc: &'static str,
+    bounds: fn(&EnvSpec) -> (f64, f64),
+    read: fn(&Readings, usize, usize) -> f64,
+) -> ObsEntry {
+    ObsEntry { names, per, unit, doc, bounds, read }
+}
+
 /// The observation, in write order.
+#[rustfmt::skip]
 pub const OBSERVATION: &[ObsEntry] = &[
-    ObsEntry {
-        names: &["progress"],
-        per: Per::Once,
-        unit: "1",
-        doc: "fitted tip's arc length from start (0) to exit (1)",
-        bounds: |_| (-1.0, 2.0),
-        read: |r, _, _| r.tip_progress,
-    },
-    ObsEntry {
-        names: &["lateral"],
-        per: Per::Once,
-        unit: "m",
-        doc: "fitted tip's offset from the centre line, + left",
-        bounds: |_| (-2.0, 2.0),
-        read: |r, _, _| r.tip_lateral,
-    },
-    ObsEntry {
-        names: &["heading"],
-        per: Per::Once,
-        unit: "rad",
-        doc: "reference heading minus centre-line direction at the tip",
-        bounds: |_| (-PI, PI),
-        read: |r, _, _| r.heading_error,
-    },
-    ObsEntry {
-        names: &["theta_cmd"],
-        per: Per::Joint,
-        unit: "1",
-        doc: "commanded joint angle, (theta - theta_min)/(pi - theta_min)",
-        bounds: |_| (0.0, 1.0),
-        read: |r, j, _| norm_theta(r, r.theta_cmd[j]),
-    },
-    ObsEntry {
-        names: &["theta_real"],
-        per: Per::Joint,
-        unit: "1",
-        doc: "measured joint angle, same scale",
-        bounds: |_| (-1.0, 2.0),
-        read: |r, j, _| norm_theta(r, r.controller.theta_real(j)),
-    },
-    ObsEntry {
-        names: &["pose_err_x"],
-        per: Per::Once,
-        unit: "m",
-        doc: "fitted minus commanded tip, along the heading",
-        bounds: |_| (-1.0, 1.0),
-        read: |r, _, _| r.pose_error[0],
-    },
-    ObsEntry {
-        names: &["pose_err_y"],
-        per: Per::Once,
-        unit: "m",
-        doc: "fitted minus commanded tip, across the heading",
-        bounds: |_| (-1.0, 1.0),
-        read: |r, _, _| r.pose_error[1],
-    },
-    ObsEntry {
-        names: &["pose_err_psi"],
-        per: Per::Once,
-        unit: "rad",
-        doc: "fitted minus commanded attitude",
-        bounds: |_| (-PI, PI),
-        read: |r, _, _| r.pose_error[2],
-    },
-    ObsEntry {
-        names: &["tracking"],
-        per: Per::Once,
-        unit: "m",
-        doc: "max agent-to-placeholder distance over the last step",
-        bounds: |_| (0.0, 1.0),
-        read: |r, _, _| r.tracking,
-    },
-    ObsEntry {
-        names: &["wall_left", "wall_right"],
-        per: Per::Station,
-        unit: "m",
-        doc: "free distance to the left / right of the heading line",
-        bounds: |s| (0.0, s.max_range_m),
-        read: |r, k, side| if side == 0 { r.rays[k].0 } else { r.rays[k].1 },
-    },
-    ObsEntry {
-        names: &["time_left"],
-        per: Per::Once,
-        unit: "1",
-        doc: "fraction of the time limit remaining",
-        bounds: |_| (0.0, 1.0),
-        read: |r, _, _| r.time_left,
-    },
-    ObsEntry {
-        names: &["prev_action"],
-        per: Per::Action,
-        unit: "1",
-        doc: "the previous action, clipped",
-        bounds: |_| (-1.0, 1.0),
-        read: |r, i, _| r.prev_action[i] as f64,
-    },
+    obs(&["progress"], Per::Once, "1", "fitted tip's arc length from start (0) to exit (1)", |_| (-1.0, 2.0), |r, _, _| r.tip_progress),
+    obs(&["lateral"], Per::Once, "m", "fitted tip's offset from the centre line, + left", |_| (-2.0, 2.0), |r, _, _| r.tip_lateral),
+    obs(&["heading"], Per::Once, "rad", "reference heading minus centre-line direction at the tip", |_| (-PI, PI), |r, _, _| r.heading_error),
+    obs(&["theta_cmd"], Per::Joint, "1", "commanded joint angle, (theta - theta_min)/(pi - theta_min)", |_| (0.0, 1.0), |r, j, _| norm_theta(r, r.theta_cmd[j])),
+    obs(&["theta_real"], Per::Joint, "1", "measured joint angle, same scale", |_| (-1.0, 2.0), |r, j, _| norm_theta(r, r.controller.theta_real(j))),
+    obs(&["pose_err_x"], Per::Once, "m", "fitted minus commanded tip, along the heading", |_| (-1.0, 1.0), |r, _, _| r.pose_error[0]),
+    obs(&["pose_err_y"], Per::Once, "m", "fitted minus commanded tip, across the heading", |_| (-1.0, 1.0), |r, _, _| r.pose_error[1]),
+    obs(&["pose_err_psi"], Per::Once, "rad", "fitted minus commanded attitude", |_| (-PI, PI), |r, _, _| r.pose_error[2]),
+    obs(&["tracking"], Per::Once, "m", "max agent-to-placeholder distance over the last step", |_| (0.0, 1.0), |r, _, _| r.tracking),
+    obs(&["wall_left", "wall_right"], Per::Station, "m", "free distance to the left / right of the heading line", |s| (0.0, s.max_range_m), |r, k, side| if side == 0 { r.rays[k].0 } else { r.rays[k].1 }),
+    obs(&["time_left"], Per::Once, "1", "fraction of the time limit remaining", |_| (0.0, 1.0), |r, _, _| r.time_left),
+    obs(&["prev_action"], Per::Action, "1", "the previous action, clipped", |_| (-1.0, 1.0), |r, i, _| r.prev_action[i] as f64),
 ];
 
 /// How an info entry is typed in Python (the core writes every entry as f64).
@@ -252,28 +180,19 @@ const fn info(
 }
 
 /// The info entries, in write order.
+#[rustfmt::skip]
 pub const INFO: [InfoEntry; 18] = [
     info("success", Dtype::Bool, "", "every agent is past the exit", |r| r.success as u8 as f64),
-    info("collisions", Dtype::Int, "", "agents touching a wall plus overlapping pairs", |r| {
-        (r.wall_collisions + r.agent_collisions) as f64
-    }),
+    info("collisions", Dtype::Int, "", "agents touching a wall plus overlapping pairs", |r| (r.wall_collisions + r.agent_collisions) as f64),
     info("wall_collisions", Dtype::Int, "", "agents touching a wall", |r| r.wall_collisions as f64),
     info("agent_collisions", Dtype::Int, "", "overlapping agent pairs", |r| r.agent_collisions as f64),
-    info(
-        "min_clearance",
-        Dtype::Float,
-        "m",
-        "smallest agent-to-wall clearance, read up to 0.2 m minus the agent radius",
-        |r| r.min_clearance,
-    ),
+    info("min_clearance", Dtype::Float, "m", "smallest agent-to-wall clearance, read up to 0.2 m minus the agent radius", |r| r.min_clearance),
     info("tracking_error", Dtype::Float, "m", "max agent-to-placeholder distance over the step", |r| r.tracking),
     info("coverage", Dtype::Float, "m", "formation width across the heading", |r| r.coverage),
     info("progress", Dtype::Float, "1", "agents' mean arc length from start (0) to exit (1)", |r| r.progress),
     info("bits_broadcast", Dtype::Float, "bit", "joint-angle broadcasts this episode", |r| r.bits),
     info("time", Dtype::Float, "s", "episode time", |r| r.time_s),
-    info("theta_min_reached", Dtype::Bool, "", "a commanded joint angle is at theta_min", |r| {
-        r.theta_cmd.iter().any(|&t| t <= r.theta_min + 1e-9) as u8 as f64
-    }),
+    info("theta_min_reached", Dtype::Bool, "", "a commanded joint angle is at theta_min", |r| r.theta_cmd.iter().any(|&t| t <= r.theta_min + 1e-9) as u8 as f64),
     info("reward_progress", Dtype::Float, "", "reward term: progress", |r| r.reward.progress),
     info("reward_coverage", Dtype::Float, "", "reward term: coverage", |r| r.reward.coverage),
     info("reward_collision", Dtype::Float, "", "reward term: collisions", |r| r.reward.collision),
@@ -309,35 +228,12 @@ pub struct ActionEntry {
 }
 
 /// The action, in order (float32 in [−1, 1]).
+#[rustfmt::skip]
 pub const ACTION: &[ActionEntry] = &[
-    ActionEntry {
-        name: "speed",
-        per: Per::Once,
-        unit: "m/s",
-        doc: "forward speed of the reference",
-        scale: |l| (l.min_speed_mps, l.max_speed_mps),
-    },
-    ActionEntry {
-        name: "lateral",
-        per: Per::Once,
-        unit: "m/s",
-        doc: "lateral speed of the reference, + left",
-        scale: |l| (-l.max_lateral_mps, l.max_lateral_mps),
-    },
-    ActionEntry {
-        name: "heading_rate",
-        per: Per::Once,
-        unit: "rad/s",
-        doc: "turn rate of the heading",
-        scale: |l| (-l.max_heading_rate_deg.to_radians(), l.max_heading_rate_deg.to_radians()),
-    },
-    ActionEntry {
-        name: "joint_rate",
-        per: Per::Joint,
-        unit: "rad/s",
-        doc: "rate of a commanded joint angle (clamped to [theta_min, pi])",
-        scale: |l| (-l.max_joint_rate_deg.to_radians(), l.max_joint_rate_deg.to_radians()),
-    },
+    ActionEntry { name: "speed", per: Per::Once, unit: "m/s", doc: "forward speed of the reference", scale: |l| (l.min_speed_mps, l.max_speed_mps) },
+    ActionEntry { name: "lateral", per: Per::Once, unit: "m/s", doc: "lateral speed of the reference, + left", scale: |l| (-l.max_lateral_mps, l.max_lateral_mps) },
+    ActionEntry { name: "heading_rate", per: Per::Once, unit: "rad/s", doc: "turn rate of the heading", scale: |l| (-l.max_heading_rate_deg.to_radians(), l.max_heading_rate_deg.to_radians()) },
+    ActionEntry { name: "joint_rate", per: Per::Joint, unit: "rad/s", doc: "rate of a commanded joint angle (clamped to [theta_min, pi])", scale: |l| (-l.max_joint_rate_deg.to_radians(), l.max_joint_rate_deg.to_radians()) },
 ];
 
 /// One value of the observation or action, as a user sees it.
