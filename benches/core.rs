@@ -5,7 +5,7 @@ use rand::{RngExt, SeedableRng, rngs::StdRng};
 use std::hint::black_box;
 use vl_gym::env::{EnvConfig, GalleryEnv, INFO_KEYS};
 use vl_gym::geometry::{Pose2, Vec2, rigid_fit};
-use vl_gym::vec_env::{AutoresetMode, StepBuffers, VecEnv};
+use vl_gym::vec_env::{AutoresetMode, Outputs, VecEnv};
 
 #[path = "common.rs"]
 mod common;
@@ -73,27 +73,15 @@ fn main() {
     for threads in [1, 2] {
         let b = 1024;
         let mut v = VecEnv::new(&EnvConfig::default(), b, threads, AutoresetMode::SameStep).unwrap();
-        let (od, id, ad) = (v.observation_dim(), v.info_dim(), v.action_dim());
-        let (mut obs, mut info) = (vec![0.0f32; b * od], vec![0.0; b * id]);
-        let (mut fo, mut fi) = (vec![0.0f32; b * od], vec![0.0; b * id]);
-        let (mut rew, mut te, mut tr, mut hf) = (vec![0.0; b], vec![false; b], vec![false; b], vec![false; b]);
-        v.reset(&(0..b as u64).map(Some).collect::<Vec<_>>(), None, None, &mut obs, &mut info).unwrap();
+        let ad = v.action_dim();
+        let mut out = Outputs::new(&v);
+        v.reset(&(0..b as u64).map(Some).collect::<Vec<_>>(), None, None, &mut out.obs, &mut out.info).unwrap();
         let actions: Vec<Vec<f32>> =
             (0..64).map(|_| (0..b * ad).map(|_| rng.random_range(-1.0..1.0)).collect()).collect();
         let mut k = 0;
         time(&format!("vec env B={b}, random actions, {threads} thread(s)"), b as f64, "env steps", || {
             k = (k + 1) % actions.len();
-            let out = StepBuffers {
-                obs: &mut obs,
-                rewards: &mut rew,
-                terminated: &mut te,
-                truncated: &mut tr,
-                info: &mut info,
-                final_obs: &mut fo,
-                final_info: &mut fi,
-                has_final: &mut hf,
-            };
-            v.step(&actions[k], out).unwrap();
+            v.step(&actions[k], out.buffers()).unwrap();
         });
     }
 }

@@ -2,30 +2,18 @@
 //! `profile_vec [batch steps] [envs]`.
 use rand::{RngExt, SeedableRng};
 use vl_gym::env::EnvConfig;
-use vl_gym::vec_env::{AutoresetMode, StepBuffers, VecEnv};
+use vl_gym::vec_env::{AutoresetMode, Outputs, VecEnv};
 fn main() {
     let b: usize = std::env::args().nth(2).and_then(|s| s.parse().ok()).unwrap_or(1024);
     let mut v = VecEnv::new(&EnvConfig::default(), b, 1, AutoresetMode::SameStep).unwrap();
-    let (od, id, ad) = (v.observation_dim(), v.info_dim(), v.action_dim());
-    let (mut obs, mut info, mut fo, mut fi) =
-        (vec![0.0f32; b * od], vec![0.0; b * id], vec![0.0f32; b * od], vec![0.0; b * id]);
-    let (mut rew, mut te, mut tr, mut hf) = (vec![0.0; b], vec![false; b], vec![false; b], vec![false; b]);
-    v.reset(&(0..b as u64).map(Some).collect::<Vec<_>>(), None, None, &mut obs, &mut info).unwrap();
+    let ad = v.action_dim();
+    let mut out = Outputs::new(&v);
+    v.reset(&(0..b as u64).map(Some).collect::<Vec<_>>(), None, None, &mut out.obs, &mut out.info).unwrap();
     let mut rng = rand::rngs::StdRng::seed_from_u64(0);
     let mut a = vec![0.0f32; b * ad];
     let steps: usize = std::env::args().nth(1).and_then(|s| s.parse().ok()).unwrap_or(100);
     for _ in 0..steps {
         a.iter_mut().for_each(|x| *x = rng.random_range(-1.0..1.0));
-        let out = StepBuffers {
-            obs: &mut obs,
-            rewards: &mut rew,
-            terminated: &mut te,
-            truncated: &mut tr,
-            info: &mut info,
-            final_obs: &mut fo,
-            final_info: &mut fi,
-            has_final: &mut hf,
-        };
-        v.step(&a, out).unwrap();
+        v.step(&a, out.buffers()).unwrap();
     }
 }

@@ -7,7 +7,7 @@
 use rand::{RngExt, SeedableRng};
 use vl_gym::course::CourseConfig;
 use vl_gym::env::EnvConfig;
-use vl_gym::vec_env::{AutoresetMode, StepBuffers, VecEnv};
+use vl_gym::vec_env::{AutoresetMode, Outputs, VecEnv};
 
 fn rss_bytes() -> f64 {
     let statm = std::fs::read_to_string("/proc/self/statm").unwrap_or_default();
@@ -32,11 +32,9 @@ fn main() {
         }
         let rss0 = rss_bytes();
         let mut v = VecEnv::new(&cfg, b, threads, AutoresetMode::SameStep).unwrap();
-        let (od, id, ad) = (v.observation_dim(), v.info_dim(), v.action_dim());
-        let (mut obs, mut info, mut fo, mut fi) =
-            (vec![0.0f32; b * od], vec![0.0; b * id], vec![0.0f32; b * od], vec![0.0; b * id]);
-        let (mut rew, mut te, mut tr, mut hf) = (vec![0.0; b], vec![false; b], vec![false; b], vec![false; b]);
-        v.reset(&(0..b as u64).map(Some).collect::<Vec<_>>(), None, None, &mut obs, &mut info).unwrap();
+        let ad = v.action_dim();
+        let mut out = Outputs::new(&v);
+        v.reset(&(0..b as u64).map(Some).collect::<Vec<_>>(), None, None, &mut out.obs, &mut out.info).unwrap();
         if std::env::var("RSS").is_ok() {
             println!("B={b}: {:.1} KB per env after the reset", (rss_bytes() - rss0) / b as f64 / 1024.0);
         }
@@ -50,17 +48,7 @@ fn main() {
                 junk.iter_mut().step_by(8).for_each(|x| *x += 1.0);
             }
             let start = std::time::Instant::now();
-            let out = StepBuffers {
-                obs: &mut obs,
-                rewards: &mut rew,
-                terminated: &mut te,
-                truncated: &mut tr,
-                info: &mut info,
-                final_obs: &mut fo,
-                final_info: &mut fi,
-                has_final: &mut hf,
-            };
-            v.step(&actions[k % 16], out).unwrap();
+            v.step(&actions[k % 16], out.buffers()).unwrap();
             // The first tenth warms up.
             if k >= n / 10 {
                 timed += start.elapsed();

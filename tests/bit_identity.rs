@@ -9,7 +9,7 @@ use std::collections::BTreeMap;
 use vl_gym::course::CourseConfig;
 use vl_gym::env::{EnvConfig, GalleryEnv};
 use vl_gym::scenario::{BUILTIN_SCENARIOS, Scenario, ScenarioConfig};
-use vl_gym::vec_env::{AutoresetMode, StepBuffers, VecEnv};
+use vl_gym::vec_env::{AutoresetMode, Outputs, VecEnv};
 
 /// FNV-1a over the bit patterns of everything fed to it.
 struct Hash(u64);
@@ -81,44 +81,32 @@ fn single_env(cfg: EnvConfig, seeds: &[u64], course: Option<&CourseConfig>) -> S
 fn batch(cfg: &EnvConfig, b: usize, threads: usize, mode: AutoresetMode, steps: usize) -> String {
     let mut v = VecEnv::new(cfg, b, threads, mode).unwrap();
     let (od, ad, id) = (v.observation_dim(), v.action_dim(), v.info_dim());
-    let (mut obs, mut info) = (vec![0.0f32; b * od], vec![0.0f64; b * id]);
-    let (mut fo, mut fi) = (vec![0.0f32; b * od], vec![0.0f64; b * id]);
-    let (mut r, mut te, mut tr, mut hf) = (vec![0.0; b], vec![false; b], vec![false; b], vec![false; b]);
+    let mut out = Outputs::new(&v);
     let seeds: Vec<Option<u64>> = (0..b as u64).map(|i| Some(100 + i)).collect();
-    v.reset(&seeds, None, None, &mut obs, &mut info).unwrap();
+    v.reset(&seeds, None, None, &mut out.obs, &mut out.info).unwrap();
     let mut h = Hash::new();
-    h.f32s(&obs);
-    h.f64s(&info);
+    h.f32s(&out.obs);
+    h.f64s(&out.info);
     let mut rng = StdRng::seed_from_u64(5);
     for t in 0..steps {
         if mode == AutoresetMode::Disabled || t == steps / 2 {
             let mask: Vec<bool> = (0..b).map(|i| v.needs_reset(i) || (t == steps / 2 && i % 3 == 0)).collect();
             if mask.iter().any(|&m| m) {
                 let s: Vec<Option<u64>> = (0..b as u64).map(|i| Some(1000 + t as u64 * 31 + i)).collect();
-                v.reset(&s, Some(&mask), None, &mut obs, &mut info).unwrap();
+                v.reset(&s, Some(&mask), None, &mut out.obs, &mut out.info).unwrap();
             }
         }
         let a = actions(&mut rng, b * ad);
-        let out = StepBuffers {
-            obs: &mut obs,
-            rewards: &mut r,
-            terminated: &mut te,
-            truncated: &mut tr,
-            info: &mut info,
-            final_obs: &mut fo,
-            final_info: &mut fi,
-            has_final: &mut hf,
-        };
-        v.step(&a, out).unwrap();
-        h.f32s(&obs);
-        h.f64s(&info);
-        h.f64s(&r);
-        h.bools(&te);
-        h.bools(&tr);
-        h.bools(&hf);
-        for i in (0..b).filter(|&i| hf[i]) {
-            h.f32s(&fo[i * od..(i + 1) * od]);
-            h.f64s(&fi[i * id..(i + 1) * id]);
+        v.step(&a, out.buffers()).unwrap();
+        h.f32s(&out.obs);
+        h.f64s(&out.info);
+        h.f64s(&out.rewards);
+        h.bools(&out.terminated);
+        h.bools(&out.truncated);
+        h.bools(&out.has_final);
+        for i in (0..b).filter(|&i| out.has_final[i]) {
+            h.f32s(&out.final_obs[i * od..(i + 1) * od]);
+            h.f64s(&out.final_info[i * id..(i + 1) * id]);
         }
     }
     h.hex()

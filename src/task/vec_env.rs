@@ -60,6 +60,57 @@ pub struct StepBuffers<'a> {
     pub has_final: &'a mut [bool],
 }
 
+/// Owned output buffers sized for a batch, for Rust callers (Python hands in numpy arrays).
+pub struct Outputs {
+    /// `[B, obs_dim]`
+    pub obs: Vec<f32>,
+    /// `[B]`
+    pub rewards: Vec<f64>,
+    /// `[B]`
+    pub terminated: Vec<bool>,
+    /// `[B]`
+    pub truncated: Vec<bool>,
+    /// `[B, info_dim]`
+    pub info: Vec<f64>,
+    /// `[B, obs_dim]`
+    pub final_obs: Vec<f32>,
+    /// `[B, info_dim]`
+    pub final_info: Vec<f64>,
+    /// `[B]`
+    pub has_final: Vec<bool>,
+}
+
+impl Outputs {
+    /// Zeroed buffers for `v`.
+    pub fn new(v: &VecEnv) -> Self {
+        let (b, od, id) = (v.num_envs(), v.observation_dim(), v.info_dim());
+        Self {
+            obs: vec![0.0; b * od],
+            rewards: vec![0.0; b],
+            terminated: vec![false; b],
+            truncated: vec![false; b],
+            info: vec![0.0; b * id],
+            final_obs: vec![0.0; b * od],
+            final_info: vec![0.0; b * id],
+            has_final: vec![false; b],
+        }
+    }
+
+    /// The buffers as one step's outputs.
+    pub fn buffers(&mut self) -> StepBuffers<'_> {
+        StepBuffers {
+            obs: &mut self.obs,
+            rewards: &mut self.rewards,
+            terminated: &mut self.terminated,
+            truncated: &mut self.truncated,
+            info: &mut self.info,
+            final_obs: &mut self.final_obs,
+            final_info: &mut self.final_info,
+            has_final: &mut self.has_final,
+        }
+    }
+}
+
 /// A batch of gallery environments.
 pub struct VecEnv {
     envs: Vec<GalleryEnv>,
@@ -227,51 +278,23 @@ mod tests {
     /// A batch with its buffers.
     struct Run {
         v: VecEnv,
-        obs: Vec<f32>,
-        info: Vec<f64>,
-        r: Vec<f64>,
-        te: Vec<bool>,
-        tr: Vec<bool>,
-        fo: Vec<f32>,
-        fi: Vec<f64>,
-        hf: Vec<bool>,
+        o: Outputs,
     }
 
     impl Run {
         fn new(cfg: &EnvConfig, b: usize, threads: usize, mode: AutoresetMode) -> Self {
             let v = VecEnv::new(cfg, b, threads, mode).unwrap();
-            let (od, id) = (v.observation_dim(), v.info_dim());
-            Self {
-                v,
-                obs: vec![0.0; b * od],
-                info: vec![0.0; b * id],
-                r: vec![0.0; b],
-                te: vec![false; b],
-                tr: vec![false; b],
-                fo: vec![0.0; b * od],
-                fi: vec![0.0; b * id],
-                hf: vec![false; b],
-            }
+            Self { o: Outputs::new(&v), v }
         }
         fn reset(&mut self, seeds: &[Option<u64>], mask: Option<&[bool]>) -> Result<()> {
-            self.v.reset(seeds, mask, None, &mut self.obs, &mut self.info)
+            self.v.reset(seeds, mask, None, &mut self.o.obs, &mut self.o.info)
         }
         fn step(&mut self, actions: &[f32]) -> std::result::Result<(), StepError> {
-            let out = StepBuffers {
-                obs: &mut self.obs,
-                rewards: &mut self.r,
-                terminated: &mut self.te,
-                truncated: &mut self.tr,
-                info: &mut self.info,
-                final_obs: &mut self.fo,
-                final_info: &mut self.fi,
-                has_final: &mut self.hf,
-            };
-            self.v.step(actions, out)
+            self.v.step(actions, self.o.buffers())
         }
         fn row(&self, i: usize) -> &[f32] {
             let od = self.v.observation_dim();
-            &self.obs[i * od..(i + 1) * od]
+            &self.o.obs[i * od..(i + 1) * od]
         }
     }
 
@@ -301,14 +324,21 @@ mod tests {
         let want = single(&cfg, 2, &acts);
         for (t, a) in acts.iter().enumerate() {
             run.step(&a.repeat(3)).unwrap();
-            assert_eq!((run.row(1), run.r[1], run.tr[1]), (&want[t].0[..], want[t].1.reward, want[t].1.truncated));
+            assert_eq!(
+                (run.row(1), run.o.rewards[1], run.o.truncated[1]),
+                (&want[t].0[..], want[t].1.reward, want[t].1.truncated)
+            );
         }
-        assert!(run.tr.iter().all(|&t| t) && !run.hf.iter().any(|&h| h));
+        assert!(run.o.truncated.iter().all(|&t| t) && !run.o.has_final.iter().any(|&h| h));
         run.step(&actions(3, 5)).unwrap();
         // The step after the end returns the next episode's first observation, reward 0.
-        assert!(run.r.iter().all(|&r| r == 0.0) && !run.te.iter().any(|&t| t) && !run.tr.iter().any(|&t| t));
         assert!(
-            run.info.chunks(INFO_KEYS.len()).all(|i| i[INFO_KEYS.iter().position(|&k| k == "time").unwrap()] == 0.0)
+            run.o.rewards.iter().all(|&r| r == 0.0)
+                && !run.o.terminated.iter().any(|&t| t)
+                && !run.o.truncated.iter().any(|&t| t)
+        );
+        assert!(
+            run.o.info.chunks(INFO_KEYS.len()).all(|i| i[INFO_KEYS.iter().position(|&k| k == "time").unwrap()] == 0.0)
         );
     }
 
@@ -320,14 +350,14 @@ mod tests {
         let acts: Vec<Vec<f32>> = (0..2).map(|t| actions(1, t)).collect();
         let want = single(&cfg, 5, &acts);
         run.step(&acts[0].repeat(2)).unwrap();
-        assert!(!run.hf.iter().any(|&h| h));
+        assert!(!run.o.has_final.iter().any(|&h| h));
         run.step(&acts[1].repeat(2)).unwrap();
         let od = run.v.observation_dim();
-        assert!(run.hf.iter().all(|&h| h) && run.tr.iter().all(|&t| t));
-        assert_eq!(&run.fo[od..], &want[1].0[..], "final observation");
+        assert!(run.o.has_final.iter().all(|&h| h) && run.o.truncated.iter().all(|&t| t));
+        assert_eq!(&run.o.final_obs[od..], &want[1].0[..], "final observation");
         assert_ne!(run.row(1), &want[1].0[..], "the row holds the next episode");
         run.step(&actions(2, 2)).unwrap();
-        assert!(!run.hf.iter().any(|&h| h) && run.r.iter().all(|&r| r != 0.0));
+        assert!(!run.o.has_final.iter().any(|&h| h) && run.o.rewards.iter().all(|&r| r != 0.0));
     }
 
     #[test]
@@ -337,18 +367,18 @@ mod tests {
         run.reset(&[Some(1), Some(2), Some(3)], None).unwrap();
         run.step(&actions(3, 0)).unwrap();
         run.step(&actions(3, 1)).unwrap();
-        let before = run.obs.clone();
+        let before = run.o.obs.clone();
         assert!(matches!(run.step(&actions(3, 2)), Err(StepError::ResetNeeded(m)) if m.contains("env 0")));
-        assert_eq!(run.obs, before, "a refused step writes nothing");
+        assert_eq!(run.o.obs, before, "a refused step writes nothing");
         // Bad masks and seed lists are errors that change nothing.
         assert_eq!(run.reset(&[None; 3], Some(&[true, false])).unwrap_err().key, "reset_mask");
         assert_eq!(run.reset(&[None; 2], None).unwrap_err().key, "seed");
-        assert_eq!(run.obs, before);
+        assert_eq!(run.o.obs, before);
         run.reset(&[Some(9), Some(9), Some(9)], Some(&[false, true, false])).unwrap();
         let od = run.v.observation_dim();
-        assert_eq!(&run.obs[..od], &before[..od]);
-        assert_eq!(&run.obs[2 * od..], &before[2 * od..]);
-        assert_ne!(&run.obs[od..2 * od], &before[od..2 * od]);
+        assert_eq!(&run.o.obs[..od], &before[..od]);
+        assert_eq!(&run.o.obs[2 * od..], &before[2 * od..]);
+        assert_ne!(&run.o.obs[od..2 * od], &before[od..2 * od]);
         assert!(run.v.needs_reset(0) && !run.v.needs_reset(1) && run.v.needs_reset(2));
         run.reset(&[Some(9); 3], Some(&[true, false, true])).unwrap();
         // Rows reset with the same seed draw the same gallery. (Their first observations can
@@ -363,12 +393,12 @@ mod tests {
     fn a_bad_course_changes_nothing() {
         let mut run = Run::new(&EnvConfig::default(), 2, 1, AutoresetMode::NextStep);
         run.reset(&[Some(1), Some(2)], None).unwrap();
-        let before = run.obs.clone();
+        let before = run.o.obs.clone();
         let bad =
             CourseConfig::Random(crate::world::config::RandomGalleryConfig { difficulty: 2.0, ..Default::default() });
-        let e = run.v.reset(&[Some(3), Some(4)], None, Some(&bad), &mut run.obs, &mut run.info).unwrap_err();
+        let e = run.v.reset(&[Some(3), Some(4)], None, Some(&bad), &mut run.o.obs, &mut run.o.info).unwrap_err();
         assert_eq!(e.key, "gallery.difficulty");
-        assert_eq!(run.obs, before);
+        assert_eq!(run.o.obs, before);
     }
 
     #[test]
@@ -385,7 +415,7 @@ mod tests {
                 if run.step(a).is_err() {
                     break;
                 }
-                all.push((run.obs.clone(), run.r.clone()));
+                all.push((run.o.obs.clone(), run.o.rewards.clone()));
             }
             rows.push(all);
         }
