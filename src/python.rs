@@ -13,6 +13,7 @@ use crate::task::spec::{Dtype, INFO, INFO_KEYS, Value};
 use crate::task::vec_env::{AutoresetMode, StepBuffers, VecEnv};
 use crate::world::config::CourseConfig;
 use crate::world::course::Course;
+use crate::world::suite::{SUITE, suite_gallery};
 use numpy::{
     IntoPyArray, PyArray3, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyReadwriteArray1, PyReadwriteArray2,
 };
@@ -434,6 +435,16 @@ fn builtin_scenarios(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
     Ok(d)
 }
 
+/// The hand-designed suite as `{name: description}`.
+#[pyfunction]
+fn suite_galleries(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
+    let d = PyDict::new(py);
+    for (name, _) in SUITE {
+        d.set_item(name, suite_gallery(name).map_err(config_error)?.description)?;
+    }
+    Ok(d)
+}
+
 /// The gallery env's default config as JSON.
 #[pyfunction]
 fn default_env_config() -> String {
@@ -453,6 +464,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(half_spans, m)?)?;
     m.add_function(wrap_pyfunction!(named_linkages, m)?)?;
     m.add_function(wrap_pyfunction!(paper_schedule, m)?)?;
+    m.add_function(wrap_pyfunction!(suite_galleries, m)?)?;
     m.add("INFO_KEYS", INFO_KEYS.to_vec())?;
     m.add_class::<PyGalleryEnv>()?;
     m.add_class::<PyVecEnv>()?;

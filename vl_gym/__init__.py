@@ -10,7 +10,7 @@ formation's trajectory and joint angles through an obstacle gallery.
 import gymnasium
 
 from ._core import __version__
-from .config import ConfigError, build_env_config
+from .config import ConfigError, build_env_config, suite_galleries
 from .envs import INFO_KEYS, GalleryEnv, GalleryVectorEnv, env_spec
 from .scenarios import Trajectory, builtin_scenarios, load_scenario, run_scenario
 
@@ -35,4 +35,5 @@ __all__ = [
     "builtin_scenarios",
     "load_scenario",
     "run_scenario",
+    "suite_galleries",
 ]

@@ -16,6 +16,7 @@ __all__ = [
     "half_spans",
     "named_linkages",
     "paper_schedule",
+    "suite_galleries",
     "INFO_KEYS",
     "GalleryEnv",
     "VecEnv",
@@ -58,6 +59,9 @@ def named_linkages() -> dict[str, str]:
 
 def paper_schedule() -> dict[str, Any]:
     """The paper's gallery schedule: ``speed_mps`` and ``theta_keyframes_deg`` ([t_s, deg] pairs)."""
+
+def suite_galleries() -> dict[str, str]:
+    """The hand-designed benchmark galleries as ``{name: description}``."""
 
 class ConfigError(ValueError):
     """A bad config value, argument or input; ``key`` names the config key at fault (may be empty)."""

@@ -3,7 +3,8 @@
 Every key of the Rust ``EnvConfig`` can be given as a keyword; nested tables merge
 (``reward={"coverage": 1.0}`` changes one weight). Shorthands:
 
-- ``gallery="random" | "paper"`` or a dict (``{"kind": "walls", "walls": [...], "centerline": [...]}``);
+- ``gallery="random" | "paper" | "suite:NAME"`` (a hand-designed gallery of ``configs/galleries/``,
+  see :func:`vl_gym.suite_galleries`) or a dict (``{"kind": "walls", "walls": [...], "centerline": [...]}``);
 - ``difficulty=0.7``: the random gallery's difficulty (implies ``gallery="random"``);
 - ``linkage="2link" | "3link"`` or a linkage dict.
 
@@ -54,14 +55,16 @@ def read_config_file(path: str | os.PathLike) -> dict[str, Any]:
 def gallery_config(gallery: Any) -> dict[str, Any]:
     """Normalise a gallery shorthand (``"paper"``, ``"random"`` or a dict) to a course config."""
     if isinstance(gallery, str):
+        if gallery.startswith("suite:"):
+            return {"kind": "suite", "name": gallery[len("suite:") :]}
         if gallery not in ("paper", "random"):
-            raise config_error("gallery", f"must be 'paper', 'random' or a dict, got {gallery!r}")
+            raise config_error("gallery", f"must be 'paper', 'random', 'suite:NAME' or a dict, got {gallery!r}")
         return {"kind": gallery}
     if isinstance(gallery, Mapping):
         g = dict(gallery)
         g.setdefault("kind", "walls" if "walls" in g else "random")
         return g
-    raise config_error("gallery", f"must be 'paper', 'random' or a dict, not {type(gallery).__name__}")
+    raise config_error("gallery", f"must be 'paper', 'random', 'suite:NAME' or a dict, not {type(gallery).__name__}")
 
 
 def _merge(base: dict[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
@@ -99,3 +102,8 @@ def build_env_config(config: str | os.PathLike | Mapping[str, Any] | None = None
         g["difficulty"] = difficulty
     # The core fills defaults and rejects unknown keys and bad values (naming the key).
     return json.loads(_core.env_config(json.dumps(cfg)))
+
+
+def suite_galleries() -> dict[str, str]:
+    """The hand-designed benchmark galleries (``gallery="suite:NAME"``) as ``{name: description}``."""
+    return dict(_core.suite_galleries())

@@ -7,6 +7,7 @@ use crate::world::config::{CourseConfig, GalleryConfig, RandomGalleryConfig, Wal
 use crate::world::course::Course;
 use crate::world::gallery::{Gallery, Wall};
 use crate::world::generator::random_course;
+use crate::world::suite::suite_gallery;
 use rand::{Rng, SeedableRng};
 use std::sync::Arc;
 
@@ -25,6 +26,7 @@ pub fn build_course(cfg: &CourseConfig, passable_half_width: f64, rng: &mut impl
     match cfg {
         CourseConfig::Paper {} => Ok(Course::paper()),
         CourseConfig::Random(r) => Ok(random_course(r, passable_half_width, rng)),
+        CourseConfig::Suite { name } => build_course(&suite_gallery(name)?.course_config(), passable_half_width, rng),
         CourseConfig::Walls { walls, centerline, start_s, exit_s } => {
             let cl: Vec<Vec2> = centerline.iter().map(|p| Vec2::new(p[0], p[1])).collect();
             let length: f64 = cl.windows(2).map(|w| (w[1] - w[0]).norm()).sum();

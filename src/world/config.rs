@@ -142,6 +142,11 @@ pub enum CourseConfig {
     Paper {},
     /// A fresh random gallery every episode.
     Random(RandomGalleryConfig),
+    /// A gallery of the hand-designed benchmark suite (`configs/galleries/NAME.toml`).
+    Suite {
+        /// Its name.
+        name: String,
+    },
     /// Explicit walls and centre line.
     Walls {
         /// The walls.

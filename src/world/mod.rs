@@ -7,3 +7,4 @@ pub mod course;
 pub mod gallery;
 pub mod generator;
 pub(crate) mod grid;
+pub mod suite;

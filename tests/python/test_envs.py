@@ -415,3 +415,16 @@ def test_numpy_reference_reproduces_the_core():
     import numpy_reference
 
     assert numpy_reference.check_against_core(steps=15, num_envs=4) <= 1e-9
+
+
+def test_suite_galleries_select_by_name():
+    names = vl_gym.suite_galleries()
+    assert len(names) >= 24 and all(names.values())
+    env = vl_gym.GalleryEnv(gallery="suite:early_neck")
+    env.reset(seed=0)
+    walls = env.course["walls"]
+    v = vl_gym.GalleryVectorEnv(2)
+    v.reset(seed=0, options={"gallery": "suite:early_neck"})
+    assert v.course(1)["walls"] == walls
+    with pytest.raises(vl_gym.ConfigError, match="no suite gallery 'nope'"):
+        vl_gym.GalleryEnv(gallery="suite:nope")
