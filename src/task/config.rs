@@ -46,8 +46,9 @@ impl Default for ActionLimits {
 pub struct RewardConfig {
     /// Per metre of progress of the agents' mean arc length. Default 10.
     pub progress: f64,
-    /// Per square metre swept: the formation's width across the direction of travel times
-    /// the metres of progress made. Default 5.
+    /// Per square metre swept: the formation's width across the centre line (the spread of
+    /// the agents' lateral offsets, so that turning the heading does not inflate it) times the
+    /// metres of progress made. Default 5.
     pub coverage: f64,
     /// Penalty per collision (agent touching a wall, or an overlapping pair). Default 10.
     pub collision: f64,

@@ -70,6 +70,14 @@ impl Reference {
     }
 }
 
+/// The agents on the course: their mean arc length (m), whether all are past the exit, and
+/// the formation's width across the centre line (the spread of their lateral offsets, m).
+struct OnCourse {
+    mean_s: f64,
+    all_past: bool,
+    width: f64,
+}
+
 /// What every env of one config shares, read-only: the validated config, its linkage, its
 /// interface and where its courses come from. Built without an env (e.g. to read the spec).
 #[derive(Debug)]
@@ -254,13 +262,13 @@ impl GalleryEnv {
         self.prev_action.iter_mut().for_each(|a| *a = 0.0);
         self.steps = 0;
         self.bits = 0.0;
-        self.mean_s = self.arc_lengths().0;
+        let at = self.on_course();
+        self.mean_s = at.mean_s;
         self.needs_reset = false;
         let tracking = self.tracking_now();
         let (wall, pair, min_clear) = self.collisions();
         let dir = self.heading_dir();
-        let coverage = self.coverage(dir);
-        self.write(obs, info, false, wall, pair, min_clear, tracking, coverage, dir, RewardTerms::default());
+        self.write(obs, info, false, wall, pair, min_clear, tracking, at.width, dir, RewardTerms::default());
     }
 
     /// One env step: checks the action (every entry finite; values outside [−1, 1] are
@@ -318,9 +326,8 @@ impl GalleryEnv {
             self.bits += (self.task.linkage.k() as u64 * cfg.communication.bits_per_coordinate as u64) as f64;
         }
         let (wall, pair, min_clear) = self.collisions();
-        let (mean_s, success) = self.arc_lengths();
+        let OnCourse { mean_s, all_past: success, width: coverage } = self.on_course();
         let dir = self.heading_dir();
-        let coverage = self.coverage(dir);
         let cfg = &self.task.cfg;
         let w = &cfg.reward;
         let smooth: f32 = self.action.iter().zip(&self.prev_action).map(|(a, b)| (a - b) * (a - b)).sum::<f32>()
@@ -356,32 +363,24 @@ impl GalleryEnv {
         (wall, agent_collisions(&self.positions, r), min)
     }
 
-    /// Mean arc length of the agents, and whether every agent is past the exit.
-    fn arc_lengths(&self) -> (f64, bool) {
+    /// Where the agents are along the course.
+    fn on_course(&self) -> OnCourse {
         let (mut sum, mut all_past) = (0.0, true);
+        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
         for p in &self.positions {
-            let s = self.course.project(*p).s;
-            sum += s;
-            all_past &= s >= self.course.exit_s;
+            let q = self.course.project(*p);
+            sum += q.s;
+            all_past &= q.s >= self.course.exit_s;
+            lo = lo.min(q.lateral);
+            hi = hi.max(q.lateral);
         }
-        (sum / self.positions.len() as f64, all_past)
+        OnCourse { mean_s: sum / self.positions.len() as f64, all_past, width: hi - lo }
     }
 
     /// Unit vector along the reference heading.
     fn heading_dir(&self) -> Vec2 {
         let (s, c) = self.reference.heading.sin_cos();
         Vec2::new(c, s)
-    }
-
-    /// Width of the formation across the reference heading `dir` (a unit vector), m.
-    fn coverage(&self, dir: Vec2) -> f64 {
-        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-        for p in &self.positions {
-            let y = dir.x * p.y - dir.y * p.x;
-            lo = lo.min(y);
-            hi = hi.max(y);
-        }
-        hi - lo
     }
 
     /// Measures what the observation reads (the look-ahead rays, the fitted tip on the
@@ -508,5 +507,25 @@ mod tests {
         }
         assert!(out.unwrap().terminated);
         assert!(i[1] > 0.0 && i[0] == 0.0, "ended by a collision, not success");
+    }
+
+    #[test]
+    fn coverage_is_the_width_across_the_centre_line() {
+        let cfg = EnvConfig { gallery: CourseConfig::Paper {}, ..Default::default() };
+        let (mut e, mut o, mut i) = env(cfg);
+        e.reset(Some(0), None, &mut o, &mut i);
+        let cov = INFO_KEYS.iter().position(|&k| k == "coverage").unwrap();
+        // At the start the line (theta = 180 deg) lies across the centre line: 0.8 m.
+        assert!((i[cov] - 0.8).abs() < 1e-9, "{}", i[cov]);
+        // Turning the heading 27 deg on the spot turns the line: 0.8 cos 27 deg across the
+        // corridor, though still 0.8 m across its own heading.
+        for _ in 0..6 {
+            e.step(&[-1.0, 0.0, 1.0, 0.0], &mut o, &mut i).unwrap();
+        }
+        for _ in 0..10 {
+            e.step(&[-1.0, 0.0, 0.0, 0.0], &mut o, &mut i).unwrap();
+        }
+        let want = 0.8 * 27f64.to_radians().cos();
+        assert!((i[cov] - want).abs() < 1e-3, "{} vs {want}", i[cov]);
     }
 }

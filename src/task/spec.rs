@@ -54,7 +54,7 @@ pub struct Readings<'a> {
     pub agent_collisions: usize,
     /// Smallest agent-to-wall clearance, read up to the gallery's query reach (m).
     pub min_clearance: f64,
-    /// Formation width across the heading (m).
+    /// Formation width across the centre line (m).
     pub coverage: f64,
     /// Agents' mean arc length from start (0) to exit (1).
     pub progress: f64,
@@ -71,7 +71,7 @@ pub struct Readings<'a> {
 pub struct RewardTerms {
     /// Progress of the agents' mean arc length.
     pub progress: f64,
-    /// Area swept: width across the heading times progress.
+    /// Area swept: width across the centre line times progress.
     pub coverage: f64,
     /// Collisions (negative).
     pub collision: f64,
@@ -188,7 +188,7 @@ pub const INFO: [InfoEntry; 18] = [
     info("agent_collisions", Dtype::Int, "", "overlapping agent pairs", |r| r.agent_collisions as f64),
     info("min_clearance", Dtype::Float, "m", "smallest agent-to-wall clearance, read up to 0.2 m minus the agent radius", |r| r.min_clearance),
     info("tracking_error", Dtype::Float, "m", "max agent-to-placeholder distance over the step", |r| r.tracking),
-    info("coverage", Dtype::Float, "m", "formation width across the heading", |r| r.coverage),
+    info("coverage", Dtype::Float, "m", "formation width across the centre line (spread of the agents' offsets)", |r| r.coverage),
     info("progress", Dtype::Float, "1", "agents' mean arc length from start (0) to exit (1)", |r| r.progress),
     info("bits_broadcast", Dtype::Float, "bit", "joint-angle broadcasts this episode", |r| r.bits),
     info("time", Dtype::Float, "s", "episode time", |r| r.time_s),
