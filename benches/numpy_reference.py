@@ -140,7 +140,7 @@ class NumpyGallery:
         self.px, self.py = self.placeholders(pose, self.relative(self.theta))
         self.fitted = Poses(np.zeros(B), np.zeros(B), np.zeros(B))
         self.prev_action = np.zeros((B, 3 + self.k - 1))
-        self.mean_s = self.project_s(self.px, self.py).mean(1)
+        self.mean_s = self.project(self.px, self.py)[0].mean(1)
 
     def fit(self, rel):
         frames = []
@@ -203,7 +203,8 @@ class NumpyGallery:
         right = np.where(ok & (t < 0), -t, np.inf).min(-1)
         return np.minimum(left, self.range), np.minimum(right, self.range)
 
-    def project_s(self, x, y):
+    def project(self, x, y):
+        """Arc length and signed lateral offset (+ left) of each point on the centre line."""
         px, py = x[..., None], y[..., None]
         ax, ay = self.cl_a[:, 0], self.cl_a[:, 1]
         dx, dy = self.cl_d[:, 0] / self.cl_len, self.cl_d[:, 1] / self.cl_len
@@ -212,8 +213,10 @@ class NumpyGallery:
         hi = np.where(np.arange(len(ax)) == len(ax) - 1, np.inf, self.cl_len)
         t = np.clip(along, lo, hi)
         d2 = (px - (ax + t * dx)) ** 2 + (py - (ay + t * dy)) ** 2
-        i = d2.argmin(-1)
-        return np.take_along_axis(self.cl_cum + t, i[..., None], -1)[..., 0]
+        i = d2.argmin(-1)[..., None]
+        lateral = dx * (py - ay) - dy * (px - ax)
+        pick = lambda v: np.take_along_axis(np.broadcast_to(v, d2.shape), i, -1)[..., 0]  # noqa: E731
+        return pick(self.cl_cum + t), pick(lateral)
 
     # --- one env step ---------------------------------------------------------------------------
     def step(self, action):
@@ -238,10 +241,9 @@ class NumpyGallery:
         wall = (clear < 0).sum(1)
         dx, dy = self.px[:, :, None] - self.px[:, None, :], self.py[:, :, None] - self.py[:, None, :]
         pairs = ((dx * dx + dy * dy < (2 * self.r) ** 2).sum((1, 2)) - self.n) // 2
-        s_agents = self.project_s(self.px, self.py)
+        s_agents, across = self.project(self.px, self.py)
         mean_s, success = s_agents.mean(1), (s_agents >= self.exit_s).all(1)
         sn, cs = np.sin(self.h), np.cos(self.h)
-        across = -sn[:, None] * self.px + cs[:, None] * self.py
         coverage = across.max(1) - across.min(1)
         ox = self.rx[:, None] + self.stations[None, :] * cs[:, None]
         oy = self.ry[:, None] + self.stations[None, :] * sn[:, None]
