@@ -28,7 +28,7 @@ fn main() {
         if std::env::var("PAPER").is_ok() {
             cfg.gallery = CourseConfig::Paper {};
             cfg.terminate_on_collision = false;
-            cfg.max_episode_steps = usize::MAX;
+            cfg.max_episode_steps = Some(usize::MAX);
         }
         let rss0 = rss_bytes();
         let mut v = VecEnv::new(&cfg, b, threads, AutoresetMode::SameStep).unwrap();

@@ -56,7 +56,6 @@ class _Planner:
         self.rate_max = act["joint_rate[0]"]["high"] if self.n_joints else 0.0
         self.theta_min = spec["theta_min_rad"]
         self.env_dt = spec["env_step_s"]
-        self.horizon_s = spec["max_episode_steps"] * self.env_dt
         self.left = [i for i, v in enumerate(obs) if v["name"] == "wall_left"]
         self.right = [i for i, v in enumerate(obs) if v["name"] == "wall_right"]
         self.stations = [obs[i]["station_m"] for i in self.left]
@@ -110,7 +109,7 @@ class PaperSchedule(_Planner):
         return np.interp(t, self.kf_t, self.kf_theta)
 
     def _act(self, obs: np.ndarray) -> np.ndarray:
-        t = (1.0 - self.col(obs, "time_left")) * self.horizon_s
+        t = self.col(obs, "time")
         act = np.zeros((len(obs), 3 + self.n_joints))
         act[:, 0] = self.speed_action(self.speed)
         act[:, 1] = np.clip(-self.k_lateral * self.col(obs, "lateral") / self.lat_max, -1, 1)

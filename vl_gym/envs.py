@@ -9,17 +9,18 @@ pass an obstacle gallery. The policy schedules what the paper's Eqs. 13-15 hard-
   (+-45 deg/s), and one rate per joint angle (+-40 deg/s), integrated into the reference;
   joint angles clamp to [theta_min (60 deg), 180 deg]. The heading is the direction of travel
   (the arrow's tip points along it); the attitude follows Eq. 14, psi = h + pi - theta_1/2.
-- **Observation** (float32): see ``env.observation_names`` -- progress, lateral offset, heading
-  error, commanded and measured joint angles, fitted-vs-commanded pose error, max tracking
-  error, left/right wall distances at stations ahead of and behind the tip, time left and
-  the previous action.
-- **Reward**: progress along the centre line, coverage (formation width across the heading
+- **Observation** (float32): see ``env.observation_names`` -- metres to the exit, lateral offset,
+  heading error, commanded and measured joint angles, fitted-vs-commanded pose error, max
+  tracking error, left/right wall distances at stations ahead of and behind the tip, episode
+  time and the previous action.
+- **Reward**: progress along the centre line, coverage (formation width across the centre line
   times the progress made: the area swept, the paper's reason to fly in line when there is
   room), penalties for collisions, near misses (clearance below 3 cm), tracking error and
   action changes, and a success bonus once every
   agent is past the exit; each term is in ``info`` as ``reward_*``.
 - **End**: success (terminated), a collision (terminated unless
-  ``terminate_on_collision=False``), the time limit ``max_episode_steps`` (truncated).
+  ``terminate_on_collision=False``), the time limit (truncated): ``time_per_metre_s`` (10 s)
+  per metre from start to exit, or a fixed ``max_episode_steps``.
   Collisions and clearance are checked at the end of each env step; ``info["min_clearance"]``
   reads clearances up to 0.2 m minus the agent radius (0.17 m by default).
 - **Galleries**: ``gallery="random"`` (default, a new seeded gallery each episode, see

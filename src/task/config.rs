@@ -88,13 +88,14 @@ impl Default for RewardConfig {
 pub struct SensingConfig {
     /// Stations along the heading (m), in increasing order. Default [−0.4, 0, 0.3, 0.6, 0.9, 1.2, 1.6, 2.0].
     pub stations_m: Vec<f64>,
-    /// Ray length; longer distances read as this (m). Default 1.
+    /// Ray length; longer distances read as this (m). Default 2 (the walls of a 2.5 m corridor
+    /// are in reach from its middle with room to spare).
     pub max_range_m: f64,
 }
 
 impl Default for SensingConfig {
     fn default() -> Self {
-        Self { stations_m: vec![-0.4, 0.0, 0.3, 0.6, 0.9, 1.2, 1.6, 2.0], max_range_m: 1.0 }
+        Self { stations_m: vec![-0.4, 0.0, 0.3, 0.6, 0.9, 1.2, 1.6, 2.0], max_range_m: 2.0 }
     }
 }
 
@@ -107,8 +108,8 @@ fn default_dt() -> f64 {
 fn default_frame_skip() -> usize {
     10
 }
-fn default_max_steps() -> usize {
-    400
+fn default_time_per_metre() -> f64 {
+    10.0
 }
 fn default_true() -> bool {
     true
@@ -127,9 +128,14 @@ pub struct EnvConfig {
     /// Simulator steps per env step. Default 10.
     #[serde(default = "default_frame_skip")]
     pub frame_skip: usize,
-    /// Env steps before truncation. Default 400 (40 s).
-    #[serde(default = "default_max_steps")]
-    pub max_episode_steps: usize,
+    /// Env steps before truncation. Default unset: the limit scales with the course,
+    /// `time_per_metre_s` for each metre from start to exit.
+    #[serde(default)]
+    pub max_episode_steps: Option<usize>,
+    /// Seconds allowed per metre from start to exit when `max_episode_steps` is unset: an
+    /// average speed of 0.1 m/s (the paper's planner flies at 0.2 m/s). Default 10.
+    #[serde(default = "default_time_per_metre")]
+    pub time_per_metre_s: f64,
     /// Formation controller.
     #[serde(default)]
     pub controller: ControllerConfig,
@@ -179,9 +185,10 @@ impl EnvConfig {
         if cfg.frame_skip == 0 {
             return Err(ConfigError::new("frame_skip", "must be >= 1"));
         }
-        if cfg.max_episode_steps == 0 {
+        if cfg.max_episode_steps == Some(0) {
             return Err(ConfigError::new("max_episode_steps", "must be >= 1"));
         }
+        require_positive("time_per_metre_s", cfg.time_per_metre_s)?;
         let linkage = Linkage::new(&cfg.linkage)?;
         cfg.controller.validate(cfg.dt)?;
         cfg.agents.validate(linkage.n_agents())?;

@@ -116,6 +116,15 @@ impl Task {
     pub fn half_span(&self, theta: f64) -> f64 {
         half_span(&self.linkage, theta)
     }
+
+    /// The time limit of an episode on `course` (env steps): `max_episode_steps`, or
+    /// `time_per_metre_s` for each metre from start to exit.
+    pub fn time_limit(&self, course: &Course) -> usize {
+        let metres = course.exit_s - course.start_s;
+        // Less a nanosecond, so that a whole number of steps is not rounded up by one.
+        let steps = self.cfg.time_per_metre_s * metres / self.spec.env_step_s - 1e-9;
+        self.cfg.max_episode_steps.unwrap_or(steps.ceil().max(1.0) as usize)
+    }
 }
 
 /// One gallery episode at a time.
@@ -135,6 +144,8 @@ pub struct GalleryEnv {
     prev_action: Vec<f32>,
     action: Vec<f32>,
     steps: usize,
+    /// This episode's time limit (env steps).
+    max_steps: usize,
     mean_s: f64,
     bits: f64,
     needs_reset: bool,
@@ -172,6 +183,7 @@ impl GalleryEnv {
             prev_action: vec![0.0; act_dim],
             action: vec![0.0; act_dim],
             steps: 0,
+            max_steps: 0,
             mean_s: 0.0,
             bits: 0.0,
             needs_reset: true,
@@ -225,6 +237,11 @@ impl GalleryEnv {
         self.steps
     }
 
+    /// This episode's time limit (env steps).
+    pub fn max_steps(&self) -> usize {
+        self.max_steps
+    }
+
     /// Action dimension: 3 + (k − 1).
     pub fn action_dim(&self) -> usize {
         self.task.spec.action_dim()
@@ -261,6 +278,7 @@ impl GalleryEnv {
         self.ctrl.fit(&self.positions, &self.reference.theta);
         self.prev_action.iter_mut().for_each(|a| *a = 0.0);
         self.steps = 0;
+        self.max_steps = self.task.time_limit(&self.course);
         self.bits = 0.0;
         let at = self.on_course();
         self.mean_s = at.mean_s;
@@ -345,7 +363,7 @@ impl GalleryEnv {
         self.prev_action.copy_from_slice(&self.action);
         let collided = wall + pair > 0;
         let terminated = success || (collided && cfg.terminate_on_collision);
-        let truncated = !terminated && self.steps >= cfg.max_episode_steps;
+        let truncated = !terminated && self.steps >= self.max_steps;
         self.needs_reset = terminated || truncated;
         self.write(obs, info, success, wall, pair, min_clear, tracking, coverage, dir, terms);
         Ok(StepOutcome { reward: terms.sum(), terminated, truncated })
@@ -410,7 +428,7 @@ impl GalleryEnv {
         let d = fitted.origin() - cmd.origin();
         let r = Readings {
             theta_min: task.theta_min,
-            tip_progress: (tip.s - c.start_s) / (c.exit_s - c.start_s),
+            tip_to_exit: c.exit_s - tip.s,
             tip_lateral: tip.lateral,
             heading_error: wrap_angle(self.reference.heading - tip.heading),
             theta_cmd: &self.reference.theta,
@@ -418,7 +436,6 @@ impl GalleryEnv {
             pose_error: [dir.x * d.x + dir.y * d.y, -dir.y * d.x + dir.x * d.y, cmd.angle_to(&fitted)],
             tracking,
             rays: &self.rays,
-            time_left: 1.0 - self.steps as f64 / cfg.max_episode_steps as f64,
             prev_action: &self.prev_action,
             success,
             wall_collisions: wall,
@@ -527,5 +544,20 @@ mod tests {
         }
         let want = 0.8 * 27f64.to_radians().cos();
         assert!((i[cov] - want).abs() < 1e-3, "{} vs {want}", i[cov]);
+    }
+
+    #[test]
+    fn the_time_limit_scales_with_the_course() {
+        let paper = EnvConfig { gallery: CourseConfig::Paper {}, ..Default::default() };
+        let (mut e, mut o, mut i) = env(paper.clone());
+        e.reset(Some(0), None, &mut o, &mut i);
+        assert_eq!(e.max_steps(), 390, "3.9 m from start to exit at 10 s per metre, 0.1 s steps");
+        let long = e.task().course_source(&CourseConfig::Suite { name: "long_course".into() }).unwrap();
+        e.reset(Some(0), Some(&long), &mut o, &mut i);
+        assert_eq!(e.max_steps(), 1400);
+        let (mut e, mut o, mut i) = env(EnvConfig { max_episode_steps: Some(7), ..paper });
+        e.reset(Some(0), None, &mut o, &mut i);
+        let steps = (1..).find(|_| e.step(&[-1.0, 0.0, 0.0, 0.0], &mut o, &mut i).unwrap().truncated).unwrap();
+        assert_eq!(steps, 7);
     }
 }

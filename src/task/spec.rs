@@ -26,8 +26,8 @@ pub enum Per {
 pub struct Readings<'a> {
     /// Smallest joint angle θ_min (rad).
     pub theta_min: f64,
-    /// Fitted tip's arc length from start (0) to exit (1).
-    pub tip_progress: f64,
+    /// Metres along the centre line from the fitted tip to the exit.
+    pub tip_to_exit: f64,
     /// Fitted tip's offset from the centre line, + left (m).
     pub tip_lateral: f64,
     /// Reference heading minus the centre line's direction at the fitted tip (rad).
@@ -42,8 +42,6 @@ pub struct Readings<'a> {
     pub tracking: f64,
     /// Free distance left and right of the heading line at each station (m).
     pub rays: &'a [(f64, f64)],
-    /// Fraction of the time limit remaining.
-    pub time_left: f64,
     /// The previous action, clipped to [−1, 1].
     pub prev_action: &'a [f32],
     /// Every agent is past the exit.
@@ -130,7 +128,7 @@ const fn obs(
 /// The observation, in write order.
 #[rustfmt::skip]
 pub const OBSERVATION: &[ObsEntry] = &[
-    obs(&["progress"], Per::Once, "1", "fitted tip's arc length from start (0) to exit (1)", |_| (-1.0, 2.0), |r, _, _| r.tip_progress),
+    obs(&["to_exit"], Per::Once, "m", "from the fitted tip to the exit along the centre line", |_| (-1.0, 3.0), |r, _, _| r.tip_to_exit),
     obs(&["lateral"], Per::Once, "m", "fitted tip's offset from the centre line, + left", |_| (-2.0, 2.0), |r, _, _| r.tip_lateral),
     obs(&["heading"], Per::Once, "rad", "reference heading minus centre-line direction at the tip", |_| (-PI, PI), |r, _, _| r.heading_error),
     obs(&["theta_cmd"], Per::Joint, "1", "commanded joint angle, (theta - theta_min)/(pi - theta_min)", |_| (0.0, 1.0), |r, j, _| norm_theta(r, r.theta_cmd[j])),
@@ -140,7 +138,7 @@ pub const OBSERVATION: &[ObsEntry] = &[
     obs(&["pose_err_psi"], Per::Once, "rad", "fitted minus commanded attitude", |_| (-PI, PI), |r, _, _| r.pose_error[2]),
     obs(&["tracking"], Per::Once, "m", "max agent-to-placeholder distance over the last step", |_| (0.0, 1.0), |r, _, _| r.tracking),
     obs(&["wall_left", "wall_right"], Per::Station, "m", "free distance to the left / right of the heading line", |s| (0.0, s.max_range_m), |r, k, side| if side == 0 { r.rays[k].0 } else { r.rays[k].1 }),
-    obs(&["time_left"], Per::Once, "1", "fraction of the time limit remaining", |_| (0.0, 1.0), |r, _, _| r.time_left),
+    obs(&["time"], Per::Once, "s", "episode time (the paper's schedule spans 20 s)", |_| (0.0, 20.0), |r, _, _| r.time_s),
     obs(&["prev_action"], Per::Action, "1", "the previous action, clipped", |_| (-1.0, 1.0), |r, i, _| r.prev_action[i] as f64),
 ];
 
@@ -270,8 +268,8 @@ pub struct EnvSpec {
     pub limits: ActionLimits,
     /// Duration of one env step (s).
     pub env_step_s: f64,
-    /// Env steps before truncation.
-    pub max_episode_steps: usize,
+    /// Env steps before truncation, if fixed (else scaled with the course).
+    pub max_episode_steps: Option<usize>,
 }
 
 impl EnvSpec {
@@ -399,7 +397,7 @@ mod tests {
         let obs = spec.observation();
         assert_eq!((obs.len(), spec.observation_dim(), spec.action_dim()), (3 + 4 + 4 + 6 + 1 + 5, 23, 5));
         let labels: Vec<&str> = obs.iter().map(|v| v.label.as_str()).collect();
-        assert_eq!(&labels[..5], ["progress", "lateral", "heading", "theta_cmd[0]", "theta_cmd[1]"]);
+        assert_eq!(&labels[..5], ["to_exit", "lateral", "heading", "theta_cmd[0]", "theta_cmd[1]"]);
         assert_eq!(
             &labels[11..17],
             [

@@ -300,7 +300,7 @@ mod tests {
 
     /// Episodes of two steps, so that every env ends on steps 2, 4, ...
     fn short() -> EnvConfig {
-        EnvConfig { max_episode_steps: 2, ..Default::default() }
+        EnvConfig { max_episode_steps: Some(2), ..Default::default() }
     }
 
     fn actions(b: usize, t: usize) -> Vec<f32> {
