@@ -21,12 +21,16 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
-pyo3::create_exception!(
-    _core,
-    PyConfigError,
-    PyValueError,
-    "A bad config value, argument or input; `key` names the config key at fault (may be empty)."
-);
+/// The Python exception type (a module of its own, so that its Python name is `ConfigError`).
+mod exception {
+    pyo3::create_exception!(
+        vl_gym._core,
+        ConfigError,
+        pyo3::exceptions::PyValueError,
+        "A bad config value, argument or input; `key` names the config key at fault (may be empty)."
+    );
+}
+use exception::ConfigError as PyConfigError;
 
 /// The one place config errors become Python exceptions: a `ConfigError(ValueError)` with `.key`.
 fn config_error(e: ConfigError) -> PyErr {

@@ -36,7 +36,30 @@ impl Default for GalleryConfig {
     }
 }
 
-/// Random-gallery generator settings. `difficulty` in [0, 1] scales every "hard" knob.
+/// Relative weights of the generator's families of galleries.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FamilyWeights {
+    /// A straight corridor with one to `max_necks` necks (chambers between, offsets, one-sided
+    /// constrictions). Default 0.4.
+    pub necks: f64,
+    /// A long taper to a narrow width, which may open again. Default 0.15.
+    pub funnel: f64,
+    /// Curves and S-bends turning up to `max_turn_deg` in all, with or without necks. Default 0.35.
+    pub bends: f64,
+    /// A wide corridor, at most one gentle turn and a mild neck. Default 0.1.
+    pub open: f64,
+}
+
+impl Default for FamilyWeights {
+    fn default() -> Self {
+        Self { necks: 0.4, funnel: 0.15, bends: 0.35, open: 0.1 }
+    }
+}
+
+/// Random-gallery generator settings: a mixture of families of galleries. `difficulty` in
+/// [0, 1] scales every "hard" knob: how narrow and how many the necks are, how far they are
+/// offset, how often a constriction is one-sided and how much the corridor turns.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct RandomGalleryConfig {
@@ -45,23 +68,30 @@ pub struct RandomGalleryConfig {
     /// If set, each gallery draws its difficulty uniformly from [`difficulty`, this]
     /// (a spread of difficulties for training). Default unset.
     pub difficulty_max: Option<f64>,
-    /// Centre-line length range (m). Default [6, 8].
+    /// Centre-line length range (m); the start is 0.5 m from its beginning and the exit
+    /// 0.5 m from its end. Default [4, 15].
     pub length_m: [f64; 2],
-    /// Half-width of the open corridor (m). Default 0.6.
-    pub wide_half_width_m: f64,
-    /// Most narrow sections; at difficulty d there are 1 + round(d·(max − 1)) of them. Default 3.
-    pub max_narrow_sections: usize,
-    /// Length range of a narrow section's flat part (m). Default [0.6, 1.5].
-    pub narrow_length_m: [f64; 2],
-    /// Length range of the ramps into and out of a narrow section (m). Default [0.5, 1.0].
+    /// Half-width range of the open corridor (m); its lower end must leave room for the
+    /// formation at 180°. Default [0.5, 1.25] (corridors 1 to 2.5 m wide).
+    pub open_half_width_m: [f64; 2],
+    /// The families' weights.
+    pub families: FamilyWeights,
+    /// Most necks; at difficulty d a gallery has up to 1 + round(d·(max − 1)). Default 3.
+    pub max_necks: usize,
+    /// Length range of a neck's narrow part (m). Default [0.4, 3].
+    pub neck_length_m: [f64; 2],
+    /// Length range of the ramps into and out of a neck (m). Default [0.2, 1].
     pub ramp_length_m: [f64; 2],
-    /// Largest sideways shift of a narrow section's corridor, scaled by difficulty (m). Default 0.15.
+    /// Largest sideways shift of a neck's corridor, scaled by difficulty (m). Default 0.35.
     pub max_offset_m: f64,
-    /// Largest heading swing of the centre line, scaled by difficulty (deg). Default 20.
-    pub max_bend_deg: f64,
-    /// Largest relative difference of the two walls' wide half-widths, scaled by difficulty. Default 0.2.
-    pub asymmetry: f64,
-    /// Extra free half-width kept beyond the formation's half-span at θ_min (m). Default 0.05.
+    /// Chance that a neck is one-sided (one wall stays), scaled by difficulty. Default 0.3.
+    pub one_sided_prob: f64,
+    /// Largest total turn of the centre line, scaled by difficulty (deg). Default 90.
+    pub max_turn_deg: f64,
+    /// Chance that a gallery's walls have sharp corners (else smooth). Default 0.5.
+    pub sharp_prob: f64,
+    /// Free half-width kept beyond the formation's half-span at θ_min plus the agent radius
+    /// at the narrowest (m). Default 0.02.
     pub margin_m: f64,
 }
 
@@ -70,36 +100,38 @@ impl Default for RandomGalleryConfig {
         Self {
             difficulty: 0.5,
             difficulty_max: None,
-            length_m: [6.0, 8.0],
-            wide_half_width_m: 0.6,
-            max_narrow_sections: 3,
-            narrow_length_m: [0.6, 1.5],
-            ramp_length_m: [0.5, 1.0],
-            max_offset_m: 0.15,
-            max_bend_deg: 20.0,
-            asymmetry: 0.2,
-            margin_m: 0.05,
+            length_m: [4.0, 15.0],
+            open_half_width_m: [0.5, 1.25],
+            families: FamilyWeights::default(),
+            max_necks: 3,
+            neck_length_m: [0.4, 3.0],
+            ramp_length_m: [0.2, 1.0],
+            max_offset_m: 0.35,
+            one_sided_prob: 0.3,
+            max_turn_deg: 90.0,
+            sharp_prob: 0.5,
+            margin_m: 0.02,
         }
     }
 }
 
-fn check_range(key: &str, r: [f64; 2]) -> Result<()> {
+fn check_range(key: &str, r: [f64; 2], max: f64) -> Result<()> {
     require_positive(&format!("{key}[0]"), r[0])?;
-    if !(r[1].is_finite() && r[1] >= r[0]) {
-        return Err(ConfigError::new(key, format!("needs [low, high] with high >= low, got {r:?}")));
+    if !(r[1] >= r[0] && r[1] <= max) {
+        return Err(ConfigError::new(key, format!("needs [low, high] with low <= high <= {max}, got {r:?}")));
     }
     Ok(())
 }
 
+fn check_fraction(key: &str, v: f64) -> Result<()> {
+    if (0.0..=1.0).contains(&v) { Ok(()) } else { Err(ConfigError::new(key, format!("must lie in [0, 1], got {v}"))) }
+}
+
 impl RandomGalleryConfig {
-    /// Checks every field; `key` prefixes the names in errors.
+    /// Checks every field, with bounds that keep a gallery's size sane; `key` prefixes the
+    /// names in errors.
     pub fn validate(&self, key: &str) -> Result<()> {
-        if !(0.0..=1.0).contains(&self.difficulty) {
-            return Err(ConfigError::new(
-                format!("{key}.difficulty"),
-                format!("must lie in [0, 1], got {}", self.difficulty),
-            ));
-        }
+        check_fraction(&format!("{key}.difficulty"), self.difficulty)?;
         if let Some(hi) = self.difficulty_max {
             if !(hi >= self.difficulty && hi <= 1.0) {
                 return Err(ConfigError::new(
@@ -108,27 +140,38 @@ impl RandomGalleryConfig {
                 ));
             }
         }
-        check_range(&format!("{key}.length_m"), self.length_m)?;
+        check_range(&format!("{key}.length_m"), self.length_m, 1000.0)?;
         if self.length_m[0] < 2.0 {
             return Err(ConfigError::new(
                 format!("{key}.length_m"),
                 format!("must be at least 2 m (0.5 m run-in, 0.5 m past the exit), got {:?}", self.length_m),
             ));
         }
-        if self.length_m[1] > 1000.0 || self.wide_half_width_m > 100.0 {
-            return Err(ConfigError::new(key, "length_m up to 1000 m and wide_half_width_m up to 100 m"));
+        check_range(&format!("{key}.open_half_width_m"), self.open_half_width_m, 100.0)?;
+        check_range(&format!("{key}.neck_length_m"), self.neck_length_m, 100.0)?;
+        check_range(&format!("{key}.ramp_length_m"), self.ramp_length_m, 100.0)?;
+        let f = &self.families;
+        for (k, w) in [("necks", f.necks), ("funnel", f.funnel), ("bends", f.bends), ("open", f.open)] {
+            require_non_negative(&format!("{key}.families.{k}"), w)?;
         }
-        check_range(&format!("{key}.narrow_length_m"), self.narrow_length_m)?;
-        check_range(&format!("{key}.ramp_length_m"), self.ramp_length_m)?;
-        require_positive(&format!("{key}.wide_half_width_m"), self.wide_half_width_m)?;
+        if !(f.necks + f.funnel + f.bends + f.open > 0.0) {
+            return Err(ConfigError::new(format!("{key}.families"), "needs a positive weight"));
+        }
+        if !(1..=20).contains(&self.max_necks) {
+            return Err(ConfigError::new(format!("{key}.max_necks"), "must lie in 1..=20"));
+        }
         require_non_negative(&format!("{key}.max_offset_m"), self.max_offset_m)?;
-        require_non_negative(&format!("{key}.max_bend_deg"), self.max_bend_deg)?;
-        require_non_negative(&format!("{key}.margin_m"), self.margin_m)?;
-        if !(0.0..0.9).contains(&self.asymmetry) {
-            return Err(ConfigError::new(format!("{key}.asymmetry"), "must lie in [0, 0.9)"));
+        if self.max_offset_m > 100.0 {
+            return Err(ConfigError::new(format!("{key}.max_offset_m"), "must be at most 100 m"));
         }
-        if self.max_narrow_sections == 0 {
-            return Err(ConfigError::new(format!("{key}.max_narrow_sections"), "must be >= 1"));
+        check_fraction(&format!("{key}.one_sided_prob"), self.one_sided_prob)?;
+        check_fraction(&format!("{key}.sharp_prob"), self.sharp_prob)?;
+        if !(0.0..=180.0).contains(&self.max_turn_deg) {
+            return Err(ConfigError::new(format!("{key}.max_turn_deg"), "must lie in [0, 180]"));
+        }
+        require_non_negative(&format!("{key}.margin_m"), self.margin_m)?;
+        if self.margin_m > 10.0 {
+            return Err(ConfigError::new(format!("{key}.margin_m"), "must be at most 10 m"));
         }
         Ok(())
     }

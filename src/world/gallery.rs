@@ -394,14 +394,21 @@ mod tests {
     #[test]
     fn capped_queries_agree_with_full_scans() {
         let random = (0..5u64).map(|seed| {
-            let cfg = crate::world::config::RandomGalleryConfig { difficulty: seed as f64 / 4.0, ..Default::default() };
+            // Straight corridors: the scan below stays within the walls' extent along x.
+            let families = crate::world::config::FamilyWeights { necks: 1.0, funnel: 0.0, bends: 0.0, open: 0.0 };
+            let cfg = crate::world::config::RandomGalleryConfig {
+                difficulty: seed as f64 / 4.0,
+                families,
+                ..Default::default()
+            };
             let mut rng = <rand::rngs::StdRng as rand::SeedableRng>::seed_from_u64(seed + 5);
             crate::world::generator::random_course(&cfg, 0.23, &mut rng).gallery
         });
         for g in std::iter::once(Gallery::paper()).chain(random) {
             // Within the walls' extent: beyond their open ends the side is a convention.
             let x_end = g.walls().iter().map(|w| w.points().last().unwrap().x).fold(f64::INFINITY, f64::min);
-            let mut p = Vec2::new(-0.45, -1.2);
+            let x_start = g.walls().iter().map(|w| w.points()[0].x).fold(f64::NEG_INFINITY, f64::max);
+            let mut p = Vec2::new(x_start + 0.05, -1.2);
             while p.x < x_end - 0.05 {
                 p.y = -1.2;
                 while p.y < 1.2 {

@@ -1,167 +1,328 @@
-//! The seeded generator of random galleries.
+//! The seeded generator of random galleries: a mixture of families ([`FamilyWeights`]) drawn
+//! at a difficulty.
 //!
-//! A random gallery is a smooth centre line with walls at half-widths from it. Narrow sections
-//! squeeze the free corridor (and may shift it sideways); walls may be asymmetric. Every
-//! generated corridor is at least `2·(passable_half_width + margin)` wide, so a formation
-//! whose half-span at θ_min is `passable_half_width` (agent radius included) always fits.
+//! A gallery is a centre line of straight runs and circular arcs with a corridor around it,
+//! given by keyframes of the corridor's offset from the centre line and its half-width, joined
+//! by straight wall segments (sharp corners) or cosine blends (smooth walls). Every corridor
+//! is at least `2·(passable_half_width + margin)` wide, so a formation whose half-span at
+//! θ_min is `passable_half_width` (agent radius included) always fits; its open parts are at
+//! least as wide as the low end of `open_half_width_m`, which must hold the formation at 180°.
+//!
+//! [`FamilyWeights`]: crate::world::config::FamilyWeights
 
 use crate::sim::geometry::Vec2;
 use crate::world::config::RandomGalleryConfig;
 use crate::world::course::Course;
 use crate::world::gallery::{Gallery, Side, Wall};
 use rand::{Rng, RngExt};
-use std::f64::consts::PI;
 
-/// Smooth step 0 → 1 over [0, 1].
-fn smooth(x: f64) -> f64 {
-    let x = x.clamp(0.0, 1.0);
-    x * x * (3.0 - 2.0 * x)
-}
+/// Arc length of the start (m).
+const START_S: f64 = 0.5;
+/// Sampling of arcs and smooth ramps (m).
+const STEP: f64 = 0.1;
+/// Smallest radius of an inner wall on a curve (m).
+const INNER_RADIUS: f64 = 0.8;
 
-struct Narrow {
-    start: f64,
-    ramp_in: f64,
-    flat: f64,
-    ramp_out: f64,
-    half_width: f64,
+/// At arc length `s`, the corridor's centre is `offset` from the centre line (+ left) and
+/// `half` wide on either side of it (m).
+#[derive(Clone, Copy, Debug)]
+struct Key {
+    s: f64,
     offset: f64,
+    half: f64,
 }
 
-impl Narrow {
-    /// Weight 0 (open) → 1 (fully narrow) at arc length s.
-    fn weight(&self, s: f64) -> f64 {
-        let a = self.start + self.ramp_in;
-        let b = a + self.flat;
-        smooth((s - self.start) / self.ramp_in).min(1.0 - smooth((s - b) / self.ramp_out))
-    }
-
-    fn end(&self) -> f64 {
-        self.start + self.ramp_in + self.flat + self.ramp_out
-    }
+/// A piece of the centre line: `length` m turning by `turn` rad (0: straight).
+#[derive(Clone, Copy, Debug)]
+struct Piece {
+    length: f64,
+    turn: f64,
 }
 
 fn uniform(rng: &mut impl Rng, r: [f64; 2]) -> f64 {
     if r[1] > r[0] { rng.random_range(r[0]..r[1]) } else { r[0] }
 }
 
-/// Draws a random course (see the module docs). Sampling is every 0.4 m plus every narrow
-/// section's breakpoints, so walls stay short polylines.
+/// One gallery's draw: its difficulty and the widths it works between.
+struct Draw<'a> {
+    cfg: &'a RandomGalleryConfig,
+    d: f64,
+    open: f64,
+    narrowest: f64,
+    exit_s: f64,
+}
+
+impl Draw<'_> {
+    /// A neck's half-width: narrower with difficulty, never below the narrowest.
+    fn squeezed(&self, rng: &mut impl Rng, most: f64) -> f64 {
+        let lo = (0.3 * self.d).min(most);
+        let s = rng.random_range(lo..=(0.45 + self.d).min(most).max(lo));
+        self.open - s * (self.open - self.narrowest)
+    }
+
+    /// Up to `1 + round(d·(max_necks − 1))` necks from `from` on, each possibly offset or
+    /// one-sided, with chambers (back to the open width) between.
+    fn necks(&self, rng: &mut impl Rng, from: f64, most_squeeze: f64, keys: &mut Vec<Key>) {
+        let c = self.cfg;
+        let most = 1 + (self.d * (c.max_necks as f64 - 1.0)).round() as usize;
+        let count = rng.random_range(1..=most);
+        let mut cursor = from;
+        for i in 0..count {
+            let start = cursor + if i == 0 { rng.random_range(0.1..1.5) } else { rng.random_range(0.3..1.5) };
+            let (ramp_in, flat, ramp_out) =
+                (uniform(rng, c.ramp_length_m), uniform(rng, c.neck_length_m), uniform(rng, c.ramp_length_m));
+            if start + ramp_in > self.exit_s - 0.2 {
+                break;
+            }
+            let half = self.squeezed(rng, most_squeeze);
+            let room = self.open - half;
+            let offset = if rng.random_bool(c.one_sided_prob * self.d) {
+                if rng.random_bool(0.5) { room } else { -room }
+            } else {
+                rng.random_range(-1.0..=1.0) * (self.d * c.max_offset_m).min(room)
+            };
+            let (a, b) = (start + ramp_in, start + ramp_in + flat);
+            keys.extend([
+                Key { s: start, offset: 0.0, half: self.open },
+                Key { s: a, offset, half },
+                Key { s: b, offset, half },
+                Key { s: b + ramp_out, offset: 0.0, half: self.open },
+            ]);
+            cursor = b + ramp_out;
+        }
+    }
+
+    /// A long taper to a narrow half-width that holds to the end or opens again.
+    fn funnel(&self, rng: &mut impl Rng, keys: &mut Vec<Key>) {
+        let t0 = START_S + rng.random_range(0.3..1.5);
+        let t1 = t0 + rng.random_range(2.0..6.0);
+        let half = self.squeezed(rng, 1.0);
+        keys.extend([Key { s: t0, offset: 0.0, half: self.open }, Key { s: t1, offset: 0.0, half }]);
+        if rng.random_bool(0.5) {
+            let t2 = t1 + uniform(rng, self.cfg.neck_length_m);
+            keys.extend([
+                Key { s: t2, offset: 0.0, half },
+                Key { s: t2 + rng.random_range(0.3..1.5), offset: 0.0, half: self.open },
+            ]);
+        }
+    }
+
+    /// A curve or an S-bend turning `total` rad in all, after a straight run-in.
+    fn bends(&self, rng: &mut impl Rng, length: f64, total: f64) -> Vec<Piece> {
+        let run_in = rng.random_range(0.8..2.0);
+        let room = (length - run_in - 0.5).max(0.0);
+        let min_radius = self.open + INNER_RADIUS;
+        // The arcs must fit in the room left: a tighter radius, down to the smallest, else less turn.
+        let total = total.min(room / min_radius);
+        let radius =
+            if total > 0.0 { rng.random_range(min_radius..=(2.5 * min_radius)).min(room / total) } else { 0.0 };
+        let sign = if rng.random_bool(0.5) { 1.0 } else { -1.0 };
+        let turns =
+            if rng.random_bool(0.4) { vec![sign * total] } else { vec![sign * total / 2.0, -sign * total / 2.0] };
+        let mut pieces = vec![Piece { length: run_in, turn: 0.0 }];
+        let mut used = run_in;
+        for t in turns.into_iter().filter(|t| *t != 0.0) {
+            pieces.push(Piece { length: radius * t.abs(), turn: t });
+            used += radius * t.abs();
+        }
+        pieces.push(Piece { length: (length - used).max(1e-3), turn: 0.0 });
+        pieces
+    }
+}
+
+/// Which family a gallery comes from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Family {
+    Necks,
+    Funnel,
+    Bends,
+    Open,
+}
+
+fn family(rng: &mut impl Rng, cfg: &RandomGalleryConfig) -> Family {
+    let f = &cfg.families;
+    let weights =
+        [(Family::Necks, f.necks), (Family::Funnel, f.funnel), (Family::Bends, f.bends), (Family::Open, f.open)];
+    let mut x = rng.random_range(0.0..weights.iter().map(|w| w.1).sum::<f64>());
+    for (fam, w) in weights {
+        if x < w {
+            return fam;
+        }
+        x -= w;
+    }
+    Family::Necks
+}
+
+/// Draws a random course (see the module docs).
 pub fn random_course(cfg: &RandomGalleryConfig, passable_half_width: f64, rng: &mut impl Rng) -> Course {
     let d = match cfg.difficulty_max {
         Some(hi) if hi > cfg.difficulty => rng.random_range(cfg.difficulty..=hi),
         _ => cfg.difficulty,
     };
     let length = uniform(rng, cfg.length_m);
-    let start_s = 0.5;
-    let exit_s = length - 0.5;
-    let min_half = passable_half_width + cfg.margin_m;
-    let wide = cfg.wide_half_width_m.max(min_half);
-    // Wide half-widths of the two walls: asymmetric, never below the passable width.
-    let skew = d * cfg.asymmetry * rng.random_range(-1.0..1.0);
-    let (wide_up, wide_lo) = ((wide * (1.0 + skew)).max(min_half), (wide * (1.0 - skew)).max(min_half));
-
-    // Narrow sections, placed one after another with random gaps, after a 0.5 m run-up.
-    let count = 1 + (d * (cfg.max_narrow_sections as f64 - 1.0)).round() as usize;
-    let mut narrows: Vec<Narrow> = Vec::new();
-    let mut cursor = start_s + 0.5;
-    for _ in 0..count {
-        let ramp_in = uniform(rng, cfg.ramp_length_m);
-        let flat = uniform(rng, cfg.narrow_length_m);
-        let ramp_out = uniform(rng, cfg.ramp_length_m);
-        let start = cursor + rng.random_range(0.0..0.6);
-        if start + ramp_in + flat + ramp_out > exit_s - 0.3 {
-            break;
-        }
-        // Narrower with difficulty (fully squeezed from d = 0.5 on at the most), never below
-        // the passable half-width plus margin.
-        let squeeze: f64 = rng.random_range(d..=(2.0 * d).clamp(1e-9, 1.0));
-        let half_width = wide.min(wide_up.min(wide_lo)) - squeeze * (wide.min(wide_up.min(wide_lo)) - min_half);
-        let offset = d * cfg.max_offset_m * rng.random_range(-1.0..1.0);
-        let n = Narrow { start, ramp_in, flat, ramp_out, half_width: half_width.max(min_half), offset };
-        cursor = n.end();
-        narrows.push(n);
-    }
-
-    // Centre-line heading: two gentle sinusoids; the corridor stays within ±max_bend.
-    let amp = d * cfg.max_bend_deg.to_radians();
-    let (w1, w2) = (2.0 * PI / rng.random_range(3.0..6.0), 2.0 * PI / rng.random_range(4.0..8.0));
-    let (p1, p2) = (rng.random_range(0.0..2.0 * PI), rng.random_range(0.0..2.0 * PI));
-    let (a1, a2) = (amp * rng.random_range(0.3..0.7), amp * rng.random_range(0.0..0.3));
-    let heading_at = |s: f64| a1 * ((w1 * s + p1).sin() - p1.sin()) + a2 * ((w2 * s + p2).sin() - p2.sin());
-
-    let mut stations: Vec<f64> = (0..).map(|i| i as f64 * 0.4).take_while(|&s| s < length).collect();
-    for n in &narrows {
-        let a = n.start + n.ramp_in;
-        let b = a + n.flat;
-        stations.extend([n.start, n.start + 0.5 * n.ramp_in, a, b, b + 0.5 * n.ramp_out, n.end()]);
-    }
-    stations.push(length);
-    stations.sort_by(f64::total_cmp);
-    stations.dedup_by(|a, b| (*a - *b).abs() < 0.05);
-
-    // Integrate the centre line from the start (origin, heading +x at s = start_s is not
-    // required: the start sits at s = 0.5 wherever that lands).
-    let mut center = Vec::with_capacity(stations.len());
-    let (mut pos, mut prev_s) = (Vec2::new(-start_s, 0.0), 0.0);
-    let mut up = Vec::with_capacity(stations.len());
-    let mut lo = Vec::with_capacity(stations.len());
-    for &s in &stations {
-        // Midpoint rule for the heading over the step.
-        let h = heading_at(0.5 * (s + prev_s));
-        pos += (s - prev_s) * Vec2::new(h.cos(), h.sin());
-        prev_s = s;
-        let hs = heading_at(s);
-        let normal = Vec2::new(-hs.sin(), hs.cos());
-        let (mut hu, mut hl, mut off) = (wide_up, wide_lo, 0.0);
-        for n in &narrows {
-            let w = n.weight(s);
-            if w > 0.0 {
-                off = w * n.offset;
-                hu = hu + w * (n.half_width - hu);
-                hl = hl + w * (n.half_width - hl);
+    let narrowest = passable_half_width + cfg.margin_m;
+    let mut draw =
+        Draw { cfg, d, open: uniform(rng, cfg.open_half_width_m).max(narrowest), narrowest, exit_s: length - 0.5 };
+    let sharp = rng.random_bool(cfg.sharp_prob);
+    let turn = d * cfg.max_turn_deg.to_radians() * rng.random_range(0.3..=1.0);
+    let mut keys = Vec::new();
+    let mut pieces = vec![Piece { length, turn: 0.0 }];
+    match family(rng, cfg) {
+        Family::Necks => draw.necks(rng, START_S, 1.0, &mut keys),
+        Family::Funnel => draw.funnel(rng, &mut keys),
+        Family::Bends => {
+            pieces = draw.bends(rng, length, turn);
+            if rng.random_bool(0.6) {
+                draw.necks(rng, START_S, 1.0, &mut keys);
             }
         }
-        center.push(pos);
-        up.push(pos + normal * (off + hu));
-        lo.push(pos + normal * (off - hl));
+        Family::Open => {
+            let [lo, hi] = cfg.open_half_width_m;
+            draw.open = draw.open.max(rng.random_range(lo.max(0.8).min(hi)..=hi));
+            if rng.random_bool(0.5) {
+                pieces = draw.bends(rng, length, turn.min(20f64.to_radians()));
+            }
+            if rng.random_bool(0.5) {
+                draw.necks(rng, START_S, 0.3, &mut keys);
+            }
+        }
     }
-    let to_cfg = |v: &[Vec2]| v.iter().map(|p| [p.x, p.y]).collect::<Vec<_>>();
+    keys.insert(0, Key { s: 0.0, offset: 0.0, half: draw.open });
+    build(&pieces, &keys, sharp, length, draw.exit_s)
+}
+
+/// The corridor (offset, half-width) at `s`: keyframes joined linearly (sharp) or by a cosine.
+fn corridor(keys: &[Key], s: f64, sharp: bool) -> (f64, f64) {
+    let Some(i) = keys.iter().rposition(|k| k.s <= s) else { return (keys[0].offset, keys[0].half) };
+    let Some(b) = keys.get(i + 1) else { return (keys[i].offset, keys[i].half) };
+    let a = keys[i];
+    let mut t = if b.s > a.s { (s - a.s) / (b.s - a.s) } else { 1.0 };
+    if !sharp {
+        t = 0.5 - 0.5 * (std::f64::consts::PI * t).cos();
+    }
+    (a.offset + t * (b.offset - a.offset), a.half + t * (b.half - a.half))
+}
+
+/// The centre line's point and heading at arc length `s`.
+fn centre(pieces: &[Piece], s: f64) -> (Vec2, f64) {
+    let (mut p, mut h, mut left) = (Vec2::zeros(), 0.0f64, s);
+    for q in pieces {
+        let ds = left.min(q.length);
+        let k = q.turn / q.length;
+        if k == 0.0 {
+            p += ds * Vec2::new(h.cos(), h.sin());
+        } else {
+            p += Vec2::new((h + k * ds).sin() - h.sin(), h.cos() - (h + k * ds).cos()) / k;
+        }
+        h += k * ds;
+        left -= ds;
+        if left <= 0.0 {
+            break;
+        }
+    }
+    (p, h)
+}
+
+/// Drops vertices in line with their neighbours.
+fn simplify(points: Vec<Vec2>) -> Vec<Vec2> {
+    let mut out: Vec<Vec2> = Vec::with_capacity(points.len());
+    for p in points {
+        if let [.., a, b] = out[..] {
+            let (u, v) = (b - a, p - b);
+            if (u.x * v.y - u.y * v.x).abs() < 1e-9 && u.dot(&v) > 0.0 {
+                *out.last_mut().expect("two points") = p;
+                continue;
+            }
+        }
+        if out.last().is_none_or(|q| (q - p).norm() > 1e-6) {
+            out.push(p);
+        }
+    }
+    out
+}
+
+fn build(pieces: &[Piece], keys: &[Key], sharp: bool, length: f64, exit_s: f64) -> Course {
+    let mut stations: Vec<f64> = vec![0.0, length];
+    let mut s0 = 0.0;
+    for q in pieces {
+        let n = if q.turn == 0.0 { 1 } else { (q.length / STEP).ceil() as usize };
+        stations.extend((1..=n).map(|i| s0 + q.length * i as f64 / n as f64));
+        s0 += q.length;
+    }
+    for w in keys.windows(2) {
+        stations.push(w[0].s);
+        if !sharp {
+            let n = ((w[1].s - w[0].s) / STEP).ceil() as usize;
+            stations.extend((1..n).map(|i| w[0].s + (w[1].s - w[0].s) * i as f64 / n as f64));
+        }
+    }
+    stations.retain(|s| (0.0..=length).contains(s));
+    stations.sort_by(f64::total_cmp);
+    stations.dedup_by(|a, b| (*a - *b).abs() < 1e-6);
+    let (mut centre_line, mut up, mut lo) = (Vec::new(), Vec::new(), Vec::new());
+    for &s in &stations {
+        let (p, h) = centre(pieces, s);
+        let normal = Vec2::new(-h.sin(), h.cos());
+        let (offset, half) = corridor(keys, s, sharp);
+        centre_line.push(p);
+        up.push(p + normal * (offset + half));
+        lo.push(p + normal * (offset - half));
+    }
+    let to_cfg = |v: Vec<Vec2>| simplify(v).iter().map(|p| [p.x, p.y]).collect::<Vec<_>>();
     let walls = vec![
-        Wall::new(&to_cfg(&up), Side::Left, "random").expect("generated wall is valid"),
-        Wall::new(&to_cfg(&lo), Side::Right, "random").expect("generated wall is valid"),
+        Wall::new(&to_cfg(up), Side::Left, "random").expect("generated wall is valid"),
+        Wall::new(&to_cfg(lo), Side::Right, "random").expect("generated wall is valid"),
     ];
-    Course::new(Gallery::from_walls(walls), center, start_s, exit_s, "random").expect("generated course is valid")
+    let centre_line = simplify(centre_line);
+    Course::new(Gallery::from_walls(walls), centre_line, START_S, exit_s, "random").expect("generated course is valid")
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::world::config::FamilyWeights;
     use rand::{SeedableRng, rngs::StdRng};
 
+    /// The widest free run across the centre line's normal at `s` (m), sampled every 1 cm.
+    fn free_width(c: &Course, s: f64) -> f64 {
+        let (p, h) = c.point_at(s);
+        let n = Vec2::new(-h.sin(), h.cos());
+        let (mut best, mut run, mut t) = (0.0f64, 0.0f64, -3.0);
+        while t <= 3.0 {
+            run = if c.gallery.signed_distance(p + t * n) > 0.0 { run + 0.01 } else { 0.0 };
+            best = best.max(run);
+            t += 0.01;
+        }
+        best
+    }
+
     #[test]
-    fn random_courses_keep_the_passable_width() {
-        let passable = 0.4 * (PI / 6.0).sin() + 0.03;
-        for seed in 0..100 {
-            let mut rng = StdRng::seed_from_u64(seed);
-            let cfg = RandomGalleryConfig { difficulty: (seed % 5) as f64 / 4.0, ..Default::default() };
-            let c = random_course(&cfg, passable, &mut rng);
-            // Sample the free width across the centre line every 5 cm.
-            let mut s = 0.0;
-            while s < c.length() - 0.05 {
-                let (p, h) = c.point_at(s);
-                let n = Vec2::new(-h.sin(), h.cos());
-                let mut lo = -1.5;
-                // The corridor may be shifted: find its free interval along the normal.
-                let mut free = Vec::new();
-                while lo < 1.5 {
-                    if c.gallery.signed_distance(p + lo * n) > 0.0 {
-                        free.push(lo);
-                    }
-                    lo += 0.01;
+    fn every_family_keeps_the_passable_width_and_room_at_the_start() {
+        let passable = 0.4 * (std::f64::consts::PI / 6.0).sin() + 0.03;
+        let only = |w: [f64; 4]| FamilyWeights { necks: w[0], funnel: w[1], bends: w[2], open: w[3] };
+        let families = [
+            only([1.0, 0.0, 0.0, 0.0]),
+            only([0.0, 1.0, 0.0, 0.0]),
+            only([0.0, 0.0, 1.0, 0.0]),
+            only([0.0, 0.0, 0.0, 1.0]),
+        ];
+        for (f, families) in families.into_iter().enumerate() {
+            for seed in 0..30 {
+                let mut rng = StdRng::seed_from_u64(seed);
+                let cfg = RandomGalleryConfig {
+                    difficulty: (seed % 5) as f64 / 4.0,
+                    families: families.clone(),
+                    ..Default::default()
+                };
+                let c = random_course(&cfg, passable, &mut rng);
+                assert!(c.exit_s < c.length() && (3.9..=15.1).contains(&c.length()), "family {f} seed {seed}");
+                let mut s = 0.1;
+                while s < c.length() - 0.1 {
+                    let width = free_width(&c, s);
+                    assert!(width >= 2.0 * (passable + cfg.margin_m) - 0.025, "family {f} seed {seed} s {s}: {width}");
+                    s += 0.1;
                 }
-                let width = free.last().unwrap() - free.first().unwrap();
-                assert!(width >= 2.0 * (passable + 0.05) - 0.03, "seed {seed} s {s}: width {width}");
-                s += 0.1;
+                assert!(free_width(&c, c.start_s) >= 0.99, "family {f} seed {seed}: no room for the line at the start");
             }
         }
     }
@@ -174,5 +335,15 @@ mod tests {
         let a2 = random_course(&cfg, 0.23, &mut StdRng::seed_from_u64(1));
         assert_ne!(a.centerline(), b.centerline());
         assert_eq!(a.centerline(), a2.centerline());
+    }
+
+    #[test]
+    fn the_centre_line_follows_its_arcs() {
+        let pieces = [
+            Piece { length: 1.0, turn: 0.0 },
+            Piece { length: std::f64::consts::FRAC_PI_2, turn: std::f64::consts::FRAC_PI_2 },
+        ];
+        let (p, h) = centre(&pieces, 1.0 + std::f64::consts::FRAC_PI_2);
+        assert!((p - Vec2::new(2.0, 1.0)).norm() < 1e-12 && (h - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
     }
 }
