@@ -83,6 +83,23 @@ fn course_dict<'py>(py: Python<'py>, c: &Course) -> PyResult<Bound<'py, PyDict>>
     Ok(d)
 }
 
+/// The course's free corridor every `step_m` along the centre line: `s`, `lo`, `hi` (m;
+/// offsets + left, NaN where nothing is free within ±`reach_m`).
+fn corridor_dict<'py>(py: Python<'py>, c: &Course, step_m: f64, reach_m: f64) -> PyResult<Bound<'py, PyDict>> {
+    if !(0.001..=1.0).contains(&step_m) || !(0.01..=100.0).contains(&reach_m) {
+        return Err(PyValueError::new_err("corridor needs 0.001 <= step_m <= 1 and 0.01 <= reach_m <= 100"));
+    }
+    let n = (c.length() / step_m).floor() as usize + 1;
+    let s: Vec<f64> = (0..n).map(|i| i as f64 * step_m).collect();
+    let (lo, hi): (Vec<f64>, Vec<f64>) =
+        s.iter().map(|&s| c.free_interval(s, reach_m, step_m / 4.0).unwrap_or((f64::NAN, f64::NAN))).unzip();
+    let d = PyDict::new(py);
+    d.set_item("s", s.into_pyarray(py))?;
+    d.set_item("lo", lo.into_pyarray(py))?;
+    d.set_item("hi", hi.into_pyarray(py))?;
+    Ok(d)
+}
+
 fn state_dict<'py>(py: Python<'py>, e: &GalleryEnv) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     let flat = |v: &[crate::sim::geometry::Vec2]| v.iter().flat_map(|p| [p.x, p.y]).collect::<Vec<f64>>();
@@ -250,6 +267,10 @@ impl PyGalleryEnv {
     fn state<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         state_dict(py, &self.env)
     }
+    #[pyo3(signature = (step_m=0.02, reach_m=3.0))]
+    fn corridor<'py>(&self, py: Python<'py>, step_m: f64, reach_m: f64) -> PyResult<Bound<'py, PyDict>> {
+        corridor_dict(py, self.env.course(), step_m, reach_m)
+    }
     fn render<'py>(
         &self,
         py: Python<'py>,
@@ -355,6 +376,10 @@ impl PyVecEnv {
     }
     fn state<'py>(&self, py: Python<'py>, index: usize) -> PyResult<Bound<'py, PyDict>> {
         state_dict(py, self.env(index)?)
+    }
+    #[pyo3(signature = (index, step_m=0.02, reach_m=3.0))]
+    fn corridor<'py>(&self, py: Python<'py>, index: usize, step_m: f64, reach_m: f64) -> PyResult<Bound<'py, PyDict>> {
+        corridor_dict(py, self.env(index)?.course(), step_m, reach_m)
     }
     fn render<'py>(
         &self,

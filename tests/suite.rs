@@ -1,7 +1,6 @@
 //! The hand-designed suite: every file is listed, builds, and is passable at θ_min.
 
 use rand::SeedableRng;
-use vl_gym::Vec2;
 use vl_gym::course::Course;
 use vl_gym::env::{EnvConfig, Task};
 use vl_gym::world::build::build_course;
@@ -16,18 +15,9 @@ fn course(name: &str, half_width: f64) -> Course {
     build_course(&cfg, half_width, &mut rand::rngs::StdRng::seed_from_u64(0)).unwrap()
 }
 
-/// The widest free run across the centre line's normal at arc length `s` (m), sampled every 5 mm.
+/// The widest free run across the centre line's normal at arc length `s` (m), to 5 mm.
 fn free_width(c: &Course, s: f64) -> f64 {
-    let (p, h) = c.point_at(s);
-    let n = Vec2::new(-h.sin(), h.cos());
-    let (mut best, mut run) = (0.0f64, 0.0f64);
-    let mut t = -3.0;
-    while t <= 3.0 {
-        run = if c.gallery.signed_distance(p + t * n) > 0.0 { run + 0.005 } else { 0.0 };
-        best = best.max(run);
-        t += 0.005;
-    }
-    best
+    c.free_interval(s, 3.0, 0.005).map_or(0.0, |(lo, hi)| hi - lo + 0.005)
 }
 
 #[test]

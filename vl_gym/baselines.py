@@ -11,6 +11,9 @@ observations alike:
   whose formation fits the narrowest corridor ahead with a margin, steers the tip line to the
   corridor's centre and the heading along the centre line, and slows down while the formation
   does not fit yet.
+- :class:`OraclePlanner`: sees the whole gallery (the free corridor along the centre line and
+  where the formation is on it), plans the widest joint angle that fits at every arc length,
+  and flies as fast as it can still fold and shift in time: the upper bound of the reports.
 """
 
 from __future__ import annotations
@@ -181,6 +184,133 @@ class GeometricPlanner(_Planner):
         for j in range(1, self.n_joints):
             act[:, 3 + j] = self.joint_action(np.full(len(obs), math.pi), self.theta_cmd(obs, j))
         return act
+
+
+class OraclePlanner(_Planner):
+    """Plans from the whole gallery (see the module docstring); built from the env it drives
+    and reading that env's courses and agent positions, so it drives only that env.
+
+    At arc length s the corridor is free across the centre line from lo(s) to hi(s). The arrow
+    at joint angle theta is w(theta) wide on either side, narrowing to 0 at the tip for the part
+    behind it; the tip line at offset y fits at s if every station the formation covers leaves
+    room for it with ``margin_m``. theta_fit(s) is the largest theta for which some y fits, and
+    y_fit(s) the middle of those that do. The planner commands the largest theta from which
+    theta_fit can still be reached at every station ahead (folding at the top joint rate),
+    steers to y_fit just ahead and flies at the top speed unless folding or shifting in time
+    needs it slower."""
+
+    def __init__(
+        self,
+        env: Any,
+        margin_m: float = 0.02,
+        horizon_m: float = 3.0,
+        k_lateral: float = 3.0,
+        k_heading: float = 2.0,
+        step_m: float = 0.02,
+    ):
+        super().__init__(env)
+        self.core = _find(env, "_core")
+        self.vector = hasattr(self.core, "num_envs")
+        self.margin, self.horizon, self.step = margin_m, horizon_m, step_m
+        self.k_lateral, self.k_heading = k_lateral, k_heading
+        self.tip_agent = self.config["linkage"]["links"][0]["agents"][-1]
+        self.time = self.index["time"]
+        self.plans: dict[int, dict[str, np.ndarray]] = {}
+        # The arrow u metres behind its tip is min(u tan(theta/2), span) wide on either side
+        # (GeometricPlanner's model); its tip covers stations from its depth behind to 6 cm ahead.
+        self._tan = np.tan(self._thetas / 2)
+        depth = float(np.clip(np.max(self._spans / np.maximum(self._tan, 1e-9)), 0.0, 1.0))
+        self._window = np.arange(-round(depth / step_m), round(0.06 / step_m) + 1)
+        self._clear = self.radius + margin_m
+
+    def _course(self, i: int) -> tuple[dict, dict]:
+        if self.vector:
+            return self.core.course(i), self.core.corridor(i, self.step)
+        return self.core.course(), self.core.corridor(self.step)
+
+    def _room(self, lo: np.ndarray, hi: np.ndarray, k: np.ndarray, it: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The tip line offsets [low, high] at which the arrow at theta index ``it[j]`` fits with
+        its tip at station ``k[j]``: every station it covers leaves it room."""
+        low, high = np.full(len(k), -np.inf), np.full(len(k), np.inf)
+        for o in self._window:
+            kk = np.clip(k + o, 0, len(lo) - 1)
+            behind = max(-o * self.step, 0.0)
+            w = (np.minimum(behind * self._tan[it], self._spans[it]) if o < 0 else self._spans[it]) + self._clear
+            low, high = np.maximum(low, lo[kk] + w), np.minimum(high, hi[kk] - w)
+        return low, high
+
+    def _plan(self, i: int) -> dict[str, np.ndarray]:
+        course, cor = self._course(i)
+        s, lo, hi = cor["s"], np.nan_to_num(cor["lo"], nan=0.0), np.nan_to_num(cor["hi"], nan=0.0)
+        n, nt = len(s), len(self._thetas)
+        k, it = np.repeat(np.arange(n), nt), np.tile(np.arange(nt), n)
+        low, high = self._room(lo, hi, k, it)
+        ok = (low <= high).reshape(n, nt)
+        # Spans grow with theta: the last feasible entry is the widest; none -> theta_min.
+        best = np.where(ok.any(axis=1), nt - 1 - np.argmax(ok[:, ::-1], axis=1), 0)
+        cl = np.asarray(course["centerline"])
+        return {"s": s, "lo": lo, "hi": hi, "fit": best, "a": cl[:-1], "d": cl[1:] - cl[:-1]}
+
+    def _tip_s(self, i: int, plan: dict[str, np.ndarray]) -> float:
+        st = self.core.state(i) if self.vector else self.core.state()
+        p = st["positions"][self.tip_agent]
+        a, d = plan["a"], plan["d"]
+        length = np.linalg.norm(d, axis=1)
+        t = np.clip(((p - a) * d).sum(1) / length**2, 0.0, 1.0)
+        dist = np.linalg.norm(a + t[:, None] * d - p, axis=1)
+        j = int(np.argmin(dist))
+        return float(np.concatenate([[0.0], np.cumsum(length)])[j] + t[j] * length[j])
+
+    def _act(self, obs: np.ndarray) -> np.ndarray:
+        act = np.zeros((len(obs), 3 + self.n_joints))
+        for i in range(len(obs)):
+            if i not in self.plans or obs[i, self.time] == 0.0:
+                self.plans[i] = self._plan(i)
+            act[i] = self._act_one(obs[i], self.plans[i], self._tip_s(i, self.plans[i]))
+        return act
+
+    def _act_one(self, o: np.ndarray, plan: dict[str, np.ndarray], s_tip: float) -> np.ndarray:
+        s = plan["s"]
+        k0 = int(np.clip(round(s_tip / self.step), 0, len(s) - 1))
+        k = np.arange(k0, min(len(s), k0 + int(self.horizon / self.step) + 1))
+        dist = np.maximum(s[k] - s_tip, 1e-3)
+        theta_fit = self._thetas[plan["fit"][k]]
+        theta = self.theta_min + o[self.index["theta_cmd[0]"]] * (math.pi - self.theta_min)
+        y = o[self.index["lateral"]]
+        # Where the tip line must be at each station, with the arrow folded to what fits there.
+        now = np.clip(np.searchsorted(self._thetas, theta - 1e-9), 0, len(self._thetas) - 1)
+        low, high = self._room(plan["lo"], plan["hi"], k, np.minimum(plan["fit"][k], now))
+        # Slow enough to fold and to shift before each station ahead.
+        v = self.v_max
+        fold = theta - theta_fit
+        late = fold > 1e-3
+        if late.any():
+            v = min(v, float(np.min(self.rate_max * dist[late] / fold[late])))
+        shift = np.maximum(low - y, y - high)
+        late = shift > 1e-3
+        if late.any():
+            v = min(v, float(np.min(0.5 * self.lat_max * dist[late] / shift[late])))
+        # The widest angle from which every station ahead can still be reached at top speed.
+        goal = min(math.pi, float(np.min(theta_fit + self.rate_max * dist / self.v_max)), float(theta_fit[0]))
+        # Open no wider than fits where the tip line is now (shift first, then open).
+        nt = len(self._thetas)
+        lo_t, hi_t = self._room(plan["lo"], plan["hi"], np.full(nt, k0), np.arange(nt))
+        fits_here = (lo_t <= y + 1e-3) & (y - 1e-3 <= hi_t)
+        if fits_here.any():
+            goal = min(goal, float(self._thetas[nt - 1 - np.argmax(fits_here[::-1])]))
+        j = min(len(k) - 1, int(0.3 / self.step))
+        y_goal = float(np.clip(y, low[j], high[j])) if low[j] <= high[j] else 0.5 * float(low[j] + high[j])
+        if low[0] <= high[0]:  # never leave the room the arrow has where it is
+            y_goal = float(np.clip(y_goal, low[0], high[0]))
+        a = np.zeros(3 + self.n_joints)
+        a[0] = self.speed_action(v)
+        a[1] = np.clip(self.k_lateral * (y_goal - y) / self.lat_max, -1, 1)
+        a[2] = np.clip(-self.k_heading * o[self.index["heading"]] / self.turn_max, -1, 1)
+        a[3] = self.joint_action(np.array(goal), np.array(theta))
+        for j in range(1, self.n_joints):
+            other = self.theta_min + o[self.index[f"theta_cmd[{j}]"]] * (math.pi - self.theta_min)
+            a[3 + j] = self.joint_action(np.array(math.pi), np.array(other))
+        return a
 
 
 def rollout(env, policy, seed: int | None = None, options: dict | None = None) -> dict[str, Any]:

@@ -129,6 +129,28 @@ impl Course {
         (a + t * (self.centerline[i + 1] - a), f64::from(q.heading))
     }
 
+    /// The widest free run across the centre line's normal at arc length `s`, as offsets from
+    /// the line (m, + left) within ±`reach`, sampled every `step` m (so exact to `step`);
+    /// `None` where no sample is free.
+    pub fn free_interval(&self, s: f64, reach: f64, step: f64) -> Option<(f64, f64)> {
+        let (p, h) = self.point_at(s);
+        let n = Vec2::new(-h.sin(), h.cos());
+        let (mut best, mut run): (Option<(f64, f64)>, Option<f64>) = (None, None);
+        let count = (2.0 * reach / step).round() as usize;
+        for i in 0..=count {
+            let t = -reach + i as f64 * step;
+            if self.gallery.signed_distance(p + t * n) > 0.0 {
+                let lo = *run.get_or_insert(t);
+                if best.is_none_or(|(a, b)| t - lo > b - a) {
+                    best = Some((lo, t));
+                }
+            } else {
+                run = None;
+            }
+        }
+        best
+    }
+
     /// Projects `p` onto the nearest point of the centre line.
     pub fn project(&self, p: Vec2) -> Projection {
         if let Some(cand) = self.index.candidates(p) {

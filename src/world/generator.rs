@@ -283,17 +283,8 @@ mod tests {
     use crate::world::config::FamilyWeights;
     use rand::{SeedableRng, rngs::StdRng};
 
-    /// The widest free run across the centre line's normal at `s` (m), sampled every 1 cm.
     fn free_width(c: &Course, s: f64) -> f64 {
-        let (p, h) = c.point_at(s);
-        let n = Vec2::new(-h.sin(), h.cos());
-        let (mut best, mut run, mut t) = (0.0f64, 0.0f64, -3.0);
-        while t <= 3.0 {
-            run = if c.gallery.signed_distance(p + t * n) > 0.0 { run + 0.01 } else { 0.0 };
-            best = best.max(run);
-            t += 0.01;
-        }
-        best
+        c.free_interval(s, 3.0, 0.01).map_or(0.0, |(lo, hi)| hi - lo + 0.01)
     }
 
     #[test]

@@ -428,3 +428,25 @@ def test_suite_galleries_select_by_name():
     assert v.course(1)["walls"] == walls
     with pytest.raises(vl_gym.ConfigError, match="no suite gallery 'nope'"):
         vl_gym.GalleryEnv(gallery="suite:nope")
+
+
+def test_oracle_passes_the_whole_suite():
+    from vl_gym.baselines import OraclePlanner
+
+    failed = []
+    for name in vl_gym.suite_galleries():
+        env = vl_gym.GalleryEnv(gallery=f"suite:{name}")
+        out = rollout(env, OraclePlanner(env), seed=0)
+        if not out["success"]:
+            failed.append(name)
+    assert failed == []
+
+
+def test_corridor_profile():
+    env = vl_gym.GalleryEnv(gallery="paper")
+    env.reset(seed=0)
+    c = env._core.corridor(0.1)
+    # The paper's gallery: 1.2 m wide, 0.6 m in the constriction (centre line from x = -0.5).
+    k_open, k_neck = int(round(1.0 / 0.1)), int(round(3.0 / 0.1))
+    assert abs(c["lo"][k_open] + 0.6) < 0.03 and abs(c["hi"][k_open] - 0.6) < 0.03
+    assert abs(c["hi"][k_neck] - c["lo"][k_neck] - 0.6) < 0.03
