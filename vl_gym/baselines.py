@@ -175,6 +175,10 @@ class GeometricPlanner(_Planner):
         # Half the margin may be used up here: the margin is for planning, not for stopping.
         tol = 0.5 * self.margin
         safe_now = (now_lo[rows, cur] <= tol) & (now_hi[rows, cur] >= -tol)
+        # Never steer out of the room the arrow has where it is (a curve ahead moves the far
+        # stations' corridor sideways; the heading, not a shift, follows it).
+        room = now_lo[rows, cur] <= now_hi[rows, cur]
+        shift = np.where(room, np.clip(shift, now_lo[rows, cur], now_hi[rows, cur]), shift)
         act = np.zeros((len(obs), 3 + self.n_joints))
         fast = safe_now
         act[:, 0] = np.where(fast, self.speed_action(self.v_max), self.speed_action(self.slow))

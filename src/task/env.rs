@@ -138,6 +138,7 @@ pub struct GalleryEnv {
     u: Vec<Vec2>,
     clearance: Vec<f64>,
     rays: Vec<(f64, f64)>,
+    exits: Vec<(f64, f64)>,
     reference: Reference,
     next: Reference,
     theta_start: Vec<f64>,
@@ -176,6 +177,7 @@ impl GalleryEnv {
             u: positions.clone(),
             clearance: vec![0.0; n],
             rays: vec![(0.0, 0.0); task.spec.stations_m.len()],
+            exits: vec![(0.0, 0.0); task.spec.stations_m.len()],
             next: reference.clone(),
             theta_start: reference.theta.clone(),
             reference,
@@ -421,7 +423,14 @@ impl GalleryEnv {
         let task = &*self.task;
         let (cfg, c) = (&task.cfg, &*self.course);
         let sensing = &cfg.sensing;
-        c.gallery.station_rays(self.reference.position, dir, &sensing.stations_m, sensing.max_range_m, &mut self.rays);
+        c.gallery.station_rays(
+            self.reference.position,
+            dir,
+            &sensing.stations_m,
+            sensing.max_range_m,
+            &mut self.rays,
+            &mut self.exits,
+        );
         let fitted = self.ctrl.fitted_pose();
         let tip = c.project(fitted.origin());
         let cmd = self.ctrl.commanded_pose();

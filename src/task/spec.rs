@@ -40,7 +40,8 @@ pub struct Readings<'a> {
     pub pose_error: [f64; 3],
     /// Max agent-to-placeholder distance over the step (m).
     pub tracking: f64,
-    /// Free distance left and right of the heading line at each station (m).
+    /// Edges of the nearest free run across the heading line at each station, to the left
+    /// and to the right (m; see `Gallery::station_rays`).
     pub rays: &'a [(f64, f64)],
     /// The previous action, clipped to [−1, 1].
     pub prev_action: &'a [f32],
@@ -137,7 +138,7 @@ pub const OBSERVATION: &[ObsEntry] = &[
     obs(&["pose_err_y"], Per::Once, "m", "fitted minus commanded tip, across the heading", |_| (-1.0, 1.0), |r, _, _| r.pose_error[1]),
     obs(&["pose_err_psi"], Per::Once, "rad", "fitted minus commanded attitude", |_| (-PI, PI), |r, _, _| r.pose_error[2]),
     obs(&["tracking"], Per::Once, "m", "max agent-to-placeholder distance over the last step", |_| (0.0, 1.0), |r, _, _| r.tracking),
-    obs(&["wall_left", "wall_right"], Per::Station, "m", "free distance to the left / right of the heading line", |s| (0.0, s.max_range_m), |r, k, side| if side == 0 { r.rays[k].0 } else { r.rays[k].1 }),
+    obs(&["wall_left", "wall_right"], Per::Station, "m", "edges of the nearest free run across the heading line, to the left / right (negative: the run lies to the other side)", |s| (-s.max_range_m, s.max_range_m), |r, k, side| if side == 0 { r.rays[k].0 } else { r.rays[k].1 }),
     obs(&["time"], Per::Once, "s", "episode time (the paper's schedule spans 20 s)", |_| (0.0, 20.0), |r, _, _| r.time_s),
     obs(&["prev_action"], Per::Action, "1", "the previous action, clipped", |_| (-1.0, 1.0), |r, i, _| r.prev_action[i] as f64),
 ];

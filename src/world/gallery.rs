@@ -236,26 +236,40 @@ impl Gallery {
     /// Distance along a unit ray to the nearest wall, capped at `max` (m); 0 if `origin`
     /// is inside an obstacle.
     pub fn ray(&self, origin: Vec2, dir: Vec2, max: f64) -> f64 {
-        let mut out = [(max, max)];
+        let (mut out, mut exits) = ([(max, max)], [(max, max)]);
         // One station whose left is `dir`.
-        self.station_rays(origin, Vec2::new(dir.y, -dir.x), &[0.0], max, &mut out);
-        out[0].0
+        self.station_rays(origin, Vec2::new(dir.y, -dir.x), &[0.0], max, &mut out, &mut exits);
+        let (left, right) = out[0];
+        // Inside an obstacle one edge is negative, or both are 0.
+        if right < 0.0 || left < 0.0 { 0.0 } else { left }
     }
 
     /// Look-ahead rays across a line: for each station `st` (m along the unit `dir` from
-    /// `origin`, in increasing order), the free distances to the left (`dir` turned +90°)
-    /// and to the right of `origin + st·dir`, each capped at `max` (m), into `out`. Both are 0
-    /// at a station inside an obstacle. The walls near the stations' band are gathered once.
-    pub fn station_rays(&self, origin: Vec2, dir: Vec2, stations: &[f64], max: f64, out: &mut [(f64, f64)]) {
+    /// `origin`, in increasing order), the free run across the line nearest to the point
+    /// `origin + st·dir`, as `(left edge, right edge)` into `out`: the offset of its left edge
+    /// to the left (`dir` turned +90°) and of its right edge to the right, each capped at
+    /// `max` (m). At a free point these are the free distances to either side; at a point
+    /// inside an obstacle the run lies to one side, so one edge is negative (−the distance to
+    /// where the run begins), and both are 0 if no run begins within `max`. `exits` is scratch
+    /// of the same length. The walls near the stations' band are gathered once.
+    pub fn station_rays(
+        &self,
+        origin: Vec2,
+        dir: Vec2,
+        stations: &[f64],
+        max: f64,
+        out: &mut [(f64, f64)],
+        exits: &mut [(f64, f64)],
+    ) {
         debug_assert!(stations.windows(2).all(|w| w[0] < w[1]), "stations must increase");
         out.fill((max, max));
+        exits.fill((max, max));
         let (Some(index), Some(&u0), Some(&u1)) = (&self.index, stations.first(), stations.last()) else { return };
         let left = Vec2::new(-dir.y, dir.x);
         let corners = [u0 * dir + max * left, u0 * dir - max * left, u1 * dir + max * left, u1 * dir - max * left];
         let lo = origin + corners.iter().fold(corners[0], |m, c| m.inf(c));
         let hi = origin + corners.iter().fold(corners[0], |m, c| m.sup(c));
-        // Each side keeps its nearest crossing; a negative value marks one that leaves an
-        // obstacle (the station is inside it).
+        // Each side keeps its nearest crossing into an obstacle (`out`) and out of one (`exits`).
         index.boxes.for_each_in(lo, hi, |s| {
             let (ra, rb) = (self.segments[s].a() - origin, self.segments[s].b() - origin);
             let (ua, ub) = (ra.dot(&dir), rb.dot(&dir));
@@ -266,26 +280,38 @@ impl Gallery {
             }
             let n_left = left_of(rb - ra).dot(&left);
             let first = stations.partition_point(|&st| st < umin);
-            for (&st, o) in stations[first..].iter().zip(&mut out[first..]) {
+            for ((&st, o), e) in stations[first..].iter().zip(&mut out[first..]).zip(&mut exits[first..]) {
                 if st > umax {
                     break;
                 }
                 let v = va + (st - ua) / (ub - ua) * (vb - va);
-                let (side, dist, leaves) =
-                    if v >= 0.0 { (&mut o.0, v, n_left > 0.0) } else { (&mut o.1, -v, n_left < 0.0) };
-                if dist < side.abs() {
-                    *side = if leaves { -dist } else { dist };
-                }
+                let (enter, exit, dist, leaves) = if v >= 0.0 {
+                    (&mut o.0, &mut e.0, v, n_left > 0.0)
+                } else {
+                    (&mut o.1, &mut e.1, -v, n_left < 0.0)
+                };
+                let side = if leaves { exit } else { enter };
+                *side = side.min(dist);
             }
         });
-        for (&st, o) in stations.iter().zip(out.iter_mut()) {
-            let inside = if o.0.abs() < max || o.1.abs() < max {
-                // The nearer crossing tells.
-                if o.0.abs() <= o.1.abs() { o.0.is_sign_negative() } else { o.1.is_sign_negative() }
+        for ((&st, o), e) in stations.iter().zip(out.iter_mut()).zip(exits.iter()) {
+            // The nearest crossing tells whether the point is inside an obstacle.
+            let nearest = o.0.min(o.1).min(e.0).min(e.1);
+            let inside = if nearest < max {
+                e.0 == nearest || e.1 == nearest
             } else {
                 self.signed_distance_capped(origin + st * dir) < 0.0
             };
-            *o = if inside { (0.0, 0.0) } else { (o.0.abs(), o.1.abs()) };
+            if inside {
+                // The run begins where the nearer exit is and ends at the next wall beyond it.
+                *o = if nearest >= max {
+                    (0.0, 0.0)
+                } else if e.0 <= e.1 {
+                    (o.0, -e.0)
+                } else {
+                    (-e.1, o.1)
+                };
+            }
         }
     }
 
@@ -392,6 +418,19 @@ mod tests {
     }
 
     #[test]
+    fn a_station_inside_an_obstacle_reads_the_nearest_free_run() {
+        let g = Gallery::paper();
+        let (mut out, mut exits) = ([(0.0, 0.0); 2], [(0.0, 0.0); 2]);
+        // Above the constriction's upper wall (y = 0.3, solid above) and in the corridor.
+        g.station_rays(Vec2::new(2.5, 0.4), Vec2::new(1.0, 0.0), &[0.0, 0.5], 2.0, &mut out, &mut exits);
+        let ((l, r), (l2, r2)) = (out[0], out[1]);
+        assert!((l + 0.1).abs() < 1e-6 && (r - 0.7).abs() < 1e-6, "{:?}", out[0]);
+        assert!((l2 + 0.1).abs() < 1e-6 && (r2 - 0.7).abs() < 1e-6, "{:?}", out[1]);
+        g.station_rays(Vec2::new(2.5, 0.0), Vec2::new(1.0, 0.0), &[0.0, 0.5], 2.0, &mut out, &mut exits);
+        assert!((out[0].0 - 0.3).abs() < 1e-6 && (out[0].1 - 0.3).abs() < 1e-6);
+    }
+
+    #[test]
     fn capped_queries_agree_with_full_scans() {
         let random = (0..5u64).map(|seed| {
             // Straight corridors: the scan below stays within the walls' extent along x.
@@ -423,13 +462,17 @@ mod tests {
                         assert!((g.ray(p, dir, 1.3) - full).abs() < 1e-12, "ray at {p:?} {dir:?}");
                         // Stations across `dir`, this point among them.
                         let heading = Vec2::new(dir.y, -dir.x);
-                        let mut out = [(0.0, 0.0); 3];
-                        g.station_rays(p - 0.3 * heading, heading, &[-0.2, 0.3, 1.1], 1.3, &mut out);
+                        let (mut out, mut exits) = ([(0.0, 0.0); 3], [(0.0, 0.0); 3]);
+                        g.station_rays(p - 0.3 * heading, heading, &[-0.2, 0.3, 1.1], 1.3, &mut out, &mut exits);
                         let (l, r) = out[1];
-                        assert!(
-                            (l - full).abs() < 1e-12 && (r - g.ray(p, -dir, 1.3)).abs() < 1e-12,
-                            "station at {p:?}"
-                        );
+                        if g.signed_distance(p) >= 0.0 {
+                            assert!(
+                                (l - full).abs() < 1e-12 && (r - g.ray(p, -dir, 1.3)).abs() < 1e-12,
+                                "station at {p:?}"
+                            );
+                        } else {
+                            assert!(l < 0.0 || r < 0.0 || (l, r) == (0.0, 0.0), "station inside at {p:?}");
+                        }
                     }
                     p.y += 0.043;
                 }
