@@ -163,6 +163,35 @@ pub struct EnvConfig {
     /// Bit accounting for the joint-angle broadcasts.
     #[serde(default)]
     pub communication: CommunicationConfig,
+    /// Domain randomisation of the agents' dynamics, drawn per episode.
+    #[serde(default)]
+    pub randomize: RandomizeConfig,
+}
+
+/// Domain randomisation: the agents' dynamics drawn per episode from the env's RNG (to train
+/// a policy that does not depend on perfect agents). Unset ranges keep the `agents` values.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RandomizeConfig {
+    /// Range of the agents' velocity noise standard deviation (m/s). Default unset.
+    pub noise_std_mps: Option<[f64; 2]>,
+    /// Range of the agents' speed limit (m/s). Default unset.
+    pub speed_limit_mps: Option<[f64; 2]>,
+}
+
+impl RandomizeConfig {
+    /// Checks both ranges.
+    pub fn validate(&self) -> Result<()> {
+        let check = |key: &str, r: Option<[f64; 2]>, lo_min: f64, hi_max: f64| match r {
+            Some([lo, hi]) if !(lo >= lo_min && lo <= hi && hi <= hi_max) => Err(ConfigError::new(
+                key,
+                format!("needs [low, high] with {lo_min} <= low <= high <= {hi_max}, got [{lo}, {hi}]"),
+            )),
+            _ => Ok(()),
+        };
+        check("randomize.noise_std_mps", self.noise_std_mps, 0.0, 1.0)?;
+        check("randomize.speed_limit_mps", self.speed_limit_mps, 1e-3, 100.0)
+    }
 }
 
 impl Default for EnvConfig {
@@ -241,6 +270,7 @@ impl EnvConfig {
         }
         require_non_negative("start_noise_m", cfg.start_noise_m)?;
         cfg.communication.validate()?;
+        cfg.randomize.validate()?;
         if let CourseConfig::Random(rc) = &cfg.gallery {
             rc.validate("gallery")?;
         }

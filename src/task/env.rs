@@ -11,6 +11,7 @@
 //! This file knows nothing of batching or Python: it writes into slices it is given.
 
 use crate::error::Result;
+use crate::sim::agents::AgentConfig;
 use crate::sim::controller::Controller;
 use crate::sim::geometry::{Pose2, Vec2, wrap_angle};
 use crate::sim::linkage::Linkage;
@@ -21,7 +22,7 @@ use crate::world::build::CourseSource;
 use crate::world::config::CourseConfig;
 use crate::world::course::Course;
 use crate::world::gallery::agent_collisions;
-use rand::{SeedableRng, rngs::StdRng};
+use rand::{RngExt, SeedableRng, rngs::StdRng};
 use rand_distr::{Distribution, StandardNormal};
 use std::f64::consts::PI;
 use std::sync::Arc;
@@ -133,6 +134,8 @@ pub struct GalleryEnv {
     task: Arc<Task>,
     course: Arc<Course>,
     ctrl: Controller,
+    /// The agents' dynamics of this episode (the config's, or drawn by `randomize`).
+    agents: AgentConfig,
     rng: StdRng,
     positions: Vec<Vec2>,
     u: Vec<Vec2>,
@@ -173,6 +176,7 @@ impl GalleryEnv {
         };
         Self {
             ctrl: Controller::new(task.linkage.clone(), task.cfg.controller.clone(), &positions),
+            agents: task.cfg.agents.clone(),
             rng: StdRng::seed_from_u64(seed.unwrap_or_else(rand::random)),
             u: positions.clone(),
             clearance: vec![0.0; n],
@@ -276,6 +280,13 @@ impl GalleryEnv {
                 *p += noise * Vec2::new(a, b);
             }
         }
+        let rand = &self.task.cfg.randomize;
+        if let Some([lo, hi]) = rand.noise_std_mps {
+            self.agents.noise_std = if hi > lo { self.rng.random_range(lo..=hi) } else { lo };
+        }
+        if let Some([lo, hi]) = rand.speed_limit_mps {
+            self.agents.speed_limit = Some(if hi > lo { self.rng.random_range(lo..=hi) } else { lo });
+        }
         self.ctrl.reset(&self.positions);
         self.ctrl.fit(&self.positions, &self.reference.theta);
         self.prev_action.iter_mut().for_each(|a| *a = 0.0);
@@ -336,7 +347,7 @@ impl GalleryEnv {
             self.ctrl.step(&self.positions, &now, &self.reference.theta, &next, &self.next.theta, dt, &mut self.u);
             tracking = tracking.max(self.tracking_now());
             let t = self.steps as f64 * cfg.frame_skip as f64 * dt;
-            cfg.agents.integrate(&mut self.positions, &mut self.u, t, dt, &mut self.rng);
+            self.agents.integrate(&mut self.positions, &mut self.u, t, dt, &mut self.rng);
             std::mem::swap(&mut self.reference, &mut self.next);
             now = next;
         }
@@ -568,5 +579,26 @@ mod tests {
         e.reset(Some(0), None, &mut o, &mut i);
         let steps = (1..).find(|_| e.step(&[-1.0, 0.0, 0.0, 0.0], &mut o, &mut i).unwrap().truncated).unwrap();
         assert_eq!(steps, 7);
+    }
+
+    #[test]
+    fn randomized_dynamics_are_drawn_per_episode() {
+        use crate::task::config::RandomizeConfig;
+        let randomize = RandomizeConfig { noise_std_mps: Some([0.0, 0.1]), speed_limit_mps: Some([0.05, 0.5]) };
+        let (mut e, mut o, mut i) = env(EnvConfig { randomize, ..Default::default() });
+        let mut draws = Vec::new();
+        for seed in 0..4 {
+            e.reset(Some(seed), None, &mut o, &mut i);
+            draws.push((e.agents.noise_std, e.agents.speed_limit.unwrap()));
+            assert!((0.0..=0.1).contains(&draws[seed as usize].0) && (0.05..=0.5).contains(&draws[seed as usize].1));
+        }
+        assert!(draws.windows(2).all(|w| w[0] != w[1]), "{draws:?}");
+        e.reset(Some(0), None, &mut o, &mut i);
+        assert_eq!((e.agents.noise_std, e.agents.speed_limit.unwrap()), draws[0], "the same seed, the same draw");
+        let bad = RandomizeConfig { noise_std_mps: Some([0.2, 0.1]), ..Default::default() };
+        assert_eq!(
+            GalleryEnv::new(EnvConfig { randomize: bad, ..Default::default() }, None).unwrap_err().key,
+            "randomize.noise_std_mps"
+        );
     }
 }
