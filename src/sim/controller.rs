@@ -101,12 +101,14 @@ impl Controller {
             next_key: None,
             linkage,
         };
-        c.reset(positions);
+        c.reset(positions, positions);
         c
     }
 
-    /// Forgets the previous episode: link frames refitted to `positions`, pose at the origin.
-    pub fn reset(&mut self, positions: &[Vec2]) {
+    /// Forgets the previous episode: link frames refitted to `positions`, pose at the origin,
+    /// the agents' targets at `placeholders` (m) until the first period.
+    pub fn reset(&mut self, positions: &[Vec2], placeholders: &[Vec2]) {
+        self.placeholders.copy_from_slice(placeholders);
         self.link_frames.iter_mut().for_each(|f| *f = Pose2::IDENTITY);
         self.linkage.fit_links(positions, &mut self.link_frames);
         (self.fitted, self.commanded, self.lead_limited) = (Pose2::IDENTITY, Pose2::IDENTITY, false);

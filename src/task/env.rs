@@ -273,6 +273,9 @@ impl GalleryEnv {
         let mut frames = vec![Pose2::IDENTITY; linkage.k()];
         linkage.link_frames(&self.reference.pose(), &self.reference.theta, &mut frames);
         linkage.placeholders_from_frames(&frames, &mut self.positions);
+        // The agents start at their placeholders (kept in `u` until the controller has them),
+        // scattered by the start noise.
+        self.u.copy_from_slice(&self.positions);
         let noise = self.task.cfg.start_noise_m;
         if noise > 0.0 {
             for p in self.positions.iter_mut() {
@@ -287,7 +290,7 @@ impl GalleryEnv {
         if let Some([lo, hi]) = rand.speed_limit_mps {
             self.agents.speed_limit = Some(if hi > lo { self.rng.random_range(lo..=hi) } else { lo });
         }
-        self.ctrl.reset(&self.positions);
+        self.ctrl.reset(&self.positions, &self.u);
         self.ctrl.fit(&self.positions, &self.reference.theta);
         self.prev_action.iter_mut().for_each(|a| *a = 0.0);
         self.steps = 0;

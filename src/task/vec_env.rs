@@ -381,11 +381,8 @@ mod tests {
         assert_ne!(&run.o.obs[od..2 * od], &before[od..2 * od]);
         assert!(run.v.needs_reset(0) && !run.v.needs_reset(1) && run.v.needs_reset(2));
         run.reset(&[Some(9); 3], Some(&[true, false, true])).unwrap();
-        // Rows reset with the same seed draw the same gallery. (Their first observations can
-        // still differ: the tracking entry reads the previous episode's placeholders.)
-        let envs = run.v.envs();
-        assert_eq!(envs[0].course().centerline(), envs[2].course().centerline());
-        assert_eq!(envs[0].positions(), envs[2].positions());
+        // Rows reset with the same seed start the same episode, whatever came before.
+        assert_eq!(run.row(0), run.row(2));
         run.step(&actions(3, 3)).unwrap();
     }
 

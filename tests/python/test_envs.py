@@ -450,3 +450,19 @@ def test_corridor_profile():
     k_open, k_neck = int(round(1.0 / 0.1)), int(round(3.0 / 0.1))
     assert abs(c["lo"][k_open] + 0.6) < 0.03 and abs(c["hi"][k_open] - 0.6) < 0.03
     assert abs(c["hi"][k_neck] - c["lo"][k_neck] - 0.6) < 0.03
+
+
+def test_reset_does_not_depend_on_history():
+    # Gymnasium's partial-reset contract: rows reset with a seed start as a fresh reset with it.
+    v = vl_gym.GalleryVectorEnv(3, autoreset_mode="disabled")
+    first, _ = v.reset(seed=[0, 1, 2])
+    for _ in range(5):
+        v.step(np.full((3, 4), 0.3, np.float32))
+    again, info = v.reset(seed=[0, 1, 0], options={"reset_mask": np.array([True, True, False])})
+    np.testing.assert_array_equal(again[:2], first[:2])
+    env = vl_gym.GalleryEnv(start_noise_m=0.02)
+    a, ia = env.reset(seed=4)
+    env.step(np.ones(4, np.float32))
+    b, ib = env.reset(seed=4)
+    np.testing.assert_array_equal(a, b)
+    assert ia["tracking_error"] == ib["tracking_error"] > 0.0
