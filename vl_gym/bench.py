@@ -106,8 +106,10 @@ def numpy_rows(num_envs: int, seconds: float) -> dict[str, float]:
     if not err <= 1e-9:
         raise RuntimeError(f"the NumPy reference differs from the core by {err:.3g} m; not timing it")
     res = ref.main(["--num-envs", str(num_envs), "--seconds", str(seconds)])
-    return {f"core, paper gallery, no resets, B={num_envs}": res["rust_env_steps_per_s"],
-            f"NumPy reference, same task, B={num_envs}": res["numpy_env_steps_per_s"]}
+    return {
+        f"core, paper gallery, no resets, B={num_envs}": res["rust_env_steps_per_s"],
+        f"NumPy reference, same task, B={num_envs}": res["numpy_env_steps_per_s"],
+    }
 
 
 def run(quick: bool = False, seconds: float | None = None, sb3: bool = True) -> dict[str, Any]:
@@ -135,7 +137,10 @@ def run(quick: bool = False, seconds: float | None = None, sb3: bool = True) -> 
         for kind in ("native", "subproc"):
             key = f"SB3 PPO on {'native VecEnv' if kind == 'native' else 'SubprocVecEnv'}, 16 envs"
             rows[key], shares[key] = ppo_rate(kind, 16, steps)
-            print(f"{key:<36} {rows[key]:>12,.0f} env steps/s ({100 * shares[key]:.1f}% of wall time in the env)", flush=True)
+            print(
+                f"{key:<36} {rows[key]:>12,.0f} env steps/s ({100 * shares[key]:.1f}% of wall time in the env)",
+                flush=True,
+            )
     ratios = {
         "native B=64 / SyncVectorEnv B=64": best64 / rows["gymnasium SyncVectorEnv B=64"],
         "native B=64 / AsyncVectorEnv B=64": best64 / rows["gymnasium AsyncVectorEnv B=64"],
@@ -167,8 +172,11 @@ def plot(result: dict[str, Any], path: str) -> None:
     rows = result["env_steps_per_s"]
     fig, ax = plt.subplots(figsize=(6.5, 4))
     for threads in (1, 2):
-        pts = sorted((int(k.split("B=")[1].split()[0]), v) for k, v in rows.items()
-                     if k.startswith("native") and k.endswith(f"threads={threads}"))
+        pts = sorted(
+            (int(k.split("B=")[1].split()[0]), v)
+            for k, v in rows.items()
+            if k.startswith("native") and k.endswith(f"threads={threads}")
+        )
         ax.plot([b for b, _ in pts], [v for _, v in pts], "o-", label=f"native, {threads} thread(s)")
     for k, marker in (("gymnasium SyncVectorEnv B=64", "s"), ("gymnasium AsyncVectorEnv B=64", "^")):
         if k in rows:

@@ -25,8 +25,16 @@ import numpy as np
 from .baselines import GeometricPlanner, PaperSchedule
 
 EVAL_SEED = 2_000_000
-METRICS = ["success", "time_to_exit_s", "coverage_m", "min_clearance_m", "collisions", "tracking_error_m",
-           "bits_broadcast", "action_change"]
+METRICS = [
+    "success",
+    "time_to_exit_s",
+    "coverage_m",
+    "min_clearance_m",
+    "collisions",
+    "tracking_error_m",
+    "bits_broadcast",
+    "action_change",
+]
 
 
 class LearnedPolicy:
@@ -59,7 +67,9 @@ class LearnedPolicy:
         return self.model.predict(obs.astype(np.float32), deterministic=deterministic)
 
 
-def run_batch(policy, env_kwargs: dict[str, Any], first_seed: int, n: int, record: int = 0) -> tuple[list[dict], list[dict]]:
+def run_batch(
+    policy, env_kwargs: dict[str, Any], first_seed: int, n: int, record: int = 0
+) -> tuple[list[dict], list[dict]]:
     """One episode on each of the galleries seeded ``first_seed .. first_seed + n - 1``, all in
     one native batch. Returns per-episode metric rows and, for the first ``record`` galleries,
     their trajectories (positions and joint angles at every step, and the course)."""
@@ -136,8 +146,13 @@ def _stats(rows: list[dict]) -> dict[str, tuple[float, float]]:
     return out
 
 
-def evaluate(model: str | None, n_galleries: int = 100, difficulties=(0.0, 0.25, 0.5, 0.75, 1.0),
-             out: Path | None = None, env_overrides: dict | None = None) -> Path:
+def evaluate(
+    model: str | None,
+    n_galleries: int = 100,
+    difficulties=(0.0, 0.25, 0.5, 0.75, 1.0),
+    out: Path | None = None,
+    env_overrides: dict | None = None,
+) -> Path:
     """Evaluate; return the path of ``report.md``."""
     from . import plots
 
@@ -158,7 +173,9 @@ def evaluate(model: str | None, n_galleries: int = 100, difficulties=(0.0, 0.25,
     probe = GallerySB3VecEnv(1, **env_kwargs)
     policies["PaperSchedule"] = PaperSchedule(probe)
     policies["GeometricPlanner"] = GeometricPlanner(probe)
-    sets = [("paper", {"gallery": "paper"}, 1)] + [(f"random d={d:g}", {"difficulty": d}, n_galleries) for d in difficulties]
+    sets = [("paper", {"gallery": "paper"}, 1)] + [
+        (f"random d={d:g}", {"difficulty": d}, n_galleries) for d in difficulties
+    ]
     all_rows, table, trajs = [], {}, {}
     for set_name, kw, count in sets:
         for name, pol in policies.items():
@@ -184,10 +201,13 @@ def evaluate(model: str | None, n_galleries: int = 100, difficulties=(0.0, 0.25,
     lines = ["# Evaluation: learned policy vs the analytic planners", ""]
     if model:
         lines += [f"Model: `{model}`", ""]
-    lines += [f"Random galleries: {n_galleries} per difficulty, seeds {EVAL_SEED}..{EVAL_SEED + n_galleries - 1} "
-              "(disjoint from training). Values are mean ± standard deviation over episodes; time to exit "
-              "over successful episodes only; clearances are read up to 0.2 m minus the agent radius "
-              "(0.17 m by default), so a larger smallest clearance shows as that.", ""]
+    lines += [
+        f"Random galleries: {n_galleries} per difficulty, seeds {EVAL_SEED}..{EVAL_SEED + n_galleries - 1} "
+        "(disjoint from training). Values are mean ± standard deviation over episodes; time to exit "
+        "over successful episodes only; clearances are read up to 0.2 m minus the agent radius "
+        "(0.17 m by default), so a larger smallest clearance shows as that.",
+        "",
+    ]
     head = ["galleries", "planner", *METRICS]
     lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for (g, p), st in table.items():

@@ -104,8 +104,11 @@ def make_envs(cfg: dict[str, Any], run_dir: Path | None):
     norm = cfg["normalize"]
     train = make_vec_env(cfg["num_envs"], num_threads=cfg["num_threads"], seed=cfg["seed"], **cfg["env"])
     timer = _timed(train)
-    monitor = VecMonitor(timer, filename=str(run_dir / "monitor.csv") if run_dir else None,
-                         info_keywords=("is_success", "collisions", "coverage"))
+    monitor = VecMonitor(
+        timer,
+        filename=str(run_dir / "monitor.csv") if run_dir else None,
+        info_keywords=("is_success", "collisions", "coverage"),
+    )
     train_env = VecNormalize(monitor, norm_obs=norm["obs"], norm_reward=norm["reward"], gamma=norm["gamma"])
     ev = cfg["eval"]
     eval_core = make_vec_env(ev["n_galleries"], num_threads=cfg["num_threads"], fixed_seed=ev["seed"], **cfg["env"])
@@ -119,8 +122,15 @@ def build_model(cfg: dict[str, Any], env, run_dir: Path | None):
 
     cls = {"ppo": PPO, "sac": SAC}[cfg["algo"]]
     kwargs = copy.deepcopy(cfg["algo_kwargs"])
-    return cls("MlpPolicy", env, seed=cfg["seed"], device=cfg["device"], verbose=0,
-               tensorboard_log=str(run_dir / "tb") if run_dir else None, **kwargs)
+    return cls(
+        "MlpPolicy",
+        env,
+        seed=cfg["seed"],
+        device=cfg["device"],
+        verbose=0,
+        tensorboard_log=str(run_dir / "tb") if run_dir else None,
+        **kwargs,
+    )
 
 
 def plot_learning_curve(run_dir: Path) -> Path | None:
@@ -142,7 +152,7 @@ def plot_learning_curve(run_dir: Path) -> Path | None:
         num_envs = json.loads((run_dir / "config.json").read_text())["num_envs"]
         k = max(1, len(r) // 100)
         smooth = np.convolve(r, np.ones(k) / k, mode="valid")
-        a.plot(steps[k - 1:], smooth)
+        a.plot(steps[k - 1 :], smooth)
         a.set_title(f"training episode return ({num_envs} envs, moving mean of {k})")
     a.set_xlabel("env steps")
     a.set_ylabel("return")
@@ -190,14 +200,30 @@ def train(cfg: dict[str, Any], resume: str | None = None, progress: bool = True)
         model = build_model(cfg, train_env, run_dir)
     per_env = lambda steps: max(1, steps // cfg["num_envs"])  # noqa: E731 - callbacks count calls
     callbacks = [
-        EvalCallback(eval_env, n_eval_episodes=cfg["eval"]["n_galleries"], eval_freq=per_env(cfg["eval"]["freq_steps"]),
-                     log_path=str(run_dir), best_model_save_path=None, deterministic=True, verbose=0),
-        CheckpointCallback(per_env(cfg["checkpoint_freq_steps"]), str(run_dir / "checkpoints"), name_prefix="model",
-                           save_vecnormalize=True),
+        EvalCallback(
+            eval_env,
+            n_eval_episodes=cfg["eval"]["n_galleries"],
+            eval_freq=per_env(cfg["eval"]["freq_steps"]),
+            log_path=str(run_dir),
+            best_model_save_path=None,
+            deterministic=True,
+            verbose=0,
+        ),
+        CheckpointCallback(
+            per_env(cfg["checkpoint_freq_steps"]),
+            str(run_dir / "checkpoints"),
+            name_prefix="model",
+            save_vecnormalize=True,
+        ),
     ]
     start = time.perf_counter()
-    model.learn(total_timesteps=cfg["total_timesteps"], callback=callbacks, progress_bar=progress,
-                reset_num_timesteps=not resume, tb_log_name=cfg["algo"])
+    model.learn(
+        total_timesteps=cfg["total_timesteps"],
+        callback=callbacks,
+        progress_bar=progress,
+        reset_num_timesteps=not resume,
+        tb_log_name=cfg["algo"],
+    )
     wall = time.perf_counter() - start
     model.save(run_dir / "model.zip")
     train_env.save(str(run_dir / "vecnormalize.pkl"))
@@ -215,8 +241,10 @@ def train(cfg: dict[str, Any], resume: str | None = None, progress: bool = True)
             summary["last_eval_success"] = float(d["successes"][-1].mean())
     (run_dir / "summary.json").write_text(json.dumps(summary, indent=2))
     plot_learning_curve(run_dir)
-    print(f"trained {summary['total_timesteps']} steps in {wall:.0f} s ({summary['env_steps_per_s']:.0f} env steps/s, "
-          f"{100 * summary['env_share_of_wall_time']:.1f}% of wall time in the env) -> {run_dir}")
+    print(
+        f"trained {summary['total_timesteps']} steps in {wall:.0f} s ({summary['env_steps_per_s']:.0f} env steps/s, "
+        f"{100 * summary['env_share_of_wall_time']:.1f}% of wall time in the env) -> {run_dir}"
+    )
     return run_dir
 
 
@@ -233,4 +261,3 @@ def main(argv: list[str] | None = None) -> int:
     cfg = load_train_config(a.config, name=a.name, total_timesteps=a.total_timesteps, seed=a.seed, runs_dir=a.runs_dir)
     train(cfg, resume=a.resume, progress=not a.no_progress)
     return 0
-

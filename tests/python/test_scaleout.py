@@ -15,9 +15,31 @@ def test_rl_zoo3_hyperparams_load_and_train(tmp_path):
     conf = ROOT / "configs" / "train" / "rl_zoo3_ppo.yml"
     hp = yaml.safe_load(conf.read_text())
     assert {"vl_gym/Gallery-v0", "vl_gym/Gallery3Link-v0"} <= set(hp)
-    cmd = [sys.executable, "-m", "rl_zoo3.train", "--algo", "ppo", "--env", "vl_gym/Gallery3Link-v0",
-           "--gym-packages", "vl_gym", "-conf", str(conf), "-n", "1024", "--eval-freq", "-1",
-           "-f", str(tmp_path), "--seed", "0", "-params", "n_envs:2", "n_steps:256", "batch_size:128"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "rl_zoo3.train",
+        "--algo",
+        "ppo",
+        "--env",
+        "vl_gym/Gallery3Link-v0",
+        "--gym-packages",
+        "vl_gym",
+        "-conf",
+        str(conf),
+        "-n",
+        "1024",
+        "--eval-freq",
+        "-1",
+        "-f",
+        str(tmp_path),
+        "--seed",
+        "0",
+        "-params",
+        "n_envs:2",
+        "n_steps:256",
+        "batch_size:128",
+    ]
     out = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     assert out.returncode == 0, out.stderr[-2000:]
     assert list(tmp_path.glob("ppo/*/vl_gym-Gallery3Link-v0.zip"))
@@ -30,7 +52,7 @@ def test_two_trial_local_sweep(tmp_path):
     cfg = tmp_path / "sweep.toml"
     cfg.write_text(f"""
 name = "tiny"
-base = "{ROOT / 'configs' / 'train' / 'ppo_gallery.toml'}"
+base = "{ROOT / "configs" / "train" / "ppo_gallery.toml"}"
 cpus_per_trial = 1
 [overrides]
 total_timesteps = 1024

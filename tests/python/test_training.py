@@ -22,7 +22,15 @@ def _cfg(tmp_path, name="tiny", **kw):
 
 def test_short_training_saves_loads_and_logs(tmp_path):
     run = train(_cfg(tmp_path), progress=False)
-    for f in ["model.zip", "vecnormalize.pkl", "config.json", "summary.json", "monitor.csv", "evaluations.npz", "learning_curve.png"]:
+    for f in [
+        "model.zip",
+        "vecnormalize.pkl",
+        "config.json",
+        "summary.json",
+        "monitor.csv",
+        "evaluations.npz",
+        "learning_curve.png",
+    ]:
         assert (run / f).exists(), f
     assert list((run / "checkpoints").glob("model_*_steps.zip"))
     assert any((run / "tb").iterdir())
@@ -73,8 +81,9 @@ def test_bad_training_configs(tmp_path):
 
 
 def test_sac_config_trains(tmp_path):
-    cfg = load_train_config("configs/train/sac_gallery.toml", name="sac", runs_dir=str(tmp_path),
-                            total_timesteps=600, num_envs=2)
+    cfg = load_train_config(
+        "configs/train/sac_gallery.toml", name="sac", runs_dir=str(tmp_path), total_timesteps=600, num_envs=2
+    )
     cfg["algo_kwargs"].update(learning_starts=100, batch_size=32, buffer_size=1000)
     cfg["eval"].update(freq_steps=10_000, n_galleries=2)
     run = train(cfg, progress=False)

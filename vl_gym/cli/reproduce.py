@@ -42,7 +42,10 @@ def _scenario_rows(tr: Trajectory) -> list[tuple[str, str]]:
         ("min clearance", "no walls" if m["min_clearance_m"] is None else f"{_fmt(m['min_clearance_m'])} m"),
         ("collisions (agent-wall, agent-agent, summed over steps)", f"{m['wall_collisions']}, {m['agent_collisions']}"),
         ("reconfigurations / bits broadcast", f"{m['reconfigurations']} / {m['bits_broadcast']}"),
-        ("bits per reconfiguration, linkage vs structure", f"{c['bits_per_reconfig_linkage']} vs {c['bits_per_reconfig_vs']}"),
+        (
+            "bits per reconfiguration, linkage vs structure",
+            f"{c['bits_per_reconfig_linkage']} vs {c['bits_per_reconfig_vs']}",
+        ),
         ("bandwidth ratio B_VL / B_VS = k / 3N", f"{c['ratio']:.4f}"),
         ("largest per-server load of the scheme used", f"{m['max_server_load']} agents"),
         ("degrees of freedom", str(m["dof"])),
@@ -78,8 +81,11 @@ def reproduce(out: Path) -> Path:
         tr = run_scenario(name)
         runs[name] = tr
         figs = plots.save_scenario_figures(tr, out)
-        print(f"[{i}/{len(PAPER_ORDER)}] {name}: {len(tr.t) - 1} steps in {time.perf_counter() - t0:.2f} s "
-              f"-> {', '.join(p.name for p in figs)}", flush=True)
+        print(
+            f"[{i}/{len(PAPER_ORDER)}] {name}: {len(tr.t) - 1} steps in {time.perf_counter() - t0:.2f} s "
+            f"-> {', '.join(p.name for p in figs)}",
+            flush=True,
+        )
         lines += [f"## {name}", "", tr.config.get("description", ""), "", "| figure | value |", "|---|---|"]
         lines += [f"| {k} | {v} |" for k, v in _scenario_rows(tr)]
         lines += [""] + [f"![{p.stem}]({p.name})" for p in figs] + [""]
