@@ -2,12 +2,12 @@
 """Evaluate a trained policy against PaperSchedule and GeometricPlanner:
 `python training/evaluate.py --model runs/ppo_gallery/model.zip`.
 
-The evaluation lives in `vl_gym.evaluate` (also `vl-gym evaluate`).
+The same as `vl-gym evaluate` (`--help` lists the flags); the evaluation is `vl_gym.evaluate.evaluate`.
 """
 
 import sys
 
-from vl_gym.evaluate import main
+from vl_gym.cli import main
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(main(["evaluate", *sys.argv[1:]]))

@@ -1,13 +1,18 @@
 #!/usr/bin/env python3
 """Train a gallery policy: `python training/train.py --config configs/train/ppo_gallery.toml`.
 
-The training loop lives in `vl_gym.train` (also `vl-gym train`); edit the TOML config to change
-the algorithm, hyperparameters or environment, or build on `vl_gym.train.train(cfg)` here.
+The same as `vl-gym train` (`--help` lists the flags). Edit the TOML config to change the
+algorithm, hyperparameters or environment, or build on the library here:
+
+    from vl_gym.train import load_train_config, train
+    cfg = load_train_config("configs/train/ppo_gallery.toml", total_timesteps=100_000)
+    cfg.algo_kwargs["learning_rate"] = 1e-4
+    train(cfg)
 """
 
 import sys
 
-from vl_gym.train import main
+from vl_gym.cli import main
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(main(["train", *sys.argv[1:]]))

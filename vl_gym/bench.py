@@ -13,8 +13,6 @@ before timing. ``--quick`` drops B = 8192 and times each row for a shorter while
 
 from __future__ import annotations
 
-import argparse
-import json
 import os
 import platform
 import time
@@ -155,7 +153,8 @@ def run(quick: bool = False, seconds: float | None = None, sb3: bool = True) -> 
         )
     return {
         "date": time.strftime("%Y-%m-%d %H:%M"),
-        "machine": f"{platform.machine()}, {os.cpu_count()} cores, {platform.python_implementation()} {platform.python_version()}",
+        "machine": f"{platform.machine()}, {os.cpu_count()} cores, "
+        f"{platform.python_implementation()} {platform.python_version()}",
         "seconds_per_row": secs,
         "env_steps_per_s": rows,
         "env_share_of_wall_time_in_training": shares,
@@ -193,21 +192,7 @@ def plot(result: dict[str, Any], path: str) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="vl-gym bench", description=__doc__.split("\n\n")[0])
-    p.add_argument("--quick", action="store_true", help="fewer, shorter rows")
-    p.add_argument("--seconds", type=float, help="time per row (default 2, or 0.5 with --quick)")
-    p.add_argument("--json", help="also write the results to this file")
-    p.add_argument("--no-sb3", action="store_true", help="skip the PPO training rows")
-    p.add_argument("--plot", help="write steps/s against B to this PNG")
-    a = p.parse_args(argv)
-    if a.seconds is not None and not a.seconds > 0:
-        raise ValueError(f"--seconds: must be > 0, got {a.seconds}")
-    result = run(a.quick, a.seconds, sb3=not a.no_sb3)
-    for k, v in result["ratios"].items():
-        print(f"{k}: {v:.1f}x")
-    if a.json:
-        with open(a.json, "w") as f:
-            json.dump(result, f, indent=2)
-    if a.plot:
-        plot(result, a.plot)
-    return 0
+    """``vl-gym bench`` with ``argv`` (the arguments are parsed in :mod:`vl_gym.cli.bench`)."""
+    from .cli import main as cli_main
+
+    return cli_main(["bench", *(argv or [])])

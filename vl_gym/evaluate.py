@@ -13,7 +13,6 @@ schedules) and ``success_vs_difficulty.png``.
 
 from __future__ import annotations
 
-import argparse
 import csv
 import json
 import math
@@ -218,20 +217,3 @@ def evaluate(
     report.write_text("\n".join(lines))
     print(f"wrote {report}")
     return report
-
-
-def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="vl-gym evaluate", description="Evaluate a policy against the analytic planners.")
-    p.add_argument("--model", help="runs/<name>/model.zip (omit to evaluate the baselines only)")
-    p.add_argument("--n-galleries", type=int, default=100, help="held-out random galleries per difficulty")
-    p.add_argument("--difficulties", default="0,0.25,0.5,0.75,1", help="comma-separated, each in [0, 1]")
-    p.add_argument("--out", type=Path, help="output directory (default: the model's run directory)")
-    a = p.parse_args(argv)
-    try:
-        diffs = tuple(float(x) for x in a.difficulties.split(","))
-    except ValueError:
-        raise SystemExit(f"--difficulties: expected numbers separated by commas, got {a.difficulties!r}")
-    if a.n_galleries < 1:
-        raise SystemExit("--n-galleries: must be >= 1")
-    evaluate(a.model, a.n_galleries, diffs, a.out)
-    return 0

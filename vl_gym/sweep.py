@@ -1,6 +1,6 @@
-"""Scale out over seeds and hyperparameters with Ray Tune (``training/sweep.py``).
+"""Scale out over seeds and hyperparameters with Ray Tune (``vl-gym sweep``, ``training/sweep.py``).
 
-    python training/sweep.py --config configs/train/sweep.toml [--address ray://host:10001]
+    vl-gym sweep --config configs/train/sweep.toml [--address ray://host:10001]
 
 Each trial trains (``vl_gym.train``) and evaluates (``vl_gym.evaluate``) one point of the
 grid; the results are gathered into ``<runs_dir>/<name>/results.csv`` and ``results.md``.
@@ -10,7 +10,6 @@ grid; the results are gathered into ``<runs_dir>/<name>/results.csv`` and ``resu
 
 from __future__ import annotations
 
-import argparse
 import csv
 import itertools
 import json
@@ -126,13 +125,3 @@ def sweep(path: str | Path, address: str | None = None, runs_dir: str = "runs") 
     if errors:
         raise RuntimeError(f"{len(errors)} trial(s) failed: {errors[0][:500]}")
     return table
-
-
-def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="sweep", description="Train + evaluate a grid of configs on Ray Tune.")
-    p.add_argument("--config", default="configs/train/sweep.toml")
-    p.add_argument("--address", help="join this Ray cluster (default: start a local one)")
-    p.add_argument("--runs-dir", default="runs")
-    a = p.parse_args(argv)
-    sweep(a.config, a.address, a.runs_dir)
-    return 0

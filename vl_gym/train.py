@@ -11,7 +11,6 @@ and the share of wall time spent in the environment).
 
 from __future__ import annotations
 
-import argparse
 import copy
 import json
 import os
@@ -246,18 +245,3 @@ def train(cfg: dict[str, Any], resume: str | None = None, progress: bool = True)
         f"{100 * summary['env_share_of_wall_time']:.1f}% of wall time in the env) -> {run_dir}"
     )
     return run_dir
-
-
-def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="vl-gym train", description="Train a gallery policy with stable-baselines3.")
-    p.add_argument("--config", default="configs/train/ppo_gallery.toml", help="training config (TOML or JSON)")
-    p.add_argument("--name", help="run name (default: the config's); output in runs/<name>/")
-    p.add_argument("--timesteps", type=int, dest="total_timesteps", help="override total_timesteps")
-    p.add_argument("--seed", type=int, help="override the seed")
-    p.add_argument("--runs-dir", dest="runs_dir", help="override the runs directory")
-    p.add_argument("--resume", help="checkpoint (model_*.zip) to continue from")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
-    a = p.parse_args(argv)
-    cfg = load_train_config(a.config, name=a.name, total_timesteps=a.total_timesteps, seed=a.seed, runs_dir=a.runs_dir)
-    train(cfg, resume=a.resume, progress=not a.no_progress)
-    return 0

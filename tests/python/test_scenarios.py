@@ -8,6 +8,7 @@ import pytest
 
 import vl_gym
 from vl_gym import cli
+from vl_gym.cli.reproduce import reproduce
 
 PAPER = ["circle_9", "gallery_2link", "circle_5", "gallery_3link", "gallery_virtual_structure"]
 
@@ -22,7 +23,7 @@ def test_builtins_are_the_shipped_configs():
 
     root = Path(__file__).resolve().parents[2] / "configs" / "scenarios"
     builtins = vl_gym.builtin_scenarios()
-    assert sorted(builtins) == sorted(PAPER)
+    assert list(builtins) == PAPER  # in the paper's order, which `vl-gym reproduce` follows
     for name, text in builtins.items():
         assert (root / f"{name}.toml").read_text() == text
 
@@ -152,11 +153,12 @@ def test_cli_simulate_and_error(tmp_path, capsys):
 
 
 def test_cli_reproduce(tmp_path):
-    summary = cli.reproduce(tmp_path)
+    summary = reproduce(tmp_path)
     text = summary.read_text()
     for name in PAPER:
         assert f"## {name}" in text
         for kind in ("trajectory", "tracking", "angles"):
             assert (tmp_path / f"{name}_{kind}.png").stat().st_size > 10_000
     assert (tmp_path / "communication.png").exists()
+    assert [text.index(f"## {name}") for name in PAPER] == sorted(text.index(f"## {name}") for name in PAPER)
     assert "0.0741" in text

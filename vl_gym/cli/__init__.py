@@ -1,0 +1,33 @@
+"""The ``vl-gym`` command: one module of this package per sub-command, each ``register``ing its parser.
+
+- ``vl-gym reproduce [--out DIR]``: the paper's five simulations, PNG figures and ``summary.md``.
+- ``vl-gym simulate CONFIG [--plot FILE]``: one scenario's metrics as JSON.
+- ``vl-gym train``, ``evaluate``, ``sweep`` and ``bench``: see ``vl_gym.train``, ``vl_gym.evaluate``,
+  ``vl_gym.sweep`` and ``vl_gym.bench`` (``vl-gym train --help``).
+
+The sub-commands import torch, stable-baselines3 and Ray only when they run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from . import bench, evaluate, reproduce, simulate, sweep, train
+
+DESCRIPTION = "Virtual-linkage formation control: the paper's simulations, and policies for the gallery envs."
+COMMANDS = (reproduce, simulate, train, evaluate, sweep, bench)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run ``vl-gym`` with ``argv`` (default ``sys.argv[1:]``); a ``ValueError`` is exit code 2."""
+    parser = argparse.ArgumentParser(prog="vl-gym", description=DESCRIPTION)
+    subparsers = parser.add_subparsers(dest="command", required=True)
+    for command in COMMANDS:
+        command.register(subparsers)
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except ValueError as e:
+        print(f"vl-gym {args.command}: error: {e}", file=sys.stderr)
+        return 2

@@ -1,0 +1,22 @@
+"""``vl-gym sweep``: train and evaluate a grid of configs on Ray Tune (see :mod:`vl_gym.sweep`)."""
+
+from __future__ import annotations
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser(
+        "sweep",
+        help="train + evaluate a grid of configs on Ray Tune (vl-gym sweep --help)",
+        description="Train + evaluate a grid of configs on Ray Tune.",
+    )
+    p.add_argument("--config", default="configs/train/sweep.toml", help="sweep config (TOML or JSON)")
+    p.add_argument("--address", help="join this Ray cluster (default: start a local one)")
+    p.add_argument("--runs-dir", default="runs", help="output in <runs-dir>/<sweep name>/ (default: runs)")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from ..sweep import sweep
+
+    sweep(args.config, args.address, args.runs_dir)
+    return 0
