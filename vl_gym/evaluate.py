@@ -14,7 +14,6 @@ schedules) and ``success_vs_difficulty.png``.
 from __future__ import annotations
 
 import csv
-import json
 import math
 from pathlib import Path
 from typing import Any
@@ -22,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from .baselines import GeometricPlanner, PaperSchedule
+from .train import load_train_config
 
 EVAL_SEED = 2_000_000
 METRICS = [
@@ -48,8 +48,8 @@ class LearnedPolicy:
         if not path.exists():
             raise ValueError(f"--model: {path} does not exist")
         cfg_path = path.parent / "config.json"
-        self.train_config = json.loads(cfg_path.read_text()) if cfg_path.exists() else {}
-        algo = {"ppo": PPO, "sac": SAC}[self.train_config.get("algo", "ppo")]
+        self.train_config = load_train_config(cfg_path if cfg_path.exists() else None)
+        algo = {"ppo": PPO, "sac": SAC}[self.train_config.algo]
         self.model = algo.load(str(path), device=device)
         norm = path.parent / "vecnormalize.pkl"
         self.obs_rms, self.clip, self.eps = None, 10.0, 1e-8
@@ -160,7 +160,7 @@ def evaluate(
     if model:
         learned = LearnedPolicy(model)
         policies["learned"] = learned
-        env_kwargs = dict(learned.train_config.get("env", {}))
+        env_kwargs = dict(learned.train_config.env)
         out = out or Path(model).parent
     out = Path(out or "evaluation")
     out.mkdir(parents=True, exist_ok=True)
@@ -172,9 +172,8 @@ def evaluate(
     probe = GallerySB3VecEnv(1, **env_kwargs)
     policies["PaperSchedule"] = PaperSchedule(probe)
     policies["GeometricPlanner"] = GeometricPlanner(probe)
-    sets = [("paper", {"gallery": "paper"}, 1)] + [
-        (f"random d={d:g}", {"difficulty": d}, n_galleries) for d in difficulties
-    ]
+    sets = [("paper", {"gallery": "paper"}, 1)]
+    sets += [(f"random d={d:g}", {"difficulty": d}, n_galleries) for d in difficulties]
     all_rows, table, trajs = [], {}, {}
     for set_name, kw, count in sets:
         for name, pol in policies.items():

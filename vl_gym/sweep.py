@@ -13,6 +13,7 @@ from __future__ import annotations
 import csv
 import itertools
 import json
+from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
@@ -56,19 +57,18 @@ def trial_configs(sweep: dict[str, Any], runs_dir: Path) -> list[dict[str, Any]]
     """One training config per grid point (the Cartesian product), each in its own run dir."""
     from .train import load_train_config
 
+    base = load_train_config(sweep["base"])
     keys = list(sweep["grid"])
     out = []
     for values in itertools.product(*(sweep["grid"][k] for k in keys)):
-        cfg = load_train_config(sweep["base"])
-        for k, v in sweep["overrides"].items():
-            _set(cfg, k, v)
+        cfg = asdict(base)  # a deep copy, as a dict
         point = dict(zip(keys, values))
-        for k, v in point.items():
+        for k, v in {**sweep["overrides"], **point}.items():
             _set(cfg, k, v)
         cfg["name"] = "_".join(f"{k.split('.')[-1]}={v}" for k, v in point.items())
         cfg["runs_dir"] = str(runs_dir / "trials")
         cfg["num_threads"] = sweep["cpus_per_trial"]
-        out.append({"point": point, "train": cfg, "evaluate": sweep["evaluate"]})
+        out.append({"point": point, "train": load_train_config(None, **cfg), "evaluate": sweep["evaluate"]})
     return out
 
 

@@ -15,6 +15,7 @@ import copy
 import json
 import os
 import time
+from dataclasses import asdict, dataclass, field, fields, is_dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -27,43 +28,74 @@ ALGOS = ("ppo", "sac")
 # i < num_envs, so the two never share a seed.
 HELD_OUT_SEED = 1_000_000
 
-DEFAULTS: dict[str, Any] = {
-    "name": "ppo_gallery",
-    "algo": "ppo",
-    "seed": 0,
-    "total_timesteps": 1_000_000,
-    "num_envs": 32,
-    "num_threads": 0,
-    "device": "cpu",
-    "env": {},
-    "normalize": {"obs": True, "reward": True, "gamma": 0.99},
-    "algo_kwargs": {},
-    "eval": {"freq_steps": 100_000, "n_galleries": 64, "seed": HELD_OUT_SEED},
-    "checkpoint_freq_steps": 250_000,
-    "runs_dir": "runs",
-}
+
+@dataclass
+class NormalizeConfig:
+    """``VecNormalize`` of observations and rewards (``gamma``: the reward's discount)."""
+
+    obs: bool = True
+    reward: bool = True
+    gamma: float = 0.99
 
 
-def load_train_config(path: str | os.PathLike | None, **overrides: Any) -> dict[str, Any]:
-    """A training config: defaults, then the TOML/JSON file, then ``overrides``; checked."""
-    cfg = copy.deepcopy(DEFAULTS)
-    if path is not None:
-        for k, v in read_config_file(path).items():
-            if k not in cfg:
-                raise ValueError(f"{k}: unknown training key; expected one of {sorted(cfg)}")
-            cfg[k] = {**cfg[k], **v} if isinstance(cfg[k], dict) and k not in ("env", "algo_kwargs") else v
-    for k, v in overrides.items():
-        if v is not None:
-            cfg[k] = v
-    if cfg["algo"] not in ALGOS:
-        raise ValueError(f"algo: must be one of {ALGOS}, got {cfg['algo']!r}")
+@dataclass
+class EvalConfig:
+    """Periodic evaluation: every ``freq_steps`` env steps, one episode on each of the
+    ``n_galleries`` galleries seeded ``seed`` up (held out from training)."""
+
+    freq_steps: int = 100_000
+    n_galleries: int = 64
+    seed: int = HELD_OUT_SEED
+
+
+@dataclass
+class TrainConfig:
+    """One training run. ``env``: env config keys (see :mod:`vl_gym.config`); ``algo_kwargs``:
+    passed to the SB3 algorithm; ``num_threads`` 0: one per core; output in ``runs_dir/name/``."""
+
+    name: str = "ppo_gallery"
+    algo: str = "ppo"
+    seed: int = 0
+    total_timesteps: int = 1_000_000
+    num_envs: int = 32
+    num_threads: int = 0
+    device: str = "cpu"
+    env: dict[str, Any] = field(default_factory=dict)
+    normalize: NormalizeConfig = field(default_factory=NormalizeConfig)
+    algo_kwargs: dict[str, Any] = field(default_factory=dict)
+    eval: EvalConfig = field(default_factory=EvalConfig)
+    checkpoint_freq_steps: int = 250_000
+    runs_dir: str = "runs"
+
+
+def _names(cls) -> list[str]:
+    return [f.name for f in fields(cls)]
+
+
+def load_train_config(path: str | os.PathLike | None, **overrides: Any) -> TrainConfig:
+    """A training config: defaults, then the TOML/JSON file, then ``overrides`` (``None`` ones
+    ignored); ``normalize`` and ``eval`` tables merge over what is there, other keys replace it.
+    ``ValueError`` naming the key if one is unknown or a value is out of range."""
+    cfg = TrainConfig()
+    for source in (read_config_file(path) if path is not None else {}, overrides):
+        for k, v in source.items():
+            if v is None:
+                continue
+            if k not in _names(TrainConfig):
+                raise ValueError(f"{k}: unknown training key; expected one of {sorted(_names(TrainConfig))}")
+            current = getattr(cfg, k)
+            if is_dataclass(current) and not isinstance(v, type(current)):
+                unknown = set(v) - set(_names(current))
+                if unknown:
+                    raise ValueError(f"{k}: unknown keys {sorted(unknown)}")
+                v = replace(current, **v)
+            setattr(cfg, k, v)
+    if cfg.algo not in ALGOS:
+        raise ValueError(f"algo: must be one of {ALGOS}, got {cfg.algo!r}")
     for key in ("total_timesteps", "num_envs"):
-        if not isinstance(cfg[key], int) or cfg[key] < 1:
-            raise ValueError(f"{key}: must be a positive integer, got {cfg[key]!r}")
-    unknown = set(cfg["eval"]) - set(DEFAULTS["eval"])
-    if unknown:
-        raise ValueError(f"eval: unknown keys {sorted(unknown)}")
-    if cfg["eval"]["seed"] < cfg["seed"] + cfg["num_envs"]:
+        if not isinstance(getattr(cfg, key), int) or getattr(cfg, key) < 1:
+            raise ValueError(f"{key}: must be a positive integer, got {getattr(cfg, key)!r}")
+    if cfg.eval.seed < cfg.seed + cfg.num_envs:
         raise ValueError("eval.seed: must exceed seed + num_envs so evaluation galleries are held out")
     return cfg
 
@@ -94,38 +126,38 @@ def _timed(venv):
     return StepTimer(venv)
 
 
-def make_envs(cfg: dict[str, Any], run_dir: Path | None):
+def make_envs(cfg: TrainConfig, run_dir: Path | None):
     """(training env, evaluation env, step timer) as configured; both are VecNormalize'd."""
     from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
     from .sb3 import make_vec_env
 
-    norm = cfg["normalize"]
-    train = make_vec_env(cfg["num_envs"], num_threads=cfg["num_threads"], seed=cfg["seed"], **cfg["env"])
+    norm = cfg.normalize
+    train = make_vec_env(cfg.num_envs, num_threads=cfg.num_threads, seed=cfg.seed, **cfg.env)
     timer = _timed(train)
     monitor = VecMonitor(
         timer,
         filename=str(run_dir / "monitor.csv") if run_dir else None,
         info_keywords=("is_success", "collisions", "coverage"),
     )
-    train_env = VecNormalize(monitor, norm_obs=norm["obs"], norm_reward=norm["reward"], gamma=norm["gamma"])
-    ev = cfg["eval"]
-    eval_core = make_vec_env(ev["n_galleries"], num_threads=cfg["num_threads"], fixed_seed=ev["seed"], **cfg["env"])
+    train_env = VecNormalize(monitor, norm_obs=norm.obs, norm_reward=norm.reward, gamma=norm.gamma)
+    ev = cfg.eval
+    eval_core = make_vec_env(ev.n_galleries, num_threads=cfg.num_threads, fixed_seed=ev.seed, **cfg.env)
     # Wrapped like the training env: SB3 syncs normalisation stats wrapper by wrapper.
-    eval_env = VecNormalize(VecMonitor(_timed(eval_core)), norm_obs=norm["obs"], norm_reward=False, training=False)
+    eval_env = VecNormalize(VecMonitor(_timed(eval_core)), norm_obs=norm.obs, norm_reward=False, training=False)
     return train_env, eval_env, timer
 
 
-def build_model(cfg: dict[str, Any], env, run_dir: Path | None):
+def build_model(cfg: TrainConfig, env, run_dir: Path | None):
     from stable_baselines3 import PPO, SAC
 
-    cls = {"ppo": PPO, "sac": SAC}[cfg["algo"]]
-    kwargs = copy.deepcopy(cfg["algo_kwargs"])
+    cls = {"ppo": PPO, "sac": SAC}[cfg.algo]
+    kwargs = copy.deepcopy(cfg.algo_kwargs)
     return cls(
         "MlpPolicy",
         env,
-        seed=cfg["seed"],
-        device=cfg["device"],
+        seed=cfg.seed,
+        device=cfg.device,
         verbose=0,
         tensorboard_log=str(run_dir / "tb") if run_dir else None,
         **kwargs,
@@ -173,14 +205,14 @@ def plot_learning_curve(run_dir: Path) -> Path | None:
     return path
 
 
-def train(cfg: dict[str, Any], resume: str | None = None, progress: bool = True) -> Path:
+def train(cfg: TrainConfig, resume: str | None = None, progress: bool = True) -> Path:
     """Run one training as configured; return the run directory."""
     from stable_baselines3.common.callbacks import CheckpointCallback, EvalCallback
     from stable_baselines3.common.vec_env import VecNormalize
 
-    run_dir = Path(cfg["runs_dir"]) / cfg["name"]
+    run_dir = Path(cfg.runs_dir) / cfg.name
     run_dir.mkdir(parents=True, exist_ok=True)
-    (run_dir / "config.json").write_text(json.dumps(cfg, indent=2))
+    (run_dir / "config.json").write_text(json.dumps(asdict(cfg), indent=2))
     train_env, eval_env, timer = make_envs(cfg, run_dir)
     if resume:
         from stable_baselines3 import PPO, SAC
@@ -194,22 +226,22 @@ def train(cfg: dict[str, Any], resume: str | None = None, progress: bool = True)
             raise ValueError(f"--resume: {ckpt} does not exist")
         if norm.exists():
             train_env = VecNormalize.load(str(norm), train_env.venv)
-        model = {"ppo": PPO, "sac": SAC}[cfg["algo"]].load(str(ckpt), env=train_env, device=cfg["device"])
+        model = {"ppo": PPO, "sac": SAC}[cfg.algo].load(str(ckpt), env=train_env, device=cfg.device)
     else:
         model = build_model(cfg, train_env, run_dir)
-    per_env = lambda steps: max(1, steps // cfg["num_envs"])  # noqa: E731 - callbacks count calls
+    per_env = lambda steps: max(1, steps // cfg.num_envs)  # noqa: E731 - callbacks count calls
     callbacks = [
         EvalCallback(
             eval_env,
-            n_eval_episodes=cfg["eval"]["n_galleries"],
-            eval_freq=per_env(cfg["eval"]["freq_steps"]),
+            n_eval_episodes=cfg.eval.n_galleries,
+            eval_freq=per_env(cfg.eval.freq_steps),
             log_path=str(run_dir),
             best_model_save_path=None,
             deterministic=True,
             verbose=0,
         ),
         CheckpointCallback(
-            per_env(cfg["checkpoint_freq_steps"]),
+            per_env(cfg.checkpoint_freq_steps),
             str(run_dir / "checkpoints"),
             name_prefix="model",
             save_vecnormalize=True,
@@ -217,11 +249,11 @@ def train(cfg: dict[str, Any], resume: str | None = None, progress: bool = True)
     ]
     start = time.perf_counter()
     model.learn(
-        total_timesteps=cfg["total_timesteps"],
+        total_timesteps=cfg.total_timesteps,
         callback=callbacks,
         progress_bar=progress,
         reset_num_timesteps=not resume,
-        tb_log_name=cfg["algo"],
+        tb_log_name=cfg.algo,
     )
     wall = time.perf_counter() - start
     model.save(run_dir / "model.zip")

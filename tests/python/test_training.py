@@ -1,27 +1,30 @@
-"""Training and evaluation end to end on tiny budgets."""
+"""Training and evaluation end to end on tiny budgets; the typed training config."""
 
 import json
+from dataclasses import asdict
 
 import numpy as np
 import pytest
 
 from vl_gym import cli
 from vl_gym.evaluate import LearnedPolicy, evaluate
-from vl_gym.train import load_train_config, train
+from vl_gym.train import HELD_OUT_SEED, EvalConfig, NormalizeConfig, TrainConfig, load_train_config, train
 
 TINY = dict(total_timesteps=2048, num_envs=8)
 
 
 def _cfg(tmp_path, name="tiny", **kw):
     cfg = load_train_config("configs/train/ppo_gallery.toml", name=name, runs_dir=str(tmp_path), **{**TINY, **kw})
-    cfg["algo_kwargs"].update(n_steps=64, batch_size=256, n_epochs=1)
-    cfg["eval"].update(freq_steps=1024, n_galleries=4)
-    cfg["checkpoint_freq_steps"] = 1024
+    cfg.algo_kwargs.update(n_steps=64, batch_size=256, n_epochs=1)
+    cfg.eval.freq_steps, cfg.eval.n_galleries = 1024, 4
+    cfg.checkpoint_freq_steps = 1024
     return cfg
 
 
+@pytest.mark.slow
 def test_short_training_saves_loads_and_logs(tmp_path):
-    run = train(_cfg(tmp_path), progress=False)
+    cfg = _cfg(tmp_path)
+    run = train(cfg, progress=False)
     for f in [
         "model.zip",
         "vecnormalize.pkl",
@@ -32,15 +35,18 @@ def test_short_training_saves_loads_and_logs(tmp_path):
         "learning_curve.png",
     ]:
         assert (run / f).exists(), f
+    assert json.loads((run / "config.json").read_text()) == asdict(cfg)
     assert list((run / "checkpoints").glob("model_*_steps.zip"))
     assert any((run / "tb").iterdir())
     summary = json.loads((run / "summary.json").read_text())
     assert summary["total_timesteps"] >= 2048 and 0 < summary["env_share_of_wall_time"] < 1
     pol = LearnedPolicy(run / "model.zip")
+    assert pol.train_config == cfg
     act, _ = pol.predict(np.zeros((3, pol.model.observation_space.shape[0]), np.float32))
     assert act.shape == (3, 4)
 
 
+@pytest.mark.slow
 def test_resume_from_checkpoint(tmp_path):
     run = train(_cfg(tmp_path), progress=False)
     ckpt = sorted((run / "checkpoints").glob("model_*_steps.zip"))[-1]
@@ -49,6 +55,7 @@ def test_resume_from_checkpoint(tmp_path):
     assert json.loads((run2 / "summary.json").read_text())["total_timesteps"] > 2048
 
 
+@pytest.mark.slow
 def test_seeded_training_is_reproducible(tmp_path):
     a = LearnedPolicy(train(_cfg(tmp_path, name="a"), progress=False) / "model.zip")
     b = LearnedPolicy(train(_cfg(tmp_path, name="b"), progress=False) / "model.zip")
@@ -56,6 +63,7 @@ def test_seeded_training_is_reproducible(tmp_path):
     np.testing.assert_array_equal(a.predict(obs)[0], b.predict(obs)[0])
 
 
+@pytest.mark.slow
 def test_evaluate_writes_report(tmp_path):
     run = train(_cfg(tmp_path), progress=False)
     report = evaluate(str(run / "model.zip"), n_galleries=3, difficulties=(0.0, 0.5), out=tmp_path / "ev")
@@ -68,24 +76,73 @@ def test_evaluate_writes_report(tmp_path):
     assert len(rows) == 1 + 3 * (1 + 2 * 3)
 
 
+def test_train_config_defaults_and_file():
+    # The defaults of the dict this dataclass replaced, key for key and in order (config.json keeps its layout).
+    old_defaults = {
+        "name": "ppo_gallery",
+        "algo": "ppo",
+        "seed": 0,
+        "total_timesteps": 1_000_000,
+        "num_envs": 32,
+        "num_threads": 0,
+        "device": "cpu",
+        "env": {},
+        "normalize": {"obs": True, "reward": True, "gamma": 0.99},
+        "algo_kwargs": {},
+        "eval": {"freq_steps": 100_000, "n_galleries": 64, "seed": HELD_OUT_SEED},
+        "checkpoint_freq_steps": 250_000,
+        "runs_dir": "runs",
+    }
+    assert list(asdict(TrainConfig()).items()) == list(old_defaults.items())
+    assert load_train_config(None) == TrainConfig()
+    cfg = load_train_config("configs/train/ppo_gallery.toml", seed=3, name=None)
+    assert cfg.seed == 3 and cfg.name == "ppo_gallery" and cfg.total_timesteps == 3_000_000
+    assert cfg.normalize == NormalizeConfig(obs=True, reward=True, gamma=0.99)
+    assert cfg.eval == EvalConfig(freq_steps=100_000, n_galleries=64, seed=1_000_000)
+    assert cfg.env == {"gallery": {"kind": "random", "difficulty": 0.25, "difficulty_max": 1.0}}
+    assert cfg.algo_kwargs["policy_kwargs"] == {"net_arch": [128, 128]}
+
+
+def test_nested_tables_merge_over_the_defaults(tmp_path):
+    path = tmp_path / "c.toml"
+    path.write_text("[eval]\nn_galleries = 8\n[normalize]\nreward = false\n[algo_kwargs]\nn_steps = 16\n")
+    cfg = load_train_config(path, eval={"freq_steps": 10})
+    assert cfg.eval == EvalConfig(freq_steps=10, n_galleries=8)
+    assert cfg.normalize == NormalizeConfig(reward=False)
+    assert cfg.algo_kwargs == {"n_steps": 16}
+
+
 def test_bad_training_configs(tmp_path):
     with pytest.raises(ValueError, match="algo"):
         load_train_config(None, algo="dqn")
     bad = tmp_path / "bad.toml"
     bad.write_text("lerning_rate = 1\n")
-    with pytest.raises(ValueError, match="lerning_rate"):
+    with pytest.raises(ValueError, match="lerning_rate: unknown training key"):
         load_train_config(bad)
+    with pytest.raises(ValueError, match="lerning_rate: unknown training key"):
+        load_train_config(None, lerning_rate=1)
+    with pytest.raises(ValueError, match=r"eval: unknown keys \['freq'\]"):
+        load_train_config(None, eval={"freq": 1})
+    with pytest.raises(ValueError, match=r"normalize: unknown keys \['observations'\]"):
+        load_train_config(None, normalize={"observations": False})
+    for key, value in (("num_envs", 0), ("total_timesteps", 1.5)):
+        with pytest.raises(ValueError, match=f"{key}: must be a positive integer"):
+            load_train_config(None, **{key: value})
+    with pytest.raises(ValueError, match="eval.seed: must exceed seed"):
+        load_train_config(None, seed=HELD_OUT_SEED - 4, num_envs=8)
     with pytest.raises(ValueError, match="does not exist"):
         load_train_config(tmp_path / "missing.toml")
     assert cli.main(["evaluate", "--model", str(tmp_path / "nope.zip")]) == 2
+    assert cli.main(["train", "--config", str(bad)]) == 2
 
 
+@pytest.mark.slow
 def test_sac_config_trains(tmp_path):
     cfg = load_train_config(
         "configs/train/sac_gallery.toml", name="sac", runs_dir=str(tmp_path), total_timesteps=600, num_envs=2
     )
-    cfg["algo_kwargs"].update(learning_starts=100, batch_size=32, buffer_size=1000)
-    cfg["eval"].update(freq_steps=10_000, n_galleries=2)
+    cfg.algo_kwargs.update(learning_starts=100, batch_size=32, buffer_size=1000)
+    cfg.eval.freq_steps, cfg.eval.n_galleries = 10_000, 2
     run = train(cfg, progress=False)
     pol = LearnedPolicy(run / "model.zip")
     assert pol.predict(np.zeros(pol.model.observation_space.shape, np.float32))[0].shape == (4,)
