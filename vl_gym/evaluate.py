@@ -37,33 +37,34 @@ METRICS = [
 
 
 class LearnedPolicy:
-    """A saved SB3 model with its observation normalisation: ``predict(raw_obs)``."""
+    """A saved SB3 model with its observation normalisation: ``predict(raw_obs)``.
+
+    ``config.json`` and ``vecnormalize.pkl`` are read from the model's directory, if there."""
 
     def __init__(self, model_path: str | Path, device: str = "cpu"):
-        import pickle
-
         from stable_baselines3 import PPO, SAC
+        from stable_baselines3.common.vec_env import VecNormalize
+
+        from .sb3 import GallerySB3VecEnv
 
         path = Path(model_path)
         if not path.exists():
             raise ValueError(f"--model: {path} does not exist")
         cfg_path = path.parent / "config.json"
         self.train_config = load_train_config(cfg_path if cfg_path.exists() else None)
-        algo = {"ppo": PPO, "sac": SAC}[self.train_config.algo]
-        self.model = algo.load(str(path), device=device)
+        self.model = {"ppo": PPO, "sac": SAC}[self.train_config.algo].load(str(path), device=device)
         norm = path.parent / "vecnormalize.pkl"
-        self.obs_rms, self.clip, self.eps = None, 10.0, 1e-8
+        self.vec_normalize = None
         if norm.exists():
-            with open(norm, "rb") as f:
-                vn = pickle.load(f)
-            if vn.norm_obs:
-                self.obs_rms, self.clip, self.eps = vn.obs_rms, vn.clip_obs, vn.epsilon
+            self.vec_normalize = VecNormalize.load(str(norm), GallerySB3VecEnv(1, **self.train_config.env))
+            self.vec_normalize.training = False
+            self.vec_normalize.norm_reward = False
 
     def predict(self, obs, state=None, episode_start=None, deterministic: bool = True):
         obs = np.asarray(obs, np.float32)
-        if self.obs_rms is not None:
-            obs = np.clip((obs - self.obs_rms.mean) / np.sqrt(self.obs_rms.var + self.eps), -self.clip, self.clip)
-        return self.model.predict(obs.astype(np.float32), deterministic=deterministic)
+        if self.vec_normalize is not None:
+            obs = self.vec_normalize.normalize_obs(obs)
+        return self.model.predict(obs, deterministic=deterministic)
 
 
 def run_batch(

@@ -136,6 +136,32 @@ def test_bad_training_configs(tmp_path):
     assert cli.main(["train", "--config", str(bad)]) == 2
 
 
+def test_learned_policy_normalises_as_vecnormalize_did(tmp_path):
+    """LearnedPolicy normalises with VecNormalize.normalize_obs: the same predictions as the formula it replaced."""
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from vl_gym.sb3 import make_vec_env
+
+    cfg = TrainConfig(env={"difficulty": 0.5})
+    (tmp_path / "config.json").write_text(json.dumps(asdict(cfg)))
+    venv = VecNormalize(make_vec_env(4, seed=0, **cfg.env))
+    PPO("MlpPolicy", venv, seed=0, device="cpu").save(tmp_path / "model.zip")
+    rng = np.random.default_rng(0)
+    raw = [venv.reset()]
+    for _ in range(50):  # statistics of real observations
+        venv.step(rng.uniform(-1, 1, (4, 4)).astype(np.float32))
+        raw.append(venv.get_original_obs())
+    venv.save(str(tmp_path / "vecnormalize.pkl"))
+    pol = LearnedPolicy(tmp_path / "model.zip")
+    obs = np.concatenate([venv.get_original_obs(), 3 * np.concatenate(raw[::10])]).astype(np.float32)
+    rms = venv.obs_rms
+    old = np.clip((obs - rms.mean) / np.sqrt(rms.var + venv.epsilon), -venv.clip_obs, venv.clip_obs).astype(np.float32)
+    assert not np.allclose(old, obs) and (np.abs(old) == venv.clip_obs).any()  # not the identity, and some clip
+    np.testing.assert_array_equal(pol.vec_normalize.normalize_obs(obs), old)
+    np.testing.assert_array_equal(pol.predict(obs)[0], pol.model.predict(old, deterministic=True)[0])
+
+
 @pytest.mark.slow
 def test_sac_config_trains(tmp_path):
     cfg = load_train_config(
