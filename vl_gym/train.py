@@ -5,7 +5,7 @@
 Everything of a run goes to ``runs/<name>/``: ``model.zip`` and ``vecnormalize.pkl`` (the
 observation/reward normalisation, needed to run the model), ``checkpoints/``, TensorBoard
 logs in ``tb/``, periodic evaluations on held-out galleries (``evaluations.npz``), the
-monitor log of training episodes, ``learning_curve.png`` and ``summary.json`` (throughput
+monitor log of training episodes (``monitor.csv``), ``learning_curve.png`` and ``summary.json`` (throughput
 and the share of wall time spent in the environment).
 """
 
@@ -128,6 +128,7 @@ def _timed(venv):
 
 def make_envs(cfg: TrainConfig, run_dir: Path | None):
     """(training env, evaluation env, step timer) as configured; both are VecNormalize'd."""
+    from stable_baselines3.common.monitor import Monitor
     from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
     from .sb3 import make_vec_env
@@ -137,7 +138,7 @@ def make_envs(cfg: TrainConfig, run_dir: Path | None):
     timer = _timed(train)
     monitor = VecMonitor(
         timer,
-        filename=str(run_dir / "monitor.csv") if run_dir else None,
+        filename=str(run_dir / Monitor.EXT) if run_dir else None,
         info_keywords=("is_success", "collisions", "coverage"),
     )
     train_env = VecNormalize(monitor, norm_obs=norm.obs, norm_reward=norm.reward, gamma=norm.gamma)
@@ -166,20 +167,18 @@ def build_model(cfg: TrainConfig, env, run_dir: Path | None):
 
 def plot_learning_curve(run_dir: Path) -> Path | None:
     """``learning_curve.png``: training episode return and evaluation success against steps."""
+    from stable_baselines3.common.monitor import get_monitor_files, load_results
+
     from .plots import _plt
 
-    monitor, evals = run_dir / "monitor.csv", run_dir / "evaluations.npz"
-    if not monitor.exists():
+    if not get_monitor_files(str(run_dir)):  # written by make_envs' VecMonitor
         return None
+    episodes = load_results(str(run_dir))
     plt = _plt()
-    import csv
-
-    with open(monitor) as f:
-        rows = list(csv.DictReader(line for line in f if not line.startswith("#")))
     fig, (a, b) = plt.subplots(1, 2, figsize=(11, 3.8))
-    if rows:
-        r = np.array([float(x["r"]) for x in rows])
-        steps = np.cumsum([int(x["l"]) for x in rows])  # episode lengths summed: env steps
+    if len(episodes):
+        r = episodes["r"].to_numpy()
+        steps = np.cumsum(episodes["l"].to_numpy())  # episode lengths summed: env steps
         num_envs = json.loads((run_dir / "config.json").read_text())["num_envs"]
         k = max(1, len(r) // 100)
         smooth = np.convolve(r, np.ones(k) / k, mode="valid")
@@ -187,6 +186,7 @@ def plot_learning_curve(run_dir: Path) -> Path | None:
         a.set_title(f"training episode return ({num_envs} envs, moving mean of {k})")
     a.set_xlabel("env steps")
     a.set_ylabel("return")
+    evals = run_dir / "evaluations.npz"
     if evals.exists():
         d = np.load(evals)
         if "successes" in d and len(d["successes"]):

@@ -23,6 +23,8 @@ def _cfg(tmp_path, name="tiny", **kw):
 
 @pytest.mark.slow
 def test_short_training_saves_loads_and_logs(tmp_path):
+    from stable_baselines3.common.monitor import load_results
+
     cfg = _cfg(tmp_path)
     run = train(cfg, progress=False)
     for f in [
@@ -36,6 +38,7 @@ def test_short_training_saves_loads_and_logs(tmp_path):
     ]:
         assert (run / f).exists(), f
     assert json.loads((run / "config.json").read_text()) == asdict(cfg)
+    assert len(load_results(str(run))) > 0  # the monitor log SB3 reads back (the learning curve's source)
     assert list((run / "checkpoints").glob("model_*_steps.zip"))
     assert any((run / "tb").iterdir())
     summary = json.loads((run / "summary.json").read_text())
