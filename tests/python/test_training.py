@@ -165,6 +165,42 @@ def test_learned_policy_normalises_as_vecnormalize_did(tmp_path):
     np.testing.assert_array_equal(pol.predict(obs)[0], pol.model.predict(old, deterministic=True)[0])
 
 
+def _scores(model, norm, n: int = 32) -> tuple[float, float]:
+    """(mean return, success rate) of ``model``'s deterministic actions on observations normalised by
+    ``norm``, one episode on each of ``n`` held-out galleries at difficulty 0.5."""
+    from vl_gym.sb3 import GallerySB3VecEnv
+
+    env = GallerySB3VecEnv(n, fixed_seed=HELD_OUT_SEED, difficulty=0.5)
+    obs, ret, success, done = env.reset(), np.zeros(n), np.zeros(n), np.zeros(n, bool)
+    while not done.all():
+        act, _ = model.predict(norm.normalize_obs(obs), deterministic=True)
+        obs, rewards, dones, infos = env.step(act)
+        ret += np.where(done, 0.0, rewards)
+        for i in np.flatnonzero(dones & ~done):
+            success[i] = infos[i]["is_success"]
+        done |= dones
+    return float(ret.mean()), float(success.mean())
+
+
+@pytest.mark.slow
+def test_ppo_learns_on_native_vec_env():
+    """32k steps of PPO (seconds) on the native VecEnv, normalised as vl_gym.train does, clearly beat the
+    untrained policy on held-out galleries. Difficulty 0.5, because at 0 the untrained policy (straight
+    ahead at 0.2 m/s) often passes already. When written: return 25 -> 57 and success 0.16 -> 0.44 (seeds
+    1-5 gained 17-39 and 0.16-0.34); with learning_rate=0 the scores end at 30 and 0.22, and this fails."""
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from vl_gym.sb3 import make_vec_env
+
+    env = VecNormalize(make_vec_env(8, seed=0, difficulty=0.5))
+    model = PPO("MlpPolicy", env, n_steps=128, batch_size=256, n_epochs=5, seed=0, device="cpu")
+    ret0, success0 = _scores(model, env)
+    model.learn(total_timesteps=32_768)
+    ret, success = _scores(model, env)
+    assert ret > ret0 + 15 and success > success0 + 0.15, (ret0, ret, success0, success)
+
+
 @pytest.mark.slow
 def test_sac_config_trains(tmp_path):
     cfg = load_train_config(
