@@ -1,4 +1,4 @@
-"""rl-zoo3 and the Ray Tune sweep, on tiny budgets."""
+"""rl-zoo3 and the Ray Tune sweep, on tiny budgets; the rl-zoo3 hyperparameters against the TOML."""
 
 import csv
 import subprocess
@@ -9,11 +9,35 @@ import pytest
 import yaml
 
 ROOT = Path(__file__).resolve().parents[2]
+ZOO_CONF = ROOT / "configs" / "train" / "rl_zoo3_ppo.yml"
 
 
+def test_rl_zoo3_hyperparams_match_the_toml():
+    """configs/train/rl_zoo3_ppo.yml says the same as configs/train/ppo_gallery.toml, key for key."""
+    from vl_gym.train import load_train_config
+
+    cfg = load_train_config(ROOT / "configs" / "train" / "ppo_gallery.toml")
+    zoo = yaml.safe_load(ZOO_CONF.read_text())
+    assert zoo["vl_gym/Gallery3Link-v0"] == zoo["vl_gym/Gallery-v0"]  # the linkage comes from the env id
+    hp = dict(zoo["vl_gym/Gallery-v0"])
+    assert hp.pop("n_envs") == cfg.num_envs
+    assert hp.pop("n_timesteps") == cfg.total_timesteps
+    assert hp.pop("env_kwargs") == cfg.env
+    assert hp.pop("policy") == "MlpPolicy"  # what vl_gym.train.build_model uses
+
+    def python(key):  # rl-zoo3 evaluates these strings as Python
+        return eval(hp.pop(key), {"__builtins__": {}, "dict": dict})
+
+    norm = cfg.normalize
+    assert python("normalize") == {"norm_obs": norm.obs, "norm_reward": norm.reward, "gamma": norm.gamma}
+    algo_kwargs = dict(cfg.algo_kwargs)
+    assert python("policy_kwargs") == algo_kwargs.pop("policy_kwargs")
+    assert hp == algo_kwargs  # every other hyperparameter, and no more
+
+
+@pytest.mark.slow
 def test_rl_zoo3_hyperparams_load_and_train(tmp_path):
-    conf = ROOT / "configs" / "train" / "rl_zoo3_ppo.yml"
-    hp = yaml.safe_load(conf.read_text())
+    hp = yaml.safe_load(ZOO_CONF.read_text())
     assert {"vl_gym/Gallery-v0", "vl_gym/Gallery3Link-v0"} <= set(hp)
     cmd = [
         sys.executable,
@@ -26,7 +50,7 @@ def test_rl_zoo3_hyperparams_load_and_train(tmp_path):
         "--gym-packages",
         "vl_gym",
         "-conf",
-        str(conf),
+        str(ZOO_CONF),
         "-n",
         "1024",
         "--eval-freq",
@@ -45,6 +69,7 @@ def test_rl_zoo3_hyperparams_load_and_train(tmp_path):
     assert list(tmp_path.glob("ppo/*/vl_gym-Gallery3Link-v0.zip"))
 
 
+@pytest.mark.slow
 def test_two_trial_local_sweep(tmp_path):
     pytest.importorskip("ray")
     from vl_gym.sweep import sweep
