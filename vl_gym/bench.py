@@ -189,10 +189,3 @@ def plot(result: dict[str, Any], path: str) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
-
-
-def main(argv: list[str] | None = None) -> int:
-    """``vl-gym bench`` with ``argv`` (the arguments are parsed in :mod:`vl_gym.cli.bench`)."""
-    from .cli import main as cli_main
-
-    return cli_main(["bench", *(argv or [])])
