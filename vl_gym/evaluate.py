@@ -1,29 +1,37 @@
 """Evaluate a learned policy against the analytic planners (``vl-gym evaluate``, ``training/evaluate.py``).
 
-    vl-gym evaluate --model runs/<name>/model.zip [--n-galleries 100] [--difficulties 0,0.25,0.5,0.75,1]
+    vl-gym evaluate --model runs/<name>/model.zip [--n-galleries 25] [--difficulties 0,0.5,1] [--json FILE]
 
-The learned policy, PaperSchedule and GeometricPlanner each drive (a) the paper's gallery and
-(b) the same N held-out random galleries at each difficulty (seeds from 2,000,000 up, disjoint
-from training and from its periodic evaluation). Writes, next to the model unless ``--out``:
-``report.md``, ``episodes.csv`` (one row per episode), ``summary.csv`` (mean and standard
-deviation per planner and gallery set) and plots: ``trajectories.png`` (the three planners
-through the same galleries, as the paper's Fig. 14), ``theta.png`` (their joint-angle
-schedules) and ``success_vs_difficulty.png``.
+Four planners -- ``learned`` (the model), ``paper`` (PaperSchedule, Eqs. 13-15), ``geometric``
+(GeometricPlanner) and ``oracle`` (OraclePlanner, which sees the whole gallery) -- each drive
+(a) the 30 hand-designed galleries of the suite (``configs/galleries/``, never trained on),
+(b) held-out random galleries stratified by family and difficulty (``--n-galleries`` per
+family and difficulty, 4 x 3 x 25 = 300 by default; seeds from 2,000,000 up, disjoint from
+training and from its periodic evaluation) and (c) the paper's gallery. Writes, next to the
+model unless ``--out``: ``report.md`` (success with a 95 % Wilson interval, time to exit,
+coverage across the corridor, clearance; a table per suite gallery and per stratum),
+``episodes.csv`` (one row per episode), ``summary.csv`` (mean and standard deviation per
+planner and gallery set), ``evaluation.json`` (also ``--json FILE``) and plots:
+``suite.png`` (every planner through every suite gallery), ``success_by_family.png``,
+``trajectories.png`` and ``theta.png`` (the paper's gallery, as its Fig. 14).
 """
 
 from __future__ import annotations
 
 import csv
+import json
 import math
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from .baselines import GeometricPlanner, PaperSchedule
+from .baselines import GeometricPlanner, OraclePlanner, PaperSchedule
 from .train import load_train_config
 
 EVAL_SEED = 2_000_000
+FAMILIES = ("necks", "funnel", "bends", "open")
+PLANNERS = {"paper": PaperSchedule, "geometric": GeometricPlanner, "oracle": OraclePlanner}
 METRICS = [
     "success",
     "time_to_exit_s",
@@ -68,14 +76,16 @@ class LearnedPolicy:
 
 
 def run_batch(
-    policy, env_kwargs: dict[str, Any], first_seed: int, n: int, record: int = 0
+    make_policy, env_kwargs: dict[str, Any], first_seed: int, n: int, record: int = 0
 ) -> tuple[list[dict], list[dict]]:
     """One episode on each of the galleries seeded ``first_seed .. first_seed + n - 1``, all in
-    one native batch. Returns per-episode metric rows and, for the first ``record`` galleries,
-    their trajectories (positions and joint angles at every step, and the course)."""
+    one native batch driven by ``make_policy(env)``. Returns per-episode metric rows and, for
+    the first ``record`` galleries, their trajectories (positions and joint angles at every
+    step, and the course)."""
     from .sb3 import GallerySB3VecEnv
 
     env = GallerySB3VecEnv(n, fixed_seed=first_seed, **env_kwargs)
+    policy = make_policy(env)
     obs = env.reset()
     seeds = list(range(first_seed, first_seed + n))
     done = np.zeros(n, bool)
@@ -137,6 +147,15 @@ def run_batch(
     return rows, traj
 
 
+def wilson(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
+    """The Wilson score interval of a success rate (95 % for z = 1.96)."""
+    if n == 0:
+        return (math.nan, math.nan)
+    p = successes / n
+    mid, half = p + z * z / (2 * n), z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
+    return (max(0.0, (mid - half) / (1 + z * z / n)), min(1.0, (mid + half) / (1 + z * z / n)))
+
+
 def _stats(rows: list[dict]) -> dict[str, tuple[float, float]]:
     out = {}
     for m in METRICS:
@@ -146,21 +165,48 @@ def _stats(rows: list[dict]) -> dict[str, tuple[float, float]]:
     return out
 
 
+def _sets(n_galleries: int, difficulties, suite) -> list[tuple[str, str, dict, int, int]]:
+    """(set, gallery label, env kwargs, first seed, count) of every batch of the evaluation."""
+    out = [("suite", name, {"gallery": f"suite:{name}"}, EVAL_SEED, 1) for name in suite]
+    for i, fam in enumerate(FAMILIES):
+        for j, d in enumerate(difficulties):
+            families = {f: float(f == fam) for f in FAMILIES}
+            kw = {"gallery": {"kind": "random", "difficulty": d, "families": families}}
+            out.append(("random", f"{fam} d={d:g}", kw, EVAL_SEED + 10_000 * (i * len(difficulties) + j), n_galleries))
+    out.append(("paper", "paper", {"gallery": "paper"}, EVAL_SEED, 1))
+    return out
+
+
+def _summary(rows: list[dict]) -> dict[str, Any]:
+    k, n = int(sum(r["success"] for r in rows)), len(rows)
+    st = _stats(rows)
+    return {
+        "success": k / max(n, 1),
+        "ci95": wilson(k, n),
+        "n": n,
+        **{m: st[m][0] for m in ("time_to_exit_s", "coverage_m", "min_clearance_m", "collisions")},
+    }
+
+
 def evaluate(
     model: str | None,
-    n_galleries: int = 100,
-    difficulties=(0.0, 0.25, 0.5, 0.75, 1.0),
+    n_galleries: int = 25,
+    difficulties=(0.0, 0.5, 1.0),
     out: Path | None = None,
     env_overrides: dict | None = None,
+    suite: list[str] | None = None,
+    json_path: Path | None = None,
 ) -> Path:
-    """Evaluate; return the path of ``report.md``."""
+    """Evaluate (see the module docstring); return the path of ``report.md``. ``suite`` limits
+    the suite galleries (default: all)."""
     from . import plots
+    from .config import suite_galleries
 
-    policies: dict[str, Any] = {}
+    makers: dict[str, Any] = {}
     env_kwargs: dict[str, Any] = {}
     if model:
         learned = LearnedPolicy(model)
-        policies["learned"] = learned
+        makers["learned"] = lambda env: learned
         env_kwargs = dict(learned.train_config.env)
         out = out or Path(model).parent
     out = Path(out or "evaluation")
@@ -168,52 +214,128 @@ def evaluate(
     env_kwargs.update(env_overrides or {})
     env_kwargs.pop("difficulty", None)
     env_kwargs.pop("gallery", None)
-    from .sb3 import GallerySB3VecEnv
-
-    probe = GallerySB3VecEnv(1, **env_kwargs)
-    policies["PaperSchedule"] = PaperSchedule(probe)
-    policies["GeometricPlanner"] = GeometricPlanner(probe)
-    sets = [("paper", {"gallery": "paper"}, 1)]
-    sets += [(f"random d={d:g}", {"difficulty": d}, n_galleries) for d in difficulties]
-    all_rows, table, trajs = [], {}, {}
-    for set_name, kw, count in sets:
-        for name, pol in policies.items():
-            record = 1 if set_name == "paper" else 2 if kw.get("difficulty") == 0.5 else 0
-            rows, traj = run_batch(pol, {**env_kwargs, **kw}, EVAL_SEED, count, record)
+    makers.update(PLANNERS)
+    names = list(suite_galleries()) if suite is None else list(suite)
+    rows_by: dict[tuple[str, str, str], list[dict]] = {}
+    trajs: dict[tuple[str, str], dict] = {}
+    all_rows: list[dict] = []
+    for set_name, label, kw, seed, count in _sets(n_galleries, difficulties, names):
+        for planner, make in makers.items():
+            rows, traj = run_batch(make, {**env_kwargs, **kw}, seed, count, record=1 if set_name != "random" else 0)
             for r in rows:
-                r.update(planner=name, galleries=set_name)
+                r.update(planner=planner, set=set_name, gallery=label)
             all_rows += rows
-            table[(set_name, name)] = _stats(rows)
+            rows_by[(set_name, label, planner)] = rows
             if traj:
-                trajs[(set_name, name)] = traj
-            print(f"{set_name:<14} {name:<17} success {table[(set_name, name)]['success'][0]:.2f}", flush=True)
+                trajs[(label, planner)] = traj[0]
+        if set_name != "suite":
+            line = ", ".join(
+                f"{p} {np.mean([r['success'] for r in rows_by[(set_name, label, p)]]):.2f}" for p in makers
+            )
+            print(f"{label:<14} success: {line}", flush=True)
+    planners = list(makers)
+    by_set = {
+        s: {p: _summary([r for r in all_rows if r["set"] == s and r["planner"] == p]) for p in planners}
+        for s in ("suite", "random", "paper")
+    }
+    strata = [label for s, label, *_ in _sets(n_galleries, difficulties, []) if s == "random"]
+    by_stratum = {p: {g: _summary(rows_by[("random", g, p)]) for g in strata} for p in planners}
+    by_family = {
+        p: {
+            f: _summary([r for g in strata if g.startswith(f + " ") for r in rows_by[("random", g, p)]])
+            for f in FAMILIES
+        }
+        for p in planners
+    }
+    # Time to the exit against GeometricPlanner's, on the galleries both pass.
+    key = lambda r: (r["set"], r["gallery"], r["seed"])  # noqa: E731
+    geo = {key(r): r["time_to_exit_s"] for r in all_rows if r["planner"] == "geometric" and r["success"]}
+    time_ratio = {}
+    for p in planners:
+        both = [
+            (r["time_to_exit_s"], geo[key(r)]) for r in all_rows if r["planner"] == p and r["success"] and key(r) in geo
+        ]
+        time_ratio[p] = float(np.mean([a / b for a, b in both])) if both else math.nan
+    result = {
+        "suite": {p: by_set["suite"][p]["success"] for p in planners},
+        "random": {p: by_set["random"][p]["success"] for p in planners},
+        "paper": {p: by_set["paper"][p] for p in planners},
+        "ci95": {s: {p: by_set[s][p]["ci95"] for p in planners} for s in ("suite", "random")},
+        "random_by_family": {p: {f: by_family[p][f]["success"] for f in FAMILIES} for p in planners},
+        "suite_by_gallery": {p: {g: rows_by[("suite", g, p)][0]["success"] for g in names} for p in planners},
+        "time_to_exit_vs_geometric": time_ratio,
+        "n_random": by_set["random"][planners[0]]["n"],
+    }
+    for path in {out / "evaluation.json", *([Path(json_path)] if json_path else [])}:
+        Path(path).write_text(json.dumps(result, indent=2))
+    _write_tables(out, all_rows, rows_by, planners)
+    figs = plots.save_evaluation_figures(trajs, by_family, names, planners, out)
+    report = out / "report.md"
+    report.write_text(_report(model, result, by_set, by_stratum, rows_by, names, planners, n_galleries, figs))
+    print(f"wrote {report}")
+    return report
+
+
+def _write_tables(out: Path, all_rows: list[dict], rows_by: dict, planners: list[str]) -> None:
     with open(out / "episodes.csv", "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=["galleries", "planner", "seed", *METRICS])
+        w = csv.DictWriter(f, fieldnames=["set", "gallery", "planner", "seed", *METRICS])
         w.writeheader()
         w.writerows(all_rows)
     with open(out / "summary.csv", "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(["galleries", "planner", *[f"{m}_{s}" for m in METRICS for s in ("mean", "std")]])
-        for (g, p), st in table.items():
-            w.writerow([g, p, *[v for m in METRICS for v in st[m]]])
-    figs = plots.save_evaluation_figures(table, trajs, list(policies), difficulties, out)
+        for s in ("suite", "random", "paper"):
+            for p in planners:
+                st = _stats([r for r in all_rows if r["set"] == s and r["planner"] == p])
+                w.writerow([s, p, *[v for m in METRICS for v in st[m]]])
+        for (s, g, p), rows in rows_by.items():
+            if s == "random":
+                st = _stats(rows)
+                w.writerow([f"random/{g}", p, *[v for m in METRICS for v in st[m]]])
+
+
+def _cell(r: dict) -> str:
+    if r["success"]:
+        return f"{r['time_to_exit_s']:.1f} s"
+    return "collision" if r["collisions"] else "time out"
+
+
+def _report(model, result, by_set, by_stratum, rows_by, names, planners, n_galleries, figs) -> str:
     lines = ["# Evaluation: learned policy vs the analytic planners", ""]
     if model:
         lines += [f"Model: `{model}`", ""]
     lines += [
-        f"Random galleries: {n_galleries} per difficulty, seeds {EVAL_SEED}..{EVAL_SEED + n_galleries - 1} "
-        "(disjoint from training). Values are mean ± standard deviation over episodes; time to exit "
-        "over successful episodes only; clearances are read up to 0.2 m minus the agent radius "
-        "(0.17 m by default), so a larger smallest clearance shows as that.",
+        f"Suite: the {len(names)} hand-designed galleries of `configs/galleries/` (never trained on). Random: "
+        f"{result['n_random']} held-out galleries, {n_galleries} per family and difficulty (seeds from {EVAL_SEED}, "
+        "disjoint from training). Success with its 95 % Wilson interval; time to exit over successful episodes; "
+        "coverage is the formation's width across the centre line, weighted by progress; clearances are read up "
+        "to 0.2 m minus the agent radius.",
         "",
+        "| galleries | planner | success [95 % CI] | time to exit (s) | coverage (m) | min clearance (m) "
+        "| collisions |",
+        "|---|---|---|---|---|---|---|",
     ]
-    head = ["galleries", "planner", *METRICS]
-    lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-    for (g, p), st in table.items():
-        cells = [f"{st[m][0]:.3g} ± {st[m][1]:.2g}" for m in METRICS]
-        lines.append(f"| {g} | {p} | " + " | ".join(cells) + " |")
+    for s in ("suite", "random", "paper"):
+        for p in planners:
+            b = by_set[s][p]
+            lo, hi = b["ci95"]
+            lines.append(
+                f"| {s} | {p} | {b['success']:.3f} [{lo:.2f}, {hi:.2f}] | {b['time_to_exit_s']:.1f} | "
+                f"{b['coverage_m']:.3f} | {b['min_clearance_m']:.3f} | {b['collisions']:.2f} |"
+            )
+    ratio = ", ".join(f"{p} {v:.2f}" for p, v in result["time_to_exit_vs_geometric"].items())
+    lines += ["", f"Time to exit relative to GeometricPlanner's, on the galleries both pass: {ratio}.", ""]
+    lines += [
+        "## Suite, per gallery",
+        "",
+        "| gallery | " + " | ".join(planners) + " |",
+        "|---" * (1 + len(planners)) + "|",
+    ]
+    for g in names:
+        lines.append(f"| {g} | " + " | ".join(_cell(rows_by[("suite", g, p)][0]) for p in planners) + " |")
+    lines += ["", "## Random galleries, per family and difficulty (success)", ""]
+    lines += ["| stratum | " + " | ".join(planners) + " |", "|---" * (1 + len(planners)) + "|"]
+    for g in by_stratum[planners[0]]:
+        lines.append(f"| {g} | " + " | ".join(f"{by_stratum[p][g]['success']:.2f}" for p in planners) + " |")
     lines += [""] + [f"![{f.stem}]({f.name})" for f in figs] + [""]
-    report = out / "report.md"
-    report.write_text("\n".join(lines))
-    print(f"wrote {report}")
-    return report
+    return "\n".join(lines)

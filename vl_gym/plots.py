@@ -153,68 +153,86 @@ def save_scenario_figures(tr: Trajectory, out_dir: str | Path) -> list[Path]:
     return paths
 
 
-PLANNER_COLOURS = {"learned": "tab:green", "PaperSchedule": "tab:red", "GeometricPlanner": "tab:blue"}
+PLANNER_COLOURS = {"learned": "tab:green", "paper": "tab:red", "geometric": "tab:blue", "oracle": "tab:purple"}
 
 
-def save_evaluation_figures(table: dict, trajs: dict, planners: list[str], difficulties, out: str | Path) -> list[Path]:
-    """The evaluation's figures: trajectories through the same galleries, joint-angle
-    schedules, and success rate against difficulty. Returns their paths."""
+def _path(ax, tr: dict, planner: str, snapshots: int = 0) -> None:
+    """A planner's run: the formation's centroid path (and a few snapshots of the agents)."""
+    pos = tr["positions"]
+    c = pos.mean(axis=1)
+    ax.plot(c[:, 0], c[:, 1], lw=1.2, color=PLANNER_COLOURS.get(planner, "k"), label=planner)
+    for k in np.linspace(0, len(pos) - 1, snapshots).round().astype(int) if snapshots else []:
+        ax.plot(pos[k, :, 0], pos[k, :, 1], "o-", ms=2, lw=0.8, color=PLANNER_COLOURS.get(planner, "k"))
+
+
+def save_evaluation_figures(trajs: dict, by_family: dict, suite: list[str], planners: list[str], out: str | Path):
+    """The evaluation's figures: every planner through every suite gallery, success per family,
+    and the planners through the paper's gallery with their joint-angle schedules. Returns
+    their paths."""
     plt = _plt()
     out = Path(out)
     paths = []
-    # Trajectories: one row per recorded gallery, one column per planner.
-    galleries = sorted({(g, i) for (g, _), ts in trajs.items() for i in range(len(ts))})
-    if galleries:
-        fig, axes = plt.subplots(
-            len(galleries), len(planners), figsize=(4.6 * len(planners), 2.6 * len(galleries)), squeeze=False
-        )
-        for r, (g, i) in enumerate(galleries):
-            for c, p in enumerate(planners):
-                ax = axes[r, c]
-                t = trajs.get((g, p), [])
-                if i >= len(t):
-                    continue
-                tr = t[i]
-                draw_walls(ax, tr["course"]["walls"])
-                pos = tr["positions"]
-                for a in range(pos.shape[1]):
-                    ax.plot(pos[:, a, 0], pos[:, a, 1], lw=0.6, color=PLANNER_COLOURS.get(p, "k"))
-                for k in np.linspace(0, len(pos) - 1, 5).round().astype(int):
-                    ax.plot(pos[k, :, 0], pos[k, :, 1], "o-", ms=2, lw=0.8, color="k")
-                ax.set_aspect("equal")
-                ax.set_title(f"{p} - {g} #{i}", fontsize=8)
-                ax.tick_params(labelsize=6)
+    if suite:
+        cols = 5
+        rows = -(-len(suite) // cols)
+        fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 2.6 * rows), squeeze=False)
+        for ax, g in zip(axes.flat, suite):
+            first = trajs.get((g, planners[0]))
+            if first is not None:
+                draw_walls(ax, first["course"]["walls"])
+            for p in planners:
+                if (g, p) in trajs:
+                    _path(ax, trajs[(g, p)], p)
+            ax.set_aspect("equal")
+            ax.set_title(g, fontsize=8)
+            ax.tick_params(labelsize=6)
+        for ax in list(axes.flat)[len(suite) :]:
+            ax.set_axis_off()
+        axes.flat[0].legend(fontsize=6)
+        fig.tight_layout()
+        paths.append(out / "suite.png")
+        fig.savefig(paths[-1], dpi=90)
+        plt.close(fig)
+    fig, ax = plt.subplots(figsize=(7, 3.5))
+    families = list(next(iter(by_family.values())))
+    width = 0.8 / len(planners)
+    for i, p in enumerate(planners):
+        ys = [by_family[p][f]["success"] for f in families]
+        err = np.array(
+            [[y - by_family[p][f]["ci95"][0], by_family[p][f]["ci95"][1] - y] for y, f in zip(ys, families)]
+        ).T
+        ax.bar(np.arange(len(families)) + i * width, ys, width, yerr=err, label=p, color=PLANNER_COLOURS.get(p))
+    ax.set_xticks(np.arange(len(families)) + 0.4 - width / 2, families)
+    ax.set_ylabel("success rate (95 % CI)")
+    ax.set_ylim(0, 1.05)
+    ax.legend(fontsize=7, ncol=len(planners))
+    ax.set_title("held-out random galleries, by family (all difficulties)")
+    fig.tight_layout()
+    paths.append(out / "success_by_family.png")
+    fig.savefig(paths[-1], dpi=110)
+    plt.close(fig)
+    paper = [p for p in planners if ("paper", p) in trajs]
+    if paper:
+        fig, axes = plt.subplots(len(paper), 1, figsize=(7, 2.2 * len(paper)), squeeze=False)
+        for ax, p in zip(axes[:, 0], paper):
+            draw_walls(ax, trajs[("paper", p)]["course"]["walls"])
+            _path(ax, trajs[("paper", p)], p, snapshots=5)
+            ax.set_aspect("equal")
+            ax.set_title(f"{p}: the paper's gallery", fontsize=8)
         fig.tight_layout()
         paths.append(out / "trajectories.png")
         fig.savefig(paths[-1], dpi=110)
         plt.close(fig)
-        # Joint-angle schedules on the first recorded gallery.
-        g0 = galleries[0]
         fig, ax = plt.subplots(figsize=(7, 3.5))
-        for p in planners:
-            t = trajs.get((g0[0], p), [])
-            if t and len(t[0]["theta"]):
-                th = np.degrees(t[0]["theta"][:, 0])
-                ax.plot(np.arange(len(th)) * 0.1, th, label=p, color=PLANNER_COLOURS.get(p))
+        for p in paper:
+            th = np.degrees(trajs[("paper", p)]["theta"][:, 0])
+            ax.plot(np.arange(len(th)) * 0.1, th, label=p, color=PLANNER_COLOURS.get(p))
         ax.set_xlabel("t (s)")
         ax.set_ylabel("theta_1 (deg)")
-        ax.set_title(f"joint-angle schedules, {g0[0]} gallery")
+        ax.set_title("joint-angle schedules, the paper's gallery")
         ax.legend(fontsize=8)
         fig.tight_layout()
         paths.append(out / "theta.png")
         fig.savefig(paths[-1], dpi=110)
         plt.close(fig)
-    fig, ax = plt.subplots(figsize=(6, 3.5))
-    for p in planners:
-        ys = [table[(f"random d={d:g}", p)]["success"][0] for d in difficulties]
-        ax.plot(difficulties, ys, "o-", label=p, color=PLANNER_COLOURS.get(p))
-    ax.set_xlabel("difficulty")
-    ax.set_ylabel("success rate")
-    ax.set_ylim(-0.02, 1.02)
-    ax.legend(fontsize=8)
-    ax.set_title("success on held-out random galleries")
-    fig.tight_layout()
-    paths.append(out / "success_vs_difficulty.png")
-    fig.savefig(paths[-1], dpi=110)
-    plt.close(fig)
     return paths

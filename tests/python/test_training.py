@@ -69,14 +69,52 @@ def test_seeded_training_is_reproducible(tmp_path):
 @pytest.mark.slow
 def test_evaluate_writes_report(tmp_path):
     run = train(_cfg(tmp_path), progress=False)
-    report = evaluate(str(run / "model.zip"), n_galleries=3, difficulties=(0.0, 0.5), out=tmp_path / "ev")
+    suite = ["paper", "early_neck"]
+    report = evaluate(str(run / "model.zip"), n_galleries=1, difficulties=(0.0, 0.5), out=tmp_path / "ev", suite=suite)
     text = report.read_text()
-    for planner in ("learned", "PaperSchedule", "GeometricPlanner"):
-        assert planner in text
-    for f in ["episodes.csv", "summary.csv", "trajectories.png", "theta.png", "success_vs_difficulty.png"]:
+    for planner in ("learned", "paper", "geometric", "oracle"):
+        assert f"| {planner} |" in text
+    for f in [
+        "episodes.csv",
+        "summary.csv",
+        "evaluation.json",
+        "suite.png",
+        "success_by_family.png",
+        "trajectories.png",
+    ]:
         assert (tmp_path / "ev" / f).exists(), f
     rows = (tmp_path / "ev" / "episodes.csv").read_text().splitlines()
-    assert len(rows) == 1 + 3 * (1 + 2 * 3)
+    assert len(rows) == 1 + 4 * (len(suite) + 4 * 2 + 1)
+    result = json.loads((tmp_path / "ev" / "evaluation.json").read_text())
+    assert (
+        set(result["suite"])
+        == set(result["random"])
+        == set(result["paper"])
+        == {"learned", "paper", "geometric", "oracle"}
+    )
+
+
+def test_evaluate_the_baselines_alone(tmp_path):
+    out = tmp_path / "ev"
+    evaluate(
+        None, n_galleries=1, difficulties=(0.0,), out=out, suite=["paper", "wide_open"], json_path=tmp_path / "h.json"
+    )
+    result = json.loads((tmp_path / "h.json").read_text())
+    assert result == json.loads((out / "evaluation.json").read_text())
+    assert result["suite"]["oracle"] == 1.0 and result["n_random"] == 4
+    assert result["suite_by_gallery"]["oracle"] == {"paper": 1.0, "wide_open": 1.0}
+    assert result["paper"]["geometric"]["success"] == 1.0 and result["paper"]["geometric"]["time_to_exit_s"] < 20
+
+
+def test_wilson_interval():
+    from vl_gym.evaluate import wilson
+
+    lo, hi = wilson(0, 10)
+    assert lo == 0.0 and abs(hi - 0.2775) < 1e-3
+    lo, hi = wilson(10, 10)
+    assert abs(lo - 0.7225) < 1e-3 and abs(hi - 1.0) < 1e-12
+    lo, hi = wilson(50, 100)
+    assert abs(lo - 0.4038) < 1e-3 and abs(hi - 0.5962) < 1e-3
 
 
 def test_train_config_defaults_and_file():
