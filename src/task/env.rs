@@ -283,11 +283,11 @@ impl GalleryEnv {
                 *p += noise * Vec2::new(a, b);
             }
         }
-        let rand = &self.task.cfg.randomize;
-        if let Some([lo, hi]) = rand.noise_std_mps {
+        let randomize = &self.task.cfg.randomize;
+        if let Some([lo, hi]) = randomize.noise_std_mps {
             self.agents.noise_std = if hi > lo { self.rng.random_range(lo..=hi) } else { lo };
         }
-        if let Some([lo, hi]) = rand.speed_limit_mps {
+        if let Some([lo, hi]) = randomize.speed_limit_mps {
             self.agents.speed_limit = Some(if hi > lo { self.rng.random_range(lo..=hi) } else { lo });
         }
         self.ctrl.reset(&self.positions, &self.u);
