@@ -48,7 +48,7 @@ def load_sweep(path: str | Path) -> dict[str, Any]:
         "base": str(base),
         "grid": raw["grid"],
         "overrides": raw.get("overrides", {}),
-        "evaluate": {"n_galleries": 50, "difficulties": [0.5], **raw.get("evaluate", {})},
+        "evaluate": {"n_galleries": 10, "difficulties": [0.5], **raw.get("evaluate", {})},
         "cpus_per_trial": raw.get("cpus_per_trial", 1),
     }
 
@@ -79,12 +79,12 @@ def run_trial(spec: dict[str, Any]) -> dict[str, Any]:
 
     run = train(spec["train"], progress=False)
     ev = spec["evaluate"]
-    evaluate(str(run / "model.zip"), ev["n_galleries"], tuple(ev["difficulties"]), out=run)
+    evaluate(str(run / "model.zip"), ev["n_galleries"], tuple(ev["difficulties"]), out=run, suite=ev.get("suite"))
     rows = list(csv.DictReader(open(run / "summary.csv")))
     metrics = {**spec["point"], **json.loads((run / "summary.json").read_text())}
     for r in rows:
         if r["planner"] == "learned":
-            tag = r["galleries"].replace(" ", "_")
+            tag = r["galleries"].replace(" ", "_")  # suite, random, paper, random/<family>_d=<d>
             metrics[f"{tag}/success"] = float(r["success_mean"])
             metrics[f"{tag}/coverage_m"] = float(r["coverage_m_mean"])
     return metrics

@@ -91,10 +91,12 @@ checkpoint_freq_steps = 100000
 [grid]
 seed = [0, 1]
 [evaluate]
-n_galleries = 2
+n_galleries = 1
 difficulties = [0.5]
+suite = ["paper", "early_neck"]
 """)
     table = sweep(cfg, runs_dir=str(tmp_path / "runs"))
     rows = list(csv.DictReader(open(table)))
     assert sorted(r["seed"] for r in rows) == ["0", "1"]
-    assert all(0.0 <= float(r["random_d=0.5/success"]) <= 1.0 for r in rows)
+    for key in ("suite/success", "random/success", "random/necks_d=0.5/success"):
+        assert all(0.0 <= float(r[key]) <= 1.0 for r in rows), key
