@@ -1,8 +1,9 @@
 """Analytic planners as policies: ``predict(obs, deterministic=True)`` like an SB3 model.
 
-Both are built from the env they drive (a ``GalleryEnv``, ``GalleryVectorEnv`` or the SB3
-``VecEnv``, wrapped or not) and read only the observation, so they run on single and batched
-observations alike:
+Each is built from the env it drives (a ``GalleryEnv``, ``GalleryVectorEnv`` or the SB3
+``VecEnv``, wrapped or not) and runs on single and batched observations alike. PaperSchedule
+and GeometricPlanner read only the observation; OraclePlanner also reads its env's courses and
+agent positions:
 
 - :class:`PaperSchedule`: the paper's planner, Eqs. 13-15, replayed in time: 0.2 m/s along the
   centre line, the joint angle held at 180 deg for 4 s, folded at 20 deg/s to 60 deg by 10 s.
@@ -197,11 +198,11 @@ class OraclePlanner(_Planner):
     At arc length s the corridor is free across the centre line from lo(s) to hi(s). The arrow
     at joint angle theta is w(theta) wide on either side, narrowing to 0 at the tip for the part
     behind it; the tip line at offset y fits at s if every station the formation covers leaves
-    room for it with ``margin_m``. theta_fit(s) is the largest theta for which some y fits, and
-    y_fit(s) the middle of those that do. The planner commands the largest theta from which
-    theta_fit can still be reached at every station ahead (folding at the top joint rate),
-    steers to y_fit just ahead and flies at the top speed unless folding or shifting in time
-    needs it slower."""
+    room for it with ``margin_m``; theta_fit(s) is the largest theta for which some y fits. The
+    planner commands the largest theta from which theta_fit can still be reached at every
+    station ahead (folding at the top joint rate) and that fits where the tip line is now;
+    steers into the room it will need 0.3 m ahead without leaving the room it has; and flies at
+    the top speed unless folding or shifting in time needs it slower."""
 
     def __init__(
         self,
