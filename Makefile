@@ -6,7 +6,7 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 OUT    ?= reproduce
 
-.PHONY: main test install lint rust-test py-test py-test-fast reproduce bench clean
+.PHONY: main study test install lint rust-test py-test py-test-fast reproduce bench clean
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -31,6 +31,11 @@ main: install
 	$(VENV)/bin/vl-gym train --config $(TRAIN) --name $(RUN)
 	$(VENV)/bin/vl-gym evaluate --model runs/$(RUN)/model.zip
 	@echo "report: runs/$(RUN)/report.md"
+
+# The multi-seed study: the default run trained and evaluated with three seeds on Ray Tune;
+# each seed and their mean in runs/study/results.md (ADDRESS=host:port joins a running cluster).
+study: install
+	$(VENV)/bin/vl-gym sweep --config configs/train/study.toml $(if $(ADDRESS),--address $(ADDRESS))
 
 # The paper's five simulations: figures and summary.md in $(OUT)/.
 reproduce: install

@@ -13,6 +13,7 @@ from __future__ import annotations
 import csv
 import itertools
 import json
+import math
 from dataclasses import asdict
 from pathlib import Path
 from typing import Any
@@ -90,6 +91,24 @@ def run_trial(spec: dict[str, Any]) -> dict[str, Any]:
     return metrics
 
 
+# Two-sided 95 % quantiles of Student's t for 1..10 degrees of freedom; beyond, the normal's is close.
+_T975 = [12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228]
+
+
+def mean_ci(rows: list[dict[str, Any]], keys: list[str]) -> dict[str, tuple[float, float, float]]:
+    """Mean and 95 % confidence interval (Student's t) over the trials of each metric (``/``) key."""
+    out = {}
+    for k in keys:
+        v = [float(r[k]) for r in rows if "/" in k and r.get(k) not in (None, "")]
+        if not v:
+            continue
+        n, m = len(v), sum(v) / len(v)
+        sd = math.sqrt(sum((x - m) ** 2 for x in v) / (n - 1)) if n > 1 else math.nan
+        half = (_T975[n - 2] if n - 1 <= len(_T975) else 1.96) * sd / math.sqrt(n)
+        out[k] = (m, m - half, m + half)
+    return out
+
+
 def sweep(path: str | Path, address: str | None = None, runs_dir: str = "runs") -> Path:
     """Run the sweep on Ray Tune; return the path of ``results.csv``."""
     import ray
@@ -120,6 +139,8 @@ def sweep(path: str | Path, address: str | None = None, runs_dir: str = "runs") 
         w.writerows(rows)
     md = ["| " + " | ".join(keys) + " |", "|" + "---|" * len(keys)]
     md += ["| " + " | ".join(f"{r.get(k, '')}" for k in keys) + " |" for r in rows]
+    md += ["", "Over the trials (mean [95 % confidence interval of the mean, Student's t]):", ""]
+    md += [f"- {k}: {m:.3f} [{lo:.3f}, {hi:.3f}]" for k, (m, lo, hi) in mean_ci(rows, keys).items()]
     (out / "results.md").write_text("\n".join(md) + "\n")
     print(f"{len(rows)} trials -> {table}")
     if errors:

@@ -69,9 +69,7 @@ def test_rl_zoo3_hyperparams_load_and_train(tmp_path):
     assert list(tmp_path.glob("ppo/*/vl_gym-Gallery3Link-v0.zip"))
 
 
-@pytest.mark.slow
-def test_two_trial_local_sweep(tmp_path):
-    pytest.importorskip("ray")
+def _tiny_sweep(tmp_path, address=None) -> list[dict]:
     from vl_gym.sweep import sweep
 
     cfg = tmp_path / "sweep.toml"
@@ -95,8 +93,49 @@ n_galleries = 1
 difficulties = [0.5]
 suite = ["paper", "early_neck"]
 """)
-    table = sweep(cfg, runs_dir=str(tmp_path / "runs"))
+    table = sweep(cfg, address=address, runs_dir=str(tmp_path / "runs"))
     rows = list(csv.DictReader(open(table)))
     assert sorted(r["seed"] for r in rows) == ["0", "1"]
     for key in ("suite/success", "random/success", "random/necks_d=0.5/success"):
         assert all(0.0 <= float(r[key]) <= 1.0 for r in rows), key
+    assert "suite/success: " in (table.parent / "results.md").read_text()
+    return rows
+
+
+@pytest.mark.slow
+def test_two_trial_local_sweep(tmp_path):
+    pytest.importorskip("ray")
+    _tiny_sweep(tmp_path)
+
+
+@pytest.mark.slow
+def test_sweep_on_a_running_cluster(tmp_path):
+    pytest.importorskip("ray")
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    ray = [sys.executable, "-m", "ray.scripts.scripts"]
+    start = [
+        *ray,
+        "start",
+        "--head",
+        f"--port={port}",
+        "--node-ip-address=127.0.0.1",
+        "--num-cpus=2",
+        "--include-dashboard=false",
+        "--disable-usage-stats",
+    ]
+    subprocess.run(start, check=True, capture_output=True, timeout=120)
+    try:
+        _tiny_sweep(tmp_path, address=f"127.0.0.1:{port}")
+    finally:
+        subprocess.run([*ray, "stop", "--force"], capture_output=True, timeout=120)
+
+
+def test_mean_ci_over_seeds():
+    from vl_gym.sweep import mean_ci
+
+    m, lo, hi = mean_ci([{"suite/success": v} for v in (1.0, 0.8, 0.9)], ["suite/success", "seed"])["suite/success"]
+    assert m == pytest.approx(0.9) and hi - m == pytest.approx(4.303 * 0.1 / 3**0.5, rel=1e-4) and m - lo == hi - m
