@@ -118,7 +118,9 @@ def sweep(path: str | Path, address: str | None = None, runs_dir: str = "runs") 
     out = (Path(runs_dir) / cfg["name"]).resolve()
     out.mkdir(parents=True, exist_ok=True)
     specs = trial_configs(cfg, out)
-    ray.init(address=address, ignore_reinit_error=True, include_dashboard=False, log_to_driver=False)
+    # A Ray session left by an earlier call would be reused whatever the address: start afresh.
+    ray.shutdown()
+    ray.init(address=address, include_dashboard=False, log_to_driver=False)
 
     def trainable(config):
         tune.report(run_trial(config["spec"]))
@@ -128,7 +130,10 @@ def sweep(path: str | Path, address: str | None = None, runs_dir: str = "runs") 
         param_space={"spec": tune.grid_search(specs)},
         run_config=tune.RunConfig(name=cfg["name"], storage_path=str(out / "ray"), verbose=0),
     )
-    results = tuner.fit()
+    try:
+        results = tuner.fit()
+    finally:
+        ray.shutdown()
     rows = [r.metrics for r in results if r.metrics]
     errors = [str(r.error) for r in results if r.error]
     keys = sorted({k for r in rows for k in r if "/" in k or k in cfg["grid"] or k in ("env_steps_per_s", "wall_s")})
