@@ -250,11 +250,13 @@ class OraclePlanner(_Planner):
         n, nt = len(s), len(self._thetas)
         k, it = np.repeat(np.arange(n), nt), np.tile(np.arange(nt), n)
         low, high = self._room(lo, hi, k, it)
-        ok = (low <= high).reshape(n, nt)
+        low, high = low.reshape(n, nt), high.reshape(n, nt)
+        ok = low <= high
         # Spans grow with theta: the last feasible entry is the widest; none -> theta_min.
         best = np.where(ok.any(axis=1), nt - 1 - np.argmax(ok[:, ::-1], axis=1), 0)
         cl = np.asarray(course["centerline"])
-        return {"s": s, "lo": lo, "hi": hi, "fit": best, "a": cl[:-1], "d": cl[1:] - cl[:-1]}
+        # low/high[k, t]: the room of the tip line with the tip at station k at theta index t.
+        return {"s": s, "low": low, "high": high, "fit": best, "a": cl[:-1], "d": cl[1:] - cl[:-1]}
 
     def _tip_s(self, i: int, plan: dict[str, np.ndarray]) -> float:
         st = self.core.state(i) if self.vector else self.core.state()
@@ -284,7 +286,8 @@ class OraclePlanner(_Planner):
         y = o[self.index["lateral"]]
         # Where the tip line must be at each station, with the arrow folded to what fits there.
         now = np.clip(np.searchsorted(self._thetas, theta - 1e-9), 0, len(self._thetas) - 1)
-        low, high = self._room(plan["lo"], plan["hi"], k, np.minimum(plan["fit"][k], now))
+        it = np.minimum(plan["fit"][k], now)
+        low, high = plan["low"][k, it], plan["high"][k, it]
         # Slow enough to fold and to shift before each station ahead.
         v = self.v_max
         fold = theta - theta_fit
@@ -298,11 +301,9 @@ class OraclePlanner(_Planner):
         # The widest angle from which every station ahead can still be reached at top speed.
         goal = min(math.pi, float(np.min(theta_fit + self.rate_max * dist / self.v_max)), float(theta_fit[0]))
         # Open no wider than fits where the tip line is now (shift first, then open).
-        nt = len(self._thetas)
-        lo_t, hi_t = self._room(plan["lo"], plan["hi"], np.full(nt, k0), np.arange(nt))
-        fits_here = (lo_t <= y + 1e-3) & (y - 1e-3 <= hi_t)
+        fits_here = (plan["low"][k0] <= y + 1e-3) & (y - 1e-3 <= plan["high"][k0])
         if fits_here.any():
-            goal = min(goal, float(self._thetas[nt - 1 - np.argmax(fits_here[::-1])]))
+            goal = min(goal, float(self._thetas[len(fits_here) - 1 - np.argmax(fits_here[::-1])]))
         j = min(len(k) - 1, int(0.3 / self.step))
         y_goal = float(np.clip(y, low[j], high[j])) if low[j] <= high[j] else 0.5 * float(low[j] + high[j])
         if low[0] <= high[0]:  # never leave the room the arrow has where it is

@@ -137,16 +137,22 @@ impl Course {
         let n = Vec2::new(-h.sin(), h.cos());
         let (mut best, mut run): (Option<(f64, f64)>, Option<f64>) = (None, None);
         let count = (2.0 * reach / step).round() as usize;
-        for i in 0..=count {
-            let t = -reach + i as f64 * step;
-            if self.gallery.signed_distance(p + t * n) > 0.0 {
-                let lo = *run.get_or_insert(t);
+        let mut i = 0;
+        while i <= count {
+            let d = self.gallery.signed_distance(p + (-reach + i as f64 * step) * n);
+            // The distance is 1-Lipschitz: the samples nearer than |d| are on the same side, so
+            // they are taken as one block (the result is that of testing each).
+            let last = (i + ((d.abs() / step) * (1.0 - 1e-9)).floor() as usize).min(count);
+            let t = -reach + last as f64 * step;
+            if d > 0.0 {
+                let lo = *run.get_or_insert(-reach + i as f64 * step);
                 if best.is_none_or(|(a, b)| t - lo > b - a) {
                     best = Some((lo, t));
                 }
             } else {
                 run = None;
             }
+            i = last + 1;
         }
         best
     }
