@@ -340,6 +340,14 @@ impl PyVecEnv {
         py.detach(|| inner.reset(&seeds, m, course.as_ref(), o, inf)).map_err(config_error)
     }
 
+    /// From now on, resets that name no gallery (autoresets included) draw from
+    /// `gallery_json` (None: the config's again).
+    #[pyo3(signature = (gallery_json=None))]
+    fn set_courses(&mut self, gallery_json: Option<&str>) -> PyResult<()> {
+        let course = parse_course(gallery_json)?;
+        self.inner.set_courses(course.as_ref()).map_err(config_error)
+    }
+
     /// Steps all sub-envs (GIL released), writing into the given buffers.
     #[allow(clippy::too_many_arguments)]
     fn step(

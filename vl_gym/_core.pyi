@@ -115,6 +115,7 @@ class VecEnv:
         mask: np.ndarray | None = None,
         gallery_json: str | None = None,
     ) -> None: ...
+    def set_courses(self, gallery_json: str | None = None) -> None: ...
     def step(
         self,
         actions: np.ndarray,

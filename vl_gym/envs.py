@@ -103,6 +103,9 @@ class _Batch:
     def reset(self, seeds: list, mask: np.ndarray | None, gallery_json: str | None) -> None:
         self.core.reset(seeds, self.obs, self.info, mask, gallery_json)
 
+    def set_gallery(self, gallery: Any) -> None:
+        self.core.set_courses(None if gallery is None else json.dumps(gallery_config(gallery)))
+
     def step(self, actions: np.ndarray) -> None:
         self.core.step(
             actions,
@@ -348,6 +351,12 @@ class GalleryVectorEnv(VectorEnv):
     def course(self, index: int = 0) -> dict[str, Any]:
         """Sub-env ``index``'s current walls, centre line, start and exit."""
         return self._core.course(index)
+
+    def set_gallery(self, gallery: Any = None) -> None:
+        """From now on, resets without a gallery option (autoresets included) draw from
+        ``gallery`` (any ``gallery`` config; ``None``: the config's again). Running episodes keep
+        theirs; a bad gallery raises ``ConfigError`` and changes nothing."""
+        self._batch.set_gallery(gallery)
 
     def state(self, index: int = 0) -> dict[str, Any]:
         """Sub-env ``index``'s agent positions, placeholders and joint angles."""

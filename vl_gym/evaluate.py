@@ -97,6 +97,9 @@ def run_batch(
     change = np.zeros(n)
     prev = np.zeros((n, env.action_space.shape[0]), np.float32)
     rows: list[dict] = [{} for _ in range(n)]
+    # No planner reaches the exit sooner than start-to-exit length over the top speed.
+    v_max = env.config["limits"]["max_speed_mps"]
+    bound = [(c["exit_s"] - c["start_s"]) / v_max for c in map(env.course, range(n))]
     traj = [{"positions": [], "theta": [], "course": env.course(i)} for i in range(min(record, n))]
     for i, t in enumerate(traj):
         t["positions"].append(env._core.state(i)["positions"])
@@ -134,6 +137,7 @@ def run_batch(
                 "seed": seeds[i],
                 "success": float(inf["success"]),
                 "time_to_exit_s": inf["time"] if inf["success"] else math.nan,
+                "bound_s": bound[i],
                 "coverage_m": cov_sum[i] / max(dist[i], 1e-12),
                 "min_clearance_m": clear_min[i],
                 "collisions": float(collided[i]),
@@ -256,6 +260,10 @@ def evaluate(
             (r["time_to_exit_s"], geo[key(r)]) for r in all_rows if r["planner"] == p and r["success"] and key(r) in geo
         ]
         time_ratio[p] = float(np.mean([a / b for a, b in both])) if both else math.nan
+    bound_ratio = {
+        p: float(np.mean([r["time_to_exit_s"] / r["bound_s"] for r in all_rows if r["planner"] == p and r["success"]]))
+        for p in planners
+    }
     result = {
         "suite": {p: by_set["suite"][p]["success"] for p in planners},
         "random": {p: by_set["random"][p]["success"] for p in planners},
@@ -264,6 +272,7 @@ def evaluate(
         "random_by_family": {p: {f: by_family[p][f]["success"] for f in FAMILIES} for p in planners},
         "suite_by_gallery": {p: {g: rows_by[("suite", g, p)][0]["success"] for g in names} for p in planners},
         "time_to_exit_vs_geometric": time_ratio,
+        "time_to_exit_vs_bound": bound_ratio,
         "n_random": by_set["random"][planners[0]]["n"],
     }
     for path in {out / "evaluation.json", *([Path(json_path)] if json_path else [])}:
@@ -278,7 +287,7 @@ def evaluate(
 
 def _write_tables(out: Path, all_rows: list[dict], rows_by: dict, planners: list[str]) -> None:
     with open(out / "episodes.csv", "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=["set", "gallery", "planner", "seed", *METRICS])
+        w = csv.DictWriter(f, fieldnames=["set", "gallery", "planner", "seed", *METRICS, "bound_s"])
         w.writeheader()
         w.writerows(all_rows)
     with open(out / "summary.csv", "w", newline="") as f:
@@ -324,7 +333,15 @@ def _report(model, result, by_set, by_stratum, rows_by, names, planners, n_galle
                 f"{b['coverage_m']:.3f} | {b['min_clearance_m']:.3f} | {b['collisions']:.2f} |"
             )
     ratio = ", ".join(f"{p} {v:.2f}" for p, v in result["time_to_exit_vs_geometric"].items())
-    lines += ["", f"Time to exit relative to GeometricPlanner's, on the galleries both pass: {ratio}.", ""]
+    bound = ", ".join(f"{p} {v:.2f}" for p, v in result["time_to_exit_vs_bound"].items())
+    lines += [
+        "",
+        f"Time to exit relative to GeometricPlanner's, on the galleries both pass: {ratio}.",
+        "",
+        "Time to exit relative to the top-speed bound (start-to-exit length over `limits.max_speed_mps`, which no "
+        f"planner can beat), over each planner's successes: {bound}.",
+        "",
+    ]
     lines += [
         "## Suite, per gallery",
         "",

@@ -133,6 +133,12 @@ class GallerySB3VecEnv(VecEnv):
         """Sub-env ``index``'s current walls, centre line, start and exit."""
         return self._core.course(index)
 
+    def set_gallery(self, gallery: Any = None) -> None:
+        """From now on, resets without a gallery option (autoresets included) draw from
+        ``gallery`` (``None``: the config's again); e.g. for a curriculum. A bad gallery raises
+        ``ConfigError`` and changes nothing."""
+        self._batch.set_gallery(gallery)
+
 
 def make_vec_env(num_envs: int = 8, num_threads: int = 0, seed: int | None = None, **kwargs) -> GallerySB3VecEnv:
     """A stable-baselines3 ``VecEnv`` of ``num_envs`` gallery envs; kwargs are env config keys.

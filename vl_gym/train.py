@@ -22,6 +22,8 @@ from typing import Any
 import numpy as np
 
 from .config import read_config_file
+from .curriculum import CurriculumConfig, make_callback
+from .imitation import ImitationConfig, imitate
 
 ALGOS = ("ppo", "sac")
 # Seeds of evaluation galleries start here; training streams are seeded from `seed` + i,
@@ -64,12 +66,21 @@ class TrainConfig:
     normalize: NormalizeConfig = field(default_factory=NormalizeConfig)
     algo_kwargs: dict[str, Any] = field(default_factory=dict)
     eval: EvalConfig = field(default_factory=EvalConfig)
+    imitation: ImitationConfig = field(default_factory=ImitationConfig)
+    curriculum: CurriculumConfig = field(default_factory=CurriculumConfig)
     checkpoint_freq_steps: int = 250_000
     runs_dir: str = "runs"
 
 
 def _names(cls) -> list[str]:
     return [f.name for f in fields(cls)]
+
+
+def _gallery(cfg: TrainConfig) -> dict[str, Any]:
+    """The run's gallery config, as the env resolves it."""
+    from .config import build_env_config
+
+    return build_env_config(None, **cfg.env)["gallery"]
 
 
 def load_train_config(path: str | os.PathLike | None, **overrides: Any) -> TrainConfig:
@@ -92,9 +103,16 @@ def load_train_config(path: str | os.PathLike | None, **overrides: Any) -> Train
             setattr(cfg, k, v)
     if cfg.algo not in ALGOS:
         raise ValueError(f"algo: must be one of {ALGOS}, got {cfg.algo!r}")
-    for key in ("total_timesteps", "num_envs"):
-        if not isinstance(getattr(cfg, key), int) or getattr(cfg, key) < 1:
-            raise ValueError(f"{key}: must be a positive integer, got {getattr(cfg, key)!r}")
+    cfg.imitation.validate()
+    cfg.curriculum.validate(_gallery(cfg))
+    if cfg.imitation.iterations and cfg.algo != "ppo":
+        raise ValueError(f"imitation: needs algo = 'ppo' (a Gaussian policy to fit), got {cfg.algo!r}")
+    if not isinstance(cfg.num_envs, int) or cfg.num_envs < 1:
+        raise ValueError(f"num_envs: must be a positive integer, got {cfg.num_envs!r}")
+    # With imitation, RL may be skipped (0 steps); without, it is the whole run.
+    least = 0 if cfg.imitation.iterations else 1
+    if not isinstance(cfg.total_timesteps, int) or cfg.total_timesteps < least:
+        raise ValueError(f"total_timesteps: must be an integer >= {least}, got {cfg.total_timesteps!r}")
     if cfg.eval.seed < cfg.seed + cfg.num_envs:
         raise ValueError("eval.seed: must exceed seed + num_envs so evaluation galleries are held out")
     return cfg
@@ -165,6 +183,20 @@ def build_model(cfg: TrainConfig, env, run_dir: Path | None):
     )
 
 
+def success_rate(model, env) -> float:
+    """Deterministic success over the first episode of each of ``env``'s envs."""
+    obs = env.reset()
+    done = np.zeros(env.num_envs, bool)
+    success = np.zeros(env.num_envs)
+    while not done.all():
+        act, _ = model.predict(obs, deterministic=True)
+        obs, _, dones, infos = env.step(act)
+        for i in np.flatnonzero(dones & ~done):
+            success[i] = float(infos[i].get("is_success", False))
+        done |= dones
+    return float(success.mean())
+
+
 def plot_learning_curve(run_dir: Path) -> Path | None:
     """``learning_curve.png``: training episode return and evaluation success against steps."""
     from stable_baselines3.common.monitor import get_monitor_files, load_results
@@ -229,6 +261,13 @@ def train(cfg: TrainConfig, resume: str | None = None, progress: bool = True) ->
         model = {"ppo": PPO, "sac": SAC}[cfg.algo].load(str(ckpt), env=train_env, device=cfg.device)
     else:
         model = build_model(cfg, train_env, run_dir)
+    start = time.perf_counter()
+    if cfg.imitation.iterations and not resume:
+        history = imitate(model, train_env, cfg.imitation, cfg.seed)
+        eval_env.obs_rms = train_env.obs_rms
+        history[-1]["eval_success"] = success_rate(model, eval_env)
+        print(f"imitation: held-out success {history[-1]['eval_success']:.3f} on {eval_env.num_envs} galleries")
+        (run_dir / "imitation.json").write_text(json.dumps(history, indent=2))
     per_env = lambda steps: max(1, steps // cfg.num_envs)  # noqa: E731 - callbacks count calls
     callbacks = [
         EvalCallback(
@@ -247,14 +286,16 @@ def train(cfg: TrainConfig, resume: str | None = None, progress: bool = True) ->
             save_vecnormalize=True,
         ),
     ]
-    start = time.perf_counter()
-    model.learn(
-        total_timesteps=cfg.total_timesteps,
-        callback=callbacks,
-        progress_bar=progress,
-        reset_num_timesteps=not resume,
-        tb_log_name=cfg.algo,
-    )
+    if cfg.curriculum.enabled:
+        callbacks.append(make_callback(cfg.curriculum, _gallery(cfg)))
+    if cfg.total_timesteps:
+        model.learn(
+            total_timesteps=cfg.total_timesteps,
+            callback=callbacks,
+            progress_bar=progress,
+            reset_num_timesteps=not resume,
+            tb_log_name=cfg.algo,
+        )
     wall = time.perf_counter() - start
     model.save(run_dir / "model.zip")
     train_env.save(str(run_dir / "vecnormalize.pkl"))

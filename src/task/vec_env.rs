@@ -9,6 +9,7 @@ use crate::task::config::EnvConfig;
 use crate::task::env::{GalleryEnv, StepError, Task, check_action};
 use crate::task::spec::INFO_KEYS;
 use crate::task::workers::{Workers, for_each_shared};
+use crate::world::build::CourseSource;
 use crate::world::config::CourseConfig;
 use std::sync::Arc;
 
@@ -123,6 +124,8 @@ pub struct VecEnv {
     obs_dim: usize,
     act_dim: usize,
     started: bool,
+    /// The courses episodes are drawn from when a reset names none (`None`: the config's).
+    courses: Option<CourseSource>,
 }
 
 impl VecEnv {
@@ -140,7 +143,8 @@ impl VecEnv {
             ConfigError::new("num_threads", format!("cannot start {} worker threads: {e}", threads - 1))
         })?;
         let (obs_dim, act_dim) = (envs[0].observation_dim(), envs[0].action_dim());
-        Ok(Self { envs, threads, workers, mode, done: vec![true; num_envs], obs_dim, act_dim, started: false })
+        let done = vec![true; num_envs];
+        Ok(Self { envs, threads, workers, mode, done, obs_dim, act_dim, started: false, courses: None })
     }
 
     /// Number of sub-envs B.
@@ -178,9 +182,17 @@ impl VecEnv {
         &self.envs
     }
 
+    /// From now on, episodes that name no course of their own (autoresets included) draw
+    /// from `course` (`None`: the config's again), e.g. for a curriculum. A bad `course` is an
+    /// error that changes nothing; running episodes keep their course.
+    pub fn set_courses(&mut self, course: Option<&CourseConfig>) -> Result<()> {
+        self.courses = course.map(|c| self.envs[0].task().course_source(c)).transpose()?;
+        Ok(())
+    }
+
     /// Resets the sub-envs where `mask` is true (all if `None`), seeding sub-env i with
-    /// `seeds[i]` when given; `course` replaces the configured courses of the reset sub-envs
-    /// for this episode (random ones drawn from each sub-env's reseeded RNG). Rows of the
+    /// `seeds[i]` when given; `course` replaces the configured courses (or those of
+    /// [`set_courses`](Self::set_courses)) of the reset sub-envs for this episode (random ones drawn from each sub-env's reseeded RNG). Rows of the
     /// other sub-envs are left untouched. A bad `course` or a wrong length is an error that
     /// changes nothing.
     pub fn reset(
@@ -198,12 +210,13 @@ impl VecEnv {
         if let Some(m) = mask.filter(|m| m.len() != b) {
             return Err(ConfigError::new("reset_mask", format!("has {} entries, expected {b}", m.len())));
         }
-        let source = course.map(|c| self.envs[0].task().course_source(c)).transpose()?;
+        let once = course.map(|c| self.envs[0].task().course_source(c)).transpose()?;
+        let source = once.as_ref().or(self.courses.as_ref());
         let (od, id) = (self.obs_dim, INFO_KEYS.len());
         let rows = self.envs.iter_mut().zip(obs.chunks_mut(od)).zip(info.chunks_mut(id)).zip(self.done.iter_mut());
         for_each_shared(self.workers.as_mut(), rows.enumerate(), |(i, (((env, o), inf), d))| {
             if mask.is_none_or(|m| m[i]) {
-                env.reset(seeds[i], source.as_ref(), o, inf);
+                env.reset(seeds[i], source, o, inf);
                 *d = false;
             }
         });
@@ -236,7 +249,7 @@ impl VecEnv {
                 )));
             }
         }
-        let mode = self.mode;
+        let (mode, courses) = (self.mode, self.courses.as_ref());
         let StepBuffers { obs, rewards, terminated, truncated, info, final_obs, final_info, has_final } = out;
         let rows = (self.envs.iter_mut().zip(actions.chunks(ad)).zip(obs.chunks_mut(od)).zip(info.chunks_mut(id)))
             .zip(rewards.iter_mut().zip(terminated.iter_mut()).zip(truncated.iter_mut()))
@@ -246,7 +259,7 @@ impl VecEnv {
         for_each_shared(self.workers.as_mut(), rows, |((((((env, a), o), inf), ((r, te), tr)), ((fo, fi), hf)), d)| {
             *hf = false;
             if *d && mode == AutoresetMode::NextStep {
-                env.reset(None, None, o, inf);
+                env.reset(None, courses, o, inf);
                 (*r, *te, *tr, *d) = (0.0, false, false, false);
                 return;
             }
@@ -257,7 +270,7 @@ impl VecEnv {
                 fo.copy_from_slice(o);
                 fi.copy_from_slice(inf);
                 *hf = true;
-                env.reset(None, None, o, inf);
+                env.reset(None, courses, o, inf);
                 *d = false;
             }
         });
@@ -274,6 +287,7 @@ impl VecEnv {
 mod tests {
     use super::*;
     use crate::task::env::StepOutcome;
+    use crate::world::course::Course;
 
     /// A batch with its buffers.
     struct Run {
@@ -396,6 +410,33 @@ mod tests {
         let e = run.v.reset(&[Some(3), Some(4)], None, Some(&bad), &mut run.o.obs, &mut run.o.info).unwrap_err();
         assert_eq!(e.key, "gallery.difficulty");
         assert_eq!(run.o.obs, before);
+    }
+
+    #[test]
+    fn set_courses_applies_to_autoresets_and_later_resets() {
+        let paper = CourseConfig::Paper {};
+        let length = |run: &Run, i: usize| run.v.envs()[i].course().length();
+        let mut run = Run::new(&EnvConfig::default(), 2, 1, AutoresetMode::SameStep);
+        run.reset(&[Some(1), Some(2)], None).unwrap();
+        let random = length(&run, 0);
+        let bad =
+            CourseConfig::Random(crate::world::config::RandomGalleryConfig { difficulty: 2.0, ..Default::default() });
+        assert_eq!(run.v.set_courses(Some(&bad)).unwrap_err().key, "gallery.difficulty");
+        run.v.set_courses(Some(&paper)).unwrap();
+        assert_eq!(length(&run, 0), random, "a running episode keeps its course");
+        // Backwards at full speed: the time limit ends env 0's episode; its autoreset is the paper's.
+        for t in 0.. {
+            run.step(&[-1.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0]).unwrap();
+            if run.o.has_final[0] {
+                break;
+            }
+            assert!(t < 10_000);
+        }
+        let paper_length = Course::paper().length();
+        assert_eq!(length(&run, 0), paper_length);
+        run.v.set_courses(None).unwrap();
+        run.reset(&[Some(1), Some(2)], None).unwrap();
+        assert_eq!(length(&run, 0), random, "None: the config's courses again");
     }
 
     #[test]

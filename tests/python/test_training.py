@@ -7,10 +7,12 @@ import numpy as np
 import pytest
 
 from vl_gym import cli
+from vl_gym.curriculum import CurriculumConfig
 from vl_gym.evaluate import LearnedPolicy, evaluate
+from vl_gym.imitation import ImitationConfig
 from vl_gym.train import HELD_OUT_SEED, EvalConfig, NormalizeConfig, TrainConfig, load_train_config, train
 
-TINY = dict(total_timesteps=2048, num_envs=8)
+TINY = dict(total_timesteps=2048, num_envs=8, imitation={"iterations": 0})  # RL alone
 
 
 def _cfg(tmp_path, name="tiny", **kw):
@@ -131,6 +133,8 @@ def test_train_config_defaults_and_file():
         "normalize": {"obs": True, "reward": True, "gamma": 0.99},
         "algo_kwargs": {},
         "eval": {"freq_steps": 100_000, "n_galleries": 64, "seed": HELD_OUT_SEED},
+        "imitation": asdict(ImitationConfig()),  # new: off (iterations 0) unless configured
+        "curriculum": asdict(CurriculumConfig()),  # new: off unless enabled
         "checkpoint_freq_steps": 250_000,
         "runs_dir": "runs",
     }
@@ -166,9 +170,10 @@ def test_bad_training_configs(tmp_path):
         load_train_config(None, eval={"freq": 1})
     with pytest.raises(ValueError, match=r"normalize: unknown keys \['observations'\]"):
         load_train_config(None, normalize={"observations": False})
-    for key, value in (("num_envs", 0), ("total_timesteps", 1.5)):
-        with pytest.raises(ValueError, match=f"{key}: must be a positive integer"):
-            load_train_config(None, **{key: value})
+    with pytest.raises(ValueError, match="num_envs: must be a positive integer"):
+        load_train_config(None, num_envs=0)
+    with pytest.raises(ValueError, match="total_timesteps: must be an integer >= 1"):
+        load_train_config(None, total_timesteps=1.5)
     with pytest.raises(ValueError, match="eval.seed: must exceed seed"):
         load_train_config(None, seed=HELD_OUT_SEED - 4, num_envs=8)
     with pytest.raises(ValueError, match="does not exist"):

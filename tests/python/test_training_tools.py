@@ -1,0 +1,95 @@
+"""The training tools of the default run: imitation of the oracle (DAgger), the difficulty
+curriculum, and the per-run gallery switch they rest on."""
+
+import json
+
+import numpy as np
+import pytest
+
+from vl_gym import ConfigError, GalleryVectorEnv
+from vl_gym.evaluate import LearnedPolicy
+from vl_gym.sb3 import GallerySB3VecEnv
+from vl_gym.train import load_train_config, train
+
+BACK = np.array([-1.0, 0.0, 0.0, 0.0], np.float32)  # backwards at full speed: the time limit ends it
+
+
+def _paper_centerline():
+    env = GallerySB3VecEnv(1, gallery="paper")
+    env.reset()
+    return np.asarray(env.course(0)["centerline"])
+
+
+@pytest.mark.parametrize("facade", ["sb3", "gymnasium"])
+def test_set_gallery_applies_to_autoresets_and_keeps_running_episodes(facade):
+    kw = dict(gallery={"kind": "random", "length_m": [4.0, 4.0]}, max_episode_steps=6)
+    env = GallerySB3VecEnv(2, **kw) if facade == "sb3" else GalleryVectorEnv(2, **kw)
+    env.reset(**({} if facade == "sb3" else {"seed": 0}))
+    first = np.asarray(env.course(0)["centerline"])
+    with pytest.raises(ConfigError, match="difficulty"):
+        env.set_gallery({"kind": "random", "difficulty": 2.0})
+    env.set_gallery("paper")
+    np.testing.assert_array_equal(env.course(0)["centerline"], first)  # the running episode keeps its own
+    for _ in range(7):  # six steps end it; the next-step autoreset of Gymnasium needs one more
+        env.step(np.tile(BACK, (2, 1)))
+    np.testing.assert_array_equal(env.course(0)["centerline"], _paper_centerline())
+    env.set_gallery(None)
+    env.reset(**({} if facade == "sb3" else {"seed": 0}))
+    assert not np.array_equal(env.course(0)["centerline"], _paper_centerline()), "None: the config's galleries again"
+
+
+def _cfg(tmp_path, **kw):
+    cfg = load_train_config("configs/train/ppo_gallery.toml", name="tools", runs_dir=str(tmp_path), num_envs=8, **kw)
+    cfg.algo_kwargs.update(n_steps=64, batch_size=256, n_epochs=1)
+    cfg.eval.freq_steps, cfg.eval.n_galleries = 10**9, 4
+    return cfg
+
+
+@pytest.mark.slow
+def test_imitation_fits_the_oracle_and_saves_a_loadable_run(tmp_path):
+    cfg = _cfg(tmp_path, total_timesteps=0, imitation={"iterations": 2, "steps_per_iteration": 1024, "epochs": 4})
+    run = train(cfg, progress=False)
+    hist = json.loads((run / "imitation.json").read_text())
+    assert [(h["iteration"], h["beta"], h["samples"]) for h in hist] == [(0, 1.0, 1024), (1, 0.5, 2048)]
+    assert hist[0]["episodes"] == 0 or hist[0]["success"] > 0.5, "the oracle drives the first iteration"
+    assert hist[0]["loss"] < hist[0]["loss_before"], "fitting moves the student's actions toward the labels"
+    assert 0.0 <= hist[-1]["eval_success"] <= 1.0
+    pol = LearnedPolicy(run / "model.zip")
+    act, _ = pol.predict(np.zeros((2, pol.model.observation_space.shape[0]), np.float32))
+    assert act.shape == (2, 4)
+    assert float(pol.model.policy.log_std.mean()) == pytest.approx(cfg.imitation.log_std)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("promote_at, widths", [(0.0, [0.25, 0.5, 0.75, 1.0]), (1.0, [0.25])])
+def test_curriculum_widens_the_difficulty_as_episodes_succeed(tmp_path, monkeypatch, promote_at, widths):
+    applied = []
+    original = GallerySB3VecEnv.set_gallery
+
+    def record(self, gallery=None):
+        applied.append(gallery)
+        original(self, gallery)
+
+    monkeypatch.setattr(GallerySB3VecEnv, "set_gallery", record)
+    curriculum = {"enabled": True, "start": 0.25, "step": 0.25, "promote_at": promote_at, "window": 1}
+    env = {"gallery": {"kind": "random", "difficulty": 0.0, "difficulty_max": 1.0}, "max_episode_steps": 5}
+    train(_cfg(tmp_path, total_timesteps=1024, env=env, curriculum=curriculum), progress=False)
+    # Truncated episodes never succeed: with promote_at 0 each one promotes, with 1 none does.
+    assert [g["difficulty_max"] for g in applied] == widths
+    assert all(g["difficulty"] == 0.0 and g["kind"] == "random" for g in applied)
+
+
+def test_training_tool_configs_are_checked():
+    with pytest.raises(ValueError, match="imitation.iterations"):
+        load_train_config(None, imitation={"iterations": -1})
+    with pytest.raises(ValueError, match=r"imitation.noise_std: must be in"):
+        load_train_config(None, imitation={"iterations": 1, "noise_std": 5.0})
+    with pytest.raises(ValueError, match="imitation: needs algo = 'ppo'"):
+        load_train_config(None, algo="sac", imitation={"iterations": 1})
+    with pytest.raises(ValueError, match="curriculum: needs a random gallery"):
+        load_train_config(None, env={"gallery": "paper"}, curriculum={"enabled": True})
+    with pytest.raises(ValueError, match=r"curriculum: unknown keys \['rate'\]"):
+        load_train_config(None, curriculum={"rate": 1})
+    with pytest.raises(ValueError, match="total_timesteps: must be an integer >= 1"):
+        load_train_config(None, total_timesteps=0)
+    assert load_train_config(None, total_timesteps=0, imitation={"iterations": 1}).total_timesteps == 0

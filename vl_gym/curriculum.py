@@ -1,0 +1,78 @@
+"""A difficulty curriculum for RL on random galleries: training starts on easy galleries and
+the hardest difficulty drawn grows as the policy masters what it has.
+
+The run's random gallery draws its difficulty from ``[difficulty, hi]``; ``hi`` starts at
+``start`` and rises by ``step`` whenever the success rate over the last ``window`` training
+episodes reaches ``promote_at``, until it reaches the gallery's own ``difficulty_max`` (or
+``difficulty``). The range only widens, so easy galleries stay in the mix.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+
+@dataclass
+class CurriculumConfig:
+    """``enabled`` switches it on (random galleries only); see the module docstring."""
+
+    enabled: bool = False
+    start: float = 0.3
+    step: float = 0.1
+    promote_at: float = 0.85
+    window: int = 200
+
+    def validate(self, gallery: dict[str, Any]) -> None:
+        if not isinstance(self.enabled, bool):
+            raise ValueError(f"curriculum.enabled: must be true or false, got {self.enabled!r}")
+        for key, lo, hi in (("start", 0.0, 1.0), ("step", 1e-3, 1.0), ("promote_at", 0.0, 1.0)):
+            v = getattr(self, key)
+            if not isinstance(v, (int, float)) or not lo <= v <= hi:
+                raise ValueError(f"curriculum.{key}: must be in [{lo}, {hi}], got {v!r}")
+        if not isinstance(self.window, int) or self.window < 1:
+            raise ValueError(f"curriculum.window: must be a positive integer, got {self.window!r}")
+        if self.enabled and gallery.get("kind") != "random":
+            raise ValueError(f"curriculum: needs a random gallery (kind = 'random'), got kind {gallery.get('kind')!r}")
+
+
+def difficulty_range(gallery: dict[str, Any]) -> tuple[float, float]:
+    lo = float(gallery.get("difficulty", 0.5))
+    return lo, float(gallery.get("difficulty_max") or lo)
+
+
+def make_callback(cfg: CurriculumConfig, gallery: dict[str, Any]):
+    """An SB3 callback driving ``cfg`` over the training env's random ``gallery`` config."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    lo, top = difficulty_range(gallery)
+
+    class DifficultyCurriculum(BaseCallback):
+        def __init__(self):
+            super().__init__()
+            self.hi = min(max(cfg.start, lo), top)
+            self.outcomes: list[bool] = []
+
+        def _apply(self) -> None:
+            self.training_env.unwrapped.set_gallery({**gallery, "difficulty": lo, "difficulty_max": self.hi})
+            self.outcomes.clear()
+            if self.verbose:
+                print(f"curriculum: difficulty in [{lo:.2f}, {self.hi:.2f}] at {self.num_timesteps} steps")
+
+        def _on_training_start(self) -> None:
+            self._apply()
+
+        def _on_step(self) -> bool:
+            infos, dones = self.locals["infos"], self.locals["dones"]
+            self.outcomes += [bool(infos[i].get("is_success", False)) for i in np.flatnonzero(dones)]
+            if len(self.outcomes) >= cfg.window:
+                rate = float(np.mean(self.outcomes[-cfg.window :]))
+                if rate >= cfg.promote_at and self.hi < top:
+                    self.hi = min(top, self.hi + cfg.step)
+                    self._apply()
+            self.logger.record("curriculum/difficulty_max", self.hi)
+            return True
+
+    return DifficultyCurriculum()

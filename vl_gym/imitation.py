@@ -1,0 +1,140 @@
+"""Imitation of the oracle (DAgger): a policy that reads only the observation, taught by the
+planner that sees the whole gallery.
+
+Each iteration rolls out a mixture — the expert's action with probability ``beta``, else the
+student's (plus Gaussian exploration noise) — on fresh random galleries of the training
+generator, labels every visited observation with the expert's action, adds them to the
+dataset, and fits the student's mean action to the labels (mean squared error) over the whole
+dataset. ``beta`` starts at 1 (the expert drives) and decays geometrically, so later
+iterations collect the states the student itself reaches (Ross et al., 2011).
+
+The student is the SB3 policy of the run (``model.policy``), trained on the observations as
+the run's ``VecNormalize`` normalises them, so the result loads, evaluates and fine-tunes like
+any other run.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass
+class ImitationConfig:
+    """DAgger before (or instead of) RL; ``iterations`` 0 switches it off.
+
+    ``steps_per_iteration`` env steps are collected per iteration (over all envs); the student
+    is then fitted with ``epochs`` times as many samples as were collected, in minibatches of
+    ``batch_size`` drawn from the whole aggregated dataset, at ``learning_rate`` (so each
+    iteration costs the same); ``beta_decay`` multiplies the expert's share each iteration;
+    ``noise_std`` is added to the student's actions while collecting (action units, [-1, 1]);
+    ``margin_m`` is the expert oracle's clearance margin; ``log_std`` the policy's log standard
+    deviation afterwards (the exploration RL fine-tuning starts from)."""
+
+    iterations: int = 0
+    steps_per_iteration: int = 40_000
+    epochs: int = 4
+    batch_size: int = 512
+    learning_rate: float = 1e-3
+    beta_decay: float = 0.5
+    noise_std: float = 0.1
+    margin_m: float = 0.025
+    log_std: float = -1.6
+
+    def validate(self) -> None:
+        for key in ("iterations", "steps_per_iteration", "epochs", "batch_size"):
+            v, least = getattr(self, key), 0 if key == "iterations" else 1
+            if not isinstance(v, int) or v < least:
+                raise ValueError(f"imitation.{key}: must be an integer >= {least}, got {v!r}")
+        ranges = {"learning_rate": (1e-6, 1.0), "beta_decay": (0, 1), "noise_std": (0, 2), "margin_m": (0, 0.5)}
+        for key, (lo, hi) in ranges.items():
+            v = getattr(self, key)
+            if not isinstance(v, (int, float)) or not lo <= v <= hi:
+                raise ValueError(f"imitation.{key}: must be in [{lo}, {hi}], got {v!r}")
+
+
+def _mse(policy, x, y):
+    return ((policy.get_distribution(x).distribution.mean - y) ** 2).mean()
+
+
+def _fit(policy, opt, obs: np.ndarray, target: np.ndarray, updates: int, batch: int, rng) -> tuple[float, float]:
+    """``updates`` Adam steps on minibatches drawn from the whole dataset; the MSE of the
+    policy's mean action to the labels before and after (on a sample of the dataset)."""
+    import torch as th
+
+    x, y = th.as_tensor(obs, dtype=th.float32), th.as_tensor(target, dtype=th.float32)
+    probe = th.as_tensor(rng.choice(len(x), size=min(len(x), 8192), replace=False))
+    with th.no_grad():
+        before = _mse(policy, x[probe], y[probe]).item()
+    for _ in range(updates):
+        idx = th.as_tensor(rng.integers(0, len(x), size=batch))
+        loss = _mse(policy, x[idx], y[idx])
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+    with th.no_grad():
+        after = _mse(policy, x[probe], y[probe]).item()
+    return before, after
+
+
+def imitate(model, env, cfg: ImitationConfig, seed: int, log=print) -> list[dict]:
+    """Run DAgger on ``model.policy`` in ``env`` (the run's ``VecNormalize``'d training env,
+    updated in place: its observation statistics move as it steps). Returns one record per
+    iteration: expert share, episodes and their success, dataset size, the student's loss on
+    the dataset before and after fitting, seconds."""
+    import torch as th
+
+    from .baselines import OraclePlanner
+
+    expert = OraclePlanner(env, margin_m=cfg.margin_m)
+    policy = model.policy
+    rng = np.random.default_rng(seed)
+    n = env.num_envs
+    per_iter = max(1, cfg.steps_per_iteration // n)
+    data_obs: list[np.ndarray] = []
+    data_act: list[np.ndarray] = []
+    history = []
+    opt = th.optim.Adam(policy.parameters(), lr=cfg.learning_rate)
+    updates = max(1, cfg.epochs * per_iter * n // cfg.batch_size)
+    obs = env.reset()
+    for it in range(cfg.iterations):
+        t0 = time.perf_counter()
+        beta = cfg.beta_decay**it
+        episodes, successes = 0, 0
+        for _ in range(per_iter):
+            raw = env.get_original_obs()
+            label, _ = expert.predict(raw)
+            data_obs.append(raw.copy())
+            data_act.append(label)
+            with th.no_grad():
+                mine, _ = model.predict(obs, deterministic=True)
+            mine = np.clip(mine + cfg.noise_std * rng.standard_normal(mine.shape), -1, 1)
+            use_expert = rng.random(n) < beta
+            act = np.where(use_expert[:, None], label, mine).astype(np.float32)
+            obs, _, dones, infos = env.step(act)
+            for i in np.flatnonzero(dones):
+                episodes += 1
+                successes += bool(infos[i].get("is_success", False))
+        all_obs = env.normalize_obs(np.concatenate(data_obs))
+        before, loss = _fit(policy, opt, all_obs, np.concatenate(data_act), updates, cfg.batch_size, rng)
+        rec = {
+            "iteration": it,
+            "beta": beta,
+            "episodes": episodes,
+            "success": successes / max(episodes, 1),
+            "samples": len(all_obs),
+            "loss_before": before,
+            "loss": loss,
+            "seconds": time.perf_counter() - t0,
+        }
+        history.append(rec)
+        log(
+            f"imitation {it + 1}/{cfg.iterations}: expert share {beta:.2f}, {episodes} episodes, "
+            f"success {rec['success']:.2f}, {rec['samples']} samples, loss {before:.4f} -> {loss:.4f}, "
+            f"{rec['seconds']:.0f} s"
+        )
+    with th.no_grad():
+        policy.log_std.fill_(cfg.log_std)
+    return history
