@@ -4,8 +4,8 @@ planner that sees the whole gallery.
 Each iteration rolls out a mixture — the expert's action with probability ``beta``, else the
 student's (plus Gaussian exploration noise) — on fresh random galleries of the training
 generator, labels every visited observation with the expert's action, adds them to the
-dataset, and fits the student's mean action to the labels (mean squared error) over the whole
-dataset. ``beta`` starts at 1 (the expert drives) and decays geometrically, so later
+dataset, and fits the student's mean action to the labels over the whole dataset (squared
+error, each action entry in units of its labels' spread). ``beta`` starts at 1 (the expert drives) and decays geometrically, so later
 iterations collect the states the student itself reaches (Ross et al., 2011).
 
 The student is the SB3 policy of the run (``model.policy``), trained on the observations as
@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -31,7 +32,8 @@ class ImitationConfig:
     iteration costs the same); ``beta_decay`` multiplies the expert's share each iteration;
     ``noise_std`` is added to the student's actions while collecting (action units, [-1, 1]);
     ``margin_m`` is the expert oracle's clearance margin; ``log_std`` the policy's log standard
-    deviation afterwards (the exploration RL fine-tuning starts from)."""
+    deviation afterwards (the exploration RL fine-tuning starts from); ``save_dataset`` writes
+    the aggregated observations (raw) and labels to ``imitation_data.npz`` in the run."""
 
     iterations: int = 0
     steps_per_iteration: int = 40_000
@@ -42,6 +44,7 @@ class ImitationConfig:
     noise_std: float = 0.1
     margin_m: float = 0.025
     log_std: float = -1.6
+    save_dataset: bool = False
 
     def validate(self) -> None:
         for key in ("iterations", "steps_per_iteration", "epochs", "batch_size"):
@@ -55,31 +58,34 @@ class ImitationConfig:
                 raise ValueError(f"imitation.{key}: must be in [{lo}, {hi}], got {v!r}")
 
 
-def _mse(policy, x, y):
-    return ((policy.get_distribution(x).distribution.mean - y) ** 2).mean()
+def _loss(policy, x, y, scale):
+    """Mean squared error of the policy's mean action, each action entry in units of its
+    labels' spread (so small but critical entries, e.g. the lateral speed in a neck, count)."""
+    return (((policy.get_distribution(x).distribution.mean - y) * scale) ** 2).mean()
 
 
 def _fit(policy, opt, obs: np.ndarray, target: np.ndarray, updates: int, batch: int, rng) -> tuple[float, float]:
-    """``updates`` Adam steps on minibatches drawn from the whole dataset; the MSE of the
-    policy's mean action to the labels before and after (on a sample of the dataset)."""
+    """``updates`` Adam steps on minibatches drawn from the whole dataset; the loss before and
+    after (on a sample of the dataset)."""
     import torch as th
 
     x, y = th.as_tensor(obs, dtype=th.float32), th.as_tensor(target, dtype=th.float32)
+    scale = 1.0 / th.clamp(y.std(dim=0), min=0.05)
     probe = th.as_tensor(rng.choice(len(x), size=min(len(x), 8192), replace=False))
     with th.no_grad():
-        before = _mse(policy, x[probe], y[probe]).item()
+        before = _loss(policy, x[probe], y[probe], scale).item()
     for _ in range(updates):
         idx = th.as_tensor(rng.integers(0, len(x), size=batch))
-        loss = _mse(policy, x[idx], y[idx])
+        loss = _loss(policy, x[idx], y[idx], scale)
         opt.zero_grad()
         loss.backward()
         opt.step()
     with th.no_grad():
-        after = _mse(policy, x[probe], y[probe]).item()
+        after = _loss(policy, x[probe], y[probe], scale).item()
     return before, after
 
 
-def imitate(model, env, cfg: ImitationConfig, seed: int, log=print) -> list[dict]:
+def imitate(model, env, cfg: ImitationConfig, seed: int, out=None, log=print) -> list[dict]:
     """Run DAgger on ``model.policy`` in ``env`` (the run's ``VecNormalize``'d training env,
     updated in place: its observation statistics move as it steps). Returns one record per
     iteration: expert share, episodes and their success, dataset size, the student's loss on
@@ -134,6 +140,10 @@ def imitate(model, env, cfg: ImitationConfig, seed: int, log=print) -> list[dict
             f"imitation {it + 1}/{cfg.iterations}: expert share {beta:.2f}, {episodes} episodes, "
             f"success {rec['success']:.2f}, {rec['samples']} samples, loss {before:.4f} -> {loss:.4f}, "
             f"{rec['seconds']:.0f} s"
+        )
+    if cfg.save_dataset and out is not None:
+        np.savez_compressed(
+            Path(out) / "imitation_data.npz", obs=np.concatenate(data_obs), actions=np.concatenate(data_act)
         )
     with th.no_grad():
         policy.log_std.fill_(cfg.log_std)

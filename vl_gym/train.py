@@ -263,7 +263,7 @@ def train(cfg: TrainConfig, resume: str | None = None, progress: bool = True) ->
         model = build_model(cfg, train_env, run_dir)
     start = time.perf_counter()
     if cfg.imitation.iterations and not resume:
-        history = imitate(model, train_env, cfg.imitation, cfg.seed)
+        history = imitate(model, train_env, cfg.imitation, cfg.seed, run_dir)
         eval_env.obs_rms = train_env.obs_rms
         history[-1]["eval_success"] = success_rate(model, eval_env)
         print(f"imitation: held-out success {history[-1]['eval_success']:.3f} on {eval_env.num_envs} galleries")

@@ -1,4 +1,5 @@
-# rl-zoo3 hyperparameters for the gallery envs, matching configs/train/ppo_gallery.toml:
+# rl-zoo3 hyperparameters for the gallery envs, matching configs/train/ppo_scratch.toml (PPO alone;
+# rl-zoo3 has no imitation phase, which the default run starts with):
 #   python -m rl_zoo3.train --algo ppo --env vl_gym/Gallery-v0 --gym-packages vl_gym \
 #       -conf configs/train/rl_zoo3_ppo.yml
 vl_gym/Gallery-v0: &gallery

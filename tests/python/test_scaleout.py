@@ -13,10 +13,11 @@ ZOO_CONF = ROOT / "configs" / "train" / "rl_zoo3_ppo.yml"
 
 
 def test_rl_zoo3_hyperparams_match_the_toml():
-    """configs/train/rl_zoo3_ppo.yml says the same as configs/train/ppo_gallery.toml, key for key."""
+    """configs/train/rl_zoo3_ppo.yml says the same as configs/train/ppo_scratch.toml, key for key."""
     from vl_gym.train import load_train_config
 
-    cfg = load_train_config(ROOT / "configs" / "train" / "ppo_gallery.toml")
+    cfg = load_train_config(ROOT / "configs" / "train" / "ppo_scratch.toml")
+    assert cfg.imitation.iterations == 0  # rl-zoo3 has no imitation phase
     zoo = yaml.safe_load(ZOO_CONF.read_text())
     assert zoo["vl_gym/Gallery3Link-v0"] == zoo["vl_gym/Gallery-v0"]  # the linkage comes from the env id
     hp = dict(zoo["vl_gym/Gallery-v0"])

@@ -141,11 +141,12 @@ def test_train_config_defaults_and_file():
     assert list(asdict(TrainConfig()).items()) == list(old_defaults.items())
     assert load_train_config(None) == TrainConfig()
     cfg = load_train_config("configs/train/ppo_gallery.toml", seed=3, name=None)
-    assert cfg.seed == 3 and cfg.name == "ppo_gallery" and cfg.total_timesteps == 3_000_000
+    assert cfg.seed == 3 and cfg.name == "ppo_gallery" and cfg.total_timesteps == 0  # imitation alone
+    assert cfg.imitation.iterations == 10 and cfg.num_envs == 64
     assert cfg.normalize == NormalizeConfig(obs=True, reward=True, gamma=0.99)
     assert cfg.eval == EvalConfig(freq_steps=100_000, n_galleries=64, seed=1_000_000)
     assert cfg.env == {"gallery": {"kind": "random", "difficulty": 0.25, "difficulty_max": 1.0}}
-    assert cfg.algo_kwargs["policy_kwargs"] == {"net_arch": [128, 128]}
+    assert cfg.algo_kwargs["policy_kwargs"] == {"net_arch": [256, 256]}
 
 
 def test_nested_tables_merge_over_the_defaults(tmp_path):

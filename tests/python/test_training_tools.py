@@ -39,6 +39,7 @@ def test_set_gallery_applies_to_autoresets_and_keeps_running_episodes(facade):
 
 
 def _cfg(tmp_path, **kw):
+    kw = {"imitation": {"iterations": 0}, **kw}  # PPO alone unless a test asks for imitation
     cfg = load_train_config("configs/train/ppo_gallery.toml", name="tools", runs_dir=str(tmp_path), num_envs=8, **kw)
     cfg.algo_kwargs.update(n_steps=64, batch_size=256, n_epochs=1)
     cfg.eval.freq_steps, cfg.eval.n_galleries = 10**9, 4
@@ -57,7 +58,7 @@ def test_imitation_fits_the_oracle_and_saves_a_loadable_run(tmp_path):
     pol = LearnedPolicy(run / "model.zip")
     act, _ = pol.predict(np.zeros((2, pol.model.observation_space.shape[0]), np.float32))
     assert act.shape == (2, 4)
-    assert float(pol.model.policy.log_std.mean()) == pytest.approx(cfg.imitation.log_std)
+    assert pol.model.policy.log_std.detach().mean().item() == pytest.approx(cfg.imitation.log_std)
 
 
 @pytest.mark.slow
