@@ -274,6 +274,7 @@ def evaluate(
         "time_to_exit_vs_geometric": time_ratio,
         "time_to_exit_vs_bound": bound_ratio,
         "n_random": by_set["random"][planners[0]]["n"],
+        "env": env_kwargs,
     }
     for path in {out / "evaluation.json", *([Path(json_path)] if json_path else [])}:
         Path(path).write_text(json.dumps(result, indent=2))
@@ -313,6 +314,8 @@ def _report(model, result, by_set, by_stratum, rows_by, names, planners, n_galle
     lines = ["# Evaluation: learned policy vs the analytic planners", ""]
     if model:
         lines += [f"Model: `{model}`", ""]
+    if result["env"]:
+        lines += [f"Env config over the defaults, for every planner (the policy's, as trained): `{result['env']}`", ""]
     lines += [
         f"Suite: the {len(names)} hand-designed galleries of `configs/galleries/` (never trained on). Random: "
         f"{result['n_random']} held-out galleries, {n_galleries} per family and difficulty (seeds from {EVAL_SEED}, "

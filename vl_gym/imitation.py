@@ -5,8 +5,9 @@ Each iteration rolls out a mixture — the expert's action with probability ``be
 student's (plus Gaussian exploration noise) — on fresh random galleries of the training
 generator, labels every visited observation with the expert's action, adds them to the
 dataset, and fits the student's mean action to the labels over the whole dataset (squared
-error, each action entry in units of its labels' spread). ``beta`` starts at 1 (the expert drives) and decays geometrically, so later
-iterations collect the states the student itself reaches (Ross et al., 2011).
+error, each action entry in units of its labels' spread). ``beta`` starts at 1 (the expert
+drives) and decays geometrically, so later iterations collect the states the student itself
+reaches (Ross et al., 2011).
 
 The student is the SB3 policy of the run (``model.policy``), trained on the observations as
 the run's ``VecNormalize`` normalises them, so the result loads, evaluates and fine-tunes like

@@ -88,6 +88,12 @@ def run_trial(spec: dict[str, Any]) -> dict[str, Any]:
             tag = r["galleries"].replace(" ", "_")  # suite, random, paper, random/<family>_d=<d>
             metrics[f"{tag}/success"] = float(r["success_mean"])
             metrics[f"{tag}/coverage_m"] = float(r["coverage_m_mean"])
+            if tag == "paper":
+                metrics["paper/time_to_exit_s"] = float(r["time_to_exit_s_mean"])
+                metrics["paper/collisions"] = float(r["collisions_mean"])
+    result = json.loads((run / "evaluation.json").read_text())
+    metrics["time/vs_geometric"] = result["time_to_exit_vs_geometric"]["learned"]
+    metrics["time/vs_bound"] = result["time_to_exit_vs_bound"]["learned"]
     return metrics
 
 

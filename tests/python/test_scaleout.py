@@ -87,6 +87,9 @@ checkpoint_freq_steps = 100000
 "algo_kwargs.n_epochs" = 1
 "eval.freq_steps" = 100000
 "eval.n_galleries" = 2
+"imitation.iterations" = 1
+"imitation.steps_per_iteration" = 256
+"imitation.epochs" = 1
 [grid]
 seed = [0, 1]
 [evaluate]
@@ -99,6 +102,7 @@ suite = ["paper", "early_neck"]
     assert sorted(r["seed"] for r in rows) == ["0", "1"]
     for key in ("suite/success", "random/success", "random/necks_d=0.5/success"):
         assert all(0.0 <= float(r[key]) <= 1.0 for r in rows), key
+    assert all(r["time/vs_geometric"] != "" and r["paper/collisions"] in ("0.0", "1.0") for r in rows)
     assert "suite/success: " in (table.parent / "results.md").read_text()
     return rows
 

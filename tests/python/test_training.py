@@ -145,7 +145,8 @@ def test_train_config_defaults_and_file():
     assert cfg.imitation.iterations == 10 and cfg.num_envs == 64
     assert cfg.normalize == NormalizeConfig(obs=True, reward=True, gamma=0.99)
     assert cfg.eval == EvalConfig(freq_steps=100_000, n_galleries=64, seed=1_000_000)
-    assert cfg.env == {"gallery": {"kind": "random", "difficulty": 0.25, "difficulty_max": 1.0}}
+    assert cfg.env["gallery"] == {"kind": "random", "difficulty": 0.25, "difficulty_max": 1.0}
+    assert len(cfg.env["sensing"]["stations_m"]) == 13
     assert cfg.algo_kwargs["policy_kwargs"] == {"net_arch": [256, 256]}
 
 
