@@ -115,8 +115,7 @@ def imitate(model, env, cfg: ImitationConfig, seed: int, out=None, log=print) ->
             label, _ = expert.predict(raw)
             data_obs.append(raw.copy())
             data_act.append(label)
-            with th.no_grad():
-                mine, _ = model.predict(obs, deterministic=True)
+            mine, _ = model.predict(obs, deterministic=True)
             mine = np.clip(mine + cfg.noise_std * rng.standard_normal(mine.shape), -1, 1)
             use_expert = rng.random(n) < beta
             act = np.where(use_expert[:, None], label, mine).astype(np.float32)

@@ -5,8 +5,9 @@
 Everything of a run goes to ``runs/<name>/``: ``model.zip`` and ``vecnormalize.pkl`` (the
 observation/reward normalisation, needed to run the model), ``checkpoints/``, TensorBoard
 logs in ``tb/``, periodic evaluations on held-out galleries (``evaluations.npz``), the
-monitor log of training episodes (``monitor.csv``), ``learning_curve.png`` and ``summary.json`` (throughput
-and the share of wall time spent in the environment).
+monitor log of training episodes (``monitor.csv``), ``imitation.json`` (one record per DAgger
+iteration, when ``[imitation]`` is on), ``learning_curve.png`` and ``summary.json``
+(throughput and the share of wall time spent in the environment).
 """
 
 from __future__ import annotations
@@ -218,18 +219,28 @@ def plot_learning_curve(run_dir: Path) -> Path | None:
         a.set_title(f"training episode return ({num_envs} envs, moving mean of {k})")
     a.set_xlabel("env steps")
     a.set_ylabel("return")
+    imitation = run_dir / "imitation.json"
+    if imitation.exists():  # DAgger's steps come first; RL's count on from them
+        hist = json.loads(imitation.read_text())
+        x = [h["samples"] for h in hist]
+        b.plot(x, [h["success"] for h in hist], marker="s", color="tab:orange", label="imitation rollouts")
+        b.plot(x[-1], hist[-1]["eval_success"], marker="*", ms=12, color="tab:green", ls="", label="after imitation")
     evals = run_dir / "evaluations.npz"
     if evals.exists():
         d = np.load(evals)
         if "successes" in d and len(d["successes"]):
-            b.plot(d["timesteps"], d["successes"].mean(axis=1), marker="o", color="tab:green")
+            b.plot(d["timesteps"], d["successes"].mean(axis=1), marker="o", color="tab:green", label="RL, held out")
             ret = b.twinx()
             ret.plot(d["timesteps"], d["results"].mean(axis=1), marker=".", color="tab:blue")
             ret.set_ylabel("mean return (deterministic)", color="tab:blue")
+    if b.lines:
+        b.legend(fontsize=8, loc="lower right")
     b.set_ylim(-0.02, 1.02)
+    for ax in (a, b):
+        ax.ticklabel_format(axis="x", style="sci", scilimits=(0, 0))
     b.set_xlabel("env steps")
     b.set_ylabel("success rate", color="tab:green")
-    b.set_title("evaluation on held-out galleries")
+    b.set_title("success: imitation rollouts, then held-out galleries")
     fig.tight_layout()
     path = run_dir / "learning_curve.png"
     fig.savefig(path, dpi=120)
