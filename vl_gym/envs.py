@@ -292,7 +292,8 @@ class GalleryVectorEnv(VectorEnv):
     def _infos(self, rows: np.ndarray, mask: np.ndarray) -> dict[str, Any]:
         out: dict[str, Any] = {}
         for j, (k, dtype) in enumerate(self._info_types):
-            out[k] = rows[:, j].astype(dtype)
+            # Rows under a false mask read 0, as SyncVectorEnv leaves them.
+            out[k] = np.where(mask, rows[:, j], 0).astype(dtype)
             out[f"_{k}"] = mask.copy()
         return out
 
@@ -310,15 +311,18 @@ class GalleryVectorEnv(VectorEnv):
         options = dict(options or {})
         if "reset_mask" in options:
             mask = options.pop("reset_mask")
-            if not isinstance(mask, np.ndarray) or mask.dtype != np.bool_:
-                raise ValueError(
-                    "options['reset_mask'] must be a numpy bool array, "
-                    f"got {type(mask).__name__} {getattr(mask, 'dtype', '')}"
-                )
+            # Checked in SyncVectorEnv's order, with its errors and words.
+            if not isinstance(mask, np.ndarray):
+                raise TypeError(f"`options['reset_mask']` must be a numpy array, got {type(mask)}")
             if mask.shape != (self.num_envs,):
-                raise ValueError(f"options['reset_mask'] must have shape ({self.num_envs},), got {mask.shape}")
+                raise ValueError(f"`options['reset_mask']` must have shape `({self.num_envs},)`, got {mask.shape}")
+            if mask.dtype != np.bool_:
+                raise TypeError(f"`options['reset_mask']` must have `dtype=np.bool_`, got {mask.dtype}")
             if not mask.any():
-                raise ValueError("options['reset_mask'] must contain at least one True value")
+                raise ValueError(
+                    "`options['reset_mask']` must contain a boolean array with at least one True value, "
+                    f"got reset_mask={mask}"
+                )
             mask = np.ascontiguousarray(mask)
         unknown = set(options) - {"gallery"}
         if unknown:
@@ -329,6 +333,8 @@ class GalleryVectorEnv(VectorEnv):
         return (bt.obs.copy() if self.copy else bt.obs), infos
 
     def step(self, actions):
+        if np.ndim(actions) == 0:  # as SyncVectorEnv, which cannot iterate over it
+            raise TypeError(f"actions must be one row per sub-env, shape {self.action_space.shape}; got {actions!r}")
         bt = self._batch
         bt.step(_check_action(actions, self.action_space.shape))
         infos = self._infos(bt.info, self._all)

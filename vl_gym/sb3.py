@@ -34,7 +34,8 @@ class GallerySB3VecEnv(VecEnv):
     (see :mod:`vl_gym.config`); ``num_threads`` sets the threads stepping the batch, the calling thread
     included (0: one per core).
 
-    Per-step infos hold only what SB3 needs; the full info of the last step is
+    Per-step infos hold only what SB3 needs (``TimeLimit.truncated`` in every one, as
+    DummyVecEnv's); the full info of the last step is
     ``self.last_info`` (one array per key of ``INFO_KEYS``). An ended episode's info also
     carries ``is_success`` and its final ``success``, ``collisions``, ``min_clearance``,
     ``progress``, ``time`` etc. ``fixed_seed`` reseeds env i with ``fixed_seed + i`` at every
@@ -90,7 +91,8 @@ class GallerySB3VecEnv(VecEnv):
         bt.step(self._actions)
         self._actions = None
         dones = bt.terminated | bt.truncated
-        infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
+        # Every step's info has TimeLimit.truncated, as DummyVecEnv's do.
+        infos: list[dict[str, Any]] = [{"TimeLimit.truncated": False} for _ in range(self.num_envs)]
         for i in np.flatnonzero(dones):
             info = {k: float(bt.final_info[i, self._key[k]]) for k in _EPISODE_KEYS}
             info["is_success"] = bool(info["success"])

@@ -216,8 +216,12 @@ def test_reset_mask():
     o2, info = v.reset(options={"reset_mask": mask})
     np.testing.assert_array_equal(o2[1:], o1[1:])
     assert info["_success"].tolist() == mask.tolist()
-    for bad, msg in [(np.array([1, 0, 0]), "bool"), (np.ones(2, bool), "shape"), (np.zeros(3, bool), "at least one")]:
-        with pytest.raises(ValueError, match=msg):
+    for bad, err, msg in [
+        (np.array([1, 0, 0]), TypeError, "bool"),
+        (np.ones(2, bool), ValueError, "shape"),
+        (np.zeros(3, bool), ValueError, "at least one"),
+    ]:
+        with pytest.raises(err, match=msg):
             v.reset(options={"reset_mask": bad})
     with pytest.raises(ValueError, match="reset options"):
         v.reset(options={"bogus": 1})
@@ -466,3 +470,55 @@ def test_reset_does_not_depend_on_history():
     b, ib = env.reset(seed=4)
     np.testing.assert_array_equal(a, b)
     assert ia["tracking_error"] == ib["tracking_error"] > 0.0
+
+
+@pytest.mark.parametrize("mode", [AutoresetMode.SAME_STEP, AutoresetMode.NEXT_STEP, AutoresetMode.DISABLED])
+def test_matches_sync_vector_env_step_for_step(mode):
+    """SyncVectorEnv over single envs is the oracle: same seeds, same random actions, episodes
+    ending at different times (collisions at difficulty 1); every output and info entry equal,
+    masked entries included. DISABLED resets the ended rows with a mask and new seeds."""
+    from gymnasium.utils.env_checker import data_equivalence
+    from gymnasium.vector import SyncVectorEnv
+
+    n = 4
+    ours = vl_gym.GalleryVectorEnv(n, autoreset_mode=mode, difficulty=1.0)
+    sync = SyncVectorEnv([lambda: vl_gym.GalleryEnv(difficulty=1.0) for _ in range(n)], autoreset_mode=mode)
+    assert data_equivalence(ours.reset(seed=[3, 4, 5, 6]), sync.reset(seed=[3, 4, 5, 6]))
+    rng = np.random.default_rng(0)
+    ended = set()
+    for t in range(120):
+        act = rng.uniform(-1, 1, (n, 4)).astype(np.float32)
+        act[:, 0] = 1.0  # full speed: walls come soon
+        a, b = ours.step(act), sync.step(act)
+        assert data_equivalence(a, b), f"step {t}"
+        done = a[2] | a[3]
+        ended |= {(t, i) for i in np.flatnonzero(done)}
+        if mode == AutoresetMode.DISABLED and done.any():
+            seeds = [int(rng.integers(1000)) for _ in range(n)]
+            opts = lambda: {"reset_mask": done.copy()}  # noqa: E731 - each env pops its own copy
+            assert data_equivalence(ours.reset(seed=seeds, options=opts()), sync.reset(seed=seeds, options=opts()))
+    assert len({t for t, _ in ended}) >= 3, f"episodes must end at different times: {sorted(ended)}"
+
+
+def test_vector_env_errors_read_as_gymnasiums():
+    v = vl_gym.GalleryVectorEnv(3)
+    v.reset(seed=0)
+    with pytest.raises(TypeError):
+        v.step(0)
+    with pytest.raises(ValueError, match=r"`options\['reset_mask'\]` must have shape `\(3,\)`, got \(1,\)"):
+        v.reset(options={"reset_mask": np.array([True])})
+    with pytest.raises(TypeError, match="must have `dtype=np.bool_`"):
+        v.reset(options={"reset_mask": np.array([1, 0, 0])})
+    with pytest.raises(TypeError, match="must be a numpy array"):
+        v.reset(options={"reset_mask": [True, False, True]})
+    with pytest.raises(ValueError, match="at least one True value"):
+        v.reset(options={"reset_mask": np.zeros(3, bool)})
+
+
+def test_sb3_infos_carry_time_limit_truncated_every_step():
+    env = vl_gym.sb3.make_vec_env(3, seed=0, max_episode_steps=4)
+    env.reset()
+    for t in range(5):
+        _, _, dones, infos = env.step(np.zeros((3, 4), np.float32))
+        assert all(set(i) >= {"TimeLimit.truncated"} for i in infos)
+        assert [i["TimeLimit.truncated"] for i in infos] == [t == 3] * 3, t
