@@ -38,6 +38,17 @@ pub fn require_positive(key: &str, value: f64) -> Result<()> {
     }
 }
 
+/// Fails with `key: reason` unless `value` lies in (0, `max`] (`max` in `unit`): a physical
+/// bound, so that what a config asks for can be built and simulated.
+pub fn require_up_to(key: &str, value: f64, max: f64, unit: &str) -> Result<()> {
+    require_positive(key, value)?;
+    if value <= max {
+        return Ok(());
+    }
+    let got = if value < 1e6 { format!("{value}") } else { format!("{value:e}") };
+    Err(ConfigError::new(key, format!("must be at most {max} {unit}, got {got}")))
+}
+
 /// Fails with `key: reason` unless `value` is finite and ≥ 0.
 pub fn require_non_negative(key: &str, value: f64) -> Result<()> {
     if value.is_finite() && value >= 0.0 {

@@ -66,3 +66,20 @@ fn other_bad_values() {
     check(&GOOD.replace("dt = 0.01", "dt = \"fast\""), "dt", "invalid type");
     assert!(error_of("not = [toml").to_string().contains("invalid TOML"));
 }
+
+#[test]
+fn physical_bounds_name_the_key_and_the_limit() {
+    // Values that used to be accepted and then panicked or ran for minutes in the env.
+    check(
+        &GOOD.replace("spacing_m = 0.1 },\n  { agents = [4", "spacing_m = 1e300 },\n  { agents = [4"),
+        "linkage.links[0].spacing_m",
+        "at most 10 m",
+    );
+    use vl_gym::task::config::EnvConfig;
+    let env = |json: &str| EnvConfig::from_json(json).and_then(|c| c.validate()).unwrap_err();
+    let e = env(r#"{"agents": {"radius_m": 1e300}}"#);
+    assert_eq!((e.key.as_str(), e.to_string().contains("at most 1 m")), ("agents.radius_m", true), "{e}");
+    let e = env(r#"{"frame_skip": 1000000000}"#);
+    assert_eq!((e.key.as_str(), e.to_string().contains("1..=1000")), ("frame_skip", true), "{e}");
+    assert!(EnvConfig::from_json(r#"{"frame_skip": 1000}"#).unwrap().validate().is_ok());
+}

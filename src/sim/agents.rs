@@ -1,11 +1,14 @@
 //! Agent dynamics (paper §2.4): fully actuated point agents, single integrator ṗ = u,
 //! explicit Euler. Project extensions: a speed limit, velocity noise and failed agents.
 
-use crate::error::{ConfigError, Result, require_non_negative, require_positive};
+use crate::error::{ConfigError, Result, require_non_negative, require_positive, require_up_to};
 use crate::sim::geometry::Vec2;
 use rand::Rng;
 use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
+
+/// Largest agent radius a config may ask for (m).
+pub const MAX_RADIUS_M: f64 = 1.0;
 
 /// Agent parameters.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -32,7 +35,7 @@ impl Default for AgentConfig {
 impl AgentConfig {
     /// Checks every field; `n` is the number of agents.
     pub fn validate(&self, n: usize) -> Result<()> {
-        require_positive("agents.radius_m", self.radius_m)?;
+        require_up_to("agents.radius_m", self.radius_m, MAX_RADIUS_M, "m")?;
         if let Some(v) = self.speed_limit {
             require_positive("agents.speed_limit", v)?;
         }

@@ -12,10 +12,13 @@
 //!   and the linkage attitude ψ is "the direction from the tip to agent 1" of Eq. (14).
 //! - k = 1 is the virtual structure.
 
-use crate::error::{ConfigError, Result, require_positive};
+use crate::error::{ConfigError, Result, require_up_to};
 use crate::sim::geometry::{FitSums, Pose2, Vec2, rigid_fit_row};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
+
+/// Largest spacing of agents along a link a config may ask for (m).
+pub const MAX_SPACING_M: f64 = 10.0;
 
 /// One link of a linkage config.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -111,7 +114,7 @@ impl Linkage {
                     format!("a link needs at least 2 agents, got {}", l.agents.len()),
                 ));
             }
-            require_positive(&format!("{key}.spacing_m"), l.spacing_m)?;
+            require_up_to(&format!("{key}.spacing_m"), l.spacing_m, MAX_SPACING_M, "m")?;
             for (m, &a) in l.agents.iter().enumerate() {
                 if a >= n {
                     return Err(ConfigError::new(

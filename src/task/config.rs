@@ -1,6 +1,9 @@
 //! The gallery environment's config: every key with its default and unit, validated once.
 
 use crate::error::{ConfigError, Result, from_json, require_non_negative, require_positive};
+
+/// Most simulator steps one env step may hold (each step holds the GIL for all of them).
+pub const MAX_FRAME_SKIP: usize = 1000;
 use crate::sim::agents::AgentConfig;
 use crate::sim::communication::CommunicationConfig;
 use crate::sim::controller::ControllerConfig;
@@ -211,8 +214,11 @@ impl EnvConfig {
     pub fn validate(&self) -> Result<Linkage> {
         let cfg = self;
         require_positive("dt", cfg.dt)?;
-        if cfg.frame_skip == 0 {
-            return Err(ConfigError::new("frame_skip", "must be >= 1"));
+        if !(1..=MAX_FRAME_SKIP).contains(&cfg.frame_skip) {
+            return Err(ConfigError::new(
+                "frame_skip",
+                format!("must be in 1..={MAX_FRAME_SKIP}, got {}", cfg.frame_skip),
+            ));
         }
         if cfg.max_episode_steps == Some(0) {
             return Err(ConfigError::new("max_episode_steps", "must be >= 1"));
