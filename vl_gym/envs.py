@@ -84,11 +84,35 @@ def _gallery_json(options: dict[str, Any] | None) -> str | None:
     return None
 
 
+def _seed_list(seed: Any, n: int) -> list[int | None]:
+    """Per-sub-env seeds as SyncVectorEnv takes them: None, one int (then ``seed + i``) or one
+    entry per sub-env (int or None); anything else is an error naming ``seed``."""
+
+    def whole(x: Any, where: str) -> int:
+        if isinstance(x, bool) or not isinstance(x, (int, np.integer)) or not 0 <= int(x) < 2**64:
+            raise ValueError(f"{where} must be an integer in [0, 2**64 - 1] or None, got {x!r}")
+        return int(x)
+
+    if seed is None:
+        return [None] * n
+    if isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
+        first = whole(seed, "seed")
+        whole(first + n - 1, f"seed + {n - 1} (the last sub-env's)")
+        return [first + i for i in range(n)]
+    if not isinstance(seed, (list, tuple, np.ndarray)):
+        raise ValueError(f"seed must be None, an integer or a list of {n} (int or None), got {seed!r}")
+    if len(seed) != n:
+        raise ValueError(f"seed list has {len(seed)} entries, expected num_envs={n}")
+    return [None if x is None else whole(x, f"seed[{i}]") for i, x in enumerate(seed)]
+
+
 class _Batch:
     """A native batch with its preallocated output buffers (shared by the Gymnasium and SB3
     vector facades): the core writes into these numpy arrays in place."""
 
     def __init__(self, config: dict[str, Any], num_envs: int, num_threads: int, mode: str):
+        if isinstance(num_threads, bool) or not isinstance(num_threads, (int, np.integer)) or num_threads < 0:
+            raise ValueError(f"num_threads must be an integer >= 0 (0: one per core), got {num_threads!r}")
         self.core = _core.VecEnv(json.dumps(config), int(num_envs), int(num_threads), mode)
         b, od, ni = int(num_envs), self.core.observation_dim, len(INFO_KEYS)
         self.obs = np.zeros((b, od), np.float32)
@@ -299,14 +323,7 @@ class GalleryVectorEnv(VectorEnv):
 
     def reset(self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None):
         """Reset all sub-envs, or those in ``options["reset_mask"]``; seeds as SyncVectorEnv."""
-        if seed is None:
-            seeds = [None] * self.num_envs
-        elif isinstance(seed, (int, np.integer)):
-            seeds = [int(seed) + i for i in range(self.num_envs)]
-        else:
-            seeds = list(seed)
-            if len(seeds) != self.num_envs:
-                raise ValueError(f"seed list has {len(seeds)} entries, expected num_envs={self.num_envs}")
+        seeds = _seed_list(seed, self.num_envs)
         mask = None
         options = dict(options or {})
         if "reset_mask" in options:

@@ -15,7 +15,17 @@ import numpy as np
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
 from .config import build_env_config
-from .envs import INFO_KEYS, RENDER_SIZE, RENDER_SPAN_M, _Batch, _check_action, _gallery_json, _spaces, env_spec
+from .envs import (
+    INFO_KEYS,
+    RENDER_SIZE,
+    RENDER_SPAN_M,
+    _Batch,
+    _check_action,
+    _gallery_json,
+    _seed_list,
+    _spaces,
+    env_spec,
+)
 
 _EPISODE_KEYS = (
     "success",
@@ -71,7 +81,7 @@ class GallerySB3VecEnv(VecEnv):
     def reset(self) -> np.ndarray:
         if self.fixed_seed is not None:
             self._seeds = [self.fixed_seed + i for i in range(self.num_envs)]
-        seeds = [None if s is None else int(s) for s in self._seeds]
+        seeds = _seed_list(self._seeds, self.num_envs)
         gallery = {_gallery_json(o) for o in self._options}
         if len(gallery) > 1:
             raise ValueError("set_options() with different galleries per env is not supported; give one for all")

@@ -114,6 +114,11 @@ def load_train_config(path: str | os.PathLike | None, **overrides: Any) -> Train
     least = 0 if cfg.imitation.iterations else 1
     if not isinstance(cfg.total_timesteps, int) or cfg.total_timesteps < least:
         raise ValueError(f"total_timesteps: must be an integer >= {least}, got {cfg.total_timesteps!r}")
+    for key, v in (("eval.n_galleries", cfg.eval.n_galleries), ("eval.freq_steps", cfg.eval.freq_steps)):
+        if not isinstance(v, int) or v < 1:
+            raise ValueError(f"{key}: must be a positive integer, got {v!r}")
+    if not isinstance(cfg.checkpoint_freq_steps, int) or cfg.checkpoint_freq_steps < 1:
+        raise ValueError(f"checkpoint_freq_steps: must be a positive integer, got {cfg.checkpoint_freq_steps!r}")
     if cfg.eval.seed < cfg.seed + cfg.num_envs:
         raise ValueError("eval.seed: must exceed seed + num_envs so evaluation galleries are held out")
     return cfg

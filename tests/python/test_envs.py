@@ -522,3 +522,19 @@ def test_sb3_infos_carry_time_limit_truncated_every_step():
         _, _, dones, infos = env.step(np.zeros((3, 4), np.float32))
         assert all(set(i) >= {"TimeLimit.truncated"} for i in infos)
         assert [i["TimeLimit.truncated"] for i in infos] == [t == 3] * 3, t
+
+
+def test_seeds_and_thread_counts_are_checked_before_any_work():
+    v = vl_gym.GalleryVectorEnv(2)
+    for bad in (1.5, -1, 2**64 - 1, [0, 1.5], [0, -3], "7", True):
+        with pytest.raises(ValueError, match="seed"):
+            v.reset(seed=bad)
+    obs, _ = v.reset(seed=[2**64 - 1, None])  # the largest seed is fine
+    assert obs.shape == (2, v.single_observation_space.shape[0])
+    sb3 = vl_gym.sb3.make_vec_env(2)
+    sb3.seed(1.5)
+    with pytest.raises(ValueError, match=r"seed\[0\]"):
+        sb3.reset()
+    for threads in ("2", -1, 1.0):
+        with pytest.raises(ValueError, match="num_threads"):
+            vl_gym.GalleryVectorEnv(2, num_threads=threads)

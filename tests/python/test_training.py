@@ -176,6 +176,12 @@ def test_bad_training_configs(tmp_path):
         load_train_config(None, num_envs=0)
     with pytest.raises(ValueError, match="total_timesteps: must be an integer >= 1"):
         load_train_config(None, total_timesteps=1.5)
+    for key, kw in (
+        ("eval.n_galleries", {"eval": {"n_galleries": 0}}),
+        ("checkpoint_freq_steps", {"checkpoint_freq_steps": 0}),
+    ):
+        with pytest.raises(ValueError, match=f"{key}: must be a positive integer"):
+            load_train_config(None, **kw)
     with pytest.raises(ValueError, match="eval.seed: must exceed seed"):
         load_train_config(None, seed=HELD_OUT_SEED - 4, num_envs=8)
     with pytest.raises(ValueError, match="does not exist"):
