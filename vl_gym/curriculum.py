@@ -9,6 +9,7 @@ episodes reaches ``promote_at``, until it reaches the gallery's own ``difficulty
 
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass
 from typing import Any
 
@@ -53,7 +54,7 @@ def make_callback(cfg: CurriculumConfig, gallery: dict[str, Any]):
         def __init__(self):
             super().__init__()
             self.hi = min(max(cfg.start, lo), top)
-            self.outcomes: list[bool] = []
+            self.outcomes: deque[bool] = deque(maxlen=cfg.window)  # the last `window` episodes
 
         def _apply(self) -> None:
             self.training_env.unwrapped.set_gallery({**gallery, "difficulty": lo, "difficulty_max": self.hi})
@@ -66,10 +67,9 @@ def make_callback(cfg: CurriculumConfig, gallery: dict[str, Any]):
 
         def _on_step(self) -> bool:
             infos, dones = self.locals["infos"], self.locals["dones"]
-            self.outcomes += [bool(infos[i].get("is_success", False)) for i in np.flatnonzero(dones)]
-            if len(self.outcomes) >= cfg.window:
-                rate = float(np.mean(self.outcomes[-cfg.window :]))
-                if rate >= cfg.promote_at and self.hi < top:
+            self.outcomes.extend(bool(infos[i].get("is_success", False)) for i in np.flatnonzero(dones))
+            if len(self.outcomes) == cfg.window:
+                if np.mean(self.outcomes) >= cfg.promote_at and self.hi < top:
                     self.hi = min(top, self.hi + cfg.step)
                     self._apply()
             self.logger.record("curriculum/difficulty_max", self.hi)

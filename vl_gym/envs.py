@@ -315,9 +315,10 @@ class GalleryVectorEnv(VectorEnv):
 
     def _infos(self, rows: np.ndarray, mask: np.ndarray) -> dict[str, Any]:
         out: dict[str, Any] = {}
+        if not mask.all():  # rows under a false mask read 0, as SyncVectorEnv leaves them
+            rows = np.where(mask[:, None], rows, 0.0)
         for j, (k, dtype) in enumerate(self._info_types):
-            # Rows under a false mask read 0, as SyncVectorEnv leaves them.
-            out[k] = np.where(mask, rows[:, j], 0).astype(dtype)
+            out[k] = rows[:, j].astype(dtype)
             out[f"_{k}"] = mask.copy()
         return out
 

@@ -48,11 +48,14 @@ def _cfg(tmp_path, **kw):
 
 @pytest.mark.slow
 def test_imitation_fits_the_oracle_and_saves_a_loadable_run(tmp_path):
-    cfg = _cfg(tmp_path, total_timesteps=0, imitation={"iterations": 2, "steps_per_iteration": 1024, "epochs": 4})
+    # 4 m courses: the oracle's episodes end within the first iteration's 128 steps per env.
+    env = {"gallery": {"kind": "random", "length_m": [4.0, 4.0]}}
+    imitation = {"iterations": 2, "steps_per_iteration": 1024, "epochs": 4}
+    cfg = _cfg(tmp_path, total_timesteps=0, env=env, imitation=imitation)
     run = train(cfg, progress=False)
     hist = json.loads((run / "imitation.json").read_text())
     assert [(h["iteration"], h["beta"], h["samples"]) for h in hist] == [(0, 1.0, 1024), (1, 0.5, 2048)]
-    assert hist[0]["episodes"] == 0 or hist[0]["success"] > 0.5, "the oracle drives the first iteration"
+    assert hist[0]["episodes"] > 0 and hist[0]["success"] >= 0.9, "the oracle drives the first iteration"
     assert hist[0]["loss"] < hist[0]["loss_before"], "fitting moves the student's actions toward the labels"
     assert 0.0 <= hist[-1]["eval_success"] <= 1.0
     pol = LearnedPolicy(run / "model.zip")
