@@ -42,6 +42,16 @@ pub fn require_positive(key: &str, value: f64) -> Result<()> {
 /// bound, so that what a config asks for can be built and simulated.
 pub fn require_up_to(key: &str, value: f64, max: f64, unit: &str) -> Result<()> {
     require_positive(key, value)?;
+    require_below(key, value, max, unit)
+}
+
+/// Fails with `key: reason` unless `value` lies in [0, `max`] (`max` in `unit`).
+pub fn require_at_most(key: &str, value: f64, max: f64, unit: &str) -> Result<()> {
+    require_non_negative(key, value)?;
+    require_below(key, value, max, unit)
+}
+
+fn require_below(key: &str, value: f64, max: f64, unit: &str) -> Result<()> {
     if value <= max {
         return Ok(());
     }

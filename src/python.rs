@@ -17,9 +17,10 @@ use crate::world::suite::{SUITE, suite_gallery};
 use numpy::{
     IntoPyArray, PyArray3, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyReadwriteArray1, PyReadwriteArray2,
 };
-use pyo3::exceptions::PyValueError;
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
+use std::panic::{AssertUnwindSafe, catch_unwind};
 
 /// The Python exception type (a module of its own, so that its Python name is `ConfigError`).
 mod exception {
@@ -50,6 +51,27 @@ fn step_error(e: StepError) -> PyErr {
             })
         }
     }
+}
+
+/// The last resort: a panic in the core (a bug) becomes a `RuntimeError` saying so, never a
+/// `PanicException` (a `BaseException`, which `except Exception` misses).
+fn guarded<T>(what: &str, f: impl FnOnce() -> T) -> PyResult<T> {
+    catch_unwind(AssertUnwindSafe(f)).map_err(|payload| {
+        let msg = payload
+            .downcast_ref::<&str>()
+            .map(|s| s.to_string())
+            .or_else(|| payload.downcast_ref::<String>().cloned())
+            .unwrap_or_default();
+        PyRuntimeError::new_err(format!(
+            "vl_gym internal error in {what} (a bug; please report it with the config): {msg}. Build a new env before going on"
+        ))
+    })
+}
+
+/// A validated task for a config.
+fn task(config_json: &str) -> PyResult<Task> {
+    let cfg = parse_env_config(config_json)?;
+    guarded("config", || Task::new(cfg))?.map_err(config_error)
 }
 
 /// A writable contiguous numpy buffer as a slice, or a ValueError naming it.
@@ -121,7 +143,7 @@ fn render_array<'py>(
     if !(1..=4096).contains(&width) || !(1..=4096).contains(&height) || !(0.1..=1000.0).contains(&span_m) {
         return Err(PyValueError::new_err("render needs 1 <= width, height <= 4096 and 0.1 <= span_m <= 1000"));
     }
-    let px = crate::task::render::render(e, width, height, span_m);
+    let px = guarded("render", || crate::task::render::render(e, width, height, span_m))?;
     px.into_pyarray(py).reshape([height, width, 3])
 }
 
@@ -146,7 +168,7 @@ fn values<'py>(py: Python<'py>, vs: &[Value]) -> PyResult<Bound<'py, PyList>> {
 /// info entry with its name, unit and bounds or dtype, and the task's constants.
 #[pyfunction]
 fn env_spec<'py>(py: Python<'py>, config_json: &str) -> PyResult<Bound<'py, PyDict>> {
-    let task = Task::new(parse_env_config(config_json)?).map_err(config_error)?;
+    let task = task(config_json)?;
     let s = &task.spec;
     let d = PyDict::new(py);
     d.set_item("observation", values(py, &s.observation())?)?;
@@ -174,14 +196,14 @@ fn env_spec<'py>(py: Python<'py>, config_json: &str) -> PyResult<Bound<'py, PyDi
 /// Validates an env config (no env built) and returns it as JSON with every default filled.
 #[pyfunction]
 fn env_config(config_json: &str) -> PyResult<String> {
-    let task = Task::new(parse_env_config(config_json)?).map_err(config_error)?;
+    let task = task(config_json)?;
     Ok(serde_json::to_string(&task.cfg).expect("configs serialise"))
 }
 
 /// The formation's half-span across its heading at each joint angle θ₁ in `thetas` (rad), m.
 #[pyfunction]
 fn half_spans(config_json: &str, thetas: Vec<f64>) -> PyResult<Vec<f64>> {
-    let task = Task::new(parse_env_config(config_json)?).map_err(config_error)?;
+    let task = task(config_json)?;
     Ok(thetas.iter().map(|&t| task.half_span(t)).collect())
 }
 
@@ -215,7 +237,8 @@ impl PyGalleryEnv {
     #[new]
     #[pyo3(signature = (config_json, seed=None))]
     fn new(config_json: &str, seed: Option<u64>) -> PyResult<Self> {
-        Ok(Self { env: GalleryEnv::new(parse_env_config(config_json)?, seed).map_err(config_error)? })
+        let cfg = parse_env_config(config_json)?;
+        Ok(Self { env: guarded("GalleryEnv()", || GalleryEnv::new(cfg, seed))?.map_err(config_error)? })
     }
 
     #[getter]
@@ -240,11 +263,11 @@ impl PyGalleryEnv {
         gallery_json: Option<&str>,
     ) -> PyResult<()> {
         let course = parse_course(gallery_json)?;
-        let source = course.map(|c| self.env.task().course_source(&c)).transpose().map_err(config_error)?;
+        let task = self.env.task().clone();
+        let source = guarded("reset", || course.map(|c| task.course_source(&c)).transpose())?.map_err(config_error)?;
         let o = slice_mut!(obs, "obs", self.env.observation_dim());
         let i = slice_mut!(info, "info", INFO_KEYS.len());
-        self.env.reset(seed, source.as_ref(), o, i);
-        Ok(())
+        guarded("reset", || self.env.reset(seed, source.as_ref(), o, i))
     }
 
     /// Steps into `obs`/`info`; returns (reward, terminated, truncated).
@@ -257,7 +280,7 @@ impl PyGalleryEnv {
         let a = action.as_slice().map_err(|_| PyValueError::new_err("action must be contiguous"))?;
         let o = slice_mut!(obs, "obs", self.env.observation_dim());
         let i = slice_mut!(info, "info", INFO_KEYS.len());
-        let r = self.env.step(a, o, i).map_err(step_error)?;
+        let r = guarded("step", || self.env.step(a, o, i))?.map_err(step_error)?;
         Ok((r.reward, r.terminated, r.truncated))
     }
 
@@ -295,7 +318,9 @@ impl PyVecEnv {
     fn new(config_json: &str, num_envs: usize, num_threads: usize, autoreset_mode: &str) -> PyResult<Self> {
         let mode = AutoresetMode::parse(autoreset_mode).map_err(config_error)?;
         let cfg = parse_env_config(config_json)?;
-        Ok(Self { inner: VecEnv::new(&cfg, num_envs, num_threads, mode).map_err(config_error)? })
+        Ok(Self {
+            inner: guarded("VecEnv()", || VecEnv::new(&cfg, num_envs, num_threads, mode))?.map_err(config_error)?,
+        })
     }
 
     #[getter]
@@ -337,7 +362,7 @@ impl PyVecEnv {
         let o = slice_mut!(obs, "obs", b * od);
         let inf = slice_mut!(info, "info", b * id);
         let inner = &mut self.inner;
-        py.detach(|| inner.reset(&seeds, m, course.as_ref(), o, inf)).map_err(config_error)
+        py.detach(|| guarded("reset", || inner.reset(&seeds, m, course.as_ref(), o, inf)))?.map_err(config_error)
     }
 
     /// From now on, resets that name no gallery (autoresets included) draw from
@@ -345,7 +370,7 @@ impl PyVecEnv {
     #[pyo3(signature = (gallery_json=None))]
     fn set_courses(&mut self, gallery_json: Option<&str>) -> PyResult<()> {
         let course = parse_course(gallery_json)?;
-        self.inner.set_courses(course.as_ref()).map_err(config_error)
+        guarded("set_courses", || self.inner.set_courses(course.as_ref()))?.map_err(config_error)
     }
 
     /// Steps all sub-envs (GIL released), writing into the given buffers.
@@ -376,7 +401,7 @@ impl PyVecEnv {
             has_final: slice_mut!(has_final, "has_final", b),
         };
         let inner = &mut self.inner;
-        py.detach(|| inner.step(a, out)).map_err(step_error)
+        py.detach(|| guarded("step", || inner.step(a, out)))?.map_err(step_error)
     }
 
     fn course<'py>(&self, py: Python<'py>, index: usize) -> PyResult<Bound<'py, PyDict>> {
@@ -409,6 +434,12 @@ impl PyVecEnv {
     }
 }
 
+/// A validated scenario from TOML or JSON text.
+fn scenario(text: &str, format: &str) -> PyResult<Scenario> {
+    let cfg = parse(text, format)?;
+    guarded("scenario", || Scenario::new(cfg))?.map_err(config_error)
+}
+
 fn parse(text: &str, format: &str) -> PyResult<ScenarioConfig> {
     match format {
         "toml" => ScenarioConfig::from_toml(text),
@@ -421,15 +452,15 @@ fn parse(text: &str, format: &str) -> PyResult<ScenarioConfig> {
 /// Validates a scenario config and returns it as JSON with every default filled in.
 #[pyfunction]
 fn load_scenario(text: &str, format: &str) -> PyResult<String> {
-    let sc = Scenario::new(parse(text, format)?).map_err(config_error)?;
+    let sc = scenario(text, format)?;
     Ok(serde_json::to_string(sc.config()).expect("configs serialise"))
 }
 
 /// Runs a scenario; returns a dict of numpy arrays plus `metrics_json` and `config_json`.
 #[pyfunction]
 fn run_scenario<'py>(py: Python<'py>, text: &str, format: &str) -> PyResult<Bound<'py, PyDict>> {
-    let sc = Scenario::new(parse(text, format)?).map_err(config_error)?;
-    let tr = py.detach(|| sc.run());
+    let sc = scenario(text, format)?;
+    let tr = py.detach(|| guarded("run_scenario", || sc.run()))?;
     let (t, n, k) = (tr.t.len(), tr.n, tr.k);
     let out = PyDict::new(py);
     let put = |name: &str, v: Vec<f64>, shape: &[usize]| -> PyResult<()> {

@@ -126,6 +126,9 @@ impl ScenarioConfig {
     }
 }
 
+/// Most agent-steps a run records (its arrays hold ~40 bytes each).
+const MAX_AGENT_SAMPLES: f64 = 5e7;
+
 /// A validated scenario, ready to run.
 #[derive(Clone, Debug)]
 pub struct Scenario {
@@ -145,6 +148,18 @@ impl Scenario {
             return Err(ConfigError::new("duration_s", "more than 2e6 recorded steps; raise dt or shorten the run"));
         }
         let linkage = Linkage::new(&cfg.linkage)?;
+        // Each recorded step holds 5 numbers per agent (positions, placeholders, clearance).
+        let samples = (cfg.duration_s / cfg.dt) * linkage.n_agents() as f64;
+        if samples > MAX_AGENT_SAMPLES {
+            return Err(ConfigError::new(
+                "duration_s",
+                format!(
+                    "{} agents for {} steps would record {samples:.1e} agent-steps, more than {MAX_AGENT_SAMPLES:e} (~2 GB); shorten the run, raise dt or use fewer agents",
+                    linkage.n_agents(),
+                    cfg.steps()
+                ),
+            ));
+        }
         cfg.controller.validate(cfg.dt)?;
         cfg.agents.validate(linkage.n_agents())?;
         if let StartConfig::Random { center, size_m } = &cfg.start {

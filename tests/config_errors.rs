@@ -83,3 +83,96 @@ fn physical_bounds_name_the_key_and_the_limit() {
     assert_eq!((e.key.as_str(), e.to_string().contains("1..=1000")), ("frame_skip", true), "{e}");
     assert!(EnvConfig::from_json(r#"{"frame_skip": 1000}"#).unwrap().validate().is_ok());
 }
+
+/// The env's config error for `json` (validated and its course built, as at construction).
+fn env_error(json: &str) -> vl_gym::ConfigError {
+    use vl_gym::task::{config::EnvConfig, env::Task};
+    match EnvConfig::from_json(json).and_then(Task::new) {
+        Ok(_) => panic!("env config should be rejected: {json}"),
+        Err(e) => e,
+    }
+}
+
+fn check_env(json: &str, key: &str, reason_part: &str) {
+    let e = env_error(json);
+    assert_eq!(e.key, key, "wrong key in: {e}");
+    assert!(e.to_string().contains(reason_part), "'{e}' does not say '{reason_part}'");
+}
+
+#[test]
+fn every_env_number_has_a_physical_bound() {
+    // Each was accepted and made rewards -inf, hung, or allocated without bound.
+    check_env(r#"{"limits": {"max_lateral_mps": 1e300}}"#, "limits.max_lateral_mps", "at most 10 m/s");
+    check_env(r#"{"limits": {"max_heading_rate_deg": 1e300}}"#, "limits.max_heading_rate_deg", "at most 3600");
+    check_env(r#"{"agents": {"noise_std": 1e300}}"#, "agents.noise_std", "at most 1 m/s");
+    check_env(r#"{"start_noise_m": 1e300}"#, "start_noise_m", "at most 1 m");
+    check_env(r#"{"dt": 5.0}"#, "dt", "at most 1 s");
+    check_env(r#"{"reward": {"progress": 1e300}}"#, "reward.progress", "within ±1e6");
+    check_env(r#"{"sensing": {"max_range_m": 1e300}}"#, "sensing.max_range_m", "at most 100 m");
+    let many: Vec<String> = (0..65).map(|i| format!("{}", i as f64 * 0.01)).collect();
+    check_env(&format!(r#"{{"sensing": {{"stations_m": [{}]}}}}"#, many.join(",")), "sensing.stations_m", "at most 64");
+    // A radius the gallery's clearance queries cannot read is blamed on the radius, not the margin.
+    check_env(r#"{"agents": {"radius_m": 0.2}}"#, "agents.radius_m", "below 0.2 m");
+    // Agents closer than two radii at the start would collide at every first step.
+    check_env(r#"{"agents": {"radius_m": 0.06}}"#, "agents.radius_m", "closer than two radii");
+}
+
+/// An explicit course with these walls (a 1.2 m corridor along x by default).
+fn walls(walls: &str, extra: &str) -> String {
+    format!(r#"{{"gallery": {{"kind": "walls", "walls": {walls}, "centerline": [[0, 0], [5, 0]]{extra}}}}}"#)
+}
+
+const CORRIDOR: &str =
+    r#"[{"points": [[0, 0.6], [5, 0.6]], "solid": "left"}, {"points": [[0, -0.6], [5, -0.6]], "solid": "right"}]"#;
+
+#[test]
+fn explicit_courses_that_make_no_sense_are_refused() {
+    EnvConfig_ok(&walls(CORRIDOR, ""));
+    // The geometry is bounded (the process used to abort allocating a 20 GB grid).
+    check_env(
+        r#"{"gallery": {"kind": "walls", "walls": [], "centerline": [[-1, 0], [1e12, 0]]}}"#,
+        "gallery.centerline",
+        "within ±10000 m",
+    );
+    check_env(&walls(r#"[{"points": [[-1e30, 1], [1e30, 1]], "solid": "left"}]"#, ""), "gallery.walls[0]", "±10000 m");
+    check_env(&walls(CORRIDOR, r#", "exit_s": 50"#), "gallery.exit_s", "centre-line length");
+    check_env(
+        &walls(r#"[{"points": [[0, 0.6], [5, 0.6], [5, 1.6], [2, -0.5]], "solid": "left"}]"#, ""),
+        "gallery.walls[0]",
+        "crosses itself",
+    );
+    // A wall through the start, and the solid sides swapped: the formation does not fit.
+    check_env(
+        &walls(r#"[{"points": [[0.5, -1], [0.5, 1]], "solid": "left"}]"#, ""),
+        "gallery",
+        "does not fit at the start",
+    );
+    let swapped = CORRIDOR.replace("left", "tmp").replace("right", "left").replace("tmp", "right");
+    check_env(&walls(&swapped, ""), "gallery", "solid side reversed");
+}
+
+#[allow(non_snake_case)]
+fn EnvConfig_ok(json: &str) {
+    use vl_gym::task::{config::EnvConfig, env::Task};
+    EnvConfig::from_json(json).and_then(Task::new).unwrap();
+}
+
+#[test]
+fn a_scenario_records_a_bounded_number_of_agent_steps() {
+    // 10^6 agents for 100 s used to allocate ~32 GB for the trajectory; 5000 agents for 20 s
+    // (2000 steps) record 10^7 agent-steps, 10^5 s would record 5·10^10.
+    let (a, b): (Vec<String>, Vec<String>) =
+        ((0..2500).map(|i| i.to_string()).collect(), (2499..5000).map(|i| i.to_string()).collect());
+    let many = GOOD
+        .replace("n_agents = 9", "n_agents = 5000")
+        .replace("[0, 1, 2, 3, 4]", &format!("[{}]", a.join(", ")))
+        .replace("[4, 5, 6, 7, 8]", &format!("[{}]", b.join(", ")))
+        .replace("spacing_m = 0.1", "spacing_m = 0.001")
+        .replace("kind = \"paper\"", "kind = \"none\"");
+    Scenario::new(ScenarioConfig::from_toml(&many).unwrap()).unwrap();
+    check(
+        &many.replace("dt = 0.01", "dt = 1.0").replace("duration_s = 20.0", "duration_s = 1e5"),
+        "duration_s",
+        "agent-steps",
+    );
+}

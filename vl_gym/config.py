@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import copy
 import json
+import math
 import os
 from collections.abc import Mapping
 from pathlib import Path
@@ -38,6 +39,24 @@ def config_error(key: str, reason: str) -> ConfigError:
     err = ConfigError(f"{key}: {reason}" if key else reason)
     err.key = key
     return err
+
+
+def to_json(config: Any, key: str = "") -> str:
+    """``config`` as JSON text for the core; a NaN or infinite number is a ``ConfigError`` naming its key
+    (JSON has no spelling for them)."""
+
+    def check(v: Any, k: str) -> None:
+        if isinstance(v, float) and not math.isfinite(v):
+            raise config_error(k, f"must be a finite number, got {v}")
+        if isinstance(v, Mapping):
+            for name, item in v.items():
+                check(item, f"{k}.{name}" if k else str(name))
+        elif isinstance(v, (list, tuple)):
+            for i, item in enumerate(v):
+                check(item, f"{k}[{i}]")
+
+    check(config, key)
+    return json.dumps(config)
 
 
 def read_config_file(path: str | os.PathLike) -> dict[str, Any]:
@@ -101,7 +120,7 @@ def build_env_config(config: str | os.PathLike | Mapping[str, Any] | None = None
             raise config_error("difficulty", f"applies to random galleries only, but gallery is {g.get('kind')!r}")
         g["difficulty"] = difficulty
     # The core fills defaults and rejects unknown keys and bad values (naming the key).
-    return json.loads(_core.env_config(json.dumps(cfg)))
+    return json.loads(_core.env_config(to_json(cfg)))
 
 
 def suite_galleries() -> dict[str, str]:

@@ -40,7 +40,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from . import _core
-from .config import build_env_config, gallery_config
+from .config import build_env_config, gallery_config, to_json
 
 INFO_KEYS: list[str] = list(_core.INFO_KEYS)
 RENDER_SIZE = (480, 288)
@@ -75,12 +75,20 @@ def _check_action(action: Any, shape: tuple[int, ...]) -> np.ndarray:
     if not np.all(np.isfinite(a)):
         bad = np.argwhere(~np.isfinite(a))[0].tolist()
         raise ValueError(f"action{bad} is {a[tuple(bad)]}: actions must be finite")
-    return np.ascontiguousarray(a, dtype=np.float32)
+    # The core clips to [-1, 1]; clipping first keeps a finite float64 beyond float32's range finite.
+    return np.ascontiguousarray(np.clip(a, -1.0, 1.0), dtype=np.float32)
+
+
+def check_options(options: dict[str, Any] | None, allowed: tuple[str, ...]) -> None:
+    """ValueError naming any reset option not in ``allowed``."""
+    unknown = sorted(set(options or {}) - set(allowed))
+    if unknown:
+        raise ValueError(f"unknown reset options {unknown}; expected {' and/or '.join(map(repr, allowed))}")
 
 
 def _gallery_json(options: dict[str, Any] | None) -> str | None:
     if options and options.get("gallery") is not None:
-        return json.dumps(gallery_config(options["gallery"]))
+        return to_json(gallery_config(options["gallery"]), "gallery")
     return None
 
 
@@ -128,7 +136,7 @@ class _Batch:
         self.core.reset(seeds, self.obs, self.info, mask, gallery_json)
 
     def set_gallery(self, gallery: Any) -> None:
-        self.core.set_courses(None if gallery is None else json.dumps(gallery_config(gallery)))
+        self.core.set_courses(None if gallery is None else to_json(gallery_config(gallery), "gallery"))
 
     def step(self, actions: np.ndarray) -> None:
         self.core.step(
@@ -196,6 +204,7 @@ class GalleryEnv(gym.Env):
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         """Start an episode; ``options={"gallery": ...}`` sets this episode's gallery."""
+        check_options(options, ("gallery",))
         super().reset(seed=seed)
         obs = np.empty(self.observation_space.shape, np.float32)
         self._core.reset(obs, self._info, seed, _gallery_json(options))
@@ -342,9 +351,7 @@ class GalleryVectorEnv(VectorEnv):
                     f"got reset_mask={mask}"
                 )
             mask = np.ascontiguousarray(mask)
-        unknown = set(options) - {"gallery"}
-        if unknown:
-            raise ValueError(f"unknown reset options {sorted(unknown)}; expected 'reset_mask' and/or 'gallery'")
+        check_options(options, ("reset_mask", "gallery"))
         bt = self._batch
         bt.reset(seeds, mask, _gallery_json(options))
         infos = self._infos(bt.info, self._all if mask is None else mask)

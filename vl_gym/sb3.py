@@ -24,6 +24,7 @@ from .envs import (
     _gallery_json,
     _seed_list,
     _spaces,
+    check_options,
     env_spec,
 )
 
@@ -90,6 +91,12 @@ class GallerySB3VecEnv(VecEnv):
         self._reset_seeds()
         self._reset_options()
         return self._batch.obs.copy()
+
+    def set_options(self, options: list[dict] | dict | None = None) -> None:
+        """Options for the next reset (``{"gallery": ...}``); an unknown key is a ValueError now."""
+        for o in options if isinstance(options, list) else [options]:
+            check_options(o, ("gallery",))
+        super().set_options(options)
 
     def step_async(self, actions: np.ndarray) -> None:
         self._actions = _check_action(actions, (self.num_envs, *self.action_space.shape))

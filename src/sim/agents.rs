@@ -1,7 +1,7 @@
 //! Agent dynamics (paper §2.4): fully actuated point agents, single integrator ṗ = u,
 //! explicit Euler. Project extensions: a speed limit, velocity noise and failed agents.
 
-use crate::error::{ConfigError, Result, require_non_negative, require_positive, require_up_to};
+use crate::error::{ConfigError, Result, require_at_most, require_non_negative, require_up_to};
 use crate::sim::geometry::Vec2;
 use rand::Rng;
 use rand_distr::{Distribution, StandardNormal};
@@ -37,9 +37,9 @@ impl AgentConfig {
     pub fn validate(&self, n: usize) -> Result<()> {
         require_up_to("agents.radius_m", self.radius_m, MAX_RADIUS_M, "m")?;
         if let Some(v) = self.speed_limit {
-            require_positive("agents.speed_limit", v)?;
+            require_up_to("agents.speed_limit", v, 100.0, "m/s")?;
         }
-        require_non_negative("agents.noise_std", self.noise_std)?;
+        require_at_most("agents.noise_std", self.noise_std, 1.0, "m/s")?;
         require_non_negative("agents.fail_time_s", self.fail_time_s)?;
         if let Some(&a) = self.failed.iter().find(|&&a| a >= n) {
             return Err(ConfigError::new("agents.failed", format!("agent index {a} is out of range for {n} agents")));

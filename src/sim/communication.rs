@@ -3,7 +3,7 @@
 //! A virtual structure refreshes every agent's relative position, 3·K bits each:
 //! B_VS = 3·K·N / T. A virtual linkage broadcasts one angle per link server: B_VL = k·K / T.
 
-use crate::error::{Result, require_positive};
+use crate::error::{Result, require_up_to};
 use serde::{Deserialize, Serialize};
 
 /// Communication parameters.
@@ -25,10 +25,10 @@ impl Default for CommunicationConfig {
 impl CommunicationConfig {
     /// Checks every field.
     pub fn validate(&self) -> Result<()> {
-        if self.bits_per_coordinate == 0 {
-            return Err(crate::error::ConfigError::new("communication.bits_per_coordinate", "must be >= 1"));
+        if !(1..=64).contains(&self.bits_per_coordinate) {
+            return Err(crate::error::ConfigError::new("communication.bits_per_coordinate", "must lie in 1..=64"));
         }
-        require_positive("communication.reconfig_period_s", self.reconfig_period_s)
+        require_up_to("communication.reconfig_period_s", self.reconfig_period_s, 1e6, "s")
     }
 }
 

@@ -5,7 +5,7 @@
 //! 3. update the placeholders;
 //! 4. run each agent's local controller `u_i = ṗ_i^d + k_p (p_i^d − p_i)`.
 
-use crate::error::{Result, require_positive};
+use crate::error::{Result, require_positive, require_up_to};
 use crate::sim::geometry::{Pose2, Vec2, rigid_fit_by};
 use crate::sim::linkage::Linkage;
 use serde::{Deserialize, Serialize};
@@ -52,8 +52,8 @@ impl ControllerConfig {
                 format!("kp * dt = {} > 1 makes explicit Euler overshoot; lower kp or dt", self.kp * dt),
             ));
         }
-        require_positive("controller.max_lead_m", self.max_lead_m)?;
-        require_positive("controller.max_lead_deg", self.max_lead_deg)
+        require_up_to("controller.max_lead_m", self.max_lead_m, 100.0, "m")?;
+        require_up_to("controller.max_lead_deg", self.max_lead_deg, 180.0, "deg")
     }
 }
 

@@ -1,9 +1,7 @@
 //! The gallery environment's config: every key with its default and unit, validated once.
 
-use crate::error::{ConfigError, Result, from_json, require_non_negative, require_positive};
+use crate::error::{ConfigError, Result, from_json, require_at_most, require_non_negative, require_up_to};
 
-/// Most simulator steps one env step may hold (each step holds the GIL for all of them).
-pub const MAX_FRAME_SKIP: usize = 1000;
 use crate::sim::agents::AgentConfig;
 use crate::sim::communication::CommunicationConfig;
 use crate::sim::controller::ControllerConfig;
@@ -11,6 +9,17 @@ use crate::sim::linkage::{Linkage, LinkageConfig, named_linkage};
 use crate::world::config::CourseConfig;
 use crate::world::gallery::QUERY_REACH;
 use serde::{Deserialize, Serialize};
+
+/// Most simulator steps one env step may hold (each step holds the GIL for all of them).
+pub const MAX_FRAME_SKIP: usize = 1000;
+/// Most look-ahead stations (each is two rays per env step).
+pub const MAX_STATIONS: usize = 64;
+/// Physical bounds on the config's numbers, so that a finite config keeps every reward and
+/// observation finite: speeds (m/s), rates (deg/s), lengths (m), durations (s), weights.
+const MAX_SPEED_MPS: f64 = 10.0;
+const MAX_RATE_DEG: f64 = 3600.0;
+const MAX_RANGE_M: f64 = 100.0;
+const MAX_WEIGHT: f64 = 1e6;
 
 /// Action scaling and joint limits.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -213,29 +222,29 @@ impl EnvConfig {
     /// the validated linkage.
     pub fn validate(&self) -> Result<Linkage> {
         let cfg = self;
-        require_positive("dt", cfg.dt)?;
+        require_up_to("dt", cfg.dt, 1.0, "s")?;
         if !(1..=MAX_FRAME_SKIP).contains(&cfg.frame_skip) {
             return Err(ConfigError::new(
                 "frame_skip",
                 format!("must be in 1..={MAX_FRAME_SKIP}, got {}", cfg.frame_skip),
             ));
         }
-        if cfg.max_episode_steps == Some(0) {
-            return Err(ConfigError::new("max_episode_steps", "must be >= 1"));
+        if cfg.max_episode_steps.is_some_and(|n| !(1..=100_000_000).contains(&n)) {
+            return Err(ConfigError::new("max_episode_steps", "must lie in 1..=100000000"));
         }
-        require_positive("time_per_metre_s", cfg.time_per_metre_s)?;
+        require_up_to("time_per_metre_s", cfg.time_per_metre_s, 3600.0, "s")?;
         let linkage = Linkage::new(&cfg.linkage)?;
         cfg.controller.validate(cfg.dt)?;
         cfg.agents.validate(linkage.n_agents())?;
         let l = &cfg.limits;
-        require_positive("limits.max_speed_mps", l.max_speed_mps)?;
+        require_up_to("limits.max_speed_mps", l.max_speed_mps, MAX_SPEED_MPS, "m/s")?;
         require_non_negative("limits.min_speed_mps", l.min_speed_mps)?;
         if l.min_speed_mps > l.max_speed_mps {
             return Err(ConfigError::new("limits.min_speed_mps", "must not exceed max_speed_mps"));
         }
-        require_non_negative("limits.max_lateral_mps", l.max_lateral_mps)?;
-        require_non_negative("limits.max_heading_rate_deg", l.max_heading_rate_deg)?;
-        require_non_negative("limits.max_joint_rate_deg", l.max_joint_rate_deg)?;
+        require_at_most("limits.max_lateral_mps", l.max_lateral_mps, MAX_SPEED_MPS, "m/s")?;
+        require_at_most("limits.max_heading_rate_deg", l.max_heading_rate_deg, MAX_RATE_DEG, "deg/s")?;
+        require_at_most("limits.max_joint_rate_deg", l.max_joint_rate_deg, MAX_RATE_DEG, "deg/s")?;
         if !(l.theta_min_deg > 0.0 && l.theta_min_deg <= 180.0) {
             return Err(ConfigError::new(
                 "limits.theta_min_deg",
@@ -243,13 +252,19 @@ impl EnvConfig {
             ));
         }
         let st = &cfg.sensing.stations_m;
-        if st.iter().any(|s| !s.is_finite()) {
-            return Err(ConfigError::new("sensing.stations_m", "must be finite"));
+        if st.len() > MAX_STATIONS {
+            return Err(ConfigError::new(
+                "sensing.stations_m",
+                format!("at most {MAX_STATIONS} stations, got {}", st.len()),
+            ));
+        }
+        if st.iter().any(|s| !(s.abs() <= MAX_RANGE_M)) {
+            return Err(ConfigError::new("sensing.stations_m", format!("must lie within ±{MAX_RANGE_M} m")));
         }
         if st.windows(2).any(|w| w[0] >= w[1]) {
             return Err(ConfigError::new("sensing.stations_m", format!("must be increasing, got {st:?}")));
         }
-        require_positive("sensing.max_range_m", cfg.sensing.max_range_m)?;
+        require_up_to("sensing.max_range_m", cfg.sensing.max_range_m, MAX_RANGE_M, "m")?;
         let r = &cfg.reward;
         for (k, v) in [
             ("reward.progress", r.progress),
@@ -261,9 +276,15 @@ impl EnvConfig {
             ("reward.smoothness", r.smoothness),
             ("reward.success", r.success),
         ] {
-            if !v.is_finite() {
-                return Err(ConfigError::new(k, "must be finite"));
+            if !(v.abs() <= MAX_WEIGHT) {
+                return Err(ConfigError::new(k, format!("must be a number within ±{MAX_WEIGHT:e}, got {v}")));
             }
+        }
+        if cfg.agents.radius_m >= QUERY_REACH {
+            return Err(ConfigError::new(
+                "agents.radius_m",
+                format!("must be below {QUERY_REACH} m in the gallery env (clearances are read up to {QUERY_REACH} m)"),
+            ));
         }
         let read_up_to = QUERY_REACH - cfg.agents.radius_m;
         if r.clearance_margin_m > read_up_to {
@@ -274,7 +295,7 @@ impl EnvConfig {
                 ),
             ));
         }
-        require_non_negative("start_noise_m", cfg.start_noise_m)?;
+        require_at_most("start_noise_m", cfg.start_noise_m, 1.0, "m")?;
         cfg.communication.validate()?;
         cfg.randomize.validate()?;
         if let CourseConfig::Random(rc) = &cfg.gallery {

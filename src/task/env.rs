@@ -10,7 +10,7 @@
 //!
 //! This file knows nothing of batching or Python: it writes into slices it is given.
 
-use crate::error::Result;
+use crate::error::{ConfigError, Result};
 use crate::sim::agents::AgentConfig;
 use crate::sim::controller::Controller;
 use crate::sim::geometry::{Pose2, Vec2, wrap_angle};
@@ -21,7 +21,7 @@ use crate::task::spec::{EnvSpec, Readings, RewardTerms};
 use crate::world::build::CourseSource;
 use crate::world::config::CourseConfig;
 use crate::world::course::Course;
-use crate::world::gallery::agent_collisions;
+use crate::world::gallery::{agent_collisions, first_overlap};
 use rand::{RngExt, SeedableRng, rngs::StdRng};
 use rand_distr::{Distribution, StandardNormal};
 use std::f64::consts::PI;
@@ -66,6 +66,11 @@ struct Reference {
 }
 
 impl Reference {
+    /// The formation straight (every joint at 180°), its tip at `position`, facing `heading`.
+    fn straight(position: Vec2, heading: f64, n_joints: usize) -> Self {
+        Self { position, heading, theta: vec![PI; n_joints] }
+    }
+
     fn pose(&self) -> Pose2 {
         Pose2::new(self.position.x, self.position.y, attitude_from_heading(self.heading, &self.theta))
     }
@@ -103,14 +108,50 @@ impl Task {
         let linkage = cfg.validate()?;
         let theta_min = cfg.limits.theta_min_deg.to_radians();
         let passable_half_width = half_span(&linkage, theta_min) + cfg.agents.radius_m;
+        let start = placeholders(&linkage, &Reference::straight(Vec2::zeros(), 0.0, linkage.n_joints()));
+        if let Some((i, j)) = first_overlap(&start, cfg.agents.radius_m) {
+            return Err(ConfigError::new(
+                "agents.radius_m",
+                format!(
+                    "agents {i} and {j} start {:.3} m apart, closer than two radii ({} m): every episode would collide at its first step",
+                    (start[i] - start[j]).norm(),
+                    2.0 * cfg.agents.radius_m
+                ),
+            ));
+        }
         let courses = CourseSource::new(&cfg.gallery, passable_half_width)?;
         let spec = EnvSpec::new(&cfg, linkage.n_joints());
-        Ok(Self { cfg, linkage, spec, courses, theta_min, passable_half_width })
+        let task = Self { cfg, linkage, spec, courses, theta_min, passable_half_width };
+        task.check_start(&task.courses)?;
+        Ok(task)
     }
 
     /// A course config for single episodes, validated (fixed ones built) for this formation.
     pub fn course_source(&self, cfg: &CourseConfig) -> Result<CourseSource> {
-        CourseSource::new(cfg, self.passable_half_width)
+        let source = CourseSource::new(cfg, self.passable_half_width)?;
+        self.check_start(&source)?;
+        Ok(source)
+    }
+
+    /// A fixed course must leave the formation room at its start (random ones are made so).
+    fn check_start(&self, source: &CourseSource) -> Result<()> {
+        let CourseSource::Fixed(course) = source else { return Ok(()) };
+        let (position, heading) = course.point_at(course.start_s);
+        let at = placeholders(&self.linkage, &Reference::straight(position, heading, self.linkage.n_joints()));
+        let radius = self.cfg.agents.radius_m;
+        match at.iter().enumerate().find(|(_, p)| course.gallery.signed_distance(**p) <= radius) {
+            Some((i, p)) => Err(ConfigError::new(
+                "gallery",
+                format!(
+                    "the formation does not fit at the start (arc length {}, θ = 180°): agent {i} at ({:.3}, {:.3}) is {:.3} m from free space's edge, within its radius {radius} m (a wall through the start, or a wall's solid side reversed?)",
+                    course.start_s,
+                    p.x,
+                    p.y,
+                    course.gallery.signed_distance(*p)
+                ),
+            )),
+            None => Ok(()),
+        }
     }
 
     /// The formation's half-span across its heading at joint angle θ₁ = `theta` (m).
@@ -267,12 +308,9 @@ impl GalleryEnv {
         }
         self.course = course.unwrap_or(&self.task.courses).draw(&mut self.rng);
         let (start, heading) = self.course.point_at(self.course.start_s);
-        let linkage = &self.task.linkage;
-        self.reference = Reference { position: start, heading, theta: vec![PI; linkage.n_joints()] };
+        self.reference = Reference::straight(start, heading, self.task.linkage.n_joints());
         self.next = self.reference.clone();
-        let mut frames = vec![Pose2::IDENTITY; linkage.k()];
-        linkage.link_frames(&self.reference.pose(), &self.reference.theta, &mut frames);
-        linkage.placeholders_from_frames(&frames, &mut self.positions);
+        self.positions = placeholders(&self.task.linkage, &self.reference);
         // The agents start at their placeholders (kept in `u` until the controller has them),
         // scattered by the start noise.
         self.u.copy_from_slice(&self.positions);
@@ -488,6 +526,15 @@ pub fn check_action(action: &[f32], dim: usize) -> std::result::Result<(), StepE
 
 /// Half-span across the heading of the formation at joint angle θ₁ = `theta`, other joints
 /// straight (m): the larger of the two sides of the symmetric arrow.
+/// The formation's placeholders for `reference` (m).
+fn placeholders(linkage: &Linkage, reference: &Reference) -> Vec<Vec2> {
+    let mut frames = vec![Pose2::IDENTITY; linkage.k()];
+    let mut p = vec![Vec2::zeros(); linkage.n_agents()];
+    linkage.link_frames(&reference.pose(), &reference.theta, &mut frames);
+    linkage.placeholders_from_frames(&frames, &mut p);
+    p
+}
+
 fn half_span(linkage: &Linkage, theta: f64) -> f64 {
     let nj = linkage.n_joints();
     let mut th = vec![PI; nj];

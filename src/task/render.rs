@@ -69,9 +69,14 @@ impl Canvas {
         self.disc_px(x, y, (r_m * self.scale).max(2.5), colour, true);
     }
 
-    /// A line `width_px` wide.
+    /// A line `width_px` wide (only its part on the canvas is drawn).
     pub fn line(&mut self, a: Vec2, b: Vec2, width_px: f64, colour: Rgb) {
-        let ((ax, ay), (bx, by)) = (self.to_px(a), self.to_px(b));
+        let (a, b) = (self.to_px(a), self.to_px(b));
+        let pad = width_px;
+        let Some(((ax, ay), (bx, by))) = clip(a, b, (-pad, self.width as f64 + pad), (-pad, self.height as f64 + pad))
+        else {
+            return;
+        };
         let len = (bx - ax).hypot(by - ay);
         let n = (len / 0.7).ceil().max(1.0) as usize;
         for i in 0..=n {
@@ -86,6 +91,27 @@ impl Canvas {
             self.line(w[0], w[1], width_px, colour);
         }
     }
+}
+
+/// The part of segment a→b inside the box `xs` × `ys` (Liang–Barsky), if any.
+fn clip(a: (f64, f64), b: (f64, f64), xs: (f64, f64), ys: (f64, f64)) -> Option<((f64, f64), (f64, f64))> {
+    let (dx, dy) = (b.0 - a.0, b.1 - a.1);
+    let (mut t0, mut t1) = (0.0f64, 1.0f64);
+    for (p, q) in [(-dx, a.0 - xs.0), (dx, xs.1 - a.0), (-dy, a.1 - ys.0), (dy, ys.1 - a.1)] {
+        if p == 0.0 {
+            if q < 0.0 {
+                return None;
+            }
+        } else {
+            let t = q / p;
+            if p < 0.0 {
+                t0 = t0.max(t);
+            } else {
+                t1 = t1.min(t);
+            }
+        }
+    }
+    (t0 <= t1).then_some(((a.0 + t0 * dx, a.1 + t0 * dy), (a.0 + t1 * dx, a.1 + t1 * dy)))
 }
 
 /// Draws the env's current state: a `width × height` RGB image, `span_m` metres across,
@@ -114,4 +140,22 @@ pub fn render(env: &GalleryEnv, width: usize, height: usize, span_m: f64) -> Vec
         c.disc(*q, r, AGENT);
     }
     c.into_pixels()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lines_are_clipped_to_the_canvas() {
+        let (xs, ys) = ((0.0, 10.0), (0.0, 10.0));
+        assert_eq!(clip((-5.0, 5.0), (15.0, 5.0), xs, ys), Some(((0.0, 5.0), (10.0, 5.0))));
+        assert_eq!(clip((2.0, 2.0), (3.0, 4.0), xs, ys), Some(((2.0, 2.0), (3.0, 4.0))));
+        assert_eq!(clip((-5.0, -1.0), (15.0, -1.0), xs, ys), None);
+        // A line a million kilometres long costs what its visible part costs.
+        let mut c = Canvas::new(64, 48, Vec2::zeros(), 4.0);
+        c.line(Vec2::new(-1e9, 0.0), Vec2::new(1e9, 0.0), 2.0, WALL);
+        let px = c.into_pixels();
+        assert_eq!(&px[(24 * 64 + 10) * 3..][..3], &WALL);
+    }
 }

@@ -1,7 +1,7 @@
 //! Configs to worlds: a scenario's [`GalleryConfig`] to a [`Gallery`], the task's
 //! [`CourseConfig`] to a [`Course`] (fixed, explicit or generated).
 
-use crate::error::Result;
+use crate::error::{ConfigError, Result};
 use crate::sim::geometry::Vec2;
 use crate::world::config::{CourseConfig, GalleryConfig, RandomGalleryConfig, WallConfig};
 use crate::world::course::Course;
@@ -35,9 +35,28 @@ pub fn build_course(cfg: &CourseConfig, passable_half_width: f64, rng: &mut impl
     }
 }
 
+/// Most wall vertices and metres of wall in one gallery: the segment grids grow with both.
+const MAX_WALL_POINTS: usize = 100_000;
+const MAX_WALL_LENGTH_M: f64 = 1e5;
+
 /// Validated walls, named `gallery.walls[i]` in errors.
 fn walls_of(cfg: &[WallConfig]) -> Result<Vec<Wall>> {
-    cfg.iter().enumerate().map(|(i, w)| Wall::new(&w.points, w.solid, &format!("gallery.walls[{i}]"))).collect()
+    let walls = cfg
+        .iter()
+        .enumerate()
+        .map(|(i, w)| Wall::new(&w.points, w.solid, &format!("gallery.walls[{i}]")))
+        .collect::<Result<Vec<Wall>>>()?;
+    let points: usize = walls.iter().map(|w| w.points().len()).sum();
+    let length: f64 = walls.iter().flat_map(|w| w.points().windows(2).map(|p| (p[1] - p[0]).norm())).sum();
+    if points > MAX_WALL_POINTS || length > MAX_WALL_LENGTH_M {
+        return Err(ConfigError::new(
+            "gallery.walls",
+            format!(
+                "at most {MAX_WALL_POINTS} points and {MAX_WALL_LENGTH_M} m of wall in all, got {points} points and {length:.0} m"
+            ),
+        ));
+    }
+    Ok(walls)
 }
 
 /// Where an episode's course comes from: a course built once, or the generator.

@@ -4,7 +4,7 @@
 
 use crate::error::{ConfigError, Result};
 use crate::sim::geometry::{Vec2, from_f32, round_f32, to_f32};
-use crate::world::gallery::{Gallery, PAPER_UPPER_WALL};
+use crate::world::gallery::{Gallery, PAPER_UPPER_WALL, check_polyline};
 use crate::world::grid::SegmentGrid;
 
 /// A gallery with its centre line, start and exit.
@@ -61,14 +61,13 @@ pub struct Projection {
 impl Course {
     /// A course from its parts; `key` names it in errors.
     pub fn new(gallery: Gallery, centerline: Vec<Vec2>, start_s: f64, exit_s: f64, key: &str) -> Result<Self> {
+        let raw: Vec<[f64; 2]> = centerline.iter().map(|p| [p.x, p.y]).collect();
+        check_polyline(&raw, &format!("{key}.centerline"))?;
+        if centerline.len() < 2 {
+            return Err(ConfigError::new(format!("{key}.centerline"), "needs at least 2 points"));
+        }
         // Vertices to f32 precision, as the walls'.
         let centerline: Vec<Vec2> = centerline.iter().map(|&p| round_f32(p)).collect();
-        if centerline.len() < 2 || centerline.iter().any(|p| !p.x.is_finite() || !p.y.is_finite()) {
-            return Err(ConfigError::new(
-                format!("{key}.centerline"),
-                format!("needs at least 2 points within ±{:e}", f32::MAX),
-            ));
-        }
         let mut pieces = Vec::with_capacity(centerline.len() - 1);
         let mut length = 0.0;
         for w in centerline.windows(2) {
@@ -93,10 +92,10 @@ impl Course {
                 format!("must lie in [0, {length}), got {start_s}"),
             ));
         }
-        if !(exit_s.is_finite() && exit_s > start_s) {
+        if !(exit_s > start_s && exit_s <= length) {
             return Err(ConfigError::new(
                 format!("{key}.exit_s"),
-                format!("must exceed start_s = {start_s}, got {exit_s}"),
+                format!("must lie in (start_s, centre-line length] = ({start_s}, {length}], got {exit_s}"),
             ));
         }
         let segs: Vec<(Vec2, Vec2)> = centerline.windows(2).map(|w| (w[0], w[1])).collect();
@@ -209,8 +208,8 @@ mod tests {
     }
 
     #[test]
-    fn centerline_beyond_f32_is_an_error() {
-        let far = vec![Vec2::new(0.0, 0.0), Vec2::new(1e39, 0.0)];
+    fn centerline_beyond_10_km_is_an_error() {
+        let far = vec![Vec2::new(0.0, 0.0), Vec2::new(1e12, 0.0)];
         let e = Course::new(Gallery::paper(), far, 0.5, 1.0, "gallery").unwrap_err();
         assert_eq!(e.key, "gallery.centerline");
         let c = Course::new(Gallery::paper(), vec![Vec2::new(0.0, 0.1), Vec2::new(4.0, 0.1)], 0.5, 3.0, "g").unwrap();

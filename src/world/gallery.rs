@@ -19,6 +19,64 @@ pub enum Side {
 /// Upper wall of the paper's gallery; the lower wall is its mirror in y = 0.
 pub const PAPER_UPPER_WALL: [[f64; 2]; 6] = [[-0.5, 0.6], [1.0, 0.6], [2.0, 0.3], [3.4, 0.3], [3.9, 0.6], [4.5, 0.6]];
 
+/// Largest coordinate of a wall or centre-line vertex (m): 10 km, so that the grids behind
+/// the queries stay a few MB.
+pub const MAX_COORD_M: f64 = 1e4;
+/// Most vertices of one wall or centre line.
+pub const MAX_POINTS: usize = 10_000;
+
+/// Checks a polyline's vertex count and coordinates (m) for `key`.
+pub fn check_polyline(points: &[[f64; 2]], key: &str) -> Result<()> {
+    if points.len() > MAX_POINTS {
+        return Err(ConfigError::new(key, format!("at most {MAX_POINTS} points, got {}", points.len())));
+    }
+    if let Some(p) = points.iter().find(|p| !(p[0].abs() <= MAX_COORD_M && p[1].abs() <= MAX_COORD_M)) {
+        return Err(ConfigError::new(key, format!("coordinates must lie within ±{MAX_COORD_M} m, got {p:?}")));
+    }
+    Ok(())
+}
+
+/// The orientation of `c` from the line a→b: + left, − right, 0 on it.
+fn orient(a: Vec2, b: Vec2, c: Vec2) -> f64 {
+    (b - a).perp(&(c - a))
+}
+
+/// Whether the closed segments ab and cd share a point.
+fn segments_meet(a: Vec2, b: Vec2, c: Vec2, d: Vec2) -> bool {
+    let (o1, o2, o3, o4) = (orient(a, b, c), orient(a, b, d), orient(c, d, a), orient(c, d, b));
+    let within = |p: Vec2, q: Vec2, r: Vec2| {
+        r.x >= p.x.min(q.x) && r.x <= p.x.max(q.x) && r.y >= p.y.min(q.y) && r.y <= p.y.max(q.y)
+    };
+    (o1 * o2 < 0.0 && o3 * o4 < 0.0)
+        || (o1 == 0.0 && within(a, b, c))
+        || (o2 == 0.0 && within(a, b, d))
+        || (o3 == 0.0 && within(c, d, a))
+        || (o4 == 0.0 && within(c, d, b))
+}
+
+/// The first pair of non-adjacent segments of a polyline that meet (a closed polyline's first
+/// and last segments are adjacent), by a sweep over x.
+fn self_intersection(points: &[Vec2]) -> Option<(usize, usize)> {
+    let m = points.len() - 1;
+    let closed = points[0] == points[m];
+    let mut order: Vec<usize> = (0..m).collect();
+    let min_x = |i: usize| points[i].x.min(points[i + 1].x);
+    order.sort_by(|&i, &j| min_x(i).total_cmp(&min_x(j)));
+    for (k, &i) in order.iter().enumerate() {
+        let max_x = points[i].x.max(points[i + 1].x);
+        for &j in order[k + 1..].iter().take_while(|&&j| min_x(j) <= max_x) {
+            let (lo, hi) = (i.min(j), i.max(j));
+            if hi == lo + 1 || (closed && lo == 0 && hi == m - 1) {
+                continue;
+            }
+            if segments_meet(points[lo], points[lo + 1], points[hi], points[hi + 1]) {
+                return Some((lo, hi));
+            }
+        }
+    }
+    None
+}
+
 /// A validated wall: vertices (to f32 precision: ~1e-7 relative) and the unit normals of
 /// its segments pointing into free space.
 #[derive(Clone, Debug)]
@@ -33,11 +91,9 @@ impl Wall {
         if points.len() < 2 {
             return Err(ConfigError::new(key, format!("a wall needs at least 2 points, got {}", points.len())));
         }
+        check_polyline(points, key)?;
         // Stored to f32 precision, so that the queries' segment records stay small.
         let points: Vec<Vec2> = points.iter().map(|p| round_f32(Vec2::new(p[0], p[1]))).collect();
-        if points.iter().any(|p| !(p.x.is_finite() && p.y.is_finite())) {
-            return Err(ConfigError::new(key, format!("wall coordinates must be finite and within ±{:e}", f32::MAX)));
-        }
         let mut free_normals = Vec::with_capacity(points.len() - 1);
         for (s, w) in points.windows(2).enumerate() {
             let d = w[1] - w[0];
@@ -48,6 +104,9 @@ impl Wall {
             // Left normal of the walking direction; free space is opposite the solid side.
             let left = Vec2::new(-d.y, d.x) / len;
             free_normals.push(if solid == Side::Left { -left } else { left });
+        }
+        if let Some((i, j)) = self_intersection(&points) {
+            return Err(ConfigError::new(key, format!("crosses itself: segments {i} and {j} meet")));
         }
         Ok(Self { points, free_normals })
     }
@@ -377,16 +436,48 @@ fn cell_sides(grid: &SegmentGrid, listed_side: impl Fn(usize) -> i8) -> Vec<i8> 
 
 /// Number of agent pairs closer than two radii (bodies overlapping).
 pub fn agent_collisions(positions: &[Vec2], radius: f64) -> usize {
-    let limit = (2.0 * radius) * (2.0 * radius);
     let mut count = 0;
-    for i in 0..positions.len() {
-        for j in i + 1..positions.len() {
-            if (positions[i] - positions[j]).norm_squared() < limit {
-                count += 1;
+    overlapping_pairs(positions, radius, |_, _| {
+        count += 1;
+        true
+    });
+    count
+}
+
+/// The first overlapping pair found (closer than two radii), if any.
+pub fn first_overlap(positions: &[Vec2], radius: f64) -> Option<(usize, usize)> {
+    let mut found = None;
+    overlapping_pairs(positions, radius, |i, j| {
+        found = Some((i.min(j), i.max(j)));
+        false
+    });
+    found
+}
+
+/// Calls `visit(i, j)` for each pair closer than two radii until it returns false: every pair
+/// for a few agents, a sweep over x (O(N log N) plus the pairs near in x) for many.
+fn overlapping_pairs(p: &[Vec2], radius: f64, mut visit: impl FnMut(usize, usize) -> bool) {
+    let reach = 2.0 * radius;
+    let limit = reach * reach;
+    if p.len() <= 64 {
+        for i in 0..p.len() {
+            for j in i + 1..p.len() {
+                if (p[i] - p[j]).norm_squared() < limit && !visit(i, j) {
+                    return;
+                }
+            }
+        }
+        return;
+    }
+    let mut order: Vec<usize> = (0..p.len()).collect();
+    order.sort_unstable_by(|&i, &j| p[i].x.total_cmp(&p[j].x));
+    for (k, &i) in order.iter().enumerate() {
+        for &j in order[k + 1..].iter().take_while(|&&j| p[j].x - p[i].x < reach) {
+            if (p[i] - p[j]).norm_squared() < limit && !visit(i, j) {
+                return;
             }
         }
     }
-    count
 }
 
 #[cfg(test)]
@@ -486,6 +577,37 @@ mod tests {
         let p = [Vec2::new(0.0, 0.0), Vec2::new(0.05, 0.0), Vec2::new(1.0, 0.0)];
         assert_eq!(agent_collisions(&p, 0.03), 1);
         assert_eq!(agent_collisions(&p, 0.02), 0);
+        // Many agents take the sweep; it counts what testing every pair counts.
+        let mut x = 0.5f64;
+        let many: Vec<Vec2> = (0..2000)
+            .map(|_| {
+                x = (x * 3.9 * (1.0 - x)).clamp(1e-6, 1.0 - 1e-6);
+                let y = (x * 7919.0).fract();
+                Vec2::new(3.0 * x, 3.0 * y)
+            })
+            .collect();
+        let every_pair = |r: f64| {
+            (0..many.len())
+                .flat_map(|i| (i + 1..many.len()).map(move |j| (i, j)))
+                .filter(|&(i, j)| (many[i] - many[j]).norm_squared() < 4.0 * r * r)
+                .count()
+        };
+        for r in [0.005, 0.03] {
+            assert!(every_pair(r) > 0);
+            assert_eq!(agent_collisions(&many, r), every_pair(r));
+        }
+        assert_eq!(first_overlap(&p, 0.03), Some((0, 1)));
+    }
+
+    #[test]
+    fn self_crossing_walls_are_refused() {
+        let e = Wall::new(&[[0.0, 0.0], [2.0, 0.0], [2.0, 1.0], [1.0, -1.0]], Side::Left, "w").unwrap_err();
+        assert!(e.reason.contains("segments 0 and 2 meet"), "{e}");
+        // A closed loop meets itself only where it closes; a U-turn touching nothing is fine.
+        Wall::new(&[[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 0.0]], Side::Left, "w").unwrap();
+        Wall::new(&[[0.0, 0.0], [2.0, 0.0], [2.0, 1.0], [0.0, 1.0]], Side::Left, "w").unwrap();
+        // Collinear overlap, and touching a vertex, count.
+        assert!(Wall::new(&[[0.0, 0.0], [2.0, 0.0], [2.0, 1.0], [1.0, 0.0]], Side::Left, "w").is_err());
     }
 
     #[test]

@@ -29,7 +29,9 @@ impl Layout {
             lo = lo.inf(a).inf(b);
             hi = hi.sup(a).sup(b);
         }
-        let cell = cell.max(((hi.x - lo.x + 4.0 * pad) * (hi.y - lo.y + 4.0 * pad) / MAX_CELLS).sqrt());
+        let (w, h) = (hi.x - lo.x + 4.0 * pad, hi.y - lo.y + 4.0 * pad);
+        // Both bounds: the area's, and the perimeter's for thin extents (where cells round up).
+        let cell = cell.max((w * h / MAX_CELLS).sqrt()).max((w + h) / MAX_CELLS);
         let pad = pad + cell;
         lo -= Vec2::new(pad, pad);
         hi += Vec2::new(pad, pad);

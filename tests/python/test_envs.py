@@ -1,6 +1,7 @@
 """The gallery environments: Gymnasium and SB3 contracts, determinism, errors, baselines."""
 
 import json
+import math
 import pickle
 
 import gymnasium as gym
@@ -313,9 +314,14 @@ def test_edge_inputs_are_errors_not_crashes():
         env._core.render(100_000, 100_000, 4.0)
     with pytest.raises(ValueError, match="span_m"):
         env._core.render(64, 64, 1e-9)
-    # A huge explicit gallery builds (the index coarsens) instead of exhausting memory.
-    far = {"walls": [{"points": [[0, 1], [1e5, 1e5]], "solid": "left"}], "centerline": [[0, 0], [1e5, 1e5 - 1]]}
+    # Geometry is bounded (the grids behind the queries grow with it) with an error naming the
+    # key and the limit; within the bound a 10 km diagonal builds (the index coarsens).
+    far = {"walls": [{"points": [[0, 1], [1e4, 1e4]], "solid": "left"}], "centerline": [[0, 0], [1e4, 1e4 - 1]]}
     vl_gym.GalleryEnv(gallery=far).reset(seed=0)
+    with pytest.raises(ValueError, match=r"gallery.centerline: coordinates must lie within ±10000 m"):
+        vl_gym.GalleryEnv(gallery={"kind": "walls", "walls": [], "centerline": [[-1, 0], [1e12, 0]]})
+    with pytest.raises(ValueError, match=r"gallery.walls\[0\]: coordinates"):
+        vl_gym.GalleryEnv(gallery={**far, "walls": [{"points": [[-1e30, 1], [1e30, 1]], "solid": "left"}]})
 
 
 def test_random_gallery_option_draws_from_the_env_rng():
@@ -538,3 +544,51 @@ def test_seeds_and_thread_counts_are_checked_before_any_work():
     for threads in ("2", -1, 1.0):
         with pytest.raises(ValueError, match="num_threads"):
             vl_gym.GalleryVectorEnv(2, num_threads=threads)
+
+
+@pytest.mark.parametrize(
+    "kwargs, key",
+    [
+        ({"dt": float("nan")}, "dt"),
+        ({"limits": {"max_speed_mps": float("inf")}}, "limits.max_speed_mps"),
+        ({"sensing": {"stations_m": [0.0, float("nan")]}}, "sensing.stations_m[1]"),
+        ({"gallery": {"kind": "walls", "centerline": [[0, 0], [math.inf, 0]]}}, "gallery.centerline[1][0]"),
+    ],
+)
+def test_non_finite_config_values_name_their_key(kwargs, key):
+    # JSON has no NaN: these read "invalid JSON: expected value at line 1 column 8" before.
+    with pytest.raises(vl_gym.ConfigError) as e:
+        vl_gym.GalleryEnv(**kwargs)
+    assert e.value.key == key and "finite" in str(e.value), str(e.value)
+    env = vl_gym.GalleryEnv()
+    with pytest.raises(vl_gym.ConfigError) as e:
+        env.reset(seed=0, options={"gallery": {"kind": "random", "difficulty": float("nan")}})
+    assert e.value.key == "gallery.difficulty"
+
+
+def test_unknown_reset_options_are_errors_in_every_facade():
+    env = vl_gym.GalleryEnv()
+    env.reset(seed=0)
+    before = env.state
+    with pytest.raises(ValueError, match=r"unknown reset options \['galery'\]"):
+        env.reset(seed=1, options={"galery": "paper"})
+    np.testing.assert_array_equal(env.state["positions"], before["positions"])
+    venv = vl_gym.sb3.make_vec_env(num_envs=2, seed=0)
+    with pytest.raises(ValueError, match=r"unknown reset options \['galery'\]"):
+        venv.set_options({"galery": "paper"})
+    with pytest.raises(ValueError, match="unknown reset options"):
+        venv.set_options([{"gallery": "paper"}, {"seed": 3}])
+    venv.set_options({"gallery": "paper"})
+    venv.reset()
+    assert venv.course(1)["exit_s"] == 4.4
+
+
+def test_a_finite_float64_action_beyond_float32_is_clipped_not_inf():
+    # 1e300 used to be cast to float32 first and refused as "inf".
+    env, ref = vl_gym.GalleryEnv(), vl_gym.GalleryEnv()
+    env.reset(seed=0)
+    ref.reset(seed=0)
+    a = env.step(np.array([1e300, -1e300, 0.5, 2.0]))
+    b = ref.step(np.array([1.0, -1.0, 0.5, 1.0], np.float32))
+    np.testing.assert_array_equal(a[0], b[0])
+    assert a[1] == b[1]
