@@ -30,7 +30,9 @@ pass an obstacle gallery. The policy schedules what the paper's Eqs. 13-15 hard-
 
 from __future__ import annotations
 
+import functools
 import json
+import threading
 from typing import Any
 
 import gymnasium as gym
@@ -84,6 +86,18 @@ def check_options(options: dict[str, Any] | None, allowed: tuple[str, ...]) -> N
     unknown = sorted(set(options or {}) - set(allowed))
     if unknown:
         raise ValueError(f"unknown reset options {unknown}; expected {' and/or '.join(map(repr, allowed))}")
+
+
+def serialised(method):
+    """``method`` run holding ``self._lock``: a step's results are read from buffers the next
+    step overwrites, so two threads sharing an env take turns."""
+
+    @functools.wraps(method)
+    def locked(self, *args, **kwargs):
+        with self._lock:
+            return method(self, *args, **kwargs)
+
+    return locked
 
 
 def _gallery_json(options: dict[str, Any] | None) -> str | None:
@@ -187,6 +201,7 @@ class GalleryEnv(gym.Env):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
         self.config = build_env_config(config, **kwargs)
+        self._lock = threading.RLock()
         self._core = _core.GalleryEnv(json.dumps(self.config), seed)
         self.interface = env_spec(self.config)
         self.observation_space, self.action_space = _spaces(self.interface)
@@ -202,6 +217,7 @@ class GalleryEnv(gym.Env):
     def _info_dict(self) -> dict[str, Any]:
         return {k: cast(v) for (k, cast), v in zip(self._info_types, self._info.tolist())}
 
+    @serialised
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         """Start an episode; ``options={"gallery": ...}`` sets this episode's gallery."""
         check_options(options, ("gallery",))
@@ -212,6 +228,7 @@ class GalleryEnv(gym.Env):
             self.render()
         return obs, self._info_dict()
 
+    @serialised
     def step(self, action):
         a = _check_action(action, self.action_space.shape)
         obs = np.empty(self.observation_space.shape, np.float32)
@@ -304,6 +321,7 @@ class GalleryVectorEnv(VectorEnv):
             AutoresetMode.SAME_STEP: "same_step",
             AutoresetMode.DISABLED: "disabled",
         }[mode]
+        self._lock = threading.RLock()
         self._batch = _Batch(self.config, num_envs, num_threads, core_mode)
         self._core = self._batch.core
         self.num_envs = int(num_envs)
@@ -331,6 +349,7 @@ class GalleryVectorEnv(VectorEnv):
             out[f"_{k}"] = mask.copy()
         return out
 
+    @serialised
     def reset(self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None):
         """Reset all sub-envs, or those in ``options["reset_mask"]``; seeds as SyncVectorEnv."""
         seeds = _seed_list(seed, self.num_envs)
@@ -357,6 +376,7 @@ class GalleryVectorEnv(VectorEnv):
         infos = self._infos(bt.info, self._all if mask is None else mask)
         return (bt.obs.copy() if self.copy else bt.obs), infos
 
+    @serialised
     def step(self, actions):
         if np.ndim(actions) == 0:  # as SyncVectorEnv, which cannot iterate over it
             raise TypeError(f"actions must be one row per sub-env, shape {self.action_space.shape}; got {actions!r}")

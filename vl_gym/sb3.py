@@ -8,6 +8,7 @@ It works with ``VecNormalize``, ``VecMonitor`` and ``EvalCallback``.
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Iterable, Sequence
 from typing import Any
 
@@ -19,6 +20,7 @@ from .envs import (
     INFO_KEYS,
     RENDER_SIZE,
     RENDER_SPAN_M,
+    GalleryEnv,
     _Batch,
     _check_action,
     _gallery_json,
@@ -63,6 +65,11 @@ class GallerySB3VecEnv(VecEnv):
     ):
         if not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
             raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode must be 'rgb_array' or None, got {render_mode!r}")
+        self._lock = threading.RLock()
+        # Attributes set on some sub-envs by set_attr (what DummyVecEnv's envs would hold).
+        self._attrs: list[dict[str, Any]] = [{} for _ in range(int(num_envs))]
         self.config = build_env_config(config, **kwargs)
         self._batch = _Batch(self.config, num_envs, num_threads, "same_step")
         self._core = self._batch.core
@@ -73,6 +80,7 @@ class GallerySB3VecEnv(VecEnv):
         self._key = {k: j for j, k in enumerate(INFO_KEYS)}
         self.fixed_seed = fixed_seed
         super().__init__(int(num_envs), obs_space, act_space)
+        self.metadata["render_fps"] = GalleryEnv.metadata["render_fps"]  # VecVideoRecorder's frame rate
 
     @property
     def last_info(self) -> dict[str, np.ndarray]:
@@ -80,6 +88,10 @@ class GallerySB3VecEnv(VecEnv):
         return {k: self._batch.info[:, j].copy() for j, k in enumerate(INFO_KEYS)}
 
     def reset(self) -> np.ndarray:
+        with self._lock:
+            return self._reset()
+
+    def _reset(self) -> np.ndarray:
         if self.fixed_seed is not None:
             self._seeds = [self.fixed_seed + i for i in range(self.num_envs)]
         seeds = _seed_list(self._seeds, self.num_envs)
@@ -129,24 +141,52 @@ class GallerySB3VecEnv(VecEnv):
         return [int(i) for i in indices]
 
     def get_attr(self, attr_name: str, indices=None) -> list[Any]:
+        """What each sub-env holds: its own ``course`` and ``state``, what ``set_attr`` gave it,
+        else the adapter's attribute (shared by all)."""
+        if attr_name in ("course", "state"):
+            return [getattr(self._core, attr_name)(i) for i in self._indices(indices)]
         # Works before VecEnv.__init__ (which asks for "render_mode").
-        value = getattr(self, attr_name)
-        return [value for _ in self._indices(indices)]
+        attrs = self.__dict__.get("_attrs", [{}] * self.num_envs if hasattr(self, "num_envs") else [])
+        return [
+            attrs[i][attr_name] if attr_name in attrs[i] else getattr(self, attr_name) for i in self._indices(indices)
+        ]
 
     def set_attr(self, attr_name: str, value: Any, indices=None) -> None:
-        if attr_name in ("config", "render_mode"):
+        """Sets ``attr_name`` on the sub-envs in ``indices``; the adapter's own settings apply to
+        every sub-env, so those can be set only for all."""
+        if attr_name in ("config", "render_mode", "course", "state"):
             raise AttributeError(f"{attr_name} is fixed at construction; build a new env")
-        setattr(self, attr_name, value)
+        if hasattr(type(self), attr_name) or attr_name in self.__dict__:
+            if indices is not None and sorted(set(self._indices(indices))) != list(range(self.num_envs)):
+                raise AttributeError(f"{attr_name} is shared by every sub-env; set it for all (indices=None)")
+            setattr(self, attr_name, value)
+            return
+        for i in self._indices(indices):
+            self._attrs[i][attr_name] = value
 
     def env_method(self, method_name: str, *method_args, indices=None, **method_kwargs) -> list[Any]:
+        """``render`` answers for each sub-env (its frame); other methods are the adapter's,
+        called once per index."""
+        if method_name == "render":
+            return [self._frame(i) for i in self._indices(indices)]
         method = getattr(self, method_name)
         return [method(*method_args, **method_kwargs) for _ in self._indices(indices)]
+
+    def step(self, actions: np.ndarray):
+        # Two threads sharing this env take turns: a step's results are read from buffers the
+        # next step overwrites.
+        with self._lock:
+            return super().step(actions)
 
     def env_is_wrapped(self, wrapper_class, indices=None) -> list[bool]:
         return [False for _ in self._indices(indices)]
 
     def get_images(self) -> Sequence[np.ndarray | None]:
-        return [self._core.render(i, *RENDER_SIZE, RENDER_SPAN_M) for i in range(self.num_envs)]
+        return [self._frame(i) for i in range(self.num_envs)]
+
+    def _frame(self, i: int) -> np.ndarray | None:
+        """Sub-env ``i``'s (288, 480, 3) frame, as GalleryEnv.render(); None without a render mode."""
+        return None if self.render_mode is None else self._core.render(i, *RENDER_SIZE, RENDER_SPAN_M)
 
     def course(self, index: int = 0) -> dict[str, Any]:
         """Sub-env ``index``'s current walls, centre line, start and exit."""
