@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 
 from .baselines import GeometricPlanner, OraclePlanner, PaperSchedule
-from .train import load_train_config
+from .train import load_model, load_train_config
 
 EVAL_SEED = 2_000_000
 FAMILIES = ("necks", "funnel", "bends", "open")
@@ -50,17 +50,16 @@ class LearnedPolicy:
     ``config.json`` and ``vecnormalize.pkl`` are read from the model's directory, if there."""
 
     def __init__(self, model_path: str | Path, device: str = "cpu"):
-        from stable_baselines3 import PPO, SAC
         from stable_baselines3.common.vec_env import VecNormalize
 
         from .sb3 import GallerySB3VecEnv
 
         path = Path(model_path)
-        if not path.exists():
-            raise ValueError(f"--model: {path} does not exist")
+        if not path.is_file():
+            raise ValueError(f"--model: no such file {str(path)!r}")
         cfg_path = path.parent / "config.json"
         self.train_config = load_train_config(cfg_path if cfg_path.exists() else None)
-        self.model = {"ppo": PPO, "sac": SAC}[self.train_config.algo].load(str(path), device=device)
+        self.model = load_model(self.train_config.algo, path, "--model", device=device)
         norm = path.parent / "vecnormalize.pkl"
         self.vec_normalize = None
         if norm.exists():
@@ -169,6 +168,26 @@ def _stats(rows: list[dict]) -> dict[str, tuple[float, float]]:
     return out
 
 
+def check_settings(n_galleries, difficulties, suite=None, name=lambda setting: setting) -> None:
+    """``ValueError`` naming the setting (as ``name`` spells it) unless ``n_galleries`` is a positive
+    integer, ``difficulties`` a non-empty list of numbers in [0, 1] and ``suite`` ``None`` or a list
+    of suite gallery names."""
+    from .config import suite_galleries
+
+    if isinstance(n_galleries, bool) or not isinstance(n_galleries, int) or n_galleries < 1:
+        raise ValueError(f"{name('n_galleries')}: must be a positive integer, got {n_galleries!r}")
+    if not (
+        isinstance(difficulties, (list, tuple))
+        and difficulties
+        and all(isinstance(d, (int, float)) and not isinstance(d, bool) and 0 <= d <= 1 for d in difficulties)
+    ):
+        raise ValueError(f"{name('difficulties')}: must be numbers, each in [0, 1], got {difficulties!r}")
+    if suite is not None:
+        known = suite_galleries()
+        if not (isinstance(suite, (list, tuple)) and all(g in known for g in map(str, suite))):
+            raise ValueError(f"{name('suite')}: must be a list of suite gallery names {sorted(known)}, got {suite!r}")
+
+
 def _sets(n_galleries: int, difficulties, suite) -> list[tuple[str, str, dict, int, int]]:
     """(set, gallery label, env kwargs, first seed, count) of every batch of the evaluation."""
     out = [("suite", name, {"gallery": f"suite:{name}"}, EVAL_SEED, 1) for name in suite]
@@ -206,6 +225,7 @@ def evaluate(
     from . import plots
     from .config import suite_galleries
 
+    check_settings(n_galleries, difficulties, suite)
     makers: dict[str, Any] = {}
     env_kwargs: dict[str, Any] = {}
     if model:

@@ -19,12 +19,15 @@ from pathlib import Path
 from typing import Any
 
 from .config import read_config_file
+from .evaluate import check_settings
 
 
 def _set(cfg: dict[str, Any], dotted: str, value: Any) -> None:
     keys = dotted.split(".")
-    for k in keys[:-1]:
+    for i, k in enumerate(keys[:-1]):
         cfg = cfg.setdefault(k, {})
+        if not isinstance(cfg, dict):
+            raise ValueError(f"{dotted}: {'.'.join(keys[: i + 1])} is not a table")
     cfg[keys[-1]] = value
 
 
@@ -38,19 +41,33 @@ def load_sweep(path: str | Path) -> dict[str, Any]:
         raise ValueError(f"{sorted(unknown)[0]}: unknown sweep key; expected one of {sorted(allowed)}")
     if "base" not in raw or "grid" not in raw:
         raise ValueError("a sweep config needs 'base' (a training config) and a [grid] table")
+    for key, kind in (("name", str), ("base", str), ("grid", dict), ("overrides", dict), ("evaluate", dict)):
+        if not isinstance(raw.get(key, kind()), kind):
+            raise ValueError(f"{key}: must be {'a string' if kind is str else 'a table'}, got {raw[key]!r}")
     for k, v in raw["grid"].items():
         if not isinstance(v, list) or not v:
             raise ValueError(f"grid.{k}: must be a non-empty list")
+    cpus = raw.get("cpus_per_trial", 1)
+    if isinstance(cpus, bool) or not isinstance(cpus, int) or cpus < 1:
+        raise ValueError(f"cpus_per_trial: must be a positive integer, got {cpus!r}")
+    # The evaluation settings are checked now, not after each trial's training.
+    ev = {"n_galleries": 10, "difficulties": [0.5], **raw.get("evaluate", {})}
+    unknown = set(ev) - {"n_galleries", "difficulties", "suite"}
+    if unknown:
+        raise ValueError(f"evaluate.{sorted(unknown)[0]}: unknown key; expected n_galleries, difficulties or suite")
+    check_settings(ev["n_galleries"], ev["difficulties"], ev.get("suite"), name=lambda setting: f"evaluate.{setting}")
     base = Path(raw["base"])
     if not base.is_absolute():
         base = (Path(path).parent / base).resolve() if not base.exists() else base.resolve()
+    if not base.is_file():
+        raise ValueError(f"base: file {str(base)!r} does not exist")
     return {
         "name": raw.get("name", "sweep"),
         "base": str(base),
         "grid": raw["grid"],
         "overrides": raw.get("overrides", {}),
-        "evaluate": {"n_galleries": 10, "difficulties": [0.5], **raw.get("evaluate", {})},
-        "cpus_per_trial": raw.get("cpus_per_trial", 1),
+        "evaluate": ev,
+        "cpus_per_trial": cpus,
     }
 
 
@@ -117,13 +134,14 @@ def mean_ci(rows: list[dict[str, Any]], keys: list[str]) -> dict[str, tuple[floa
 
 def sweep(path: str | Path, address: str | None = None, runs_dir: str = "runs") -> Path:
     """Run the sweep on Ray Tune; return the path of ``results.csv``."""
+    cfg = load_sweep(path)
+    out = (Path(runs_dir) / cfg["name"]).resolve()
+    specs = trial_configs(cfg, out)  # every trial's config checked before Ray starts
+    out.mkdir(parents=True, exist_ok=True)
+
     import ray
     from ray import tune
 
-    cfg = load_sweep(path)
-    out = (Path(runs_dir) / cfg["name"]).resolve()
-    out.mkdir(parents=True, exist_ok=True)
-    specs = trial_configs(cfg, out)
     # A Ray session left by an earlier call would be reused whatever the address: start afresh.
     ray.shutdown()
     ray.init(address=address, include_dashboard=False, log_to_driver=False)

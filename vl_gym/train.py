@@ -13,6 +13,7 @@ iteration, when ``[imitation]`` is on), ``learning_curve.png`` and ``summary.jso
 from __future__ import annotations
 
 import copy
+import inspect
 import json
 import os
 import time
@@ -77,6 +78,101 @@ def _names(cls) -> list[str]:
     return [f.name for f in fields(cls)]
 
 
+_KINDS = {bool: "true or false", int: "an integer", float: "a number", str: "a string", dict: "a table"}
+
+
+def _check_kinds(cfg, prefix: str = "") -> None:
+    """``ValueError`` naming the first value of the dataclass ``cfg`` (recursively) not of its
+    default's kind; an integer may stand for a float, a bool for nothing else."""
+    defaults = type(cfg)()
+    for name in _names(cfg):
+        v, default = getattr(cfg, name), getattr(defaults, name)
+        if is_dataclass(v):
+            _check_kinds(v, f"{prefix}{name}.")
+            continue
+        if isinstance(v, bool) or isinstance(default, bool):
+            ok = type(v) is type(default)
+        else:
+            ok = isinstance(v, (int, float) if isinstance(default, float) else type(default))
+        if not ok:
+            raise ValueError(f"{prefix}{name}: must be {_KINDS.get(type(default), type(default).__name__)}, got {v!r}")
+
+
+def algo_class(algo: str):
+    """The stable-baselines3 class of ``algo`` ("ppo" or "sac")."""
+    from stable_baselines3 import PPO, SAC
+
+    return {"ppo": PPO, "sac": SAC}[algo]
+
+
+def load_model(algo: str, path: str | os.PathLike, option: str, **kwargs):
+    """The saved ``algo`` model at ``path`` (``kwargs`` to SB3's ``load``); ``ValueError`` naming ``option`` if it
+    cannot be loaded (not an SB3 zip, spaces that do not match, ...)."""
+    try:
+        return algo_class(algo).load(str(path), **kwargs)
+    except (ValueError, KeyError, AssertionError) as e:
+        raise ValueError(f"{option}: cannot load {str(path)!r} as a {algo.upper()} model: {e}") from None
+
+
+def _check_kwargs(key: str, kwargs: dict[str, Any], fn, set_by_run: dict[str, str]) -> None:
+    """``ValueError`` naming the first of ``kwargs`` that ``fn`` does not take, that the run sets
+    itself (``set_by_run``: name to what it is set to) or that is a string for a number."""
+    params = inspect.signature(fn).parameters
+    valid = sorted(p for p in params if p not in set_by_run and not p.startswith("_"))
+    for k, v in kwargs.items():
+        if k in set_by_run:
+            raise ValueError(f"{key}.{k}: set by the training run ({set_by_run[k]}), not here")
+        if k not in valid:
+            raise ValueError(f"{key}.{k}: not an argument of {fn.__name__}; expected one of {valid}")
+        default = params[k].default
+        if isinstance(v, str) and isinstance(default, (int, float)) and not isinstance(default, bool):
+            raise ValueError(f"{key}.{k}: must be a number, got {v!r}")
+
+
+def _check_algo_kwargs(algo: str, kwargs: dict[str, Any]) -> None:
+    """``algo_kwargs`` (and its ``policy_kwargs``) against the signatures of the SB3 algorithm
+    (and of its MlpPolicy), before any training; only imports SB3 if there are any."""
+    if not kwargs:
+        return
+    cls = algo_class(algo)
+    _check_kwargs(
+        "algo_kwargs",
+        kwargs,
+        cls,
+        {
+            "policy": "'MlpPolicy'",
+            "env": "the gallery envs",
+            "seed": "the top-level seed",
+            "device": "the top-level device",
+            "verbose": "0",
+            "tensorboard_log": "<run>/tb",
+        },
+    )
+    policy_kwargs = kwargs.get("policy_kwargs") or {}
+    if not isinstance(policy_kwargs, dict):
+        raise ValueError(f"algo_kwargs.policy_kwargs: must be a table, got {policy_kwargs!r}")
+    spaces = {"observation_space": "the env's", "action_space": "the env's", "lr_schedule": "from learning_rate"}
+    _check_kwargs("algo_kwargs.policy_kwargs", policy_kwargs, cls.policy_aliases["MlpPolicy"], spaces)
+
+
+def check_device(device: str, here: bool = False) -> None:
+    """``ValueError`` naming ``device`` unless it is "auto" (SB3: CUDA if there is one) or a CPU,
+    CUDA or MPS torch device; with ``here``, also unless this machine has it."""
+    if device in ("cpu", "auto"):
+        return  # (without importing torch)
+    import torch as th
+
+    try:
+        dev = th.device(device)
+    except RuntimeError:
+        dev = None
+    if dev is None or dev.type not in ("cpu", "cuda", "mps"):
+        raise ValueError(f"device: must be 'cpu', 'cuda', 'cuda:N', 'mps' or 'auto', got {device!r}")
+    count = {"cpu": 1, "cuda": th.cuda.device_count(), "mps": int(th.backends.mps.is_available())}[dev.type]
+    if here and (dev.index or 0) >= count:  # SB3 would fall back to the CPU, silently
+        raise ValueError(f"device: {device!r} is not available on this machine; use 'cpu' or 'auto'")
+
+
 def _gallery(cfg: TrainConfig) -> dict[str, Any]:
     """The run's gallery config, as the env resolves it."""
     from .config import build_env_config
@@ -96,6 +192,8 @@ def load_train_config(path: str | os.PathLike | None, **overrides: Any) -> Train
             if k not in _names(TrainConfig):
                 raise ValueError(f"{k}: unknown training key; expected one of {sorted(_names(TrainConfig))}")
             current = getattr(cfg, k)
+            if (is_dataclass(current) or isinstance(current, dict)) and not isinstance(v, (dict, type(current))):
+                raise ValueError(f"{k}: must be a table, got {v!r}")
             if is_dataclass(current) and not isinstance(v, type(current)):
                 unknown = set(v) - set(_names(current))
                 if unknown:
@@ -119,6 +217,11 @@ def load_train_config(path: str | os.PathLike | None, **overrides: Any) -> Train
             raise ValueError(f"{key}: must be a positive integer, got {v!r}")
     if not isinstance(cfg.checkpoint_freq_steps, int) or cfg.checkpoint_freq_steps < 1:
         raise ValueError(f"checkpoint_freq_steps: must be a positive integer, got {cfg.checkpoint_freq_steps!r}")
+    _check_kinds(cfg)  # every other value (the checks above name their ranges too)
+    if not 0 <= cfg.seed < 2**32:  # numpy's, so SB3's
+        raise ValueError(f"seed: must be in [0, 2**32 - 1], got {cfg.seed}")
+    check_device(cfg.device)  # whether this machine has it: in train, which runs where the training does
+    _check_algo_kwargs(cfg.algo, cfg.algo_kwargs)
     if cfg.eval.seed < cfg.seed + cfg.num_envs:
         raise ValueError("eval.seed: must exceed seed + num_envs so evaluation galleries are held out")
     return cfg
@@ -174,19 +277,20 @@ def make_envs(cfg: TrainConfig, run_dir: Path | None):
 
 
 def build_model(cfg: TrainConfig, env, run_dir: Path | None):
-    from stable_baselines3 import PPO, SAC
-
-    cls = {"ppo": PPO, "sac": SAC}[cfg.algo]
+    cls = algo_class(cfg.algo)
     kwargs = copy.deepcopy(cfg.algo_kwargs)
-    return cls(
-        "MlpPolicy",
-        env,
-        seed=cfg.seed,
-        device=cfg.device,
-        verbose=0,
-        tensorboard_log=str(run_dir / "tb") if run_dir else None,
-        **kwargs,
-    )
+    try:
+        return cls(
+            "MlpPolicy",
+            env,
+            seed=cfg.seed,
+            device=cfg.device,
+            verbose=0,
+            tensorboard_log=str(run_dir / "tb") if run_dir else None,
+            **kwargs,
+        )
+    except (TypeError, ValueError, AssertionError) as e:  # SB3 checks its arguments with asserts
+        raise ValueError(f"algo_kwargs: {cls.__name__} refuses them: {e}") from None
 
 
 def success_rate(model, env) -> float:
@@ -258,23 +362,22 @@ def train(cfg: TrainConfig, resume: str | None = None, progress: bool = True) ->
     from stable_baselines3.common.callbacks import CheckpointCallback, EvalCallback
     from stable_baselines3.common.vec_env import VecNormalize
 
+    check_device(cfg.device, here=True)
+    if resume and not Path(resume).is_file():
+        raise ValueError(f"--resume: no such file {resume!r}")
     run_dir = Path(cfg.runs_dir) / cfg.name
     run_dir.mkdir(parents=True, exist_ok=True)
     (run_dir / "config.json").write_text(json.dumps(asdict(cfg), indent=2))
     train_env, eval_env, timer = make_envs(cfg, run_dir)
     if resume:
-        from stable_baselines3 import PPO, SAC
-
         ckpt = Path(resume)
         # CheckpointCallback writes model_<n>_steps.zip beside model_vecnormalize_<n>_steps.pkl.
         norm = ckpt.with_name(ckpt.name.replace("model_", "model_vecnormalize_", 1).replace(".zip", ".pkl"))
         if ckpt.name == "model.zip":
             norm = ckpt.with_name("vecnormalize.pkl")
-        if not ckpt.exists():
-            raise ValueError(f"--resume: {ckpt} does not exist")
         if norm.exists():
             train_env = VecNormalize.load(str(norm), train_env.venv)
-        model = {"ppo": PPO, "sac": SAC}[cfg.algo].load(str(ckpt), env=train_env, device=cfg.device)
+        model = load_model(cfg.algo, ckpt, "--resume", env=train_env, device=cfg.device)
     else:
         model = build_model(cfg, train_env, run_dir)
     start = time.perf_counter()

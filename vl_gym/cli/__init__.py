@@ -5,7 +5,10 @@
 - ``vl-gym train``, ``evaluate``, ``sweep`` and ``bench``: see ``vl_gym.train``, ``vl_gym.evaluate``,
   ``vl_gym.sweep`` and ``vl_gym.bench`` (``vl-gym train --help``).
 
-The sub-commands import torch, stable-baselines3 and Ray only when they run.
+The sub-commands import torch, stable-baselines3 and Ray only when they run. They check their
+arguments before any work: a bad one is a one-line error naming it (exit code 2), and the
+missing folders of output paths (``--out``, ``--json``, ``--plot``, the runs directory) are
+created first (see ``_paths``).
 """
 
 from __future__ import annotations

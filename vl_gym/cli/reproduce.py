@@ -8,15 +8,19 @@ from pathlib import Path
 import numpy as np
 
 from ..scenarios import Trajectory, builtin_scenarios, load_scenario, run_scenario
+from ._paths import output_dir
 
 
 def register(subparsers) -> None:
     p = subparsers.add_parser("reproduce", help="run the paper's five simulations, write figures and summary.md")
-    p.add_argument("--out", default="reproduce", type=Path, help="output directory (default: ./reproduce)")
+    p.add_argument(
+        "--out", default="reproduce", type=Path, help="output directory, created if missing (default: ./reproduce)"
+    )
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
+    output_dir("--out", args.out)
     reproduce(args.out)
     return 0
 

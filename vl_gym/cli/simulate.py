@@ -6,16 +6,18 @@ import json
 import sys
 
 from ..scenarios import builtin_scenarios, run_scenario
+from ._paths import output_file
 
 
 def register(subparsers) -> None:
     p = subparsers.add_parser("simulate", help="run one scenario and print its metrics")
     p.add_argument("config", help=f"a .toml/.json path or one of: {', '.join(builtin_scenarios())}")
-    p.add_argument("--plot", help="write the trajectory figure to this PNG")
+    p.add_argument("--plot", help="write the trajectory figure to this PNG (its folder created if missing)")
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
+    output_file("--plot", args.plot, figure=True)
     simulate(args.config, args.plot)
     return 0
 

@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
+from ._paths import output_dir
+
 
 def register(subparsers) -> None:
     p = subparsers.add_parser(
@@ -11,12 +15,15 @@ def register(subparsers) -> None:
     )
     p.add_argument("--config", default="configs/train/sweep.toml", help="sweep config (TOML or JSON)")
     p.add_argument("--address", help="join this Ray cluster (default: start a local one)")
-    p.add_argument("--runs-dir", default="runs", help="output in <runs-dir>/<sweep name>/ (default: runs)")
+    p.add_argument(
+        "--runs-dir", default="runs", help="output in <runs-dir>/<sweep name>/, created if missing (default: runs)"
+    )
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
-    from ..sweep import sweep
+    from ..sweep import load_sweep, sweep
 
+    output_dir("--runs-dir", Path(args.runs_dir) / load_sweep(args.config)["name"])
     sweep(args.config, args.address, args.runs_dir)
     return 0

@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
+from ._paths import output_dir
+
 
 def register(subparsers) -> None:
     p = subparsers.add_parser(
@@ -13,7 +17,7 @@ def register(subparsers) -> None:
     p.add_argument("--name", help="run name (default: the config's); output in runs/<name>/")
     p.add_argument("--timesteps", type=int, dest="total_timesteps", help="override total_timesteps")
     p.add_argument("--seed", type=int, help="override the seed")
-    p.add_argument("--runs-dir", dest="runs_dir", help="override the runs directory")
+    p.add_argument("--runs-dir", dest="runs_dir", help="override the runs directory (created if missing)")
     p.add_argument("--resume", help="checkpoint (model_*.zip) to continue from")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
@@ -25,5 +29,6 @@ def run(args) -> int:
     cfg = load_train_config(
         args.config, name=args.name, total_timesteps=args.total_timesteps, seed=args.seed, runs_dir=args.runs_dir
     )
+    output_dir("runs_dir", Path(cfg.runs_dir) / cfg.name)
     train(cfg, resume=args.resume, progress=not args.no_progress)
     return 0
