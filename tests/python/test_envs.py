@@ -592,3 +592,15 @@ def test_a_finite_float64_action_beyond_float32_is_clipped_not_inf():
     b = ref.step(np.array([1.0, -1.0, 0.5, 1.0], np.float32))
     np.testing.assert_array_equal(a[0], b[0])
     assert a[1] == b[1]
+
+
+def test_gym_make_max_episode_steps_reaches_the_core():
+    # Gymnasium hands max_episode_steps to its TimeLimit only; the core kept its own limit.
+    env = gym.make("vl_gym/Gallery-v0", max_episode_steps=50)
+    core = env.unwrapped
+    assert core.config["max_episode_steps"] == 50
+    core.reset(seed=0)
+    ends = [core.step(np.array([-1, 0, 0, 0], np.float32))[3] for _ in range(50)]
+    assert ends == [False] * 49 + [True]
+    assert gym.make(env.spec).unwrapped.config["max_episode_steps"] == 50  # recreated from its spec
+    assert gym.make("vl_gym/Gallery-v0").unwrapped.config["max_episode_steps"] is None
