@@ -21,9 +21,6 @@ for _id, _kwargs in (("vl_gym/Gallery-v0", {}), ("vl_gym/Gallery3Link-v0", {"lin
             entry_point="vl_gym.envs:GalleryEnv",
             vector_entry_point="vl_gym.envs:GalleryVectorEnv",
             kwargs=_kwargs,
-            additional_wrappers=(
-                gymnasium.envs.registration.WrapperSpec("AgreeWithTimeLimit", "vl_gym.envs:AgreeWithTimeLimit", {}),
-            ),
         )
 
 __all__ = [

@@ -268,12 +268,6 @@ class GalleryEnv(gym.Env):
         """The formation's half-width across its heading at joint angle theta (rad), m."""
         return self._core.half_span(theta)
 
-    def set_max_episode_steps(self, n: int) -> None:
-        """Truncate episodes at ``n`` env steps from the next reset on (rebuilds the core: call it
-        before the first reset to keep the constructor's seed)."""
-        config, render_mode, seed, kwargs = self._init_args
-        self.__init__(config, render_mode=render_mode, seed=seed, **{**kwargs, "max_episode_steps": int(n)})
-
     def __getstate__(self):
         # The core is rebuilt from the constructor arguments; reset to start an episode.
         return {"init_args": self._init_args}
@@ -281,23 +275,6 @@ class GalleryEnv(gym.Env):
     def __setstate__(self, state):
         config, render_mode, seed, kwargs = state["init_args"]
         self.__init__(config, render_mode=render_mode, seed=seed, **kwargs)
-
-
-class AgreeWithTimeLimit(gym.Wrapper, gym.utils.RecordConstructorArgs):
-    """Registered as the envs' outermost wrapper: ``gym.make(id, max_episode_steps=N)`` puts a
-    ``TimeLimit`` of N below it, and the core is told N, so that both truncate at N (the core's
-    own limit would otherwise apply underneath). Without a TimeLimit it changes nothing."""
-
-    def __init__(self, env: gym.Env):
-        gym.utils.RecordConstructorArgs.__init__(self)
-        gym.Wrapper.__init__(self, env)
-        inner = env
-        while isinstance(inner, gym.Wrapper):
-            if isinstance(inner, gym.wrappers.TimeLimit):
-                if inner.unwrapped.config.get("max_episode_steps") != inner._max_episode_steps:
-                    inner.unwrapped.set_max_episode_steps(inner._max_episode_steps)
-                break
-            inner = inner.env
 
 
 class GalleryVectorEnv(VectorEnv):

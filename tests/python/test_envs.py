@@ -594,13 +594,16 @@ def test_a_finite_float64_action_beyond_float32_is_clipped_not_inf():
     assert a[1] == b[1]
 
 
-def test_gym_make_max_episode_steps_reaches_the_core():
-    # Gymnasium hands max_episode_steps to its TimeLimit only; the core kept its own limit.
-    env = gym.make("vl_gym/Gallery-v0", max_episode_steps=50)
-    core = env.unwrapped
-    assert core.config["max_episode_steps"] == 50
-    core.reset(seed=0)
-    ends = [core.step(np.array([-1, 0, 0, 0], np.float32))[3] for _ in range(50)]
-    assert ends == [False] * 49 + [True]
-    assert gym.make(env.spec).unwrapped.config["max_episode_steps"] == 50  # recreated from its spec
-    assert gym.make("vl_gym/Gallery-v0").unwrapped.config["max_episode_steps"] is None
+def test_max_episode_steps_reaches_the_core_through_each_maker():
+    # gym.make consumes max_episode_steps for its TimeLimit (the env never sees it), so the
+    # env's own limit is set as a config key; make_vec passes it to the vector entry point.
+    stop = np.array([-1, 0, 0, 0], np.float32)
+    for env in (
+        vl_gym.GalleryEnv(max_episode_steps=50),
+        gym.make("vl_gym/Gallery-v0", config={"max_episode_steps": 50}),
+    ):
+        env.reset(seed=0)
+        assert [env.step(stop)[3] for _ in range(50)] == [False] * 49 + [True]
+    v = gym.make_vec("vl_gym/Gallery-v0", num_envs=2, vectorization_mode="vector_entry_point", max_episode_steps=50)
+    v.reset(seed=0)
+    assert [bool(v.step(np.stack([stop, stop]))[3].all()) for _ in range(50)] == [False] * 49 + [True]
