@@ -6,7 +6,7 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 OUT    ?= reproduce
 
-.PHONY: main study test install lint rust-test py-test py-test-fast reproduce bench clean
+.PHONY: main study test install lint rust-test py-test py-test-fast fuzz reproduce bench clean
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -59,8 +59,16 @@ py-test: install
 py-test-fast: install
 	$(PY) -m pytest -q -m "not slow"
 
-# The whole test suite: checks, Rust (no Python needed), then Python.
-test: lint rust-test py-test
+# Property tests for longer: fresh cases of tests/properties.rs for FUZZ_SECONDS (the case
+# counts are printed), then tests/python/test_properties.py with FUZZ_EXAMPLES examples each.
+FUZZ_SECONDS  ?= 60
+FUZZ_EXAMPLES ?= 400
+fuzz: install
+	VL_GYM_FUZZ_SECONDS=$(FUZZ_SECONDS) cargo test --test properties -- --ignored --nocapture
+	VL_GYM_FUZZ_EXAMPLES=$(FUZZ_EXAMPLES) $(PY) -m pytest -q -p no:cacheprovider tests/python/test_properties.py
+
+# The whole test suite: checks, Rust (no Python needed), Python, then a bounded fuzz run.
+test: lint rust-test py-test fuzz
 
 # Throughput: Rust core rows, then the native vector env against SyncVectorEnv.
 bench: install

@@ -56,7 +56,8 @@ fn require_below(key: &str, value: f64, max: f64, unit: &str) -> Result<()> {
         return Ok(());
     }
     let got = if value < 1e6 { format!("{value}") } else { format!("{value:e}") };
-    Err(ConfigError::new(key, format!("must be at most {max} {unit}, got {got}")))
+    let unit = if unit.is_empty() { String::new() } else { format!(" {unit}") };
+    Err(ConfigError::new(key, format!("must be at most {max}{unit}, got {got}")))
 }
 
 /// Fails with `key: reason` unless `value` is finite and ≥ 0.

@@ -17,6 +17,7 @@ import copy
 import json
 import math
 import os
+import sys
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -48,6 +49,10 @@ def to_json(config: Any, key: str = "") -> str:
     def check(v: Any, k: str) -> None:
         if isinstance(v, float) and not math.isfinite(v):
             raise config_error(k, f"must be a finite number, got {v}")
+        if isinstance(v, int) and abs(v) > sys.float_info.max:  # JSON readers take numbers as f64
+            raise config_error(
+                k, f"must be a number within ±{sys.float_info.max:g}, got an integer of {len(str(abs(v)))} digits"
+            )
         if isinstance(v, Mapping):
             for name, item in v.items():
                 check(item, f"{k}.{name}" if k else str(name))

@@ -106,14 +106,16 @@ def _gallery_json(options: dict[str, Any] | None) -> str | None:
     return None
 
 
+def whole(x: Any, where: str) -> int:
+    """A seed as the core takes it, or ValueError naming ``where``."""
+    if isinstance(x, bool) or not isinstance(x, (int, np.integer)) or not 0 <= int(x) < 2**64:
+        raise ValueError(f"{where} must be an integer in [0, 2**64 - 1] or None, got {x!r}")
+    return int(x)
+
+
 def _seed_list(seed: Any, n: int) -> list[int | None]:
     """Per-sub-env seeds as SyncVectorEnv takes them: None, one int (then ``seed + i``) or one
     entry per sub-env (int or None); anything else is an error naming ``seed``."""
-
-    def whole(x: Any, where: str) -> int:
-        if isinstance(x, bool) or not isinstance(x, (int, np.integer)) or not 0 <= int(x) < 2**64:
-            raise ValueError(f"{where} must be an integer in [0, 2**64 - 1] or None, got {x!r}")
-        return int(x)
 
     if seed is None:
         return [None] * n
@@ -221,9 +223,10 @@ class GalleryEnv(gym.Env):
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         """Start an episode; ``options={"gallery": ...}`` sets this episode's gallery."""
         check_options(options, ("gallery",))
-        super().reset(seed=seed)
+        core_seed = None if seed is None else whole(seed, "seed")
         obs = np.empty(self.observation_space.shape, np.float32)
-        self._core.reset(obs, self._info, seed, _gallery_json(options))
+        self._core.reset(obs, self._info, core_seed, _gallery_json(options))
+        super().reset(seed=core_seed)  # gymnasium's np_random, once the core has accepted the reset
         if self.render_mode == "human":
             self.render()
         return obs, self._info_dict()

@@ -139,15 +139,15 @@ impl Task {
         let (position, heading) = course.point_at(course.start_s);
         let at = placeholders(&self.linkage, &Reference::straight(position, heading, self.linkage.n_joints()));
         let radius = self.cfg.agents.radius_m;
-        match at.iter().enumerate().find(|(_, p)| course.gallery.signed_distance(**p) <= radius) {
-            Some((i, p)) => Err(ConfigError::new(
+        // The query the episode's collisions use, so that the two agree.
+        let mut clearance = vec![0.0; at.len()];
+        course.gallery.clearances_capped(&at, radius, &mut clearance);
+        match at.iter().zip(&clearance).enumerate().find(|(_, (_, c))| **c <= 0.0) {
+            Some((i, (p, c))) => Err(ConfigError::new(
                 "gallery",
                 format!(
-                    "the formation does not fit at the start (arc length {}, θ = 180°): agent {i} at ({:.3}, {:.3}) is {:.3} m from free space's edge, within its radius {radius} m (a wall through the start, or a wall's solid side reversed?)",
-                    course.start_s,
-                    p.x,
-                    p.y,
-                    course.gallery.signed_distance(*p)
+                    "the formation does not fit at the start (arc length {}, θ = 180°): agent {i} at ({:.3}, {:.3}) has clearance {c:.3} m (radius {radius} m; a wall through the start, or a wall's solid side reversed?)",
+                    course.start_s, p.x, p.y,
                 ),
             )),
             None => Ok(()),

@@ -1,7 +1,7 @@
 //! The world's configs, validated: walls, the scenarios' gallery, the RL task's course
 //! and the random-gallery generator's settings.
 
-use crate::error::{ConfigError, Result, require_non_negative, require_positive};
+use crate::error::{ConfigError, Result, require_at_most, require_non_negative, require_positive};
 use crate::world::gallery::Side;
 use serde::{Deserialize, Serialize};
 
@@ -152,7 +152,7 @@ impl RandomGalleryConfig {
         check_range(&format!("{key}.ramp_length_m"), self.ramp_length_m, 100.0)?;
         let f = &self.families;
         for (k, w) in [("necks", f.necks), ("funnel", f.funnel), ("bends", f.bends), ("open", f.open)] {
-            require_non_negative(&format!("{key}.families.{k}"), w)?;
+            require_at_most(&format!("{key}.families.{k}"), w, 1e6, "")?;
         }
         if !(f.necks + f.funnel + f.bends + f.open > 0.0) {
             return Err(ConfigError::new(format!("{key}.families"), "needs a positive weight"));

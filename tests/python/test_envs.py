@@ -1,5 +1,6 @@
 """The gallery environments: Gymnasium and SB3 contracts, determinism, errors, baselines."""
 
+import copy
 import json
 import math
 import pickle
@@ -607,3 +608,16 @@ def test_max_episode_steps_reaches_the_core_through_each_maker():
     v = gym.make_vec("vl_gym/Gallery-v0", num_envs=2, vectorization_mode="vector_entry_point", max_episode_steps=50)
     v.reset(seed=0)
     assert [bool(v.step(np.stack([stop, stop]))[3].all()) for _ in range(50)] == [False] * 49 + [True]
+
+
+def test_refused_resets_reseed_nothing_and_huge_integers_name_their_key():
+    env = vl_gym.GalleryEnv()
+    env.reset(seed=0)
+    state = copy.deepcopy(env.np_random.bit_generator.state)
+    for seed, options in ((1, {"gallery": {"kind": "random", "difficulty": 3}}), (2**64, None), (True, None)):
+        with pytest.raises(ValueError):
+            env.reset(seed=seed, options=options)
+    assert env.np_random.bit_generator.state == state
+    with pytest.raises(vl_gym.ConfigError) as e:
+        vl_gym.GalleryEnv(dt=10**400)  # JSON readers take numbers as float64: "invalid JSON" with no key
+    assert e.value.key == "dt"
