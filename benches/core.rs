@@ -5,6 +5,7 @@ use rand::{RngExt, SeedableRng, rngs::StdRng};
 use std::hint::black_box;
 use vl_gym::env::{EnvConfig, GalleryEnv, INFO_KEYS};
 use vl_gym::geometry::{Pose2, Vec2, rigid_fit};
+use vl_gym::sim::disturbances::Sensed;
 use vl_gym::vec_env::{AutoresetMode, Outputs, VecEnv};
 
 #[path = "common.rs"]
@@ -40,7 +41,7 @@ fn main() {
     time("control period, 9 agents in 2 links", 1.0, "periods", || {
         let x = 0.002 * k as f64;
         let (now, next) = (Pose2::new(x, 0.0, start.theta()), Pose2::new(x + 0.002, 0.0, start.theta()));
-        ctrl.step(black_box(&positions), &now, &theta, &next, &theta, 0.01, &mut u);
+        ctrl.step(&Sensed::perfect(black_box(&positions)), &now, &theta, &next, &theta, 0.01, &mut u);
         for (p, v) in positions.iter_mut().zip(&u) {
             *p += 0.01 * v;
         }

@@ -15,6 +15,7 @@ use std::hint::black_box;
 use vl_gym::controller::{Controller, ControllerConfig};
 use vl_gym::geometry::{Pose2, Vec2, rigid_fit_by, rigid_fit_row};
 use vl_gym::linkage::{Linkage, LinkageConfig};
+use vl_gym::sim::disturbances::Sensed;
 
 #[path = "common.rs"]
 mod common;
@@ -46,7 +47,7 @@ fn control_period(l: Linkage) -> f64 {
     per_call(0.3, || {
         let x = 0.002 * k as f64;
         let (now, next) = (Pose2::new(x, 0.0, 0.3), Pose2::new(x + 0.002, 0.0, 0.3));
-        ctrl.step(black_box(&p), &now, &theta, &next, &theta, 0.01, &mut u);
+        ctrl.step(&Sensed::perfect(black_box(&p)), &now, &theta, &next, &theta, 0.01, &mut u);
         for (q, v) in p.iter_mut().zip(&u) {
             *q += 0.01 * v;
         }

@@ -4,8 +4,10 @@
 
 use crate::error::{ConfigError, Result, from_json, from_value, require_non_negative, require_positive};
 use crate::sim::agents::AgentConfig;
+use crate::sim::agents::Robots;
 use crate::sim::communication::{Communication, CommunicationConfig};
 use crate::sim::controller::{Controller, ControllerConfig, FitMode};
+use crate::sim::disturbances::{DisturbanceConfig, Disturbances};
 use crate::sim::geometry::{Vec2, wrap_angle};
 use crate::sim::linkage::{Linkage, LinkageConfig};
 use crate::sim::schedules::{Reference, Schedule, ScheduleConfig};
@@ -89,6 +91,10 @@ pub struct ScenarioConfig {
     /// Agent dynamics.
     #[serde(default)]
     pub agents: AgentConfig,
+    /// Disturbances and faults (noise, drift, limits, failures, dropouts, broadcast loss and
+    /// delay). Default none.
+    #[serde(default)]
+    pub disturbances: DisturbanceConfig,
     /// Initial positions.
     #[serde(default)]
     pub start: StartConfig,
@@ -161,7 +167,8 @@ impl Scenario {
             ));
         }
         cfg.controller.validate(cfg.dt)?;
-        cfg.agents.validate(linkage.n_agents())?;
+        cfg.agents.validate()?;
+        cfg.disturbances.validate(linkage.n_agents(), "disturbances")?;
         if let StartConfig::Random { center, size_m } = &cfg.start {
             require_non_negative("start.size_m[0]", size_m[0])?;
             require_non_negative("start.size_m[1]", size_m[1])?;
@@ -232,6 +239,14 @@ impl Scenario {
         let mut u = vec![Vec2::zeros(); n];
         let mut clear = vec![0.0; n];
         let mut reconfigurations = 0usize;
+        let mut dist = Disturbances::new(cfg.disturbances.clone(), n, k, nj, cfg.dt);
+        let mut robots = Robots::new(cfg.agents.robot_model(), n);
+        self.schedule.reference(0.0, &mut now);
+        self.schedule.reference(cfg.dt, &mut next);
+        dist.reset(&now.theta);
+        // Unicycles start facing the reference's direction of travel.
+        let heading = (next.position - now.position).y.atan2((next.position - now.position).x);
+        robots.reset(&positions, heading);
         for i in 0..samples {
             let t = i as f64 * cfg.dt;
             self.schedule.reference(t, &mut now);
@@ -240,11 +255,13 @@ impl Scenario {
                 reconfigurations += 1;
             }
             let desired = now.pose();
-            ctrl.step(&positions, &desired, &now.theta, &next.pose(), &next.theta, cfg.dt, &mut u);
+            let sensed = dist.sense(t, &positions, &now.theta, &mut rng);
+            ctrl.step(&sensed, &desired, &now.theta, &next.pose(), &next.theta, cfg.dt, &mut u);
             let min_clear = self.gallery.clearances(&positions, cfg.agents.radius_m, &mut clear);
             tr.record(t, &positions, &ctrl, &desired, &now.theta, &clear, min_clear, cfg.agents.radius_m);
             if i < steps {
-                cfg.agents.integrate(&mut positions, &mut u, t, cfg.dt, &mut rng);
+                dist.apply(t, &mut u, &mut rng);
+                robots.advance(&mut positions, &mut u, cfg.dt);
             }
         }
         tr.metrics = Some(self.metrics(&tr, reconfigurations));

@@ -135,7 +135,7 @@ fn record() -> BTreeMap<String, String> {
     let three = config(
         r#"{"linkage": {"n_agents": 9, "links": [{"agents": [0,1,2,3,4], "spacing_m": 0.1},
             {"agents": [4,5,6], "spacing_m": 0.1}, {"agents": [6,7,8], "spacing_m": 0.1}]},
-            "agents": {"noise_std": 0.01}, "gallery": {"kind": "random", "difficulty": 0.5, "difficulty_max": 1.0}}"#,
+            "disturbances": {"velocity_noise_mps": 0.01}, "gallery": {"kind": "random", "difficulty": 0.5, "difficulty_max": 1.0}}"#,
     );
     m.insert("three_link_noise".into(), single_env(three.clone(), &seeds, None));
     let walls: CourseConfig = serde_json::from_str(

@@ -104,7 +104,7 @@ fn every_env_number_has_a_physical_bound() {
     // Each was accepted and made rewards -inf, hung, or allocated without bound.
     check_env(r#"{"limits": {"max_lateral_mps": 1e300}}"#, "limits.max_lateral_mps", "at most 10 m/s");
     check_env(r#"{"limits": {"max_heading_rate_deg": 1e300}}"#, "limits.max_heading_rate_deg", "at most 3600");
-    check_env(r#"{"agents": {"noise_std": 1e300}}"#, "agents.noise_std", "at most 1 m/s");
+    check_env(r#"{"disturbances": {"velocity_noise_mps": 1e300}}"#, "disturbances.velocity_noise_mps", "at most 1 m/s");
     check_env(r#"{"start_noise_m": 1e300}"#, "start_noise_m", "at most 1 m");
     check_env(r#"{"dt": 5.0}"#, "dt", "at most 1 s");
     check_env(r#"{"reward": {"progress": 1e300}}"#, "reward.progress", "within ±1e6");

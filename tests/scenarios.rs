@@ -136,3 +136,22 @@ fn same_seed_same_run() {
     cfg.seed += 1;
     assert_ne!(a.positions, run(cfg).positions);
 }
+
+#[test]
+fn every_robot_model_tracks_the_paper_circle() {
+    // The circle from a random start, flown by each model through its own local controller.
+    let mut errors = vec![];
+    for model in ["single_integrator", "double_integrator", "unicycle"] {
+        let mut cfg = builtin("circle_9").unwrap();
+        cfg.agents = vl_gym::error::from_json(&format!(r#"{{"model": "{model}"}}"#), "agents").unwrap();
+        let tr = run(cfg);
+        assert!(tr.positions.iter().all(|x| x.is_finite()), "{model}");
+        errors.push((model, max_from(&tr, &tr.tracking_max, 5.0)));
+    }
+    // Measured: 4e-15 m (single integrator: the feed-forward is exact), 2.2e-3 m (double
+    // integrator: a velocity loop behind the position loop), 3.9e-6 m (unicycle: its look-ahead
+    // point moves as a single integrator once turned, within its turn-rate limit).
+    for ((model, e), bound) in errors.iter().zip([1e-6, 5e-3, 1e-4]) {
+        assert!(*e <= bound, "{model}: tracking {e} m after 5 s");
+    }
+}

@@ -6,6 +6,7 @@
 //! 4. run each agent's local controller `u_i = ṗ_i^d + k_p (p_i^d − p_i)`.
 
 use crate::error::{Result, require_positive, require_up_to};
+use crate::sim::disturbances::Sensed;
 use crate::sim::geometry::{Pose2, Vec2, rigid_fit_by};
 use crate::sim::linkage::Linkage;
 use serde::{Deserialize, Serialize};
@@ -159,13 +160,17 @@ impl Controller {
     /// Step 1: fits links, measured joint angles and the linkage pose for the shape `theta`.
     pub fn fit(&mut self, positions: &[Vec2], theta: &[f64]) {
         self.linkage.relative_frames(theta, &mut self.rel);
-        self.fit_with_rel(positions);
+        self.fit_with_rel(positions, None);
     }
 
-    /// [`fit`](Self::fit) with `self.rel` already holding the shape's relative frames.
-    fn fit_with_rel(&mut self, positions: &[Vec2]) {
+    /// [`fit`](Self::fit) with `self.rel` already holding the shape's relative frames, from
+    /// the agents in `seen` (all if `None`).
+    fn fit_with_rel(&mut self, positions: &[Vec2], seen: Option<&[bool]>) {
         let l = &self.linkage;
-        l.fit_links(positions, &mut self.link_frames);
+        match seen {
+            None => l.fit_links(positions, &mut self.link_frames),
+            Some(seen) => l.fit_links_seen(positions, seen, &mut self.link_frames),
+        };
         self.fitted = match self.cfg.mode {
             FitMode::Linkage => l.fit_linkage_from(&self.link_frames, &self.rel, self.fitted),
             FitMode::VirtualStructure => {
@@ -174,7 +179,8 @@ impl Controller {
                 l.link_frames_from(&Pose2::IDENTITY, &self.rel, &mut self.frames);
                 l.placeholders_from_frames(&self.frames, &mut self.next);
                 let body = &self.next;
-                rigid_fit_by(body.len(), |i| (body[i], positions[i], 1.0)).unwrap_or(self.fitted)
+                let w = |i: usize| if seen.is_none_or(|s| s[i]) { 1.0 } else { 0.0 };
+                rigid_fit_by(body.len(), |i| (body[i], positions[i], w(i))).unwrap_or(self.fitted)
             }
         };
     }
@@ -185,7 +191,7 @@ impl Controller {
     #[allow(clippy::too_many_arguments)] // the period's inputs, as the paper's Table 1 lists them
     pub fn step(
         &mut self,
-        positions: &[Vec2],
+        sensed: &Sensed,
         desired: &Pose2,
         theta: &[f64],
         desired_next: &Pose2,
@@ -199,7 +205,8 @@ impl Controller {
         } else {
             self.linkage.relative_frames(theta, &mut self.rel);
         }
-        self.fit_with_rel(positions);
+        let positions = sensed.positions;
+        self.fit_with_rel(positions, sensed.seen);
         let lead = desired.origin() - self.fitted.origin();
         let dist = lead.norm();
         self.lead_limited = dist > self.cfg.max_lead_m || self.fitted.cos_angle_to(desired) < self.cos_max_lead;
@@ -211,6 +218,20 @@ impl Controller {
         } else {
             *desired
         };
+        if let Some(heard) = sensed.theta_heard {
+            // Link servers that heard other angles than the planner's: each places its own link.
+            self.next_key = None;
+            place_heard(&self.linkage, &self.commanded, heard, &mut self.frames, &mut self.placeholders);
+            if !self.lead_limited {
+                place_heard(&self.linkage, desired_next, heard, &mut self.frames, &mut self.next);
+            }
+            let kp = self.cfg.kp;
+            for (i, (v, p)) in u.iter_mut().zip(positions).enumerate() {
+                let ff = if self.lead_limited { Vec2::zeros() } else { (self.next[i] - self.placeholders[i]) / dt };
+                *v = ff + kp * (self.placeholders[i] - p);
+            }
+            return;
+        }
         let l = &self.linkage;
         // Last period's look-ahead placeholders are this period's when it asked for this pose.
         let cached = self.next_key.as_ref().is_some_and(|(pose, th)| pose == &self.commanded && th.as_slice() == theta);
@@ -243,5 +264,14 @@ impl Controller {
                 *v = (nd - pd) / dt + kp * (pd - p);
             }
         }
+    }
+}
+
+/// Each link server's placeholders at `pose` for the joint angles it last heard (`heard[j]`
+/// for link j), into `out`; `frames` is scratch.
+fn place_heard(l: &Linkage, pose: &Pose2, heard: &[Vec<f64>], frames: &mut [Pose2], out: &mut [Vec2]) {
+    for (j, theta) in heard.iter().enumerate() {
+        l.link_frames(pose, theta, frames);
+        l.link_placeholders(j, frames, out);
     }
 }

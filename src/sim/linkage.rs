@@ -13,7 +13,7 @@
 //! - k = 1 is the virtual structure.
 
 use crate::error::{ConfigError, Result, require_up_to};
-use crate::sim::geometry::{FitSums, Pose2, Vec2, rigid_fit_row};
+use crate::sim::geometry::{FitSums, Pose2, Vec2, rigid_fit_by, rigid_fit_row};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
@@ -238,6 +238,30 @@ impl Linkage {
             }
         }
         degenerate
+    }
+
+    /// [`fit_links`](Self::fit_links) from the agents in `seen` only: a link with fewer than
+    /// two seen agents keeps its previous frame. Returns the number of such links.
+    pub fn fit_links_seen(&self, positions: &[Vec2], seen: &[bool], frames: &mut [Pose2]) -> usize {
+        let mut kept = 0;
+        for (link, frame) in self.links.iter().zip(frames.iter_mut()) {
+            let pair =
+                |m: usize| (link.body[m], positions[link.agents[m]], if seen[link.agents[m]] { 1.0 } else { 0.0 });
+            let enough = link.agents.iter().filter(|&&a| seen[a]).count() >= 2;
+            match enough.then(|| rigid_fit_by(link.agents.len(), pair)).flatten() {
+                Some(f) => *frame = f,
+                None => kept += 1,
+            }
+        }
+        kept
+    }
+
+    /// The placeholders of link `j` alone for world chain frames `frames`, into `out` (length N).
+    pub fn link_placeholders(&self, j: usize, frames: &[Pose2], out: &mut [Vec2]) {
+        let link = &self.links[j];
+        for (&a, b) in link.agents.iter().zip(&link.body) {
+            out[a] = frames[j].apply(*b);
+        }
     }
 
     /// Stage B: the linkage pose that best carries the shape `theta` onto the fitted chain

@@ -5,6 +5,7 @@ use crate::error::{ConfigError, Result, from_json, require_at_most, require_non_
 use crate::sim::agents::AgentConfig;
 use crate::sim::communication::CommunicationConfig;
 use crate::sim::controller::ControllerConfig;
+use crate::sim::disturbances::DisturbanceConfig;
 use crate::sim::linkage::{Linkage, LinkageConfig, named_linkage};
 use crate::world::config::CourseConfig;
 use crate::world::gallery::QUERY_REACH;
@@ -154,6 +155,10 @@ pub struct EnvConfig {
     /// Agent dynamics.
     #[serde(default)]
     pub agents: AgentConfig,
+    /// Disturbances and faults (noise, drift, limits, failures, dropouts, broadcast loss and
+    /// delay). Default none.
+    #[serde(default)]
+    pub disturbances: DisturbanceConfig,
     /// Action scaling.
     #[serde(default)]
     pub limits: ActionLimits,
@@ -235,7 +240,8 @@ impl EnvConfig {
         require_up_to("time_per_metre_s", cfg.time_per_metre_s, 3600.0, "s")?;
         let linkage = Linkage::new(&cfg.linkage)?;
         cfg.controller.validate(cfg.dt)?;
-        cfg.agents.validate(linkage.n_agents())?;
+        cfg.agents.validate()?;
+        cfg.disturbances.validate(linkage.n_agents(), "disturbances")?;
         let l = &cfg.limits;
         require_up_to("limits.max_speed_mps", l.max_speed_mps, MAX_SPEED_MPS, "m/s")?;
         require_non_negative("limits.min_speed_mps", l.min_speed_mps)?;

@@ -11,8 +11,9 @@
 //! This file knows nothing of batching or Python: it writes into slices it is given.
 
 use crate::error::{ConfigError, Result};
-use crate::sim::agents::AgentConfig;
+use crate::sim::agents::Robots;
 use crate::sim::controller::Controller;
+use crate::sim::disturbances::Disturbances;
 use crate::sim::geometry::{Pose2, Vec2, wrap_angle};
 use crate::sim::linkage::Linkage;
 use crate::sim::schedules::attitude_from_heading;
@@ -175,8 +176,10 @@ pub struct GalleryEnv {
     task: Arc<Task>,
     course: Arc<Course>,
     ctrl: Controller,
-    /// The agents' dynamics of this episode (the config's, or drawn by `randomize`).
-    agents: AgentConfig,
+    /// The agents' robot model and its state.
+    robots: Robots,
+    /// This episode's disturbances and faults (the config's, with `randomize`'s draws).
+    dist: Disturbances,
     rng: StdRng,
     positions: Vec<Vec2>,
     u: Vec<Vec2>,
@@ -217,7 +220,8 @@ impl GalleryEnv {
         };
         Self {
             ctrl: Controller::new(task.linkage.clone(), task.cfg.controller.clone(), &positions),
-            agents: task.cfg.agents.clone(),
+            robots: Robots::new(task.cfg.agents.robot_model(), n),
+            dist: Disturbances::new(task.cfg.disturbances.clone(), n, task.linkage.k(), nj, task.cfg.dt),
             rng: StdRng::seed_from_u64(seed.unwrap_or_else(rand::random)),
             u: positions.clone(),
             clearance: vec![0.0; n],
@@ -323,11 +327,13 @@ impl GalleryEnv {
         }
         let randomize = &self.task.cfg.randomize;
         if let Some([lo, hi]) = randomize.noise_std_mps {
-            self.agents.noise_std = if hi > lo { self.rng.random_range(lo..=hi) } else { lo };
+            self.dist.set_velocity_noise(if hi > lo { self.rng.random_range(lo..=hi) } else { lo });
         }
         if let Some([lo, hi]) = randomize.speed_limit_mps {
-            self.agents.speed_limit = Some(if hi > lo { self.rng.random_range(lo..=hi) } else { lo });
+            self.dist.set_speed_limit(Some(if hi > lo { self.rng.random_range(lo..=hi) } else { lo }));
         }
+        self.dist.reset(&self.reference.theta);
+        self.robots.reset(&self.positions, heading);
         self.ctrl.reset(&self.positions, &self.u);
         self.ctrl.fit(&self.positions, &self.reference.theta);
         self.prev_action.iter_mut().for_each(|a| *a = 0.0);
@@ -376,7 +382,7 @@ impl GalleryEnv {
         let (mut s, mut c) = self.reference.heading.sin_cos();
         let (sd, cd) = (dt * turn).sin_cos();
         let mut now = self.reference.pose();
-        for _ in 0..cfg.frame_skip {
+        for m in 0..cfg.frame_skip {
             self.next.position =
                 self.reference.position + dt * Vec2::new(c * speed - s * lateral, s * speed + c * lateral);
             self.next.heading = wrap_angle(self.reference.heading + dt * turn);
@@ -385,10 +391,12 @@ impl GalleryEnv {
                 *th = (self.reference.theta[j] + dt * joint_rate * self.action[3 + j] as f64).clamp(theta_min, PI);
             }
             let next = self.next.pose();
-            self.ctrl.step(&self.positions, &now, &self.reference.theta, &next, &self.next.theta, dt, &mut self.u);
+            let t = (self.steps * cfg.frame_skip + m) as f64 * dt;
+            let sensed = self.dist.sense(t, &self.positions, &self.reference.theta, &mut self.rng);
+            self.ctrl.step(&sensed, &now, &self.reference.theta, &next, &self.next.theta, dt, &mut self.u);
             tracking = tracking.max(self.tracking_now());
-            let t = self.steps as f64 * cfg.frame_skip as f64 * dt;
-            self.agents.integrate(&mut self.positions, &mut self.u, t, dt, &mut self.rng);
+            self.dist.apply(t, &mut self.u, &mut self.rng);
+            self.robots.advance(&mut self.positions, &mut self.u, dt);
             std::mem::swap(&mut self.reference, &mut self.next);
             now = next;
         }
@@ -639,12 +647,14 @@ mod tests {
         let mut draws = Vec::new();
         for seed in 0..4 {
             e.reset(Some(seed), None, &mut o, &mut i);
-            draws.push((e.agents.noise_std, e.agents.speed_limit.unwrap()));
+            let d = e.dist.config();
+            draws.push((d.velocity_noise_mps, d.speed_limit_mps.unwrap()));
             assert!((0.0..=0.1).contains(&draws[seed as usize].0) && (0.05..=0.5).contains(&draws[seed as usize].1));
         }
         assert!(draws.windows(2).all(|w| w[0] != w[1]), "{draws:?}");
         e.reset(Some(0), None, &mut o, &mut i);
-        assert_eq!((e.agents.noise_std, e.agents.speed_limit.unwrap()), draws[0], "the same seed, the same draw");
+        let d = e.dist.config();
+        assert_eq!((d.velocity_noise_mps, d.speed_limit_mps.unwrap()), draws[0], "the same seed, the same draw");
         let bad = RandomizeConfig { noise_std_mps: Some([0.2, 0.1]), ..Default::default() };
         assert_eq!(
             GalleryEnv::new(EnvConfig { randomize: bad, ..Default::default() }, None).unwrap_err().key,

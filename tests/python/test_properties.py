@@ -262,7 +262,8 @@ def perturbation(draw):
     if path[-1] == "stations_m" and draw(st.booleans()):  # any count of increasing stations
         k = draw(st.integers(0, 100))
         return path, [round(-1 + 3 * i / max(k, 1), 6) for i in range(k)]
-    if path[-1] in ("noise_std_mps", "speed_limit_mps", "difficulty_max", "speed_limit"):  # unset by default
+    unset_by_default = ("noise_std_mps", "speed_limit_mps", "accel_limit_mps2", "dropout_s", "difficulty_max")
+    if path[-1] in unset_by_default:
         return path, draw(st.one_of(st.lists(st.floats(0, 2), min_size=2, max_size=2), st.floats(0, 2), VALUES))
     return path, draw(VALUES)
 
@@ -525,7 +526,7 @@ ACTION_ENVS = {
     "paper": dict(gallery="paper"),
     "random": dict(difficulty=0.8),
     "3link": dict(linkage="3link", difficulty=0.3),
-    "noisy": dict(gallery="paper", agents={"noise_std": 0.05}, start_noise_m=0.02),
+    "noisy": dict(gallery="paper", disturbances={"velocity_noise_mps": 0.05}, start_noise_m=0.02),
 }
 
 
@@ -681,7 +682,7 @@ def test_bad_batched_actions_are_refused_and_change_nothing(n, mode, seed, data)
 
 RESET_ENVS = {
     "random": dict(),
-    "paper_noisy": dict(gallery="paper", start_noise_m=0.02, agents={"noise_std": 0.03}),
+    "paper_noisy": dict(gallery="paper", start_noise_m=0.02, disturbances={"velocity_noise_mps": 0.03}),
     "3link_spread": dict(linkage="3link", gallery={"kind": "random", "difficulty": 0.0, "difficulty_max": 1.0}),
     "short": dict(max_episode_steps=3, difficulty=1.0),
 }
@@ -873,7 +874,7 @@ VECTOR_CONFIGS = st.fixed_dictionaries(
         "max_episode_steps": st.one_of(st.integers(1, 10), st.integers(1, 10), st.none()),
         "terminate_on_collision": st.booleans(),
         "start_noise_m": st.sampled_from([0.0, 0.0, 0.02]),
-        "agents": st.fixed_dictionaries({"noise_std": st.sampled_from([0.0, 0.0, 0.05])}),
+        "disturbances": st.fixed_dictionaries({"velocity_noise_mps": st.sampled_from([0.0, 0.0, 0.05])}),
     }
 )
 
