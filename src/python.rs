@@ -478,6 +478,7 @@ fn run_scenario<'py>(py: Python<'py>, text: &str, format: &str) -> PyResult<Boun
     out.set_item("t", tr.t.into_pyarray(py))?;
     out.set_item("tracking_max", tr.tracking_max.into_pyarray(py))?;
     out.set_item("tracking_mean", tr.tracking_mean.into_pyarray(py))?;
+    out.set_item("formation_error", tr.formation_error.into_pyarray(py))?;
     out.set_item("attitude_error", tr.attitude_error.into_pyarray(py))?;
     out.set_item("min_clearance", tr.min_clearance.into_pyarray(py))?;
     out.set_item("wall_collisions", tr.wall_collisions.into_pyarray(py))?;

@@ -3,12 +3,11 @@
 //! (the paper's §4 simulations).
 
 use crate::error::{ConfigError, Result, from_json, from_value, require_non_negative, require_positive};
-use crate::sim::agents::AgentConfig;
-use crate::sim::agents::Robots;
+use crate::sim::agents::{AgentConfig, Robots};
 use crate::sim::communication::{Communication, CommunicationConfig};
 use crate::sim::controller::{Controller, ControllerConfig, FitMode};
 use crate::sim::disturbances::{DisturbanceConfig, Disturbances};
-use crate::sim::geometry::{Vec2, wrap_angle};
+use crate::sim::geometry::{Pose2, Vec2, rigid_fit_by, wrap_angle};
 use crate::sim::linkage::{Linkage, LinkageConfig};
 use crate::sim::schedules::{Reference, Schedule, ScheduleConfig};
 use crate::world::build::build_gallery;
@@ -379,6 +378,9 @@ pub struct Trajectory {
     pub tracking_max: Vec<f64>,
     /// Mean agent-to-placeholder distance (m) `[T]`.
     pub tracking_mean: Vec<f64>,
+    /// The planner's commanded shape (`theta_desired`) fitted rigidly onto the agents: its
+    /// largest residual `[T]` (m). The shape's error, whatever the pose's.
+    pub formation_error: Vec<f64>,
     /// ψ̂ − ψ_d wrapped (rad) `[T]`.
     pub attitude_error: Vec<f64>,
     /// Per-agent clearance (m) `[T, N]`.
@@ -412,6 +414,7 @@ impl Trajectory {
             theta_real: v(k - 1),
             tracking_max: v(1),
             tracking_mean: v(1),
+            formation_error: v(1),
             attitude_error: v(1),
             clearance: v(n),
             min_clearance: v(1),
@@ -428,7 +431,7 @@ impl Trajectory {
         t: f64,
         positions: &[Vec2],
         ctrl: &Controller,
-        desired: &crate::sim::geometry::Pose2,
+        desired: &Pose2,
         theta_desired: &[f64],
         clearance: &[f64],
         min_clearance: f64,
@@ -445,6 +448,7 @@ impl Trajectory {
         }
         self.tracking_max.push(emax);
         self.tracking_mean.push(esum / positions.len() as f64);
+        self.formation_error.push(formation_error(ctrl, theta_desired, positions));
         let (c, f) = (ctrl.commanded_pose(), ctrl.fitted_pose());
         self.pose_desired.extend([desired.x, desired.y, desired.theta()]);
         self.pose_commanded.extend([c.x, c.y, c.theta()]);
@@ -479,4 +483,16 @@ pub fn builtin(name: &str) -> Result<ScenarioConfig> {
         ConfigError::new("scenario", format!("no built-in scenario '{name}'; choose one of {names:?}"))
     })?;
     ScenarioConfig::from_toml(text)
+}
+
+/// The largest residual of the shape `theta` (the linkage's placeholders for it) fitted rigidly
+/// onto `positions` (m).
+fn formation_error(ctrl: &Controller, theta: &[f64], positions: &[Vec2]) -> f64 {
+    let l = ctrl.linkage();
+    let mut frames = vec![Pose2::IDENTITY; l.k()];
+    let mut shape = vec![Vec2::zeros(); l.n_agents()];
+    l.link_frames(&Pose2::IDENTITY, theta, &mut frames);
+    l.placeholders_from_frames(&frames, &mut shape);
+    let Some(fit) = rigid_fit_by(shape.len(), |i| (shape[i], positions[i], 1.0)) else { return 0.0 };
+    shape.iter().zip(positions).map(|(q, p)| (fit.apply(*q) - p).norm()).fold(0.0, f64::max)
 }

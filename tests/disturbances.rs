@@ -82,7 +82,6 @@ fn failures_stop_drift_or_vanish() {
 fn dropouts_and_late_or_lost_broadcasts() {
     let nominal = run(GALLERY, "");
     for d in [
-        "dropout_prob = 0.05\ndropout_s = 0.3",
         "broadcast_delay_s = 0.5",
         "broadcast_loss_prob = 0.5",
         "velocity_noise_mps = 0.05\nlocalisation_noise_m = 0.01\ndrift_mps = [0.02, -0.02]\nspeed_limit_mps = 0.5\naccel_limit_mps2 = 2.0\ndropout_prob = 0.02\nbroadcast_loss_prob = 0.3\nbroadcast_delay_s = 0.2",
@@ -91,6 +90,17 @@ fn dropouts_and_late_or_lost_broadcasts() {
         assert!(all_finite(&tr), "{d}");
         assert_ne!(tr.positions, nominal.positions, "{d} changed nothing");
     }
+    // Dropouts leave the fit with fewer agents: with noisy localisation, a noisier fit. (The fit
+    // steers only through the lead limit, so with perfect agents a dropout changes nothing.)
+    let attitude = |tr: &Trajectory| tr.attitude_error.iter().map(|a| a.abs()).sum::<f64>() / tr.t.len() as f64;
+    let noisy = run(GALLERY, "localisation_noise_m = 0.01");
+    let fewer = run(GALLERY, "localisation_noise_m = 0.01\ndropout_prob = 0.2\ndropout_s = 0.3");
+    assert!(
+        all_finite(&fewer) && attitude(&fewer) > 1.2 * attitude(&noisy),
+        "{} vs {}",
+        attitude(&fewer),
+        attitude(&noisy)
+    );
     // A late broadcast: the measured joint angle follows the command half a second late.
     let late = run(GALLERY, "broadcast_delay_s = 0.5");
     let at = |tr: &Trajectory, t: f64| tr.theta_real[(t / 0.01).round() as usize].to_degrees();

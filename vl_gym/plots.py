@@ -236,3 +236,49 @@ def save_evaluation_figures(trajs: dict, by_family: dict, suite: list[str], plan
         fig.savefig(paths[-1], dpi=110)
         plt.close(fig)
     return paths
+
+
+def _by_severity(fig_title: str, faults: list[str], severities: Sequence[str], series: dict[str, dict], ylabel: str):
+    """One panel per fault class: each series' value at nominal (0) and each severity."""
+    plt = _plt()
+    cols = 4
+    rows = -(-len(faults) // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(3.2 * cols, 2.6 * rows), sharey=True, squeeze=False)
+    x = np.arange(len(severities) + 1)
+    for ax, fault in zip(axes.flat, faults):
+        for name, values in series.items():
+            ax.plot(x, [values["none/-"], *(values[f"{fault}/{s}"] for s in severities)], marker="o", label=name)
+        ax.set_title(fault.replace("_", " "), fontsize=10)
+        ax.set_xticks(x, ["none", *severities])
+        ax.grid(alpha=0.3)
+    for ax in axes[:, 0]:
+        ax.set_ylabel(ylabel)
+    for ax in list(axes.flat)[len(faults) :]:
+        ax.axis("off")
+    axes.flat[0].legend(fontsize=8)
+    fig.suptitle(fig_title)
+    fig.tight_layout()
+    return fig
+
+
+def save_robustness_figures(result: dict, faults: list[str], severities: Sequence[str], out: str | Path) -> list[str]:
+    """The robustness study's figures: formation error of the linkage against the virtual
+    structure, and suite success of each planner, against severity per fault class."""
+    plt = _plt()
+    out = Path(out)
+    figs = {
+        "robustness_formation.png": _by_severity(
+            "Formation error on the paper's gallery (largest after 2 s)",
+            faults,
+            severities,
+            result["scenario"]["formation_error_m"],
+            "formation error (m)",
+        ),
+        "robustness_success.png": _by_severity(
+            "Success on the gallery suite", faults, severities, result["suite_success"], "success"
+        ),
+    }
+    for name, fig in figs.items():
+        fig.savefig(out / name, dpi=110)
+        plt.close(fig)
+    return list(figs)

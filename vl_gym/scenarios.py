@@ -55,7 +55,9 @@ class Trajectory:
     ``positions``/``placeholders`` [T, N, 2] (m); ``pose_desired``/``pose_commanded``/
     ``pose_fitted`` [T, 3] as (x m, y m, psi rad); ``link_frames`` [T, k, 3] fitted chain
     frames; ``theta_desired``/``theta_real`` [T, k-1] (rad); ``tracking_max``/``tracking_mean``
-    [T] agent-to-placeholder distance (m); ``attitude_error`` [T] fitted minus desired psi (rad);
+    [T] agent-to-placeholder distance (m); ``formation_error`` [T] the commanded shape fitted
+    rigidly onto the agents, its largest residual (m: the shape's error, not the pose's);
+    ``attitude_error`` [T] fitted minus desired psi (rad);
     ``clearance`` [T, N] and ``min_clearance`` [T] (m, negative inside a wall);
     ``wall_collisions`` [T] agents touching a wall; ``agent_collisions`` [T] overlapping pairs;
     ``lead_limited`` [T] formation feedback active."""
@@ -71,6 +73,7 @@ class Trajectory:
     theta_real: np.ndarray
     tracking_max: np.ndarray
     tracking_mean: np.ndarray
+    formation_error: np.ndarray
     attitude_error: np.ndarray
     clearance: np.ndarray
     min_clearance: np.ndarray

@@ -127,7 +127,8 @@ pub struct Sensed<'a> {
     pub positions: &'a [Vec2],
     /// Which agents they see (`None`: all).
     pub seen: Option<&'a [bool]>,
-    /// The joint angles each link server last heard (`None`: the current broadcast).
+    /// The joint angles each link server last heard, when one differs from the current
+    /// broadcast (`None`: all heard it).
     pub theta_heard: Option<&'a [Vec<f64>]>,
 }
 
@@ -231,7 +232,9 @@ impl Disturbances {
                 heard.copy_from_slice(arriving);
             }
         }
-        Sensed { positions: &self.measured, seen: Some(&self.seen), theta_heard: Some(&self.heard) }
+        // Link servers that all heard the current broadcast place the linkage as the planner does.
+        let stale = self.heard.iter().any(|h| h.as_slice() != theta);
+        Sensed { positions: &self.measured, seen: Some(&self.seen), theta_heard: stale.then_some(&self.heard) }
     }
 
     /// The velocities the agents fly at time `t` (s) for the commanded `u` (m/s), in place:

@@ -2,8 +2,8 @@
 
 - ``vl-gym reproduce [--out DIR]``: the paper's five simulations, PNG figures and ``summary.md``.
 - ``vl-gym simulate CONFIG [--plot FILE]``: one scenario's metrics as JSON.
-- ``vl-gym train``, ``evaluate``, ``sweep`` and ``bench``: see ``vl_gym.train``, ``vl_gym.evaluate``,
-  ``vl_gym.sweep`` and ``vl_gym.bench`` (``vl-gym train --help``).
+- ``vl-gym train``, ``evaluate``, ``robustness``, ``sweep`` and ``bench``: see ``vl_gym.train``,
+  ``vl_gym.evaluate``, ``vl_gym.robustness``, ``vl_gym.sweep`` and ``vl_gym.bench`` (``vl-gym train --help``).
 
 The sub-commands import torch, stable-baselines3 and Ray only when they run. They check their
 arguments before any work: a bad one is a one-line error naming it (exit code 2), and the
@@ -16,10 +16,10 @@ from __future__ import annotations
 import argparse
 import sys
 
-from . import bench, evaluate, reproduce, simulate, sweep, train
+from . import bench, evaluate, reproduce, robustness, simulate, sweep, train
 
 DESCRIPTION = "Virtual-linkage formation control: the paper's simulations, and policies for the gallery envs."
-COMMANDS = (reproduce, simulate, train, evaluate, sweep, bench)
+COMMANDS = (reproduce, simulate, train, evaluate, robustness, sweep, bench)
 
 
 def main(argv: list[str] | None = None) -> int:

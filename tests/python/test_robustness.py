@@ -1,0 +1,45 @@
+"""The robustness study: conditions, the formation error it reads, and a small run end to end."""
+
+import json
+
+import numpy as np
+import pytest
+
+from vl_gym.robustness import FAULTS, SEVERITIES, conditions, study
+from vl_gym.scenarios import load_scenario, run_scenario
+
+
+def test_every_fault_class_has_three_severities_and_validates():
+    assert [c[0] for c in conditions()][0] == "none" and len(conditions()) == 1 + 3 * len(FAULTS)
+    base = load_scenario("gallery_2link")
+    for fault, levels in FAULTS.items():
+        assert len(levels) == len(SEVERITIES), fault
+        for d in levels:
+            load_scenario({**base, "disturbances": d})  # a bad key or value would raise, naming it
+
+
+def test_formation_error_is_the_shape_not_the_pose():
+    base = load_scenario("gallery_2link")
+    nominal = run_scenario(base)
+    assert nominal.formation_error[nominal.t >= 2].max() < 1e-6
+    # A drift pushes every agent alike: the pose lags, the shape does not.
+    drift = run_scenario({**base, "disturbances": {"drift_mps": [0.0, 0.05]}})
+    assert drift.tracking_max[drift.t >= 2].max() > 4e-3 > 1e-6 > drift.formation_error[drift.t >= 2].max()
+    # Late joint-angle broadcasts: the shape lags the command, more the later they are.
+    late = [
+        run_scenario({**base, "disturbances": {"broadcast_delay_s": d}}).formation_error.max() for d in (0.1, 0.3, 0.6)
+    ]
+    assert late[0] < late[1] < late[2] and late[0] > 5e-3
+
+
+@pytest.mark.filterwarnings("ignore")
+def test_a_small_study_writes_its_report(tmp_path):
+    report = study(None, tmp_path, galleries=["wide_open"], seeds=1, scenario_seeds=1)
+    result = json.loads((tmp_path / "robustness.json").read_text())
+    assert set(result["suite_success"]) == {"geometric", "oracle"}
+    assert len(result["suite_success"]["oracle"]) == len(conditions())
+    assert result["suite_success"]["oracle"]["none/-"] == 1.0
+    fe = result["scenario"]["formation_error_m"]["linkage"]
+    assert fe["none/-"] < 1e-6 < fe["velocity_noise/high"] < 0.02
+    assert np.isfinite([v for t in result["scenario"].values() for m in t.values() for v in m.values()]).all()
+    assert (tmp_path / "robustness_success.png").stat().st_size > 0 and "| condition |" in report.read_text()

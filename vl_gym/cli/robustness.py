@@ -1,0 +1,34 @@
+"""``vl-gym robustness``: the scenarios and the gallery suite under each fault at three severities."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from ._paths import output_dir
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser(
+        "robustness",
+        help="the paper's scenarios and the gallery suite under each fault class at three severities",
+        description="Formation and tracking error of the virtual linkage against the virtual structure, and "
+        "success of GeometricPlanner, the oracle, PaperSchedule and (with --model) a learned policy, under velocity "
+        "and localisation noise, drift, limits, lost agents, dropouts and lost or late broadcasts.",
+    )
+    p.add_argument("--model", help="a trained model.zip to include (its env config is used)")
+    p.add_argument("--out", type=Path, default=Path("robustness"), help="output folder, created if missing")
+    p.add_argument("--galleries", help="comma-separated suite galleries (default: all)")
+    p.add_argument("--seeds", type=int, default=2, help="episodes per suite gallery and condition (default 2)")
+    p.add_argument("--scenario-seeds", type=int, default=3, help="runs per scenario and condition (default 3)")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from ..robustness import study
+
+    if args.model is not None and not Path(args.model).is_file():
+        raise ValueError(f"--model: no such file {args.model!r}")
+    galleries = None if args.galleries is None else [g.strip() for g in args.galleries.split(",") if g.strip()]
+    output_dir("--out", args.out)
+    study(args.model, args.out, galleries, args.seeds, args.scenario_seeds)
+    return 0

@@ -1,0 +1,210 @@
+"""The robustness study: the paper's scenarios and the gallery suite under each fault class at
+three severities (``vl-gym robustness``).
+
+- **Scenarios** (paper §4.4's comparison, now under disturbance): the gallery flown by the
+  virtual linkage and by the virtual structure, a few seeds each. Per run: the formation error
+  (the planner's commanded shape fitted rigidly onto the agents, its largest residual, m), the tracking
+  error (agent to placeholder, m), both as their largest value after the first 2 s, collisions
+  and the smallest clearance.
+- **Gallery suite**: GeometricPlanner, the oracle and (with ``--model``) the learned policy on
+  the hand-designed galleries, and every planner with PaperSchedule on the paper's gallery.
+  Per condition: success (with a 95 % interval), collisions, clearance, tracking error.
+
+Writes ``robustness.json``, ``report.md`` and the figures into the output folder.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .evaluate import EVAL_SEED, PLANNERS, LearnedPolicy, run_batch, wilson
+from .scenarios import load_scenario, run_scenario
+
+SEVERITIES = ("low", "mid", "high")
+LOST = (1, 7, 3)  # agents lost to their link servers (not a tip, not the joint)
+FAULTS: dict[str, list[dict[str, Any]]] = {
+    "velocity_noise": [{"velocity_noise_mps": v} for v in (0.01, 0.03, 0.05)],
+    "localisation_noise": [{"localisation_noise_m": v} for v in (0.005, 0.01, 0.02)],
+    "drift": [{"drift_mps": [0.0, v]} for v in (0.02, 0.05, 0.1)],
+    "limits": [{"speed_limit_mps": v, "accel_limit_mps2": a} for v, a in ((0.5, 5.0), (0.3, 2.0), (0.2, 1.0))],
+    "lost_agents": [
+        {"failures": [{"agent": a, "time_s": 2.0, "mode": "lost"} for a in (1, 7, 3)[:k]]} for k in (1, 2, 3)
+    ],
+    "dropouts": [{"dropout_prob": p, "dropout_s": 0.5} for p in (0.005, 0.02, 0.05)],
+    "broadcast_loss": [{"broadcast_loss_prob": p} for p in (0.1, 0.3, 0.6)],
+    "broadcast_delay": [{"broadcast_delay_s": d} for d in (0.1, 0.3, 0.6)],
+}
+"""Each fault class's disturbances at the low, mid and high severity (units in the keys)."""
+
+SCENARIOS = {"linkage": "gallery_2link", "virtual_structure": "gallery_virtual_structure"}
+SETTLE_S = 2.0
+
+
+def conditions() -> list[tuple[str, str, dict[str, Any]]]:
+    """(fault class, severity, disturbances) of every condition, the nominal one first."""
+    out = [("none", "-", {})]
+    for fault, levels in FAULTS.items():
+        out += [(fault, sev, d) for sev, d in zip(SEVERITIES, levels)]
+    return out
+
+
+def scenario_rows(seeds: int) -> list[dict[str, Any]]:
+    """The scenario runs of every condition, linkage and virtual structure, ``seeds`` each."""
+    rows = []
+    for method, name in SCENARIOS.items():
+        base = load_scenario(name)
+        for fault, sev, d in conditions():
+            for seed in range(seeds if d else 1):
+                tr = run_scenario({**base, "disturbances": d, "seed": seed})
+                after = tr.t >= SETTLE_S
+                m = tr.metrics
+                rows.append(
+                    {
+                        "method": method,
+                        "fault": fault,
+                        "severity": sev,
+                        "seed": seed,
+                        "formation_error_m": float(tr.formation_error[after].max()),
+                        "tracking_error_m": float(tr.tracking_max[after].max()),
+                        "collisions": int(m["wall_collisions"] + m["agent_collisions"]),
+                        "min_clearance_m": float(m["min_clearance_m"]),
+                    }
+                )
+    return rows
+
+
+def suite_rows(makers: dict[str, Any], env_kwargs: dict[str, Any], galleries: list[str], seeds: int) -> list[dict]:
+    """Episode rows of every planner, condition and gallery (``seeds`` episodes each, their
+    disturbances drawn from different seeds); PaperSchedule on the paper's gallery only."""
+    rows = []
+    for fault, sev, d in conditions():
+        t0 = time.perf_counter()
+        for planner, make in makers.items():
+            for g in ["paper"] if planner == "paper" else [*galleries, "paper"]:
+                gallery = "paper" if g == "paper" else f"suite:{g}"
+                kw = {**env_kwargs, "gallery": gallery, "disturbances": d}
+                batch, _ = run_batch(make, kw, EVAL_SEED, seeds if d else 1)
+                rows += [{**r, "planner": planner, "gallery": g, "fault": fault, "severity": sev} for r in batch]
+        done = [r for r in rows if r["fault"] == fault and r["severity"] == sev and r["gallery"] != "paper"]
+        line = ", ".join(
+            f"{p} {np.mean([r['success'] for r in done if r['planner'] == p]):.2f}" for p in makers if p != "paper"
+        )
+        print(f"{fault:>18} {sev:<4} suite success: {line}  ({time.perf_counter() - t0:.0f} s)", flush=True)
+    return rows
+
+
+def _table(rows: list[dict], key: str, groups: list[str], value: str, agg) -> dict[str, dict[str, float]]:
+    """``{group: {"fault/severity": agg(values)}}`` over ``rows``."""
+    out: dict[str, dict[str, float]] = {}
+    for g in groups:
+        out[g] = {}
+        for fault, sev, _ in conditions():
+            vals = [r[value] for r in rows if r[key] == g and r["fault"] == fault and r["severity"] == sev]
+            if vals:
+                out[g][f"{fault}/{sev}"] = float(agg(vals))
+    return out
+
+
+def study(
+    model: str | None = None,
+    out: Path = Path("robustness"),
+    galleries: list[str] | None = None,
+    seeds: int = 2,
+    scenario_seeds: int = 3,
+) -> Path:
+    """Runs the study (see the module docstring); returns the report's path."""
+    from . import plots
+    from .config import suite_galleries
+
+    names = list(suite_galleries()) if galleries is None else list(galleries)
+    unknown = sorted(set(names) - set(suite_galleries()))
+    if unknown:
+        raise ValueError(f"--galleries: {unknown} are not suite galleries; see vl_gym.suite_galleries()")
+    if seeds < 1 or scenario_seeds < 1:
+        raise ValueError("--seeds and --scenario-seeds must be >= 1")
+    makers: dict[str, Any] = {
+        "paper": PLANNERS["paper"],
+        "geometric": PLANNERS["geometric"],
+        "oracle": PLANNERS["oracle"],
+    }
+    env_kwargs: dict[str, Any] = {}
+    if model:
+        learned = LearnedPolicy(model)
+        makers["learned"] = lambda env: learned
+        env_kwargs = {k: v for k, v in learned.train_config.env.items() if k not in ("gallery", "difficulty")}
+    out.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    sc = scenario_rows(scenario_seeds)
+    print(f"scenarios: {len(sc)} runs in {time.perf_counter() - t0:.0f} s", flush=True)
+    ep = suite_rows(makers, env_kwargs, names, seeds)
+    suite = [r for r in ep if r["gallery"] != "paper"]
+    planners = [p for p in makers if p != "paper"]
+    success = _table(suite, "planner", planners, "success", np.mean)
+    result = {
+        "conditions": {f"{f}/{s}": d for f, s, d in conditions()},
+        "scenario": {
+            m: _table(sc, "method", list(SCENARIOS), m, np.max)
+            for m in ("formation_error_m", "tracking_error_m", "collisions", "min_clearance_m")
+        },
+        "suite_success": success,
+        "suite_ci95": {p: {c: _ci(suite, p, c) for c in success[p]} for p in planners},
+        "suite_collisions": _table(suite, "planner", planners, "collisions", np.mean),
+        "suite_min_clearance_m": _table(suite, "planner", planners, "min_clearance_m", np.min),
+        "suite_tracking_error_m": _table(suite, "planner", planners, "tracking_error_m", np.max),
+        "paper_gallery_success": _table(
+            [r for r in ep if r["gallery"] == "paper"], "planner", list(makers), "success", np.mean
+        ),
+        "galleries": names,
+        "seeds": seeds,
+        "env": env_kwargs,
+    }
+    (out / "robustness.json").write_text(json.dumps(result, indent=2))
+    figs = plots.save_robustness_figures(result, list(FAULTS), SEVERITIES, out)
+    report = out / "report.md"
+    report.write_text(_report(result, planners, figs, model))
+    print(f"wrote {report} ({time.perf_counter() - t0:.0f} s)")
+    return report
+
+
+def _ci(rows: list[dict], planner: str, condition: str) -> tuple[float, float]:
+    """The Wilson 95 % interval of ``planner``'s success under ``condition`` ("fault/severity")."""
+    fault, sev = condition.split("/")
+    ok = [r["success"] for r in rows if r["planner"] == planner and r["fault"] == fault and r["severity"] == sev]
+    return wilson(int(sum(ok)), len(ok))
+
+
+def _report(result: dict, planners: list[str], figs: list[str], model: str | None) -> str:
+    lines = [
+        "# Robustness",
+        "",
+        f"Policy: `{model}`." if model else "No learned policy (pass `--model`).",
+        f"Suite: {len(result['galleries'])} galleries x {result['seeds']} seeds per condition.",
+        "",
+        "## Formation feedback under disturbance (the paper's gallery, largest after 2 s)",
+        "",
+        "| condition | formation error, linkage (m) | virtual structure (m) | tracking, linkage (m) "
+        "| virtual structure (m) |",
+        "|---|---:|---:|---:|---:|",
+    ]
+    sc = result["scenario"]
+    for c in result["conditions"]:
+        fe, tr = sc["formation_error_m"], sc["tracking_error_m"]
+        lines.append(
+            f"| {c} | {fe['linkage'][c]:.4f} | {fe['virtual_structure'][c]:.4f} "
+            f"| {tr['linkage'][c]:.4f} | {tr['virtual_structure'][c]:.4f} |"
+        )
+    lines += ["", "## Suite success by fault and severity", "", "| condition | " + " | ".join(planners) + " |"]
+    lines.append("|---|" + "---:|" * len(planners))
+    for c in result["conditions"]:
+        cells = []
+        for p in planners:
+            lo, hi = result["suite_ci95"][p][c]
+            cells.append(f"{result['suite_success'][p][c]:.3f} [{lo:.2f}, {hi:.2f}]")
+        lines.append(f"| {c} | " + " | ".join(cells) + " |")
+    lines += ["", *[f"![{f}]({f})" for f in figs], ""]
+    return "\n".join(lines)
