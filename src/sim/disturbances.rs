@@ -241,6 +241,10 @@ impl Disturbances {
     /// failures, the speed and acceleration limits, velocity noise and the drift field.
     pub fn apply(&mut self, t: f64, u: &mut [Vec2], rng: &mut impl Rng) {
         let c = &self.cfg;
+        let acts = c.speed_limit_mps.is_some() || c.accel_limit_mps2.is_some() || !c.failures.is_empty();
+        if !acts && c.velocity_noise_mps == 0.0 && c.drift_mps == [0.0, 0.0] {
+            return;
+        }
         if let Some(vmax) = c.speed_limit_mps {
             for v in u.iter_mut() {
                 let s = v.norm();
