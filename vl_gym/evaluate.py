@@ -235,9 +235,11 @@ def evaluate(
         out = out or Path(model).parent
     out = Path(out or "evaluation")
     out.mkdir(parents=True, exist_ok=True)
+    # Nominal: the galleries are the evaluation's, and training-time disturbances and their
+    # randomisation stay out (`vl-gym robustness` measures those).
+    for key in ("difficulty", "gallery", "disturbances", "randomize"):
+        env_kwargs.pop(key, None)
     env_kwargs.update(env_overrides or {})
-    env_kwargs.pop("difficulty", None)
-    env_kwargs.pop("gallery", None)
     makers.update(PLANNERS)
     names = list(suite_galleries()) if suite is None else list(suite)
     rows_by: dict[tuple[str, str, str], list[dict]] = {}

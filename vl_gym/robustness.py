@@ -136,7 +136,9 @@ def study(
     if model:
         learned = LearnedPolicy(model)
         makers["learned"] = lambda env: learned
-        env_kwargs = {k: v for k, v in learned.train_config.env.items() if k not in ("gallery", "difficulty")}
+        # The policy's env (its sensing), with the study's galleries and disturbances.
+        drop = ("gallery", "difficulty", "disturbances", "randomize")
+        env_kwargs = {k: v for k, v in learned.train_config.env.items() if k not in drop}
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     sc = scenario_rows(scenario_seeds)

@@ -143,8 +143,13 @@ impl<'a> Sensed<'a> {
 /// broadcasts in flight. Allocated once; [`reset`](Self::reset) at each episode.
 #[derive(Clone, Debug)]
 pub struct Disturbances {
+    /// This run's disturbances (the configured ones, or a draw scaled from them).
     cfg: DisturbanceConfig,
+    /// As configured.
+    base: DisturbanceConfig,
     dt: f64,
+    /// Control periods a broadcast takes this run (at most the ring's length − 1).
+    delay_periods: usize,
     seen: Vec<bool>,
     unseen_until: Vec<f64>,
     measured: Vec<Vec2>,
@@ -160,8 +165,10 @@ impl Disturbances {
     pub fn new(cfg: DisturbanceConfig, n: usize, k: usize, n_joints: usize, dt: f64) -> Self {
         let delay_periods = (cfg.broadcast_delay_s / dt).round() as usize;
         Self {
+            base: cfg.clone(),
             cfg,
             dt,
+            delay_periods,
             seen: vec![true; n],
             unseen_until: vec![f64::NEG_INFINITY; n],
             measured: vec![Vec2::zeros(); n],
@@ -175,6 +182,26 @@ impl Disturbances {
     /// The config.
     pub fn config(&self) -> &DisturbanceConfig {
         &self.cfg
+    }
+
+    /// Draws this run's disturbances: each fault class of the configured ones scaled by its
+    /// own uniform draw in [`lo`, `hi`] ⊂ [0, 1] (noises, drift, dropout and loss chances and the
+    /// delay; each failure kept with the probability of its draw; limits as configured).
+    pub fn draw_scaled(&mut self, lo: f64, hi: f64, rng: &mut impl Rng) {
+        let mut u = || if hi > lo { rng.random_range(lo..=hi) } else { lo };
+        let b = &self.base;
+        let mut c = b.clone();
+        c.velocity_noise_mps = u() * b.velocity_noise_mps;
+        c.localisation_noise_m = u() * b.localisation_noise_m;
+        let k = u();
+        c.drift_mps = [k * b.drift_mps[0], k * b.drift_mps[1]];
+        c.dropout_prob = u() * b.dropout_prob;
+        c.broadcast_loss_prob = u() * b.broadcast_loss_prob;
+        c.broadcast_delay_s = u() * b.broadcast_delay_s;
+        let keep = u();
+        c.failures = b.failures.iter().filter(|_| rng.random_bool(keep)).cloned().collect();
+        self.delay_periods = ((c.broadcast_delay_s / self.dt).round() as usize).min(self.sent.len() - 1);
+        self.cfg = c;
     }
 
     /// Sets the velocity noise (m/s), e.g. drawn per episode.
@@ -226,7 +253,7 @@ impl Disturbances {
         // The broadcast sent `delay_periods` ago arrives now, at each link server it is not lost to.
         self.newest = (self.newest + 1) % self.sent.len();
         self.sent[self.newest].copy_from_slice(theta);
-        let arriving = &self.sent[(self.newest + 1) % self.sent.len()];
+        let arriving = &self.sent[(self.newest + self.sent.len() - self.delay_periods) % self.sent.len()];
         for heard in self.heard.iter_mut() {
             if c.broadcast_loss_prob == 0.0 || !rng.random_bool(c.broadcast_loss_prob) {
                 heard.copy_from_slice(arriving);
@@ -350,6 +377,30 @@ mod tests {
         let s = d.sense(0.0, &p, &[], rng);
         assert_eq!(s.seen.unwrap(), &[true, true]);
         assert!(s.positions.iter().zip(&p).all(|(m, q)| (m - q).norm() > 0.0 && (m - q).norm() < 0.1));
+    }
+
+    #[test]
+    fn scaled_draws_span_off_to_as_configured() {
+        let lost = FailureConfig { agent: 0, time_s: 0.0, mode: FailureMode::Lost };
+        let base = DisturbanceConfig {
+            velocity_noise_mps: 0.05,
+            drift_mps: [0.0, 0.1],
+            broadcast_delay_s: 0.05,
+            failures: vec![lost],
+            ..Default::default()
+        };
+        let mut d = Disturbances::new(base.clone(), 2, 1, 1, 0.01);
+        let rng = &mut StdRng::seed_from_u64(5);
+        d.draw_scaled(1.0, 1.0, rng);
+        assert_eq!((d.config(), d.delay_periods), (&base, 5));
+        d.draw_scaled(0.0, 0.0, rng);
+        let c = d.config();
+        assert!(
+            c.velocity_noise_mps == 0.0 && c.drift_mps == [0.0, 0.0] && c.failures.is_empty() && d.delay_periods == 0
+        );
+        d.draw_scaled(0.0, 1.0, rng);
+        let c = d.config();
+        assert!(c.velocity_noise_mps > 0.0 && c.velocity_noise_mps < 0.05 && d.delay_periods <= 5);
     }
 
     #[test]

@@ -194,6 +194,10 @@ pub struct RandomizeConfig {
     pub noise_std_mps: Option<[f64; 2]>,
     /// Range of the agents' speed limit (m/s). Default unset.
     pub speed_limit_mps: Option<[f64; 2]>,
+    /// Range of the scale drawn per episode for each fault class of `disturbances` (0: off,
+    /// 1: as configured), e.g. [0, 1] trains across every severity up to the configured one.
+    /// Default unset (the `disturbances` as configured).
+    pub disturbance_scale: Option<[f64; 2]>,
 }
 
 impl RandomizeConfig {
@@ -207,7 +211,8 @@ impl RandomizeConfig {
             _ => Ok(()),
         };
         check("randomize.noise_std_mps", self.noise_std_mps, 0.0, 1.0)?;
-        check("randomize.speed_limit_mps", self.speed_limit_mps, 1e-3, 100.0)
+        check("randomize.speed_limit_mps", self.speed_limit_mps, 1e-3, 100.0)?;
+        check("randomize.disturbance_scale", self.disturbance_scale, 0.0, 1.0)
     }
 }
 

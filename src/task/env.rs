@@ -326,6 +326,9 @@ impl GalleryEnv {
             }
         }
         let randomize = &self.task.cfg.randomize;
+        if let Some([lo, hi]) = randomize.disturbance_scale {
+            self.dist.draw_scaled(lo, hi, &mut self.rng);
+        }
         if let Some([lo, hi]) = randomize.noise_std_mps {
             self.dist.set_velocity_noise(if hi > lo { self.rng.random_range(lo..=hi) } else { lo });
         }
@@ -642,7 +645,11 @@ mod tests {
     #[test]
     fn randomized_dynamics_are_drawn_per_episode() {
         use crate::task::config::RandomizeConfig;
-        let randomize = RandomizeConfig { noise_std_mps: Some([0.0, 0.1]), speed_limit_mps: Some([0.05, 0.5]) };
+        let randomize = RandomizeConfig {
+            noise_std_mps: Some([0.0, 0.1]),
+            speed_limit_mps: Some([0.05, 0.5]),
+            ..Default::default()
+        };
         let (mut e, mut o, mut i) = env(EnvConfig { randomize, ..Default::default() });
         let mut draws = Vec::new();
         for seed in 0..4 {
@@ -655,6 +662,22 @@ mod tests {
         e.reset(Some(0), None, &mut o, &mut i);
         let d = e.dist.config();
         assert_eq!((d.velocity_noise_mps, d.speed_limit_mps.unwrap()), draws[0], "the same seed, the same draw");
+        // Every fault class scaled per episode from the configured disturbances.
+        let disturbances = crate::sim::disturbances::DisturbanceConfig {
+            localisation_noise_m: 0.02,
+            broadcast_loss_prob: 0.6,
+            ..Default::default()
+        };
+        let randomize = RandomizeConfig { disturbance_scale: Some([0.0, 1.0]), ..Default::default() };
+        let (mut e, mut o, mut i) = env(EnvConfig { disturbances, randomize, ..Default::default() });
+        let mut draws = Vec::new();
+        for seed in [0, 1, 2, 0] {
+            e.reset(Some(seed), None, &mut o, &mut i);
+            let d = e.dist.config();
+            assert!(d.localisation_noise_m <= 0.02 && d.broadcast_loss_prob <= 0.6);
+            draws.push((d.localisation_noise_m, d.broadcast_loss_prob));
+        }
+        assert!(draws[0] != draws[1] && draws[1] != draws[2] && draws[0] == draws[3], "{draws:?}");
         let bad = RandomizeConfig { noise_std_mps: Some([0.2, 0.1]), ..Default::default() };
         assert_eq!(
             GalleryEnv::new(EnvConfig { randomize: bad, ..Default::default() }, None).unwrap_err().key,

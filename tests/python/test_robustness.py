@@ -43,3 +43,21 @@ def test_a_small_study_writes_its_report(tmp_path):
     assert fe["none/-"] < 1e-6 < fe["velocity_noise/high"] < 0.02
     assert np.isfinite([v for t in result["scenario"].values() for m in t.values() for v in m.values()]).all()
     assert (tmp_path / "robustness_success.png").stat().st_size > 0 and "| condition |" in report.read_text()
+
+
+def test_disturbance_scale_draws_each_episode_from_the_env_rng():
+    import vl_gym
+
+    faults = {"velocity_noise_mps": 0.05, "broadcast_delay_s": 0.3, "dropout_prob": 0.05}
+    env = vl_gym.GalleryEnv(gallery="paper", disturbances=faults, randomize={"disturbance_scale": [0.0, 1.0]})
+    stop = np.array([0.5, 0, 0, -1], np.float32)
+
+    def episode(seed):
+        env.reset(seed=seed)
+        return [env.step(stop)[0] for _ in range(30)]
+
+    a, b, again = episode(0), episode(1), episode(0)
+    np.testing.assert_array_equal(np.array(a), np.array(again))
+    assert not np.array_equal(np.array(a), np.array(b))
+    with pytest.raises(vl_gym.ConfigError, match="randomize.disturbance_scale"):
+        vl_gym.GalleryEnv(randomize={"disturbance_scale": [0.5, 2.0]})
