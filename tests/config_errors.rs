@@ -11,10 +11,14 @@ fn error_of(text: &str) -> vl_gym::ConfigError {
     }
 }
 
-fn check(text: &str, key: &str, reason_part: &str) {
-    let e = error_of(text);
+/// `e` names `key` and says `reason_part`.
+fn assert_names(e: &vl_gym::ConfigError, key: &str, reason_part: &str) {
     assert_eq!(e.key, key, "wrong key in: {e}");
     assert!(e.to_string().contains(reason_part), "'{e}' does not say '{reason_part}'");
+}
+
+fn check(text: &str, key: &str, reason_part: &str) {
+    assert_names(&error_of(text), key, reason_part);
 }
 
 #[test]
@@ -75,13 +79,9 @@ fn physical_bounds_name_the_key_and_the_limit() {
         "linkage.links[0].spacing_m",
         "at most 10 m",
     );
-    use vl_gym::task::config::EnvConfig;
-    let env = |json: &str| EnvConfig::from_json(json).and_then(|c| c.validate()).unwrap_err();
-    let e = env(r#"{"agents": {"radius_m": 1e300}}"#);
-    assert_eq!((e.key.as_str(), e.to_string().contains("at most 1 m")), ("agents.radius_m", true), "{e}");
-    let e = env(r#"{"frame_skip": 1000000000}"#);
-    assert_eq!((e.key.as_str(), e.to_string().contains("1..=1000")), ("frame_skip", true), "{e}");
-    assert!(EnvConfig::from_json(r#"{"frame_skip": 1000}"#).unwrap().validate().is_ok());
+    check_env(r#"{"agents": {"radius_m": 1e300}}"#, "agents.radius_m", "at most 1 m");
+    check_env(r#"{"frame_skip": 1000000000}"#, "frame_skip", "1..=1000");
+    env_ok(r#"{"frame_skip": 1000}"#);
 }
 
 /// The env's config error for `json` (validated and its course built, as at construction).
@@ -94,9 +94,7 @@ fn env_error(json: &str) -> vl_gym::ConfigError {
 }
 
 fn check_env(json: &str, key: &str, reason_part: &str) {
-    let e = env_error(json);
-    assert_eq!(e.key, key, "wrong key in: {e}");
-    assert!(e.to_string().contains(reason_part), "'{e}' does not say '{reason_part}'");
+    assert_names(&env_error(json), key, reason_part);
 }
 
 #[test]
@@ -127,7 +125,7 @@ const CORRIDOR: &str =
 
 #[test]
 fn explicit_courses_that_make_no_sense_are_refused() {
-    EnvConfig_ok(&walls(CORRIDOR, ""));
+    env_ok(&walls(CORRIDOR, ""));
     // The geometry is bounded (the process used to abort allocating a 20 GB grid).
     check_env(
         r#"{"gallery": {"kind": "walls", "walls": [], "centerline": [[-1, 0], [1e12, 0]]}}"#,
@@ -165,8 +163,8 @@ fn explicit_courses_that_make_no_sense_are_refused() {
     );
 }
 
-#[allow(non_snake_case)]
-fn EnvConfig_ok(json: &str) {
+/// `json` is a valid env config (validated and its course built).
+fn env_ok(json: &str) {
     use vl_gym::task::{config::EnvConfig, env::Task};
     EnvConfig::from_json(json).and_then(Task::new).unwrap();
 }
