@@ -15,6 +15,10 @@ agent positions:
 - :class:`OraclePlanner`: sees the whole gallery (the free corridor along the centre line and
   where the formation is on it), plans the widest joint angle that fits at every arc length,
   and flies as fast as it can still fold and shift in time: the upper bound of the reports.
+
+GeometricPlanner and OraclePlanner also slow down while the agents trail their placeholders
+(``follow=True``, see :meth:`_Planner.follow`): the formation feedback reaches the planner, so
+a speed limit, drift or a stuck agent slows the formation instead of tearing its shape.
 """
 
 from __future__ import annotations
@@ -30,6 +34,7 @@ from . import _core
 _PAPER = _core.paper_schedule()
 PAPER_KEYFRAMES = [tuple(k) for k in _PAPER["theta_keyframes_deg"]]
 PAPER_SPEED = _PAPER["speed_mps"]
+LAG_FREE_M, LAG_SPAN_M, LAG_MIN = 0.02, 0.05, 0.25
 
 
 def _find(env: Any, attr: str) -> Any:
@@ -79,6 +84,13 @@ class _Planner:
 
     def joint_action(self, target: np.ndarray, current: np.ndarray) -> np.ndarray:
         return np.clip((target - current) / (self.rate_max * self.env_dt + 1e-12), -1.0, 1.0)
+
+    def follow(self, obs: np.ndarray, v: np.ndarray | float) -> np.ndarray:
+        """Speed ``v`` (m/s) scaled down while the agents trail their placeholders by more than
+        ``LAG_FREE_M`` (``tracking`` in the observation), linearly to ``LAG_MIN`` of it at
+        ``LAG_SPAN_M`` more; nominal agents trail by far less, so their speed is unchanged."""
+        lag = np.maximum(obs[..., self.index["tracking"]] - LAG_FREE_M, 0.0)
+        return v * np.clip(1.0 - lag / LAG_SPAN_M, LAG_MIN, 1.0)
 
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
         """Actions for a single observation [obs_dim] or a batch [B, obs_dim]; returns
@@ -137,10 +149,16 @@ class GeometricPlanner(_Planner):
     safe shifts."""
 
     def __init__(
-        self, env: Any, margin_m: float = 0.03, slow_mps: float = 0.08, k_heading: float = 2.0, k_lateral: float = 3.0
+        self,
+        env: Any,
+        margin_m: float = 0.03,
+        slow_mps: float = 0.08,
+        k_heading: float = 2.0,
+        k_lateral: float = 3.0,
+        follow: bool = True,
     ):
         super().__init__(env)
-        self.margin, self.slow = margin_m, slow_mps
+        self.margin, self.slow, self.follow_agents = margin_m, slow_mps, follow
         self.k_heading, self.k_lateral = k_heading, k_lateral
         st = np.array(self.stations)
         tan_half = np.tan(self._thetas / 2)
@@ -182,7 +200,8 @@ class GeometricPlanner(_Planner):
         shift = np.where(room, np.clip(shift, now_lo[rows, cur], now_hi[rows, cur]), shift)
         act = np.zeros((len(obs), 3 + self.n_joints))
         fast = safe_now
-        act[:, 0] = np.where(fast, self.speed_action(self.v_max), self.speed_action(self.slow))
+        v = np.where(fast, self.v_max, self.slow)
+        act[:, 0] = self.speed_action(self.follow(obs, v) if self.follow_agents else v)
         act[:, 1] = np.clip(self.k_lateral * shift / self.lat_max, -1, 1)
         act[:, 2] = np.clip(-self.k_heading * self.col(obs, "heading") / self.turn_max, -1, 1)
         act[:, 3] = self.joint_action(theta_goal, theta)
@@ -212,8 +231,10 @@ class OraclePlanner(_Planner):
         k_lateral: float = 3.0,
         k_heading: float = 2.0,
         step_m: float = 0.02,
+        follow: bool = True,
     ):
         super().__init__(env)
+        self.follow_agents = follow
         self.core = _find(env, "_core")
         self.vector = hasattr(self.core, "num_envs")
         self.margin, self.horizon, self.step = margin_m, horizon_m, step_m
@@ -309,7 +330,7 @@ class OraclePlanner(_Planner):
         if low[0] <= high[0]:  # never leave the room the arrow has where it is
             y_goal = float(np.clip(y_goal, low[0], high[0]))
         a = np.zeros(3 + self.n_joints)
-        a[0] = self.speed_action(v)
+        a[0] = self.speed_action(self.follow(o, v) if self.follow_agents else v)
         a[1] = np.clip(self.k_lateral * (y_goal - y) / self.lat_max, -1, 1)
         a[2] = np.clip(-self.k_heading * o[self.index["heading"]] / self.turn_max, -1, 1)
         a[3] = self.joint_action(np.array(goal), np.array(theta))

@@ -159,6 +159,19 @@ def wilson(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
     return (max(0.0, (mid - half) / (1 + z * z / n)), min(1.0, (mid + half) / (1 + z * z / n)))
 
 
+# Two-sided 95 % quantiles of Student's t for 1..10 degrees of freedom; beyond, the normal's is close.
+_T975 = [12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228]
+
+
+def t_interval(values: list[float]) -> tuple[float, float, float]:
+    """Mean and its 95 % Student-t interval over independent runs (e.g. training seeds);
+    the interval is nan for a single run."""
+    n, m = len(values), sum(values) / len(values)
+    sd = math.sqrt(sum((x - m) ** 2 for x in values) / (n - 1)) if n > 1 else math.nan
+    half = (_T975[n - 2] if n - 1 <= len(_T975) else 1.96) * sd / math.sqrt(n)
+    return (m, m - half, m + half)
+
+
 def _stats(rows: list[dict]) -> dict[str, tuple[float, float]]:
     out = {}
     for m in METRICS:

@@ -6,9 +6,12 @@ three severities (``vl-gym robustness``).
   (the planner's commanded shape fitted rigidly onto the agents, its largest residual, m), the tracking
   error (agent to placeholder, m), both as their largest value after the first 2 s, collisions
   and the smallest clearance.
-- **Gallery suite**: GeometricPlanner, the oracle and (with ``--model``) the learned policy on
-  the hand-designed galleries, and every planner with PaperSchedule on the paper's gallery.
-  Per condition: success (with a 95 % interval), collisions, clearance, tracking error.
+- **Gallery suite**: GeometricPlanner, the oracle and (with ``--model``, one or more training
+  seeds of one config) the learned policy on the hand-designed galleries, and every planner
+  with PaperSchedule on the paper's gallery. Per condition: success (with a 95 % Wilson
+  interval; for several seeds each seed, their mean and its Student-t interval), collisions,
+  clearance, tracking error; and, per fault class at the middle severity, the learned
+  policy's loss of success against nominal and its margin over GeometricPlanner.
 
 Writes ``robustness.json``, ``report.md`` and the figures into the output folder.
 """
@@ -17,12 +20,13 @@ from __future__ import annotations
 
 import json
 import time
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from .evaluate import EVAL_SEED, PLANNERS, LearnedPolicy, run_batch, wilson
+from .evaluate import EVAL_SEED, PLANNERS, LearnedPolicy, run_batch, t_interval, wilson
 from .scenarios import load_scenario, run_scenario
 
 SEVERITIES = ("low", "mid", "high")
@@ -111,7 +115,7 @@ def _table(rows: list[dict], key: str, groups: list[str], value: str, agg) -> di
 
 
 def study(
-    model: str | None = None,
+    models: Sequence[str] = (),
     out: Path = Path("robustness"),
     galleries: list[str] | None = None,
     seeds: int = 2,
@@ -133,12 +137,17 @@ def study(
         "oracle": PLANNERS["oracle"],
     }
     env_kwargs: dict[str, Any] = {}
-    if model:
-        learned = LearnedPolicy(model)
-        makers["learned"] = lambda env: learned
-        # The policy's env (its sensing), with the study's galleries and disturbances.
+    seeds_of = [f"learned[{i}]" for i in range(len(models))]
+    if models:
+        policies = [LearnedPolicy(m) for m in models]
+        # The policies' env (their sensing), with the study's galleries and disturbances.
         drop = ("gallery", "difficulty", "disturbances", "randomize")
-        env_kwargs = {k: v for k, v in learned.train_config.env.items() if k not in drop}
+        envs = [{k: v for k, v in p.train_config.env.items() if k not in drop} for p in policies]
+        if any(e != envs[0] for e in envs):
+            raise ValueError("--model: the models were trained with different env configs; pass seeds of one config")
+        env_kwargs = envs[0]
+        for name, policy in zip(seeds_of, policies):
+            makers[name] = lambda env, p=policy: p
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     sc = scenario_rows(scenario_seeds)
@@ -147,6 +156,8 @@ def study(
     suite = [r for r in ep if r["gallery"] != "paper"]
     planners = [p for p in makers if p != "paper"]
     success = _table(suite, "planner", planners, "success", np.mean)
+    if seeds_of:
+        success["learned"] = {c: float(np.mean([success[p][c] for p in seeds_of])) for c in success[seeds_of[0]]}
     result = {
         "conditions": {f"{f}/{s}": d for f, s, d in conditions()},
         "scenario": {
@@ -155,6 +166,8 @@ def study(
         },
         "suite_success": success,
         "suite_ci95": {p: {c: _ci(suite, p, c) for c in success[p]} for p in planners},
+        "learned_seeds": {"models": list(models), "mean_ci95": _seed_ci(success, seeds_of)},
+        "targets_mid": _targets(success, seeds_of),
         "suite_collisions": _table(suite, "planner", planners, "collisions", np.mean),
         "suite_min_clearance_m": _table(suite, "planner", planners, "min_clearance_m", np.min),
         "suite_tracking_error_m": _table(suite, "planner", planners, "tracking_error_m", np.max),
@@ -166,9 +179,10 @@ def study(
         "env": env_kwargs,
     }
     (out / "robustness.json").write_text(json.dumps(result, indent=2))
-    figs = plots.save_robustness_figures(result, list(FAULTS), SEVERITIES, out)
+    shown = {p: v for p, v in success.items() if p not in seeds_of}
+    figs = plots.save_robustness_figures({**result, "suite_success": shown}, list(FAULTS), SEVERITIES, out)
     report = out / "report.md"
-    report.write_text(_report(result, planners, figs, model))
+    report.write_text(_report(result, list(shown), figs, list(models)))
     print(f"wrote {report} ({time.perf_counter() - t0:.0f} s)")
     return report
 
@@ -180,11 +194,41 @@ def _ci(rows: list[dict], planner: str, condition: str) -> tuple[float, float]:
     return wilson(int(sum(ok)), len(ok))
 
 
-def _report(result: dict, planners: list[str], figs: list[str], model: str | None) -> str:
+def _seed_ci(success: dict, seeds_of: list[str]) -> dict[str, tuple[float, float, float]]:
+    """Per condition: the learned policy's mean success over its seeds and its 95 % interval."""
+    if not seeds_of:
+        return {}
+    return {c: t_interval([success[p][c] for p in seeds_of]) for c in success[seeds_of[0]]}
+
+
+def _targets(success: dict, seeds_of: list[str]) -> dict[str, dict[str, float]]:
+    """Per fault class at the middle severity: the learned policy's (mean) success, its loss
+    against nominal (points of success) and its margin over GeometricPlanner."""
+    if not seeds_of:
+        return {}
+    learned, geo = success["learned"], success["geometric"]
+    return {
+        f: {
+            "learned": learned[f"{f}/mid"],
+            "loss_vs_nominal": learned["none/-"] - learned[f"{f}/mid"],
+            "vs_geometric": learned[f"{f}/mid"] - geo[f"{f}/mid"],
+            "worst_seed_loss": max(success[p]["none/-"] - success[p][f"{f}/mid"] for p in seeds_of),
+        }
+        for f in FAULTS
+    }
+
+
+def _report(result: dict, planners: list[str], figs: list[str], models: list[str]) -> str:
+    seeds = result["learned_seeds"]
+    policy = (
+        "Policy: " + ", ".join(f"`{m}` (learned[{i}])" for i, m in enumerate(models)) + "; `learned` is their mean."
+        if models
+        else "No learned policy (pass `--model`)."
+    )
     lines = [
         "# Robustness",
         "",
-        f"Policy: `{model}`." if model else "No learned policy (pass `--model`).",
+        policy,
         f"Suite: {len(result['galleries'])} galleries x {result['seeds']} seeds per condition.",
         "",
         "## Formation feedback under disturbance (the paper's gallery, largest after 2 s)",
@@ -202,11 +246,32 @@ def _report(result: dict, planners: list[str], figs: list[str], model: str | Non
         )
     lines += ["", "## Suite success by fault and severity", "", "| condition | " + " | ".join(planners) + " |"]
     lines.append("|---|" + "---:|" * len(planners))
+    if len(models) > 1:
+        lines[-2] = lines[-2].replace(" learned |", f" learned, mean of {len(models)} seeds [t 95 %] | each seed |")
+        lines[-1] += "---:|"
     for c in result["conditions"]:
         cells = []
         for p in planners:
-            lo, hi = result["suite_ci95"][p][c]
+            if p == "learned" and len(models) > 1:
+                m, lo, hi = seeds["mean_ci95"][c]
+                each = " / ".join(f"{result['suite_success'][f'learned[{i}]'][c]:.3f}" for i in range(len(models)))
+                cells += [f"{m:.3f} [{lo:.2f}, {hi:.2f}]", each]
+                continue
+            lo, hi = result["suite_ci95"][p if p != "learned" else "learned[0]"][c]
             cells.append(f"{result['suite_success'][p][c]:.3f} [{lo:.2f}, {hi:.2f}]")
         lines.append(f"| {c} | " + " | ".join(cells) + " |")
+    if result["targets_mid"]:
+        lines += [
+            "",
+            "## The learned policy at the middle severity",
+            "",
+            "| fault | success | loss vs nominal (points) | worst seed's loss | vs GeometricPlanner (points) |",
+            "|---|---:|---:|---:|---:|",
+        ]
+        for f, t in result["targets_mid"].items():
+            lines.append(
+                f"| {f} | {t['learned']:.3f} | {100 * t['loss_vs_nominal']:+.1f} | {100 * t['worst_seed_loss']:+.1f} "
+                f"| {100 * t['vs_geometric']:+.1f} |"
+            )
     lines += ["", *[f"![{f}]({f})" for f in figs], ""]
     return "\n".join(lines)

@@ -13,13 +13,12 @@ from __future__ import annotations
 import csv
 import itertools
 import json
-import math
 from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
 from .config import read_config_file
-from .evaluate import check_settings
+from .evaluate import check_settings, t_interval
 
 
 def _set(cfg: dict[str, Any], dotted: str, value: Any) -> None:
@@ -114,21 +113,13 @@ def run_trial(spec: dict[str, Any]) -> dict[str, Any]:
     return metrics
 
 
-# Two-sided 95 % quantiles of Student's t for 1..10 degrees of freedom; beyond, the normal's is close.
-_T975 = [12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228]
-
-
 def mean_ci(rows: list[dict[str, Any]], keys: list[str]) -> dict[str, tuple[float, float, float]]:
     """Mean and 95 % confidence interval (Student's t) over the trials of each metric (``/``) key."""
     out = {}
     for k in keys:
         v = [float(r[k]) for r in rows if "/" in k and r.get(k) not in (None, "")]
-        if not v:
-            continue
-        n, m = len(v), sum(v) / len(v)
-        sd = math.sqrt(sum((x - m) ** 2 for x in v) / (n - 1)) if n > 1 else math.nan
-        half = (_T975[n - 2] if n - 1 <= len(_T975) else 1.96) * sd / math.sqrt(n)
-        out[k] = (m, m - half, m + half)
+        if v:
+            out[k] = t_interval(v)
     return out
 
 

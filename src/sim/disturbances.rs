@@ -186,7 +186,8 @@ impl Disturbances {
 
     /// Draws this run's disturbances: each fault class of the configured ones scaled by its
     /// own uniform draw in [`lo`, `hi`] ⊂ [0, 1] (noises, drift, dropout and loss chances and the
-    /// delay; each failure kept with the probability of its draw; limits as configured).
+    /// delay; each failure kept with the probability of its draw; the speed and acceleration
+    /// limits divided by their draw, so a draw of 0 lifts them).
     pub fn draw_scaled(&mut self, lo: f64, hi: f64, rng: &mut impl Rng) {
         let mut u = || if hi > lo { rng.random_range(lo..=hi) } else { lo };
         let b = &self.base;
@@ -198,6 +199,11 @@ impl Disturbances {
         c.dropout_prob = u() * b.dropout_prob;
         c.broadcast_loss_prob = u() * b.broadcast_loss_prob;
         c.broadcast_delay_s = u() * b.broadcast_delay_s;
+        if b.speed_limit_mps.is_some() || b.accel_limit_mps2.is_some() {
+            let k = u();
+            let lift = |l: Option<f64>| l.map(|l| l / k).filter(|l| l.is_finite());
+            (c.speed_limit_mps, c.accel_limit_mps2) = (lift(b.speed_limit_mps), lift(b.accel_limit_mps2));
+        }
         let keep = u();
         c.failures = b.failures.iter().filter(|_| rng.random_bool(keep)).cloned().collect();
         self.delay_periods = ((c.broadcast_delay_s / self.dt).round() as usize).min(self.sent.len() - 1);
@@ -385,6 +391,7 @@ mod tests {
         let base = DisturbanceConfig {
             velocity_noise_mps: 0.05,
             drift_mps: [0.0, 0.1],
+            speed_limit_mps: Some(0.2),
             broadcast_delay_s: 0.05,
             failures: vec![lost],
             ..Default::default()
@@ -396,11 +403,16 @@ mod tests {
         d.draw_scaled(0.0, 0.0, rng);
         let c = d.config();
         assert!(
-            c.velocity_noise_mps == 0.0 && c.drift_mps == [0.0, 0.0] && c.failures.is_empty() && d.delay_periods == 0
+            c.velocity_noise_mps == 0.0
+                && c.drift_mps == [0.0, 0.0]
+                && c.failures.is_empty()
+                && d.delay_periods == 0
+                && c.speed_limit_mps.is_none()
         );
         d.draw_scaled(0.0, 1.0, rng);
         let c = d.config();
         assert!(c.velocity_noise_mps > 0.0 && c.velocity_noise_mps < 0.05 && d.delay_periods <= 5);
+        assert!(c.speed_limit_mps.is_some_and(|v| v > 0.2) && c.accel_limit_mps2.is_none());
     }
 
     #[test]

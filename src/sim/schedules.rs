@@ -41,6 +41,13 @@ pub fn attitude_from_heading(heading: f64, theta: &[f64]) -> f64 {
     wrap_angle(heading + PI - 0.5 * t1)
 }
 
+/// The heading of a formation whose linkage frame has `attitude` at shape `theta` (rad): the
+/// inverse of [`attitude_from_heading`].
+pub fn heading_from_attitude(attitude: f64, theta: &[f64]) -> f64 {
+    let t1 = theta.first().copied().unwrap_or(PI);
+    wrap_angle(attitude - PI + 0.5 * t1)
+}
+
 /// Piecewise-linear keyframes `[t_s, theta_deg]`, held constant before the first and after
 /// the last.
 pub type Keyframes = Vec<[f64; 2]>;

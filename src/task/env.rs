@@ -16,7 +16,7 @@ use crate::sim::controller::Controller;
 use crate::sim::disturbances::Disturbances;
 use crate::sim::geometry::{Pose2, Vec2, wrap_angle};
 use crate::sim::linkage::Linkage;
-use crate::sim::schedules::attitude_from_heading;
+use crate::sim::schedules::{attitude_from_heading, heading_from_attitude};
 use crate::task::config::EnvConfig;
 use crate::task::spec::{EnvSpec, Readings, RewardTerms};
 use crate::world::build::CourseSource;
@@ -397,6 +397,15 @@ impl GalleryEnv {
             let t = (self.steps * cfg.frame_skip + m) as f64 * dt;
             let sensed = self.dist.sense(t, &self.positions, &self.reference.theta, &mut self.rng);
             self.ctrl.step(&sensed, &now, &self.reference.theta, &next, &self.next.theta, dt, &mut self.u);
+            let mut next = next;
+            if self.ctrl.lead_limited() {
+                // The agents cannot follow: the reference waits where the linkage was held.
+                let held = self.ctrl.commanded_pose();
+                self.next.position = held.origin();
+                self.next.heading = heading_from_attitude(held.theta(), &self.next.theta);
+                (s, c) = self.next.heading.sin_cos();
+                next = self.next.pose();
+            }
             tracking = tracking.max(self.tracking_now());
             self.dist.apply(t, &mut self.u, &mut self.rng);
             self.robots.advance(&mut self.positions, &mut self.u, dt);
@@ -640,6 +649,25 @@ mod tests {
         e.reset(Some(0), None, &mut o, &mut i);
         let steps = (1..).find(|_| e.step(&[-1.0, 0.0, 0.0, 0.0], &mut o, &mut i).unwrap().truncated).unwrap();
         assert_eq!(steps, 7);
+    }
+
+    #[test]
+    fn the_reference_waits_for_agents_that_cannot_follow() {
+        let disturbances =
+            crate::sim::disturbances::DisturbanceConfig { speed_limit_mps: Some(0.1), ..Default::default() };
+        let cfg = EnvConfig { gallery: CourseConfig::Paper {}, disturbances, ..Default::default() };
+        let max_lead = cfg.controller.max_lead_m;
+        let (mut e, mut o, mut i) = env(cfg);
+        e.reset(Some(0), None, &mut o, &mut i);
+        let start = e.reference.position;
+        for _ in 0..30 {
+            e.step(&[1.0, 0.0, 0.0, 0.0], &mut o, &mut i).unwrap();
+            let lead = (e.reference.position - e.ctrl.fitted_pose().origin()).norm();
+            assert!(lead <= max_lead + 1e-9, "the reference leads the fitted formation by {lead} m");
+        }
+        // 3 s at the top speed (0.4 m/s) would be 1.2 m; the agents went 0.3 m.
+        let went = (e.reference.position - start).norm();
+        assert!(went < 0.3 + max_lead, "{went}");
     }
 
     #[test]

@@ -34,7 +34,7 @@ def test_formation_error_is_the_shape_not_the_pose():
 
 @pytest.mark.filterwarnings("ignore")
 def test_a_small_study_writes_its_report(tmp_path):
-    report = study(None, tmp_path, galleries=["wide_open"], seeds=1, scenario_seeds=1)
+    report = study((), tmp_path, galleries=["wide_open"], seeds=1, scenario_seeds=1)
     result = json.loads((tmp_path / "robustness.json").read_text())
     assert set(result["suite_success"]) == {"geometric", "oracle"}
     assert len(result["suite_success"]["oracle"]) == len(conditions())
@@ -61,3 +61,21 @@ def test_disturbance_scale_draws_each_episode_from_the_env_rng():
     assert not np.array_equal(np.array(a), np.array(b))
     with pytest.raises(vl_gym.ConfigError, match="randomize.disturbance_scale"):
         vl_gym.GalleryEnv(randomize={"disturbance_scale": [0.5, 2.0]})
+
+
+@pytest.mark.parametrize("planner", ["geometric", "oracle"])
+def test_planners_that_follow_their_agents_survive_a_speed_limit(planner):
+    # Agents limited to 0.3 m/s behind a 0.4 m/s plan: flying on tears the shape in the bend,
+    # slowing while the agents trail their placeholders does not; nominal runs are unchanged.
+    from vl_gym.evaluate import EVAL_SEED, PLANNERS, run_batch
+
+    def run(follow, disturbances):
+        kw = {"gallery": "suite:curve_45", "disturbances": disturbances}
+        rows, _ = run_batch(lambda env: PLANNERS[planner](env, follow=follow), kw, EVAL_SEED, 1)
+        return rows[0]
+
+    limited = {"speed_limit_mps": 0.3}
+    assert run(True, limited)["success"] == 1.0
+    assert run(False, limited)["collisions"] > 0
+    nominal = [run(f, {}) for f in (True, False)]
+    assert nominal[0] == nominal[1] and nominal[0]["success"] == 1.0

@@ -15,7 +15,12 @@ def register(subparsers) -> None:
         "success of GeometricPlanner, the oracle, PaperSchedule and (with --model) a learned policy, under velocity "
         "and localisation noise, drift, limits, lost agents, dropouts and lost or late broadcasts.",
     )
-    p.add_argument("--model", help="a trained model.zip to include (its env config is used)")
+    p.add_argument(
+        "--model",
+        nargs="+",
+        default=[],
+        help="trained model.zip files to include, e.g. the seeds of one run (their env config is used)",
+    )
     p.add_argument("--out", type=Path, default=Path("robustness"), help="output folder, created if missing")
     p.add_argument("--galleries", help="comma-separated suite galleries (default: all)")
     p.add_argument("--seeds", type=int, default=2, help="episodes per suite gallery and condition (default 2)")
@@ -26,8 +31,9 @@ def register(subparsers) -> None:
 def run(args) -> int:
     from ..robustness import study
 
-    if args.model is not None and not Path(args.model).is_file():
-        raise ValueError(f"--model: no such file {args.model!r}")
+    missing = [m for m in args.model if not Path(m).is_file()]
+    if missing:
+        raise ValueError(f"--model: no such file {missing[0]!r}")
     galleries = None if args.galleries is None else [g.strip() for g in args.galleries.split(",") if g.strip()]
     output_dir("--out", args.out)
     study(args.model, args.out, galleries, args.seeds, args.scenario_seeds)
