@@ -4,6 +4,7 @@
 //! `PAPER=1`: the paper's gallery, collisions not ending episodes (no resets). `RSS=1`: also
 //! print the memory per env after the reset. `FLUSH_KB=N`: write N KB of other memory between
 //! batch steps (not timed), as a training loop's own work would evict the env's data.
+//! `LANES=0`: every env's simulator steps one env at a time (the lane kernel off).
 use rand::{RngExt, SeedableRng};
 use vl_gym::course::CourseConfig;
 use vl_gym::env::EnvConfig;
@@ -32,6 +33,9 @@ fn main() {
         }
         let rss0 = rss_bytes();
         let mut v = VecEnv::new(&cfg, b, threads, AutoresetMode::SameStep).unwrap();
+        if std::env::var("LANES").is_ok_and(|s| s == "0") {
+            v.set_lanes(false);
+        }
         let ad = v.action_dim();
         let mut out = Outputs::new(&v);
         v.reset(&(0..b as u64).map(Some).collect::<Vec<_>>(), None, None, &mut out.obs, &mut out.info).unwrap();

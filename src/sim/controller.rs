@@ -58,6 +58,15 @@ impl ControllerConfig {
     }
 }
 
+/// A control period's outputs, written in place (see [`Controller::period_state`]).
+pub(crate) struct PeriodState<'a> {
+    pub link_frames: &'a mut [Pose2],
+    pub fitted: &'a mut Pose2,
+    pub commanded: &'a mut Pose2,
+    pub lead_limited: &'a mut bool,
+    pub placeholders: &'a mut [Vec2],
+}
+
 /// The formation controller's state and outputs for one linkage.
 #[derive(Clone, Debug)]
 pub struct Controller {
@@ -134,6 +143,25 @@ impl Controller {
     /// Commanded linkage pose of the last period.
     pub fn commanded_pose(&self) -> Pose2 {
         self.commanded
+    }
+
+    /// Forgets the look-ahead cached for the next period (it is recomputed): each env step
+    /// starts without one, so that stepping envs one at a time or in lanes agree bit for bit.
+    pub fn forget_lookahead(&mut self) {
+        self.next_key = None;
+    }
+
+    /// The period's outputs, to write when the period ran elsewhere (the lane kernel of
+    /// [`crate::sim::lanes`]); forgets what this controller cached for its next period.
+    pub(crate) fn period_state(&mut self) -> PeriodState<'_> {
+        self.next_key = None;
+        PeriodState {
+            link_frames: &mut self.link_frames,
+            fitted: &mut self.fitted,
+            commanded: &mut self.commanded,
+            lead_limited: &mut self.lead_limited,
+            placeholders: &mut self.placeholders,
+        }
     }
 
     /// Whether formation feedback held the commanded pose back in the last period.

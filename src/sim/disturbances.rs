@@ -110,6 +110,16 @@ impl DisturbanceConfig {
         require_at_most(&k("broadcast_delay_s"), self.broadcast_delay_s, MAX_DELAY_S, "s")
     }
 
+    /// Whether nothing is disturbed: the paper's perfect agents and links.
+    pub fn is_off(&self) -> bool {
+        !self.disturbs_sensing()
+            && self.velocity_noise_mps == 0.0
+            && self.drift_mps == [0.0, 0.0]
+            && self.speed_limit_mps.is_none()
+            && self.accel_limit_mps2.is_none()
+            && self.failures.is_empty()
+    }
+
     /// Whether the link servers' inputs are disturbed (dropouts, lost agents, localisation
     /// noise, broadcast loss or delay): if not, the controller runs as in the paper.
     pub fn disturbs_sensing(&self) -> bool {

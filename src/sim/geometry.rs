@@ -68,6 +68,11 @@ impl Pose2 {
         Self { x, y, c, s }
     }
 
+    /// The cosine and sine of the attitude.
+    pub fn cos_sin(&self) -> (f64, f64) {
+        (self.c, self.s)
+    }
+
     /// The identity transform.
     pub const IDENTITY: Pose2 = Pose2 { x: 0.0, y: 0.0, c: 1.0, s: 0.0 };
 
@@ -208,7 +213,7 @@ impl FitSums {
 /// The pose whose rotation has the direction `(dot, cross)` and carries the body centroid
 /// `cb` onto the world centroid `cq`; `None` when `dot² + cross²` is negligible against
 /// `spread2` (the product of the two point sets' spreads): coincident points.
-fn rotation_and_shift(dot: f64, cross: f64, spread2: f64, cb: Vec2, cq: Vec2) -> Option<Pose2> {
+pub(crate) fn rotation_and_shift(dot: f64, cross: f64, spread2: f64, cb: Vec2, cq: Vec2) -> Option<Pose2> {
     let h2 = dot * dot + cross * cross;
     if !(spread2 > 0.0) || h2 <= 1e-24 * spread2 {
         return None;

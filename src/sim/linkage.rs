@@ -161,6 +161,11 @@ impl Linkage {
         Ok(Self { links: links.into(), n_agents: n, first_frame })
     }
 
+    /// ᴸT_1, the first chain frame relative to the linkage frame.
+    pub fn first_frame(&self) -> Pose2 {
+        self.first_frame
+    }
+
     /// Number of agents N.
     pub fn n_agents(&self) -> usize {
         self.n_agents

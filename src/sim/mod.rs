@@ -7,5 +7,6 @@ pub mod communication;
 pub mod controller;
 pub mod disturbances;
 pub mod geometry;
+pub mod lanes;
 pub mod linkage;
 pub mod schedules;

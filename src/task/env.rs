@@ -5,19 +5,21 @@
 //! [−1, 1]) is [`ACTION`](crate::task::spec::ACTION): forward speed, lateral speed, heading
 //! rate and a rate per joint, scaled to the configured limits and integrated into the
 //! reference (position of the tip, heading h, joint angles θ clamped to [θ_min, 180°]); the
-//! attitude follows Eq. (14). The observation and info rows are written as
+//! attitude follows Eq. (14). When the agents cannot follow (the controller holds the linkage
+//! back, §3.3's formation feedback), the reference waits where it was held, so it never leads
+//! the fitted formation by more than `controller.max_lead_m`. The observation and info rows are written as
 //! [`spec`](crate::task::spec) lays them out, from the [`Readings`] of the step.
 //!
 //! This file knows nothing of batching or Python: it writes into slices it is given.
 
 use crate::error::{ConfigError, Result};
-use crate::sim::agents::Robots;
-use crate::sim::controller::Controller;
+use crate::sim::agents::{RobotModel, Robots};
+use crate::sim::controller::{Controller, FitMode};
 use crate::sim::disturbances::Disturbances;
 use crate::sim::geometry::{Pose2, Vec2, wrap_angle};
 use crate::sim::linkage::Linkage;
 use crate::sim::schedules::{attitude_from_heading, heading_from_attitude};
-use crate::task::config::EnvConfig;
+use crate::task::config::{EnvConfig, RandomizeConfig};
 use crate::task::spec::{EnvSpec, Readings, RewardTerms};
 use crate::world::build::CourseSource;
 use crate::world::config::CourseConfig;
@@ -77,6 +79,28 @@ impl Reference {
     }
 }
 
+/// What one env step commands the reference: forward and lateral speed (m/s), heading rate
+/// (rad/s); the joint rates are the action's.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Command {
+    pub speed: f64,
+    pub lateral: f64,
+    pub turn: f64,
+}
+
+/// An env's state that the simulator steps change (see [`GalleryEnv::kinematics`]).
+pub(crate) struct Kinematics<'a> {
+    pub positions: &'a mut [Vec2],
+    pub u: &'a mut [Vec2],
+    pub ctrl: &'a mut Controller,
+    /// The reference: tip position (m), heading (rad), joint angles (rad).
+    pub position: &'a mut Vec2,
+    pub heading: &'a mut f64,
+    pub theta: &'a mut [f64],
+    /// The clipped action of this step.
+    pub action: &'a [f32],
+}
+
 /// The agents on the course: their mean arc length (m), whether all are past the exit, and
 /// the formation's width across the centre line (the spread of their lateral offsets, m).
 struct OnCourse {
@@ -101,6 +125,9 @@ pub struct Task {
     pub theta_min: f64,
     /// Half-span at θ_min plus the agent radius: the narrowest half-corridor it fits (m).
     pub passable_half_width: f64,
+    /// Whether the simulator steps are the lane kernel's common case (see
+    /// [`crate::sim::lanes`]): the linkage fit, single integrators, nothing disturbed or randomised.
+    pub lane_ready: bool,
 }
 
 impl Task {
@@ -122,7 +149,11 @@ impl Task {
         }
         let courses = CourseSource::new(&cfg.gallery, passable_half_width)?;
         let spec = EnvSpec::new(&cfg, linkage.n_joints());
-        let task = Self { cfg, linkage, spec, courses, theta_min, passable_half_width };
+        let lane_ready = cfg.controller.mode == FitMode::Linkage
+            && cfg.agents.robot_model() == RobotModel::SingleIntegrator
+            && cfg.disturbances.is_off()
+            && cfg.randomize == RandomizeConfig::default();
+        let task = Self { cfg, linkage, spec, courses, theta_min, passable_half_width, lane_ready };
         task.check_start(&task.courses)?;
         Ok(task)
     }
@@ -243,6 +274,11 @@ impl GalleryEnv {
         }
     }
 
+    /// Whether the formation feedback held the linkage back in the last simulator step.
+    pub fn lead_limited(&self) -> bool {
+        self.ctrl.lead_limited()
+    }
+
     /// What this env shares with the others of its config.
     pub fn task(&self) -> &Arc<Task> {
         &self.task
@@ -361,6 +397,13 @@ impl GalleryEnv {
         obs: &mut [f32],
         info: &mut [f64],
     ) -> std::result::Result<StepOutcome, StepError> {
+        let cmd = self.begin_step(action)?;
+        let tracking = self.periods(&cmd);
+        Ok(self.finish_step(tracking, obs, info))
+    }
+
+    /// Checks and takes an action (see [`step`](Self::step)); returns what it commands.
+    pub(crate) fn begin_step(&mut self, action: &[f32]) -> std::result::Result<Command, StepError> {
         check_action(action, self.action_dim())?;
         if self.needs_reset {
             return Err(StepError::ResetNeeded(
@@ -370,16 +413,24 @@ impl GalleryEnv {
         for (a, &x) in self.action.iter_mut().zip(action) {
             *a = x.clamp(-1.0, 1.0);
         }
-        let cfg = &self.task.cfg;
-        let lim = &cfg.limits;
+        let lim = &self.task.cfg.limits;
         let a = &self.action;
-        let speed = lim.min_speed_mps + 0.5 * (a[0] as f64 + 1.0) * (lim.max_speed_mps - lim.min_speed_mps);
-        let lateral = a[1] as f64 * lim.max_lateral_mps;
-        let turn = a[2] as f64 * lim.max_heading_rate_deg.to_radians();
-        let joint_rate = lim.max_joint_rate_deg.to_radians();
-        let (dt, theta_min) = (cfg.dt, self.task.theta_min);
         self.theta_start.copy_from_slice(&self.reference.theta);
+        Ok(Command {
+            speed: lim.min_speed_mps + 0.5 * (a[0] as f64 + 1.0) * (lim.max_speed_mps - lim.min_speed_mps),
+            lateral: a[1] as f64 * lim.max_lateral_mps,
+            turn: a[2] as f64 * lim.max_heading_rate_deg.to_radians(),
+        })
+    }
+
+    /// The `frame_skip` simulator steps of an env step; returns the largest tracking error (m).
+    fn periods(&mut self, cmd: &Command) -> f64 {
+        let cfg = &self.task.cfg;
+        let Command { speed, lateral, turn } = *cmd;
+        let joint_rate = cfg.limits.max_joint_rate_deg.to_radians();
+        let (dt, theta_min) = (cfg.dt, self.task.theta_min);
         let mut tracking = 0.0f64;
+        self.ctrl.forget_lookahead();
         // The heading turns by the same angle every simulator step of this env step: rotate
         // its direction instead of evaluating sin and cos each time.
         let (mut s, mut c) = self.reference.heading.sin_cos();
@@ -412,6 +463,32 @@ impl GalleryEnv {
             std::mem::swap(&mut self.reference, &mut self.next);
             now = next;
         }
+        tracking
+    }
+
+    /// Whether [`periods`](Self::periods) is the lane kernel's common case: the linkage fit,
+    /// single integrators, nothing disturbed or randomised (the same for every env of a task).
+    pub(crate) fn lane_ready(&self) -> bool {
+        self.task.lane_ready
+    }
+
+    /// The state the lane kernel reads and writes in place of [`periods`](Self::periods).
+    pub(crate) fn kinematics(&mut self) -> Kinematics<'_> {
+        Kinematics {
+            positions: &mut self.positions,
+            u: &mut self.u,
+            ctrl: &mut self.ctrl,
+            position: &mut self.reference.position,
+            heading: &mut self.reference.heading,
+            theta: &mut self.reference.theta,
+            action: &self.action,
+        }
+    }
+
+    /// Ends an env step after its simulator steps (`tracking`: their largest tracking error,
+    /// m): collisions, progress, reward and the end of the episode; writes observation and info.
+    pub(crate) fn finish_step(&mut self, tracking: f64, obs: &mut [f32], info: &mut [f64]) -> StepOutcome {
+        let cfg = &self.task.cfg;
         self.steps += 1;
         if self.reference.theta != self.theta_start {
             // One broadcast of the new joint angles to the k link servers.
@@ -440,7 +517,7 @@ impl GalleryEnv {
         let truncated = !terminated && self.steps >= self.max_steps;
         self.needs_reset = terminated || truncated;
         self.write(obs, info, success, wall, pair, min_clear, tracking, coverage, dir, terms);
-        Ok(StepOutcome { reward: terms.sum(), terminated, truncated })
+        StepOutcome { reward: terms.sum(), terminated, truncated }
     }
 
     fn tracking_now(&self) -> f64 {

@@ -1,8 +1,10 @@
 //! The RL task: its config ([`config`]), the table of its interface ([`spec`]), one gallery
-//! episode ([`env`]), many at once ([`vec_env`]) and its frames ([`render`]).
+//! episode ([`env`]), many at once ([`vec_env`], their simulator steps in lanes by
+//! [`lanes`]) and its frames ([`render`]).
 
 pub mod config;
 pub mod env;
+pub(crate) mod lanes;
 pub mod render;
 pub mod spec;
 pub mod vec_env;

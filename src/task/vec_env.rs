@@ -6,7 +6,8 @@
 
 use crate::error::{ConfigError, Result};
 use crate::task::config::EnvConfig;
-use crate::task::env::{GalleryEnv, StepError, Task, check_action};
+use crate::task::env::{Command, GalleryEnv, StepError, Task, check_action};
+use crate::task::lanes::{self, LANES};
 use crate::task::spec::INFO_KEYS;
 use crate::task::workers::{Workers, for_each_shared};
 use crate::world::build::CourseSource;
@@ -126,6 +127,8 @@ pub struct VecEnv {
     started: bool,
     /// The courses episodes are drawn from when a reset names none (`None`: the config's).
     courses: Option<CourseSource>,
+    /// Whether simulator steps run in lanes of envs (see [`set_lanes`](Self::set_lanes)).
+    lanes: bool,
 }
 
 impl VecEnv {
@@ -144,7 +147,16 @@ impl VecEnv {
         })?;
         let (obs_dim, act_dim) = (envs[0].observation_dim(), envs[0].action_dim());
         let done = vec![true; num_envs];
-        Ok(Self { envs, threads, workers, mode, done, obs_dim, act_dim, started: false, courses: None })
+        let lanes = task.lane_ready;
+        Ok(Self { envs, threads, workers, mode, done, obs_dim, act_dim, started: false, courses: None, lanes })
+    }
+
+    /// Runs the simulator steps in lanes of [`LANES`] envs (`true`, the default where the task
+    /// allows it: the linkage fit, single integrators, nothing disturbed or randomised) or one
+    /// env at a time; the results are the same bits either way. Returns whether lanes are on.
+    pub fn set_lanes(&mut self, on: bool) -> bool {
+        self.lanes = on && self.envs[0].lane_ready();
+        self.lanes
     }
 
     /// Number of sub-envs B.
@@ -249,6 +261,10 @@ impl VecEnv {
                 )));
             }
         }
+        if self.lanes {
+            self.step_lanes(actions, out);
+            return Ok(());
+        }
         let (mode, courses) = (self.mode, self.courses.as_ref());
         let StepBuffers { obs, rewards, terminated, truncated, info, final_obs, final_info, has_final } = out;
         let rows = (self.envs.iter_mut().zip(actions.chunks(ad)).zip(obs.chunks_mut(od)).zip(info.chunks_mut(id)))
@@ -275,6 +291,57 @@ impl VecEnv {
             }
         });
         Ok(())
+    }
+
+    /// [`step`](Self::step) of checked actions in groups of [`LANES`] envs whose simulator
+    /// steps run as lanes of one block (see [`crate::task::lanes`]).
+    fn step_lanes(&mut self, actions: &[f32], out: StepBuffers<'_>) {
+        let (ad, od, id) = (self.act_dim, self.obs_dim, INFO_KEYS.len());
+        let (mode, courses, task) = (self.mode, self.courses.as_ref(), self.envs[0].task().clone());
+        let StepBuffers { obs, rewards, terminated, truncated, info, final_obs, final_info, has_final } = out;
+        let groups = (self.envs.chunks_mut(LANES).zip(actions.chunks(LANES * ad)))
+            .zip(obs.chunks_mut(LANES * od).zip(info.chunks_mut(LANES * id)))
+            .zip(rewards.chunks_mut(LANES).zip(terminated.chunks_mut(LANES)).zip(truncated.chunks_mut(LANES)))
+            .zip(
+                final_obs
+                    .chunks_mut(LANES * od)
+                    .zip(final_info.chunks_mut(LANES * id))
+                    .zip(has_final.chunks_mut(LANES)),
+            )
+            .zip(self.done.chunks_mut(LANES));
+        for_each_shared(
+            self.workers.as_mut(),
+            groups,
+            |(((((envs, a), (o, inf)), ((r, te), tr)), ((fo, fi), hf)), d)| {
+                let mut live = [false; LANES];
+                let mut cmds = [Command { speed: 0.0, lateral: 0.0, turn: 0.0 }; LANES];
+                for (l, env) in envs.iter_mut().enumerate() {
+                    hf[l] = false;
+                    let (o, inf) = (&mut o[l * od..(l + 1) * od], &mut inf[l * id..(l + 1) * id]);
+                    if d[l] && mode == AutoresetMode::NextStep {
+                        env.reset(None, courses, o, inf);
+                        (r[l], te[l], tr[l], d[l]) = (0.0, false, false, false);
+                        continue;
+                    }
+                    cmds[l] = env.begin_step(&a[l * ad..(l + 1) * ad]).expect("actions checked and envs reset");
+                    live[l] = true;
+                }
+                let tracking = lanes::periods(&task, envs, &live, &cmds);
+                for (l, env) in envs.iter_mut().enumerate().filter(|&(l, _)| live[l]) {
+                    let (o, inf) = (&mut o[l * od..(l + 1) * od], &mut inf[l * id..(l + 1) * id]);
+                    let s = env.finish_step(tracking[l], o, inf);
+                    (r[l], te[l], tr[l]) = (s.reward, s.terminated, s.truncated);
+                    d[l] = s.terminated || s.truncated;
+                    if d[l] && mode == AutoresetMode::SameStep {
+                        fo[l * od..(l + 1) * od].copy_from_slice(o);
+                        fi[l * id..(l + 1) * id].copy_from_slice(inf);
+                        hf[l] = true;
+                        env.reset(None, courses, o, inf);
+                        d[l] = false;
+                    }
+                }
+            },
+        );
     }
 
     /// Whether sub-env `i` has ended and awaits a reset.
@@ -465,6 +532,56 @@ mod tests {
             let od = want[0].0.len();
             for (t, (obs, r)) in rows[0].iter().enumerate() {
                 assert_eq!((&obs[i * od..(i + 1) * od], r[i]), (&want[t].0[..], want[t].1.reward));
+            }
+        }
+    }
+
+    #[test]
+    fn lanes_are_the_scalar_path_bit_for_bit() {
+        use rand::{RngExt, SeedableRng};
+        let three = crate::sim::linkage::named_linkage("3link").unwrap();
+        let configs = [
+            EnvConfig::default(),
+            // Scattered starts held back by a tight lead: the lanes' lead-limited path.
+            EnvConfig::from_json(r#"{"start_noise_m": 0.05, "controller": {"max_lead_m": 0.01, "max_lead_deg": 1}}"#)
+                .unwrap(),
+            EnvConfig { linkage: three, frame_skip: 3, ..Default::default() },
+        ];
+        for (k, cfg) in configs.iter().enumerate() {
+            for (threads, mode) in [(1, AutoresetMode::SameStep), (2, AutoresetMode::NextStep)] {
+                let b = 7; // one full group of four and one of three
+                let runs: Vec<Run> = [true, false]
+                    .map(|on| {
+                        let mut run = Run::new(cfg, b, threads, mode);
+                        assert_eq!(run.v.set_lanes(on), on);
+                        run.reset(&(0..b as u64).map(|i| Some(10 * k as u64 + i)).collect::<Vec<_>>(), None).unwrap();
+                        run
+                    })
+                    .into();
+                let [mut on, mut off] = <[Run; 2]>::try_from(runs).ok().unwrap();
+                let mut rng = rand::rngs::StdRng::seed_from_u64(k as u64);
+                let (mut ends, mut held) = (0, 0);
+                for _ in 0..120 {
+                    let a: Vec<f32> = (0..b * on.v.action_dim()).map(|_| rng.random_range(-1.2..1.2)).collect();
+                    on.step(&a).unwrap();
+                    off.step(&a).unwrap();
+                    let bits = |r: &Run| {
+                        let o = &r.o;
+                        let mut v: Vec<u64> = o.obs.iter().chain(&o.final_obs).map(|x| x.to_bits() as u64).collect();
+                        v.extend(o.info.iter().chain(&o.final_info).chain(&o.rewards).map(|x| x.to_bits()));
+                        v.extend(o.terminated.iter().chain(&o.truncated).chain(&o.has_final).map(|&f| f as u64));
+                        for e in &r.v.envs {
+                            v.extend(e.positions().iter().flat_map(|p| [p.x.to_bits(), p.y.to_bits()]));
+                            v.extend(e.placeholders().iter().flat_map(|p| [p.x.to_bits(), p.y.to_bits()]));
+                        }
+                        v
+                    };
+                    assert!(bits(&on) == bits(&off), "config {k}, {threads} threads: lanes and scalar differ");
+                    ends += on.o.terminated.iter().chain(&on.o.truncated).filter(|&&f| f).count();
+                    held += on.v.envs.iter().filter(|e| e.lead_limited()).count();
+                }
+                assert!(ends > 0, "config {k}: episodes end and reset in the run");
+                assert_eq!(held > 0, k == 1, "config {k}: {held} lead-limited env steps");
             }
         }
     }
