@@ -213,7 +213,7 @@ impl FitSums {
 /// The pose whose rotation has the direction `(dot, cross)` and carries the body centroid
 /// `cb` onto the world centroid `cq`; `None` when `dot² + cross²` is negligible against
 /// `spread2` (the product of the two point sets' spreads): coincident points.
-pub(crate) fn rotation_and_shift(dot: f64, cross: f64, spread2: f64, cb: Vec2, cq: Vec2) -> Option<Pose2> {
+fn rotation_and_shift(dot: f64, cross: f64, spread2: f64, cb: Vec2, cq: Vec2) -> Option<Pose2> {
     let h2 = dot * dot + cross * cross;
     if !(spread2 > 0.0) || h2 <= 1e-24 * spread2 {
         return None;

@@ -12,7 +12,7 @@
 #![allow(clippy::needless_range_loop)]
 
 use crate::sim::controller::ControllerConfig;
-use crate::sim::geometry::{Pose2, Vec2, rotation_and_shift};
+use crate::sim::geometry::Pose2;
 use crate::sim::linkage::Linkage;
 use std::f64::consts::PI;
 
@@ -243,25 +243,27 @@ impl<const L: usize> LaneBlock<L> {
         }
         self.keyed = self.limited.map(|held| !held);
         let kp = g.kp;
+        let held = self.limited;
         for i in 0..self.px.len() {
-            let (px, py, pdx, pdy) = (&self.px[i], &self.py[i], &self.pdx[i], &self.pdy[i]);
-            let (ndx, ndy) = (&self.ndx[i], &self.ndy[i]);
+            let (px, py, pdx, pdy) = (self.px[i], self.py[i], self.pdx[i], self.pdy[i]);
+            let (ndx, ndy) = (self.ndx[i], self.ndy[i]);
+            let (mut ux, mut uy) = ([0.0; L], [0.0; L]);
             for l in 0..L {
                 let (fbx, fby) = (kp * (pdx[l] - px[l]), kp * (pdy[l] - py[l]));
-                let (ffx, ffy) = ((ndx[l] - pdx[l]) / dt, (ndy[l] - pdy[l]) / dt);
-                let held = self.limited[l];
-                self.ux[i][l] = if held { fbx } else { ffx + fbx };
-                self.uy[i][l] = if held { fby } else { ffy + fby };
+                let (ffx, ffy) = ((ndx[l] - pdx[l]) / dt + fbx, (ndy[l] - pdy[l]) / dt + fby);
+                ux[l] = if held[l] { fbx } else { ffx };
+                uy[l] = if held[l] { fby } else { ffy };
             }
+            (self.ux[i], self.uy[i]) = (ux, uy);
         }
     }
 
     /// The largest agent-to-placeholder distance of each lane (m).
     pub fn tracking(&self) -> Lane<L> {
         let mut worst = [0.0f64; L];
-        for i in 0..self.px.len() {
+        for (((px, py), pdx), pdy) in self.px.iter().zip(&self.py).zip(&self.pdx).zip(&self.pdy) {
             for l in 0..L {
-                let (dx, dy) = (self.px[i][l] - self.pdx[i][l], self.py[i][l] - self.pdy[i][l]);
+                let (dx, dy) = (px[l] - pdx[l], py[l] - pdy[l]);
                 worst[l] = worst[l].max(dx * dx + dy * dy);
             }
         }
@@ -270,11 +272,12 @@ impl<const L: usize> LaneBlock<L> {
 
     /// One explicit-Euler step of `dt` (s) of single integrators at the commanded velocities.
     pub fn integrate(&mut self, dt: f64) {
-        for i in 0..self.px.len() {
+        for (p, u) in self.px.iter_mut().zip(&self.ux).chain(self.py.iter_mut().zip(&self.uy)) {
+            let (mut q, v) = (*p, *u);
             for l in 0..L {
-                self.px[i][l] += dt * self.ux[i][l];
-                self.py[i][l] += dt * self.uy[i][l];
+                q[l] += dt * v[l];
             }
+            *p = q;
         }
     }
 
@@ -287,7 +290,7 @@ impl<const L: usize> LaneBlock<L> {
             let (mut sx, mut sy, mut tx, mut ty, mut qq) = ([0.0; L], [0.0; L], [0.0; L], [0.0; L], [0.0; L]);
             for (m, &agent) in a.iter().enumerate().skip(1) {
                 let mf = m as f64;
-                let (wx, wy) = (&self.px[agent], &self.py[agent]);
+                let (wx, wy) = (self.px[agent], self.py[agent]);
                 for l in 0..L {
                     let (qx, qy) = (wx[l] - q0x[l], wy[l] - q0y[l]);
                     sx[l] += qx;
@@ -300,15 +303,14 @@ impl<const L: usize> LaneBlock<L> {
             let nf = a.len() as f64;
             let mid = 0.5 * (nf - 1.0);
             let body = nf * (nf * nf - 1.0) / 12.0;
+            let (mut vx, mut vy, mut spread2, mut cqx, mut cqy) = ([0.0; L], [0.0; L], [0.0; L], [0.0; L], [0.0; L]);
             for l in 0..L {
-                let (cqx, cqy) = (sx[l] / nf, sy[l] / nf);
-                let (vx, vy) = (tx[l] - mid * sx[l], ty[l] - mid * sy[l]);
-                let spread2 = body * (qq[l] - nf * (cqx * cqx + cqy * cqy)).max(0.0);
-                let cq = Vec2::new(cqx + q0x[l], cqy + q0y[l]);
-                if let Some(p) = rotation_and_shift(vx, vy, spread2, Vec2::new(mid * link.spacing, 0.0), cq) {
-                    frame.set(l, p);
-                }
+                let (mx, my) = (sx[l] / nf, sy[l] / nf);
+                (vx[l], vy[l]) = (tx[l] - mid * sx[l], ty[l] - mid * sy[l]);
+                spread2[l] = body * (qq[l] - nf * (mx * mx + my * my)).max(0.0);
+                (cqx[l], cqy[l]) = (mx + q0x[l], my + q0y[l]);
             }
+            solve(vx, vy, spread2, ([mid * link.spacing; L], [0.0; L]), (cqx, cqy), frame);
         }
     }
 
@@ -321,7 +323,9 @@ impl<const L: usize> LaneBlock<L> {
         let (mut total, mut sbx, mut sby, mut sqx, mut sqy) = (z, z, z, z, z);
         let (mut dot, mut cross, mut bb, mut qq) = (z, z, z, z);
         for (r, f) in self.rel.iter().zip(&self.links).take(lk.k()) {
+            let (r, f) = (*r, *f);
             for l in 0..L {
+                // The tetrahedron's planar vertices (0, 0), (1, 0), (0, 1) in each frame.
                 let (rox, roy, rcx, rcy) = (r.x[l], r.y[l], r.c[l], r.s[l]);
                 let (fox, foy, fcx, fcy) = (f.x[l], f.y[l], f.c[l], f.s[l]);
                 let pairs = [
@@ -343,19 +347,45 @@ impl<const L: usize> LaneBlock<L> {
                 }
             }
         }
+        let (mut d, mut c, mut spread2, mut cb, mut cq) = (z, z, z, (z, z), (z, z));
         for l in 0..L {
             let t = total[l];
             let (cbx, cby, cqx, cqy) = (sbx[l] / t, sby[l] / t, sqx[l] / t, sqy[l] / t);
-            let d = dot[l] - t * (cbx * cqx + cby * cqy);
-            let c = cross[l] - t * (cbx * cqy - cby * cqx);
-            let spread2 =
+            d[l] = dot[l] - t * (cbx * cqx + cby * cqy);
+            c[l] = cross[l] - t * (cbx * cqy - cby * cqx);
+            spread2[l] =
                 (bb[l] - t * (cbx * cbx + cby * cby)).max(0.0) * (qq[l] - t * (cqx * cqx + cqy * cqy)).max(0.0);
-            let (cb, cq) = (Vec2::new(cbx + b0x[l], cby + b0y[l]), Vec2::new(cqx + q0x[l], cqy + q0y[l]));
-            if let Some(p) = rotation_and_shift(d, c, spread2, cb, cq) {
-                self.fitted.set(l, p);
-            }
+            (cb.0[l], cb.1[l], cq.0[l], cq.1[l]) = (cbx + b0x[l], cby + b0y[l], cqx + q0x[l], cqy + q0y[l]);
         }
+        solve(d, c, spread2, cb, cq, &mut self.fitted);
     }
+}
+
+/// The rigid fit's last step lane by lane (`rotation_and_shift` of geometry.rs): the pose
+/// whose rotation has the direction `(dot, cross)` and carries `cb` onto `cq`, written into
+/// `out` where it is defined (the lanes with a degenerate fit keep theirs).
+fn solve<const L: usize>(
+    dot: Lane<L>,
+    cross: Lane<L>,
+    spread2: Lane<L>,
+    cb: (Lane<L>, Lane<L>),
+    cq: (Lane<L>, Lane<L>),
+    out: &mut Poses<L>,
+) {
+    let mut p = *out;
+    for l in 0..L {
+        let h2 = dot[l] * dot[l] + cross[l] * cross[l];
+        let ok = spread2[l] > 0.0 && !(h2 <= 1e-24 * spread2[l]);
+        let h = h2.sqrt();
+        let (c, s) = (dot[l] / h, cross[l] / h);
+        let (bx, by) = (cb.0[l], cb.1[l]);
+        let (tx, ty) = (cq.0[l] - (c * bx - s * by), cq.1[l] - (s * bx + c * by));
+        p.x[l] = if ok { tx } else { p.x[l] };
+        p.y[l] = if ok { ty } else { p.y[l] };
+        p.c[l] = if ok { c } else { p.c[l] };
+        p.s[l] = if ok { s } else { p.s[l] };
+    }
+    *out = p;
 }
 
 /// [`Linkage::relative_frames`] of every lane's joint angles `theta` (one row per joint).
