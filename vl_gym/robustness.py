@@ -120,8 +120,11 @@ def study(
     galleries: list[str] | None = None,
     seeds: int = 2,
     scenario_seeds: int = 3,
+    follow: bool = True,
 ) -> Path:
-    """Runs the study (see the module docstring); returns the report's path."""
+    """Runs the study (see the module docstring); returns the report's path. ``follow=False``
+    runs GeometricPlanner and the oracle without slowing for agents that trail their
+    placeholders (see :mod:`vl_gym.baselines`)."""
     from . import plots
     from .config import suite_galleries
 
@@ -133,8 +136,8 @@ def study(
         raise ValueError("--seeds and --scenario-seeds must be >= 1")
     makers: dict[str, Any] = {
         "paper": PLANNERS["paper"],
-        "geometric": PLANNERS["geometric"],
-        "oracle": PLANNERS["oracle"],
+        "geometric": lambda env: PLANNERS["geometric"](env, follow=follow),
+        "oracle": lambda env: PLANNERS["oracle"](env, follow=follow),
     }
     env_kwargs: dict[str, Any] = {}
     seeds_of = [f"learned[{i}]" for i in range(len(models))]
@@ -176,6 +179,7 @@ def study(
         ),
         "galleries": names,
         "seeds": seeds,
+        "follow": follow,
         "env": env_kwargs,
     }
     (out / "robustness.json").write_text(json.dumps(result, indent=2))
@@ -229,7 +233,8 @@ def _report(result: dict, planners: list[str], figs: list[str], models: list[str
         "# Robustness",
         "",
         policy,
-        f"Suite: {len(result['galleries'])} galleries x {result['seeds']} seeds per condition.",
+        f"Suite: {len(result['galleries'])} galleries x {result['seeds']} seeds per condition."
+        + ("" if result["follow"] else " GeometricPlanner and the oracle do not follow their agents (--no-follow)."),
         "",
         "## Formation feedback under disturbance (the paper's gallery, largest after 2 s)",
         "",

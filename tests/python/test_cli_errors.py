@@ -226,3 +226,14 @@ def test_sweep_configs_are_checked_before_ray_starts(tmp_path, capsys, no_work, 
 def test_sweep_base_must_exist(tmp_path, capsys, no_work):
     config = _config(tmp_path, "base = 'nope.toml'", "[grid]", "seed = [0]")
     _fails(capsys, ["sweep", "--config", config], "base: file", "nope.toml", "does not exist")
+
+
+# --- robustness
+
+
+def test_robustness_arguments_are_checked_before_any_episode(tmp_path, capsys, no_work):
+    model = tmp_path / "model.zip"
+    model.write_bytes(b"")
+    _fails(capsys, ["robustness", "--model", str(model), str(tmp_path / "missing.zip")], "--model", "missing.zip")
+    _fails(capsys, ["robustness", "--galleries", "no_such_gallery", "--out", str(tmp_path)], "--galleries")
+    _fails(capsys, ["robustness", "--seeds", "0", "--out", str(tmp_path)], "--seeds")

@@ -79,3 +79,12 @@ def test_planners_that_follow_their_agents_survive_a_speed_limit(planner):
     assert run(False, limited)["collisions"] > 0
     nominal = [run(f, {}) for f in (True, False)]
     assert nominal[0] == nominal[1] and nominal[0]["success"] == 1.0
+
+
+@pytest.mark.filterwarnings("ignore")
+def test_the_study_without_following_shows_what_following_buys(tmp_path):
+    study((), tmp_path, galleries=["curve_45"], seeds=1, scenario_seeds=1, follow=False)
+    result = json.loads((tmp_path / "robustness.json").read_text())
+    geo = result["suite_success"]["geometric"]
+    assert result["follow"] is False and geo["none/-"] == 1.0 and geo["limits/mid"] == 0.0
+    assert "--no-follow" in (tmp_path / "report.md").read_text()

@@ -25,6 +25,11 @@ def register(subparsers) -> None:
     p.add_argument("--galleries", help="comma-separated suite galleries (default: all)")
     p.add_argument("--seeds", type=int, default=2, help="episodes per suite gallery and condition (default 2)")
     p.add_argument("--scenario-seeds", type=int, default=3, help="runs per scenario and condition (default 3)")
+    p.add_argument(
+        "--no-follow",
+        action="store_true",
+        help="GeometricPlanner and the oracle fly their plan's speed even while the agents trail behind",
+    )
     p.set_defaults(func=run)
 
 
@@ -36,5 +41,5 @@ def run(args) -> int:
         raise ValueError(f"--model: no such file {missing[0]!r}")
     galleries = None if args.galleries is None else [g.strip() for g in args.galleries.split(",") if g.strip()]
     output_dir("--out", args.out)
-    study(args.model, args.out, galleries, args.seeds, args.scenario_seeds)
+    study(args.model, args.out, galleries, args.seeds, args.scenario_seeds, follow=not args.no_follow)
     return 0
