@@ -49,8 +49,10 @@ lint: install
 	$(VENV)/bin/ruff format --check .
 	$(PY) -m mypy.stubtest vl_gym._core
 
+# The lane tests again with the baseline build of the lane step (AVX2 off), so both run here.
 rust-test:
 	cargo test
+	VL_GYM_NO_AVX2=1 cargo test --lib lanes
 
 py-test: install
 	$(PY) -m pytest -q

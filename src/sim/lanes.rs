@@ -46,18 +46,20 @@ impl<const L: usize> Poses<L> {
     }
 
     /// Lane `l`'s pose.
+    #[inline(always)]
     pub fn get(&self, l: usize) -> Pose2 {
         Pose2::from_cos_sin(self.x[l], self.y[l], self.c[l], self.s[l])
     }
 
     /// Sets lane `l`'s pose.
+    #[inline(always)]
     pub fn set(&mut self, l: usize, p: Pose2) {
         (self.c[l], self.s[l]) = p.cos_sin();
         (self.x[l], self.y[l]) = (p.x, p.y);
     }
 
     /// [`Pose2::apply`] of the body point `(bx, by)`, shared by every lane.
-    #[inline]
+    #[inline(always)]
     fn apply(&self, bx: f64, by: f64) -> (Lane<L>, Lane<L>) {
         let (mut x, mut y) = ([0.0; L], [0.0; L]);
         for l in 0..L {
@@ -68,7 +70,7 @@ impl<const L: usize> Poses<L> {
     }
 
     /// [`Pose2::compose`] lane by lane.
-    #[inline]
+    #[inline(always)]
     fn compose(&self, o: &Poses<L>) -> Poses<L> {
         let mut r = Poses::default();
         for l in 0..L {
@@ -172,6 +174,7 @@ impl<const L: usize> LaneBlock<L> {
     /// with perfect sensing, the desired pose and shape `desired`, `theta` (one row per joint,
     /// rad) and the same one step `dt` (s) later for the feed-forward; writes `ux`, `uy`.
     #[allow(clippy::too_many_arguments)] // the period's inputs, as Controller::step takes them
+    #[inline(always)] // into the lane step compiled for each instruction set
     pub fn control(
         &mut self,
         lk: &Linkage,
@@ -259,6 +262,7 @@ impl<const L: usize> LaneBlock<L> {
     }
 
     /// The largest agent-to-placeholder distance of each lane (m).
+    #[inline(always)]
     pub fn tracking(&self) -> Lane<L> {
         let mut worst = [0.0f64; L];
         for (((px, py), pdx), pdy) in self.px.iter().zip(&self.py).zip(&self.pdx).zip(&self.pdy) {
@@ -271,6 +275,7 @@ impl<const L: usize> LaneBlock<L> {
     }
 
     /// One explicit-Euler step of `dt` (s) of single integrators at the commanded velocities.
+    #[inline(always)]
     pub fn integrate(&mut self, dt: f64) {
         for (p, u) in self.px.iter_mut().zip(&self.ux).chain(self.py.iter_mut().zip(&self.uy)) {
             let (mut q, v) = (*p, *u);
@@ -283,6 +288,7 @@ impl<const L: usize> LaneBlock<L> {
 
     /// Stage A ([`Linkage::fit_links`]): each chain frame fitted to its agents (a row of
     /// body points), kept where the fit is degenerate.
+    #[inline(always)]
     fn fit_links(&mut self, lk: &Linkage) {
         for (link, frame) in lk.links().iter().zip(self.links.iter_mut()) {
             let a = &link.agents;
@@ -316,6 +322,7 @@ impl<const L: usize> LaneBlock<L> {
 
     /// Stage B ([`Linkage::fit_linkage_from`]): the linkage pose through the tetrahedra's
     /// planar vertices; kept where degenerate.
+    #[inline(always)]
     fn fit_linkage(&mut self, lk: &Linkage) {
         let (r0, f0) = (&self.rel[0], &self.links[0]);
         let (b0x, b0y, q0x, q0y) = (r0.x, r0.y, f0.x, f0.y);
@@ -364,6 +371,7 @@ impl<const L: usize> LaneBlock<L> {
 /// The rigid fit's last step lane by lane (`rotation_and_shift` of geometry.rs): the pose
 /// whose rotation has the direction `(dot, cross)` and carries `cb` onto `cq`, written into
 /// `out` where it is defined (the lanes with a degenerate fit keep theirs).
+#[inline(always)]
 fn solve<const L: usize>(
     dot: Lane<L>,
     cross: Lane<L>,
@@ -389,6 +397,7 @@ fn solve<const L: usize>(
 }
 
 /// [`Linkage::relative_frames`] of every lane's joint angles `theta` (one row per joint).
+#[inline(always)]
 fn relative_frames<const L: usize>(lk: &Linkage, theta: &[Lane<L>], out: &mut [Poses<L>]) {
     let links = lk.links();
     let mut frame = Poses::splat(lk.first_frame());
@@ -405,6 +414,7 @@ fn relative_frames<const L: usize>(lk: &Linkage, theta: &[Lane<L>], out: &mut [P
 
 /// [`Linkage::link_frames_from`] then [`Linkage::placeholders_from_frames`]: the placeholders
 /// of every lane's formation at `base` with relative frames `rel`, into `(x, y)`.
+#[inline(always)]
 fn place<const L: usize>(
     lk: &Linkage,
     base: &Poses<L>,

@@ -53,6 +53,32 @@ pub(crate) fn periods(task: &Task, envs: &mut [GalleryEnv], live: &[bool], cmds:
 }
 
 fn run(task: &Task, sc: &mut Scratch, envs: &mut [GalleryEnv], live: &[bool], cmds: &[Command]) -> [f64; LANES] {
+    #[cfg(target_arch = "x86_64")]
+    if use_avx2() {
+        // SAFETY: the CPU has AVX2 (checked by `use_avx2`).
+        return unsafe { run_avx2(task, sc, envs, live, cmds) };
+    }
+    run_lanes(task, sc, envs, live, cmds)
+}
+
+/// Whether the AVX2 build of the lane step runs: the CPU has AVX2 and `VL_GYM_NO_AVX2` is
+/// unset (valgrind, which counts instructions, lacks some AVX encodings). Read once.
+#[cfg(target_arch = "x86_64")]
+fn use_avx2() -> bool {
+    static ON: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+    *ON.get_or_init(|| std::arch::is_x86_feature_detected!("avx2") && std::env::var_os("VL_GYM_NO_AVX2").is_none())
+}
+
+/// [`run_lanes`] compiled for AVX2: four f64 lanes per instruction. The same operations in
+/// the same order as the baseline build (no fused multiply-add), so the same bits.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn run_avx2(task: &Task, sc: &mut Scratch, envs: &mut [GalleryEnv], live: &[bool], cmds: &[Command]) -> [f64; LANES] {
+    run_lanes(task, sc, envs, live, cmds)
+}
+
+#[inline(always)]
+fn run_lanes(task: &Task, sc: &mut Scratch, envs: &mut [GalleryEnv], live: &[bool], cmds: &[Command]) -> [f64; LANES] {
     let (cfg, lk) = (&task.cfg, &task.linkage);
     let n = envs.len();
     let is_live = |l: usize| l < n && live[l];
