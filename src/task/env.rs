@@ -424,7 +424,7 @@ impl GalleryEnv {
     }
 
     /// The `frame_skip` simulator steps of an env step; returns the largest tracking error (m).
-    fn periods(&mut self, cmd: &Command) -> f64 {
+    pub(crate) fn periods(&mut self, cmd: &Command) -> f64 {
         let cfg = &self.task.cfg;
         let Command { speed, lateral, turn } = *cmd;
         let joint_rate = cfg.limits.max_joint_rate_deg.to_radians();

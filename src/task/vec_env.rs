@@ -326,7 +326,16 @@ impl VecEnv {
                     cmds[l] = env.begin_step(&a[l * ad..(l + 1) * ad]).expect("actions checked and envs reset");
                     live[l] = true;
                 }
-                let tracking = lanes::periods(&task, envs, &live, &cmds);
+                // A lone env is stepped alone: the other lanes would only repeat it.
+                let tracking = match live.iter().filter(|&&l| l).count() {
+                    1 => {
+                        let l = live.iter().position(|&l| l).expect("one live lane");
+                        let mut t = [0.0; LANES];
+                        t[l] = envs[l].periods(&cmds[l]);
+                        t
+                    }
+                    _ => lanes::periods(&task, envs, &live, &cmds),
+                };
                 for (l, env) in envs.iter_mut().enumerate().filter(|&(l, _)| live[l]) {
                     let (o, inf) = (&mut o[l * od..(l + 1) * od], &mut inf[l * id..(l + 1) * id]);
                     let s = env.finish_step(tracking[l], o, inf);
@@ -549,7 +558,8 @@ mod tests {
         ];
         for (k, cfg) in configs.iter().enumerate() {
             for (threads, mode) in [(1, AutoresetMode::SameStep), (2, AutoresetMode::NextStep)] {
-                let b = 7; // one full group of four and one of three
+                // Groups of four and three, or of four and a lone env (stepped alone).
+                let b = if threads == 1 { 7 } else { 5 };
                 let runs: Vec<Run> = [true, false]
                     .map(|on| {
                         let mut run = Run::new(cfg, b, threads, mode);
