@@ -113,11 +113,10 @@ fn run_lanes(task: &Task, sc: &mut Scratch, envs: &mut [GalleryEnv], live: &[boo
     }
     let (mut s, mut c, mut sd, mut cd) = ([0.0; LANES], [0.0; LANES], [0.0; LANES], [0.0; LANES]);
     let mut now = Poses::default();
-    let mut att = [0.0; 1];
     for l in 0..LANES {
         (s[l], c[l]) = rh[l].sin_cos();
         (sd[l], cd[l]) = (dt * turn[l]).sin_cos();
-        now.set(l, pose(rx[l], ry[l], rh[l], &sc.theta, l, &mut att));
+        now.set(l, pose(rx[l], ry[l], rh[l], &sc.theta, l));
     }
     let mut tracking = [0.0f64; LANES];
     let mut next = Poses::default();
@@ -136,7 +135,7 @@ fn run_lanes(task: &Task, sc: &mut Scratch, envs: &mut [GalleryEnv], live: &[boo
             }
         }
         for l in 0..LANES {
-            next.set(l, pose(nx[l], ny[l], nh[l], &sc.theta_next, l, &mut att));
+            next.set(l, pose(nx[l], ny[l], nh[l], &sc.theta_next, l));
         }
         b.control(lk, &gains, &now, &sc.theta, &next, &sc.theta_next, dt);
         for l in (0..LANES).filter(|&l| b.limited[l]) {
@@ -146,7 +145,7 @@ fn run_lanes(task: &Task, sc: &mut Scratch, envs: &mut [GalleryEnv], live: &[boo
             let t1 = [sc.theta_next.first().map_or(PI, |t| t[l])];
             nh[l] = heading_from_attitude(held.theta(), &t1);
             (s[l], c[l]) = nh[l].sin_cos();
-            next.set(l, pose(nx[l], ny[l], nh[l], &sc.theta_next, l, &mut att));
+            next.set(l, pose(nx[l], ny[l], nh[l], &sc.theta_next, l));
         }
         let t = b.tracking();
         for l in 0..LANES {
@@ -179,14 +178,7 @@ fn run_lanes(task: &Task, sc: &mut Scratch, envs: &mut [GalleryEnv], live: &[boo
 }
 
 /// The reference pose of lane `l` (tip at `(x, y)`, `heading`, joint angles `theta[..][l]`)
-/// as the env computes it; `first` is scratch for the first joint angle.
-fn pose<const L: usize>(x: f64, y: f64, heading: f64, theta: &[Lane<L>], l: usize, first: &mut [f64; 1]) -> Pose2 {
-    let th: &[f64] = match theta.first() {
-        Some(t) => {
-            first[0] = t[l];
-            first
-        }
-        None => &[],
-    };
-    Pose2::new(x, y, attitude_from_heading(heading, th))
+/// as the env computes it (the attitude depends on the first joint angle only).
+fn pose<const L: usize>(x: f64, y: f64, heading: f64, theta: &[Lane<L>], l: usize) -> Pose2 {
+    Pose2::new(x, y, attitude_from_heading(heading, &[theta.first().map_or(PI, |t| t[l])]))
 }
