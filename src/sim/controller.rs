@@ -56,6 +56,12 @@ impl ControllerConfig {
         require_up_to("controller.max_lead_m", self.max_lead_m, 100.0, "m")?;
         require_up_to("controller.max_lead_deg", self.max_lead_deg, 180.0, "deg")
     }
+
+    /// The most the commanded attitude may lead (rad) and its cosine (−1 when no turn is too large).
+    pub fn max_lead_turn(&self) -> (f64, f64) {
+        let rad = self.max_lead_deg.to_radians();
+        (rad, if self.max_lead_deg >= 180.0 { -1.0 } else { rad.cos() })
+    }
 }
 
 /// A control period's outputs, written in place (see [`Controller::period_state`]).
@@ -95,9 +101,10 @@ impl Controller {
     /// A controller for `linkage`, its link frames initialised from `positions`.
     pub fn new(linkage: Linkage, cfg: ControllerConfig, positions: &[Vec2]) -> Self {
         let (k, n) = (linkage.k(), linkage.n_agents());
+        let (max_lead_rad, cos_max_lead) = cfg.max_lead_turn();
         let mut c = Self {
-            max_lead_rad: cfg.max_lead_deg.to_radians(),
-            cos_max_lead: if cfg.max_lead_deg >= 180.0 { -1.0 } else { cfg.max_lead_deg.to_radians().cos() },
+            max_lead_rad,
+            cos_max_lead,
             cfg,
             link_frames: vec![Pose2::IDENTITY; k],
             fitted: Pose2::IDENTITY,

@@ -6,7 +6,7 @@
 //! Each lane runs the scalar code's arithmetic operation for operation, in the same order, so
 //! its results are bit-identical to the scalar path's; the loops over lanes are what the
 //! compiler turns into SIMD. What has no lane form (sine, cosine, arctangent, the held-back
-//! pose of a lead-limited lane, a degenerate fit) runs per lane as the scalar code does.
+//! pose of a lead-limited lane) runs per lane as the scalar code does.
 
 // Lane loops index several arrays with one lane index.
 #![allow(clippy::needless_range_loop)]
@@ -95,8 +95,7 @@ pub struct LaneGains {
 impl LaneGains {
     /// From a validated controller config.
     pub fn new(cfg: &ControllerConfig) -> Self {
-        let max_lead_rad = cfg.max_lead_deg.to_radians();
-        let cos_max_lead = if cfg.max_lead_deg >= 180.0 { -1.0 } else { max_lead_rad.cos() };
+        let (max_lead_rad, cos_max_lead) = cfg.max_lead_turn();
         Self { kp: cfg.kp, max_lead_m: cfg.max_lead_m, max_lead_rad, cos_max_lead }
     }
 }
