@@ -261,54 +261,15 @@ impl VecEnv {
                 )));
             }
         }
-        if self.lanes {
-            self.step_lanes(actions, out);
-            return Ok(());
-        }
-        let (mode, courses) = (self.mode, self.courses.as_ref());
-        let StepBuffers { obs, rewards, terminated, truncated, info, final_obs, final_info, has_final } = out;
-        let rows = (self.envs.iter_mut().zip(actions.chunks(ad)).zip(obs.chunks_mut(od)).zip(info.chunks_mut(id)))
-            .zip(rewards.iter_mut().zip(terminated.iter_mut()).zip(truncated.iter_mut()))
-            .zip(final_obs.chunks_mut(od).zip(final_info.chunks_mut(id)).zip(has_final.iter_mut()))
-            .zip(self.done.iter_mut());
-        // Env, action, obs, info; reward, terminated, truncated; final obs, final info, has-final; done.
-        for_each_shared(self.workers.as_mut(), rows, |((((((env, a), o), inf), ((r, te), tr)), ((fo, fi), hf)), d)| {
-            *hf = false;
-            if *d && mode == AutoresetMode::NextStep {
-                env.reset(None, courses, o, inf);
-                (*r, *te, *tr, *d) = (0.0, false, false, false);
-                return;
-            }
-            let s = env.step(a, o, inf).expect("actions checked and envs reset");
-            (*r, *te, *tr) = (s.reward, s.terminated, s.truncated);
-            *d = s.terminated || s.truncated;
-            if *d && mode == AutoresetMode::SameStep {
-                fo.copy_from_slice(o);
-                fi.copy_from_slice(inf);
-                *hf = true;
-                env.reset(None, courses, o, inf);
-                *d = false;
-            }
-        });
-        Ok(())
-    }
-
-    /// [`step`](Self::step) of checked actions in groups of [`LANES`] envs whose simulator
-    /// steps run as lanes of one block (see [`crate::task::lanes`]).
-    fn step_lanes(&mut self, actions: &[f32], out: StepBuffers<'_>) {
-        let (ad, od, id) = (self.act_dim, self.obs_dim, INFO_KEYS.len());
+        let g = self.group_size();
         let (mode, courses, task) = (self.mode, self.courses.as_ref(), self.envs[0].task().clone());
         let StepBuffers { obs, rewards, terminated, truncated, info, final_obs, final_info, has_final } = out;
-        let groups = (self.envs.chunks_mut(LANES).zip(actions.chunks(LANES * ad)))
-            .zip(obs.chunks_mut(LANES * od).zip(info.chunks_mut(LANES * id)))
-            .zip(rewards.chunks_mut(LANES).zip(terminated.chunks_mut(LANES)).zip(truncated.chunks_mut(LANES)))
-            .zip(
-                final_obs
-                    .chunks_mut(LANES * od)
-                    .zip(final_info.chunks_mut(LANES * id))
-                    .zip(has_final.chunks_mut(LANES)),
-            )
-            .zip(self.done.chunks_mut(LANES));
+        let groups = (self.envs.chunks_mut(g).zip(actions.chunks(g * ad)))
+            .zip(obs.chunks_mut(g * od).zip(info.chunks_mut(g * id)))
+            .zip(rewards.chunks_mut(g).zip(terminated.chunks_mut(g)).zip(truncated.chunks_mut(g)))
+            .zip(final_obs.chunks_mut(g * od).zip(final_info.chunks_mut(g * id)).zip(has_final.chunks_mut(g)))
+            .zip(self.done.chunks_mut(g));
+        // Envs, actions, obs, info; rewards, terminated, truncated; final obs, final info, has-final; done.
         for_each_shared(
             self.workers.as_mut(),
             groups,
@@ -326,15 +287,16 @@ impl VecEnv {
                     cmds[l] = env.begin_step(&a[l * ad..(l + 1) * ad]).expect("actions checked and envs reset");
                     live[l] = true;
                 }
-                // A lone env is stepped alone: the other lanes would only repeat it.
-                let tracking = match live.iter().filter(|&&l| l).count() {
-                    1 => {
-                        let l = live.iter().position(|&l| l).expect("one live lane");
-                        let mut t = [0.0; LANES];
+                let tracking = if live.iter().filter(|&&l| l).count() > 1 {
+                    lanes::periods(&task, envs, &live, &cmds)
+                } else {
+                    // One env alone (a lone env in a lane group too: the other lanes would
+                    // only repeat it).
+                    let mut t = [0.0; LANES];
+                    if let Some(l) = live.iter().position(|&l| l) {
                         t[l] = envs[l].periods(&cmds[l]);
-                        t
                     }
-                    _ => lanes::periods(&task, envs, &live, &cmds),
+                    t
                 };
                 for (l, env) in envs.iter_mut().enumerate().filter(|&(l, _)| live[l]) {
                     let (o, inf) = (&mut o[l * od..(l + 1) * od], &mut inf[l * id..(l + 1) * id]);
@@ -351,6 +313,15 @@ impl VecEnv {
                 }
             },
         );
+        Ok(())
+    }
+
+    /// Envs per group of a batch step: [`LANES`], their simulator steps run as lanes of one
+    /// block (see [`crate::task::lanes`]), when lanes are on and every thread gets a group;
+    /// else 1.
+    fn group_size(&self) -> usize {
+        let threads = self.workers.as_ref().map_or(1, Workers::threads);
+        if self.lanes && self.envs.len() >= LANES * threads { LANES } else { 1 }
     }
 
     /// Whether sub-env `i` has ended and awaits a reset.
@@ -558,8 +529,8 @@ mod tests {
         ];
         for (k, cfg) in configs.iter().enumerate() {
             for (threads, mode) in [(1, AutoresetMode::SameStep), (2, AutoresetMode::NextStep)] {
-                // Groups of four and three, or of four and a lone env (stepped alone).
-                let b = if threads == 1 { 7 } else { 5 };
+                // Groups of four and three, or of four, four and a lone env (stepped alone).
+                let b = if threads == 1 { 7 } else { 9 };
                 let runs: Vec<Run> = [true, false]
                     .map(|on| {
                         let mut run = Run::new(cfg, b, threads, mode);
@@ -569,6 +540,7 @@ mod tests {
                     })
                     .into();
                 let [mut on, mut off] = <[Run; 2]>::try_from(runs).ok().unwrap();
+                assert_eq!((on.v.group_size(), off.v.group_size()), (LANES, 1));
                 let mut rng = rand::rngs::StdRng::seed_from_u64(k as u64);
                 let (mut ends, mut held) = (0, 0);
                 for _ in 0..120 {

@@ -153,6 +153,13 @@ fn work(shared: &Shared) {
     }
 }
 
+impl Workers {
+    /// The threads that step a batch: the workers started and the caller.
+    pub fn threads(&self) -> usize {
+        self.handles.len() + 1
+    }
+}
+
 /// Calls `f` on every row of `rows`, on the calling thread and on whichever `workers` wake
 /// in time (on the calling thread alone without workers or for a single row). A panic in a row
 /// reaches the caller. The workers serve one batch at a time, hence `&mut`.
