@@ -174,6 +174,7 @@ def study(
         "suite_collisions": _table(suite, "planner", planners, "collisions", np.mean),
         "suite_min_clearance_m": _table(suite, "planner", planners, "min_clearance_m", np.min),
         "suite_tracking_error_m": _table(suite, "planner", planners, "tracking_error_m", np.max),
+        "suite_failures": _failures(suite, planners),
         "paper_gallery_success": _table(
             [r for r in ep if r["gallery"] == "paper"], "planner", list(makers), "success", np.mean
         ),
@@ -196,6 +197,17 @@ def _ci(rows: list[dict], planner: str, condition: str) -> tuple[float, float]:
     fault, sev = condition.split("/")
     ok = [r["success"] for r in rows if r["planner"] == planner and r["fault"] == fault and r["severity"] == sev]
     return wilson(int(sum(ok)), len(ok))
+
+
+def _failures(rows: list[dict], planners: list[str]) -> dict[str, dict[str, list[str]]]:
+    """``{planner: {"fault/severity": ["gallery (disturbance seed)", ...]}}`` of the failed
+    suite episodes, conditions without one left out."""
+    out: dict[str, dict[str, list[str]]] = {p: {} for p in planners}
+    for r in rows:
+        if r["planner"] in out and not r["success"]:
+            cond = f"{r['fault']}/{r['severity']}"
+            out[r["planner"]].setdefault(cond, []).append(f"{r['gallery']} ({r['seed'] - EVAL_SEED})")
+    return out
 
 
 def _seed_ci(success: dict, seeds_of: list[str]) -> dict[str, tuple[float, float, float]]:
@@ -278,5 +290,11 @@ def _report(result: dict, planners: list[str], figs: list[str], models: list[str
                 f"| {f} | {t['learned']:.3f} | {100 * t['loss_vs_nominal']:+.1f} | {100 * t['worst_seed_loss']:+.1f} "
                 f"| {100 * t['vs_geometric']:+.1f} |"
             )
+    lines += ["", "## Failed suite episodes (gallery, disturbance seed)", ""]
+    for p, conds in result["suite_failures"].items():
+        if conds:
+            lines.append(f"- **{p}**: " + "; ".join(f"{c}: {', '.join(g)}" for c, g in conds.items()))
+    if not any(result["suite_failures"].values()):
+        lines.append("None.")
     lines += ["", *[f"![{f}]({f})" for f in figs], ""]
     return "\n".join(lines)

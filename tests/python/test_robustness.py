@@ -87,4 +87,7 @@ def test_the_study_without_following_shows_what_following_buys(tmp_path):
     result = json.loads((tmp_path / "robustness.json").read_text())
     geo = result["suite_success"]["geometric"]
     assert result["follow"] is False and geo["none/-"] == 1.0 and geo["limits/mid"] == 0.0
-    assert "--no-follow" in (tmp_path / "report.md").read_text()
+    assert result["suite_failures"]["geometric"]["limits/mid"] == ["curve_45 (0)"]
+    assert "none/-" not in result["suite_failures"]["geometric"]
+    report = (tmp_path / "report.md").read_text()
+    assert "--no-follow" in report and "limits/mid: curve_45 (0)" in report
