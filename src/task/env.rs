@@ -81,7 +81,7 @@ impl Reference {
 
 /// What one env step commands the reference: forward and lateral speed (m/s), heading rate
 /// (rad/s); the joint rates are the action's.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, Default)]
 pub(crate) struct Command {
     pub speed: f64,
     pub lateral: f64,

@@ -30,10 +30,21 @@ thread_local! {
 }
 
 /// The simulator steps of an env step for the envs `envs[l]` with `live[l]` (up to [`LANES`]
-/// envs of one lane-ready task, each after [`GalleryEnv::begin_step`] with its command in
-/// `cmds[l]`); returns each one's largest tracking error (m), as [`GalleryEnv::step`]'s own
-/// loop would. The other envs are left alone.
+/// envs of one task, each after [`GalleryEnv::begin_step`] with its command in `cmds[l]`);
+/// returns each one's largest tracking error (m), as [`GalleryEnv::step`]'s own loop would.
+/// Two or more live envs (of a lane-ready task) run as lanes; a lone one runs alone, as the
+/// other lanes would only repeat it. The other envs are left alone.
 pub(crate) fn periods(task: &Task, envs: &mut [GalleryEnv], live: &[bool], cmds: &[Command]) -> [f64; LANES] {
+    let mut tracking = [0.0; LANES];
+    let mut alive = (0..envs.len()).filter(|&l| live[l]);
+    match (alive.next(), alive.next()) {
+        (None, _) => return tracking,
+        (Some(l), None) => {
+            tracking[l] = envs[l].periods(&cmds[l]);
+            return tracking;
+        }
+        _ => {}
+    }
     let lk = &task.linkage;
     let shape = (lk.n_agents(), lk.k());
     SCRATCH.with(|cell| {
@@ -82,9 +93,7 @@ fn run_lanes(task: &Task, sc: &mut Scratch, envs: &mut [GalleryEnv], live: &[boo
     let (cfg, lk) = (&task.cfg, &task.linkage);
     let n = envs.len();
     let is_live = |l: usize| l < n && live[l];
-    let Some(first) = (0..LANES).find(|&l| is_live(l)) else {
-        return [0.0; LANES];
-    };
+    let first = (0..LANES).find(|&l| is_live(l)).expect("two or more live envs");
     let (dt, theta_min) = (cfg.dt, task.theta_min);
     let joint_rate = cfg.limits.max_joint_rate_deg.to_radians();
     let gains = LaneGains::new(&cfg.controller);

@@ -275,7 +275,7 @@ impl VecEnv {
             groups,
             |(((((envs, a), (o, inf)), ((r, te), tr)), ((fo, fi), hf)), d)| {
                 let mut live = [false; LANES];
-                let mut cmds = [Command { speed: 0.0, lateral: 0.0, turn: 0.0 }; LANES];
+                let mut cmds = [Command::default(); LANES];
                 for (l, env) in envs.iter_mut().enumerate() {
                     hf[l] = false;
                     let (o, inf) = (&mut o[l * od..(l + 1) * od], &mut inf[l * id..(l + 1) * id]);
@@ -287,17 +287,7 @@ impl VecEnv {
                     cmds[l] = env.begin_step(&a[l * ad..(l + 1) * ad]).expect("actions checked and envs reset");
                     live[l] = true;
                 }
-                let tracking = if live.iter().filter(|&&l| l).count() > 1 {
-                    lanes::periods(&task, envs, &live, &cmds)
-                } else {
-                    // One env alone (a lone env in a lane group too: the other lanes would
-                    // only repeat it).
-                    let mut t = [0.0; LANES];
-                    if let Some(l) = live.iter().position(|&l| l) {
-                        t[l] = envs[l].periods(&cmds[l]);
-                    }
-                    t
-                };
+                let tracking = lanes::periods(&task, envs, &live, &cmds);
                 for (l, env) in envs.iter_mut().enumerate().filter(|&(l, _)| live[l]) {
                     let (o, inf) = (&mut o[l * od..(l + 1) * od], &mut inf[l * id..(l + 1) * id]);
                     let s = env.finish_step(tracking[l], o, inf);
