@@ -220,6 +220,8 @@ impl SegmentGrid {
 pub struct BoxGrid {
     layout: Layout,
     lists: Buckets,
+    /// Each segment's lowest column and row, so that a box query visits it once.
+    first_cell: Vec<[u32; 2]>,
 }
 
 impl BoxGrid {
@@ -227,27 +229,32 @@ impl BoxGrid {
     pub fn new(segments: &[(Vec2, Vec2)], cell: f64) -> Self {
         let layout = Layout::covering(segments, cell, 0.0);
         let mut pairs = Vec::with_capacity(4 * segments.len());
+        let mut first_cell = Vec::with_capacity(segments.len());
         for (s, (a, b)) in segments.iter().enumerate() {
             let ((i0, j0), (i1, j1)) = (layout.clamped(a.inf(b)), layout.clamped(a.sup(b)));
+            first_cell.push([i0 as u32, j0 as u32]);
             for j in j0..=j1 {
                 for i in i0..=i1 {
                     pairs.push(((j * layout.nx + i) as u32, s as u32));
                 }
             }
         }
-        Self { layout, lists: Buckets::new(layout.nx * layout.ny, &pairs) }
+        Self { layout, lists: Buckets::new(layout.nx * layout.ny, &pairs), first_cell }
     }
 
-    /// Calls `f` with the index of every segment whose bounding box overlaps the box
-    /// `lo`..`hi` (and perhaps a few more nearby), in no particular order: once per cell of
-    /// the box that lists it, so `f` should not mind repeats.
+    /// Calls `f` once with the index of every segment whose bounding box overlaps the box
+    /// `lo`..`hi` (and perhaps a few more nearby), in no particular order.
     pub fn for_each_in(&self, lo: Vec2, hi: Vec2, mut f: impl FnMut(usize)) {
         let ((i0, j0), (i1, j1)) = (self.layout.clamped(lo), self.layout.clamped(hi));
         for j in j0..=j1 {
-            // A row's cells are consecutive, and so are their lists.
-            let (first, last) = (j * self.layout.nx + i0, j * self.layout.nx + i1);
-            for &s in self.lists.run(first, last) {
-                f(s as usize);
+            for i in i0..=i1 {
+                for &s in self.lists.get(j * self.layout.nx + i) {
+                    // Only in the first cell the segment's box and the query's share.
+                    let [si, sj] = self.first_cell[s as usize];
+                    if (si as usize == i || i == i0) && (sj as usize == j || j == j0) {
+                        f(s as usize);
+                    }
+                }
             }
         }
     }
@@ -313,7 +320,7 @@ mod tests {
     }
 
     #[test]
-    fn box_queries_visit_each_overlapping_segment() {
+    fn box_queries_visit_each_overlapping_segment_once() {
         let segs: Vec<(Vec2, Vec2)> = (0..30)
             .map(|i| {
                 let x = i as f64 * 0.29;
@@ -331,16 +338,13 @@ mod tests {
             let mut seen = vec![0; segs.len()];
             g.for_each_in(lo, hi, |s| seen[s] += 1);
             for (s, (a, b)) in segs.iter().enumerate() {
-                // Once per cell of the box that lists it.
+                // Once if some cell of the box lists it, else not at all.
                 let (q0, q1) = (g.layout.clamped(lo), g.layout.clamped(hi));
                 let (s0, s1) = (g.layout.clamped(a.inf(b)), g.layout.clamped(a.sup(b)));
-                let span = |lo: usize, hi: usize| hi.saturating_sub(lo) + usize::from(hi >= lo);
-                let cells = span(q0.0.max(s0.0), q1.0.min(s1.0)) * span(q0.1.max(s0.1), q1.1.min(s1.1));
-                assert_eq!(seen[s], cells, "segment {s}");
+                let listed = q0.0.max(s0.0) <= q1.0.min(s1.0) && q0.1.max(s0.1) <= q1.1.min(s1.1);
+                assert_eq!(seen[s], usize::from(listed), "segment {s} in box {lo:?}..{hi:?}");
                 let overlaps = a.inf(b).x <= hi.x && a.sup(b).x >= lo.x && a.inf(b).y <= hi.y && a.sup(b).y >= lo.y;
-                if overlaps {
-                    assert!(seen[s] >= 1, "segment {s} missed in box {lo:?}..{hi:?}");
-                }
+                assert!(!overlaps || listed, "segment {s} missed in box {lo:?}..{hi:?}");
             }
         }
     }
