@@ -5,6 +5,8 @@
 //! print the memory per env after the reset. `FLUSH_KB=N`: write N KB of other memory between
 //! batch steps (not timed), as a training loop's own work would evict the env's data.
 //! `LANES=0`: every env's simulator steps one env at a time (the lane kernel off).
+//! `NO_RESETS=1`: collisions do not end episodes and there is no time limit (no resets).
+//! `STEPS=N`: N env steps per size (default 400,000), the first tenth untimed.
 use rand::{RngExt, SeedableRng};
 use vl_gym::course::CourseConfig;
 use vl_gym::env::EnvConfig;
@@ -29,7 +31,11 @@ fn main() {
         if std::env::var("PAPER").is_ok() {
             cfg.gallery = CourseConfig::Paper {};
             cfg.terminate_on_collision = false;
-            cfg.max_episode_steps = Some(usize::MAX);
+            cfg.max_episode_steps = Some(100_000_000);
+        }
+        if std::env::var("NO_RESETS").is_ok() {
+            cfg.terminate_on_collision = false;
+            cfg.max_episode_steps = Some(100_000_000);
         }
         let rss0 = rss_bytes();
         let mut v = VecEnv::new(&cfg, b, threads, AutoresetMode::SameStep).unwrap();
@@ -45,7 +51,8 @@ fn main() {
         let mut rng = rand::rngs::StdRng::seed_from_u64(0);
         let actions: Vec<Vec<f32>> =
             (0..16).map(|_| (0..b * ad).map(|_| rng.random_range(-1.0..1.0)).collect()).collect();
-        let n = (400_000 / b).max(20);
+        let total = std::env::var("STEPS").ok().and_then(|s| s.parse().ok()).unwrap_or(400_000);
+        let n = (total / b).max(20);
         let mut timed = std::time::Duration::ZERO;
         for k in 0..n + n / 10 {
             if flush > 0 {
