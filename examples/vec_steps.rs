@@ -45,6 +45,14 @@ fn main() {
         let ad = v.action_dim();
         let mut out = Outputs::new(&v);
         v.reset(&(0..b as u64).map(Some).collect::<Vec<_>>(), None, None, &mut out.obs, &mut out.info).unwrap();
+        // CHURN=k: k rounds of resetting a random tenth of the envs first (untimed).
+        let churn: usize = std::env::var("CHURN").ok().and_then(|s| s.parse().ok()).unwrap_or(0);
+        let mut crng = rand::rngs::StdRng::seed_from_u64(1);
+        for k in 0..churn {
+            let mask: Vec<bool> = (0..b).map(|_| crng.random_range(0.0..1.0) < 0.1).collect();
+            let seeds: Vec<Option<u64>> = (0..b).map(|i| Some((k * b + i) as u64 + 1_000_000)).collect();
+            v.reset(&seeds, Some(&mask), None, &mut out.obs, &mut out.info).unwrap();
+        }
         if std::env::var("RSS").is_ok() {
             println!("B={b}: {:.1} KB per env after the reset", (rss_bytes() - rss0) / b as f64 / 1024.0);
         }
