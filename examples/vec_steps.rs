@@ -50,7 +50,9 @@ fn main() {
         let mut crng = rand::rngs::StdRng::seed_from_u64(1);
         for k in 0..churn {
             let mask: Vec<bool> = (0..b).map(|_| crng.random_range(0.0..1.0) < 0.1).collect();
-            let seeds: Vec<Option<u64>> = (0..b).map(|i| Some((k * b + i) as u64 + 1_000_000)).collect();
+            let same = std::env::var("CHURN_SAME").is_ok();
+            let seeds: Vec<Option<u64>> =
+                (0..b).map(|i| Some(if same { i as u64 } else { (k * b + i) as u64 + 1_000_000 })).collect();
             v.reset(&seeds, Some(&mask), None, &mut out.obs, &mut out.info).unwrap();
         }
         if std::env::var("RSS").is_ok() {

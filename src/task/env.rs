@@ -346,11 +346,14 @@ impl GalleryEnv {
         if let Some(s) = seed {
             self.rng = StdRng::seed_from_u64(s);
         }
-        self.course = course.unwrap_or(&self.task.courses).draw(&mut self.rng);
+        course.unwrap_or(&self.task.courses).draw_into(&mut self.rng, &mut self.course);
+        // In place: an env's state stays where it is in memory from episode to episode.
         let (start, heading) = self.course.point_at(self.course.start_s);
-        self.reference = Reference::straight(start, heading, self.task.linkage.n_joints());
-        self.next = self.reference.clone();
-        self.positions = placeholders(&self.task.linkage, &self.reference);
+        (self.reference.position, self.reference.heading) = (start, heading);
+        self.reference.theta.fill(PI);
+        (self.next.position, self.next.heading) = (start, heading);
+        self.next.theta.fill(PI);
+        placeholders_into(&self.task.linkage, &self.reference, &mut self.positions);
         // The agents start at their placeholders (kept in `u` until the controller has them),
         // scattered by the start noise.
         self.u.copy_from_slice(&self.positions);
@@ -625,11 +628,16 @@ pub fn check_action(action: &[f32], dim: usize) -> std::result::Result<(), StepE
 /// straight (m): the larger of the two sides of the symmetric arrow.
 /// The formation's placeholders for `reference` (m).
 fn placeholders(linkage: &Linkage, reference: &Reference) -> Vec<Vec2> {
-    let mut frames = vec![Pose2::IDENTITY; linkage.k()];
     let mut p = vec![Vec2::zeros(); linkage.n_agents()];
-    linkage.link_frames(&reference.pose(), &reference.theta, &mut frames);
-    linkage.placeholders_from_frames(&frames, &mut p);
+    placeholders_into(linkage, reference, &mut p);
     p
+}
+
+/// [`placeholders`] into `out`.
+fn placeholders_into(linkage: &Linkage, reference: &Reference, out: &mut [Vec2]) {
+    let mut frames = vec![Pose2::IDENTITY; linkage.k()];
+    linkage.link_frames(&reference.pose(), &reference.theta, &mut frames);
+    linkage.placeholders_from_frames(&frames, out);
 }
 
 fn half_span(linkage: &Linkage, theta: f64) -> f64 {
@@ -726,6 +734,22 @@ mod tests {
         e.reset(Some(0), None, &mut o, &mut i);
         let steps = (1..).find(|_| e.step(&[-1.0, 0.0, 0.0, 0.0], &mut o, &mut i).unwrap().truncated).unwrap();
         assert_eq!(steps, 7);
+    }
+
+    #[test]
+    fn a_new_random_course_is_built_where_the_last_one_was() {
+        let (mut e, mut o, mut i) = env(EnvConfig::default());
+        e.reset(Some(0), None, &mut o, &mut i);
+        let first = std::ptr::from_ref(e.course());
+        let theta = e.reference.theta.as_ptr();
+        let o0 = o.clone();
+        e.reset(Some(1), None, &mut o, &mut i);
+        assert_ne!(o, o0, "another seed draws another course");
+        assert!(std::ptr::eq(first, e.course()) && theta == e.reference.theta.as_ptr());
+        // The same as a course built afresh.
+        let (mut fresh, mut o2, mut i2) = env(EnvConfig::default());
+        fresh.reset(Some(1), None, &mut o2, &mut i2);
+        assert!(o == o2 && i.iter().zip(&i2).all(|(a, b)| a.to_bits() == b.to_bits()));
     }
 
     #[test]

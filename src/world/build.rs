@@ -6,7 +6,7 @@ use crate::sim::geometry::Vec2;
 use crate::world::config::{CourseConfig, GalleryConfig, RandomGalleryConfig, WallConfig};
 use crate::world::course::Course;
 use crate::world::gallery::{Gallery, Wall};
-use crate::world::generator::random_course;
+use crate::world::generator::{random_course, random_course_into};
 use crate::world::suite::suite_gallery;
 use rand::{Rng, SeedableRng};
 use std::sync::Arc;
@@ -84,11 +84,13 @@ impl CourseSource {
         }
     }
 
-    /// This episode's course; random ones draw from `rng`.
-    pub fn draw(&self, rng: &mut impl Rng) -> Arc<Course> {
-        match self {
-            Self::Fixed(c) => c.clone(),
-            Self::Random(rc, half_width) => Arc::new(random_course(rc, *half_width, rng)),
+    /// This episode's course into `course`; random ones draw from `rng` and are built in
+    /// `course`'s buffers when no one else holds it.
+    pub fn draw_into(&self, rng: &mut impl Rng, course: &mut Arc<Course>) {
+        match (self, Arc::get_mut(course)) {
+            (Self::Fixed(c), _) => *course = c.clone(),
+            (Self::Random(rc, half_width), Some(c)) => random_course_into(rc, *half_width, rng, c),
+            (Self::Random(rc, half_width), None) => *course = Arc::new(random_course(rc, *half_width, rng)),
         }
     }
 }

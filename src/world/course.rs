@@ -8,7 +8,7 @@ use crate::world::gallery::{Gallery, PAPER_UPPER_WALL, check_polyline};
 use crate::world::grid::SegmentGrid;
 
 /// A gallery with its centre line, start and exit.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Default)]
 pub struct Course {
     /// The walls.
     pub gallery: Gallery,
@@ -61,23 +61,39 @@ pub struct Projection {
 impl Course {
     /// A course from its parts; `key` names it in errors.
     pub fn new(gallery: Gallery, centerline: Vec<Vec2>, start_s: f64, exit_s: f64, key: &str) -> Result<Self> {
+        let mut c = Self::default();
+        c.rebuild(gallery, &centerline, start_s, exit_s, key)?;
+        Ok(c)
+    }
+
+    /// [`new`](Self::new) into this course's buffers (the next episode's course where the
+    /// last one was in memory); on an error the course is left part-built.
+    pub fn rebuild(
+        &mut self,
+        gallery: Gallery,
+        centerline: &[Vec2],
+        start_s: f64,
+        exit_s: f64,
+        key: &str,
+    ) -> Result<()> {
         let raw: Vec<[f64; 2]> = centerline.iter().map(|p| [p.x, p.y]).collect();
         check_polyline(&raw, &format!("{key}.centerline"))?;
         if centerline.len() < 2 {
             return Err(ConfigError::new(format!("{key}.centerline"), "needs at least 2 points"));
         }
         // Vertices to f32 precision, as the walls'.
-        let centerline: Vec<Vec2> = centerline.iter().map(|&p| round_f32(p)).collect();
-        let mut pieces = Vec::with_capacity(centerline.len() - 1);
+        self.centerline.clear();
+        self.centerline.extend(centerline.iter().map(|&p| round_f32(p)));
+        self.pieces.clear();
         let mut length = 0.0;
-        for w in centerline.windows(2) {
+        for w in self.centerline.windows(2) {
             let d = w[1] - w[0];
             let len = d.norm();
             if !(len > 0.0) {
                 return Err(ConfigError::new(format!("{key}.centerline"), "has a zero-length segment"));
             }
             let dir = d / len;
-            pieces.push(Piece {
+            self.pieces.push(Piece {
                 a: to_f32(w[0]),
                 dir: to_f32(dir),
                 len: len as f32,
@@ -98,9 +114,10 @@ impl Course {
                 format!("must lie in (start_s, centre-line length] = ({start_s}, {length}], got {exit_s}"),
             ));
         }
-        let segs: Vec<(Vec2, Vec2)> = centerline.windows(2).map(|w| (w[0], w[1])).collect();
-        let index = SegmentGrid::new(&segs, 0.5, PROJECT_REACH);
-        Ok(Self { gallery, centerline, pieces, start_s, exit_s, index })
+        let segs: Vec<(Vec2, Vec2)> = self.centerline.windows(2).map(|w| (w[0], w[1])).collect();
+        self.index.rebuild(&segs, 0.5, PROJECT_REACH);
+        (self.gallery, self.start_s, self.exit_s) = (gallery, start_s, exit_s);
+        Ok(())
     }
 
     /// The paper's course.

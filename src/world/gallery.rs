@@ -170,7 +170,7 @@ const CELL: f64 = 0.25;
 const RAY_CELL: f64 = 0.5;
 
 /// The grids behind the fast queries.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Default)]
 struct Index {
     /// Segments within reach of each cell, for clearances.
     near: SegmentGrid,
@@ -204,8 +204,20 @@ impl Gallery {
 
     /// A gallery of the given walls, indexed for fast queries.
     pub fn from_walls(walls: Vec<Wall>) -> Self {
+        let mut g = Self::default();
+        g.rebuild(walls);
+        g
+    }
+
+    /// [`from_walls`](Self::from_walls) into this gallery's buffers (a new gallery of an
+    /// env's next episode stays where its last one was in memory).
+    pub fn rebuild(&mut self, walls: Vec<Wall>) {
         let count: usize = walls.iter().map(|w| w.free_normals.len()).sum();
-        let (mut segments, mut end_normals) = (Vec::with_capacity(count), Vec::with_capacity(count));
+        let (segments, end_normals) = (&mut self.segments, &mut self.end_normals);
+        segments.clear();
+        end_normals.clear();
+        segments.reserve(count);
+        end_normals.reserve(count);
         for w in &walls {
             let m = w.free_normals.len();
             for (s, pts) in w.points.windows(2).enumerate() {
@@ -221,21 +233,25 @@ impl Gallery {
                 }
             }
         }
-        let mut g = Self { walls, segments, end_normals, index: None };
-        if !g.segments.is_empty() {
-            let ends: Vec<(Vec2, Vec2)> = g.segments.iter().map(|s| (s.a(), s.b())).collect();
-            let near = SegmentGrid::new(&ends, CELL, QUERY_REACH);
-            let sides = cell_sides(&near, |c| {
-                let cand = near.in_cell(c).iter().map(|&i| i as usize);
-                if g.nearest(near.cell_center(c), cand) < 0.0 { -1 } else { 1 }
-            });
-            let mut inside = vec![0u64; sides.len().div_ceil(64)];
-            for (c, _) in sides.iter().enumerate().filter(|(_, s)| **s < 0) {
-                inside[c / 64] |= 1 << (c % 64);
-            }
-            g.index = Some(Index { near, inside, boxes: BoxGrid::new(&ends, RAY_CELL) });
+        self.walls = walls;
+        if self.segments.is_empty() {
+            self.index = None;
+            return;
         }
-        g
+        let mut index = self.index.take().unwrap_or_default();
+        let ends: Vec<(Vec2, Vec2)> = self.segments.iter().map(|s| (s.a(), s.b())).collect();
+        index.near.rebuild(&ends, CELL, QUERY_REACH);
+        let sides = cell_sides(&index.near, |c| {
+            let cand = index.near.in_cell(c).iter().map(|&i| i as usize);
+            if self.nearest(index.near.cell_center(c), cand) < 0.0 { -1 } else { 1 }
+        });
+        index.inside.clear();
+        index.inside.resize(sides.len().div_ceil(64), 0);
+        for (c, _) in sides.iter().enumerate().filter(|(_, s)| **s < 0) {
+            index.inside[c / 64] |= 1 << (c % 64);
+        }
+        index.boxes.rebuild(&ends, RAY_CELL);
+        self.index = Some(index);
     }
 
     /// The walls.

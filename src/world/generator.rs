@@ -13,7 +13,7 @@
 use crate::sim::geometry::Vec2;
 use crate::world::config::RandomGalleryConfig;
 use crate::world::course::Course;
-use crate::world::gallery::{Gallery, Side, Wall};
+use crate::world::gallery::{Side, Wall};
 use rand::{Rng, RngExt};
 
 /// Arc length of the start (m).
@@ -155,6 +155,20 @@ fn family(rng: &mut impl Rng, cfg: &RandomGalleryConfig) -> Family {
 
 /// Draws a random course (see the module docs).
 pub fn random_course(cfg: &RandomGalleryConfig, passable_half_width: f64, rng: &mut impl Rng) -> Course {
+    let mut course = Course::default();
+    random_course_into(cfg, passable_half_width, rng, &mut course);
+    course
+}
+
+/// [`random_course`] into `course`'s buffers: the same course for the same draws, kept where
+/// the last one was in memory (so a batch's courses do not scatter over the heap as episodes
+/// end).
+pub fn random_course_into(
+    cfg: &RandomGalleryConfig,
+    passable_half_width: f64,
+    rng: &mut impl Rng,
+    course: &mut Course,
+) {
     let d = match cfg.difficulty_max {
         Some(hi) if hi > cfg.difficulty => rng.random_range(cfg.difficulty..=hi),
         _ => cfg.difficulty,
@@ -188,7 +202,7 @@ pub fn random_course(cfg: &RandomGalleryConfig, passable_half_width: f64, rng: &
         }
     }
     keys.insert(0, Key { s: 0.0, offset: 0.0, half: draw.open });
-    build(&pieces, &keys, sharp, length, draw.exit_s)
+    build(&pieces, &keys, sharp, length, draw.exit_s, course);
 }
 
 /// The corridor (offset, half-width) at `s`: keyframes joined linearly (sharp) or by a cosine.
@@ -241,7 +255,7 @@ fn simplify(points: Vec<Vec2>) -> Vec<Vec2> {
     out
 }
 
-fn build(pieces: &[Piece], keys: &[Key], sharp: bool, length: f64, exit_s: f64) -> Course {
+fn build(pieces: &[Piece], keys: &[Key], sharp: bool, length: f64, exit_s: f64, course: &mut Course) {
     let mut stations: Vec<f64> = vec![0.0, length];
     let mut s0 = 0.0;
     for q in pieces {
@@ -274,7 +288,9 @@ fn build(pieces: &[Piece], keys: &[Key], sharp: bool, length: f64, exit_s: f64) 
         Wall::new(&to_cfg(lo), Side::Right, "random").expect("generated wall is valid"),
     ];
     let centre_line = simplify(centre_line);
-    Course::new(Gallery::from_walls(walls), centre_line, START_S, exit_s, "random").expect("generated course is valid")
+    let mut gallery = std::mem::take(&mut course.gallery);
+    gallery.rebuild(walls);
+    course.rebuild(gallery, &centre_line, START_S, exit_s, "random").expect("generated course is valid");
 }
 
 #[cfg(test)]

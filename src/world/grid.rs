@@ -11,7 +11,7 @@ use crate::sim::geometry::Vec2;
 const MAX_CELLS: f64 = 4e6;
 
 /// Where a grid's cells are: lower corner, side and counts.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, Default)]
 struct Layout {
     lo: Vec2,
     cell: f64,
@@ -63,7 +63,7 @@ fn floor_index(x: f64) -> Option<usize> {
 }
 
 /// Each cell's list of segment indices, stored back to back.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Default)]
 struct Buckets {
     /// Where each cell's list starts in `items` (one more entry than cells).
     starts: Vec<u32>,
@@ -71,10 +71,12 @@ struct Buckets {
 }
 
 impl Buckets {
-    /// The lists of `cells` cells from (cell, segment) pairs, by a counting sort: two
-    /// allocations, not one per cell.
-    fn new(cells: usize, pairs: &[(u32, u32)]) -> Self {
-        let mut starts = vec![0u32; cells + 1];
+    /// The lists of `cells` cells from (cell, segment) pairs, by a counting sort into the
+    /// two buffers already held (not one allocation per cell).
+    fn refill(&mut self, cells: usize, pairs: &[(u32, u32)]) {
+        let Self { starts, items } = self;
+        starts.clear();
+        starts.resize(cells + 1, 0);
         for &(c, _) in pairs {
             starts[c as usize + 1] += 1;
         }
@@ -82,12 +84,12 @@ impl Buckets {
             starts[c + 1] += starts[c];
         }
         let mut fill = starts.clone();
-        let mut items = vec![0u32; pairs.len()];
+        items.clear();
+        items.resize(pairs.len(), 0);
         for &(c, s) in pairs {
             items[fill[c as usize] as usize] = s;
             fill[c as usize] += 1;
         }
-        Self { starts, items }
     }
 
     /// Cell `c`'s list.
@@ -104,7 +106,7 @@ impl Buckets {
 /// Segments bucketed into square cells. A segment is listed in every cell it comes within
 /// `reach` of, so every segment within `reach` of a query point is among that point's cell's
 /// candidates.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Default)]
 pub struct SegmentGrid {
     layout: Layout,
     lists: Buckets,
@@ -150,8 +152,8 @@ fn capsule_row(a: Vec2, b: Vec2, r: f64, yc: f64) -> Option<(f64, f64)> {
 impl SegmentGrid {
     /// Buckets `segments` (`(a, b)` pairs, m) into cells of side `cell` (m), each listing at
     /// least the segments within `reach` (m) of it (those within `reach` of the cell's centre
-    /// plus half its diagonal: a cheap, slightly generous test).
-    pub fn new(segments: &[(Vec2, Vec2)], cell: f64, reach: f64) -> Self {
+    /// plus half its diagonal: a cheap, slightly generous test). Reuses the grid's buffers.
+    pub fn rebuild(&mut self, segments: &[(Vec2, Vec2)], cell: f64, reach: f64) {
         let layout = Layout::covering(segments, cell, reach);
         let Layout { lo, cell, nx, ny } = layout;
         let within = reach + cell * std::f64::consts::FRAC_1_SQRT_2;
@@ -178,7 +180,8 @@ impl SegmentGrid {
                 }
             }
         }
-        Self { layout, lists: Buckets::new(nx * ny, &pairs) }
+        self.layout = layout;
+        self.lists.refill(nx * ny, &pairs);
     }
 
     /// The cell holding `p`, if inside the grid.
@@ -216,7 +219,7 @@ impl SegmentGrid {
 }
 
 /// Segments bucketed into every cell their bounding box overlaps, for box queries.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Default)]
 pub struct BoxGrid {
     layout: Layout,
     lists: Buckets,
@@ -225,21 +228,23 @@ pub struct BoxGrid {
 }
 
 impl BoxGrid {
-    /// Buckets `segments` (`(a, b)` pairs, m) into cells of side `cell` (m).
-    pub fn new(segments: &[(Vec2, Vec2)], cell: f64) -> Self {
+    /// Buckets `segments` (`(a, b)` pairs, m) into cells of side `cell` (m), reusing the
+    /// grid's buffers.
+    pub fn rebuild(&mut self, segments: &[(Vec2, Vec2)], cell: f64) {
         let layout = Layout::covering(segments, cell, 0.0);
         let mut pairs = Vec::with_capacity(4 * segments.len());
-        let mut first_cell = Vec::with_capacity(segments.len());
+        self.first_cell.clear();
         for (s, (a, b)) in segments.iter().enumerate() {
             let ((i0, j0), (i1, j1)) = (layout.clamped(a.inf(b)), layout.clamped(a.sup(b)));
-            first_cell.push([i0 as u32, j0 as u32]);
+            self.first_cell.push([i0 as u32, j0 as u32]);
             for j in j0..=j1 {
                 for i in i0..=i1 {
                     pairs.push(((j * layout.nx + i) as u32, s as u32));
                 }
             }
         }
-        Self { layout, lists: Buckets::new(layout.nx * layout.ny, &pairs), first_cell }
+        self.layout = layout;
+        self.lists.refill(layout.nx * layout.ny, &pairs);
     }
 
     /// Calls `f` once with the index of every segment whose bounding box overlaps the box
@@ -279,7 +284,8 @@ mod tests {
                 (Vec2::new(x, (x * 1.3).sin()), Vec2::new(x + 0.37, ((x + 0.37) * 1.3).sin()))
             })
             .collect();
-        let g = SegmentGrid::new(&segs, 0.2, 0.5);
+        let mut g = SegmentGrid::default();
+        g.rebuild(&segs, 0.2, 0.5);
         let mut p = Vec2::new(-0.5, -1.5);
         while p.x < 8.0 {
             p.y = -1.5;
@@ -306,7 +312,8 @@ mod tests {
             (Vec2::new(0.9, -0.2), Vec2::new(0.9001, -0.2)),
         ];
         let (cell, reach) = (0.23, 0.31);
-        let g = SegmentGrid::new(&segs, cell, reach);
+        let mut g = SegmentGrid::default();
+        g.rebuild(&segs, cell, reach);
         let within = reach + cell * std::f64::consts::FRAC_1_SQRT_2;
         for c in 0..g.len() {
             let centre = g.cell_center(c);
@@ -327,7 +334,8 @@ mod tests {
                 (Vec2::new(x, (x * 0.9).cos()), Vec2::new(x + 0.5, ((x + 0.5) * 1.7).sin()))
             })
             .collect();
-        let g = BoxGrid::new(&segs, 0.4);
+        let mut g = BoxGrid::default();
+        g.rebuild(&segs, 0.4);
         for (lo, hi) in [
             ((-1.0, -2.0), (10.0, 2.0)),
             ((1.0, -0.3), (2.2, 0.4)),
