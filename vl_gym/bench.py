@@ -2,7 +2,8 @@
 
     vl-gym bench [--quick] [--json FILE]
 
-Rows: the native vector env at B = 1, 64, 1024, 8192 with 1 and 2 threads, gymnasium's
+Rows: the native vector env at B = 1, 64, 1024, 8192 with 1 and 2 threads (and at the
+largest B with 2 threads again, its episodes never ending: what autoresets cost), gymnasium's
 ``SyncVectorEnv`` and ``AsyncVectorEnv`` over single envs at B = 64, the NumPy reference
 (``benches/numpy_reference.py``, checked against the core first) at B = 8192, and stable-baselines3 PPO
 training throughput on the native ``VecEnv`` against SB3's ``SubprocVecEnv`` over single envs
@@ -40,8 +41,14 @@ def rate(env, seconds: float, seed: int = 0) -> float:
             return steps / elapsed
 
 
-def native(num_envs: int, threads: int, seconds: float) -> float:
-    env = gym.make_vec(ENV_ID, num_envs=num_envs, vectorization_mode="vector_entry_point", num_threads=threads)
+# Episodes that never end: the same env without autoresets, to show what they cost.
+NO_RESETS = {"terminate_on_collision": False, "max_episode_steps": 10**8}
+
+
+def native(num_envs: int, threads: int, seconds: float, **config: Any) -> float:
+    env = gym.make_vec(
+        ENV_ID, num_envs=num_envs, vectorization_mode="vector_entry_point", num_threads=threads, **config
+    )
     try:
         return rate(env, seconds)
     finally:
@@ -122,6 +129,10 @@ def run(quick: bool = False, seconds: float | None = None, sb3: bool = True) -> 
             key = f"native B={b} threads={threads}"
             rows[key] = native(b, threads, secs)
             print(f"{key:<36} {rows[key]:>12,.0f} env steps/s", flush=True)
+    big = sizes[-1]
+    no_resets = f"native B={big} threads=2, episodes never end"
+    rows[no_resets] = native(big, 2, secs, **NO_RESETS)
+    print(f"{no_resets:<36} {rows[no_resets]:>12,.0f} env steps/s", flush=True)
     for mode in ("sync", "async"):
         key = f"gymnasium {mode.capitalize()}VectorEnv B=64"
         rows[key] = python_vectorised(mode, 64, secs)
@@ -140,6 +151,8 @@ def run(quick: bool = False, seconds: float | None = None, sb3: bool = True) -> 
                 flush=True,
             )
     ratios = {
+        f"native B={big} threads=2: autoreset / episodes never end": rows[f"native B={big} threads=2"]
+        / rows[no_resets],
         "native B=64 / SyncVectorEnv B=64": best64 / rows["gymnasium SyncVectorEnv B=64"],
         "native B=64 / AsyncVectorEnv B=64": best64 / rows["gymnasium AsyncVectorEnv B=64"],
     }
@@ -177,6 +190,9 @@ def plot(result: dict[str, Any], path: str) -> None:
             if k.startswith("native") and k.endswith(f"threads={threads}")
         )
         ax.plot([b for b, _ in pts], [v for _, v in pts], "o-", label=f"native, {threads} thread(s)")
+    for k, v in rows.items():
+        if k.endswith("episodes never end"):
+            ax.plot([int(k.split("B=")[1].split()[0])], [v], "x", label="native, 2 threads, no resets")
     for k, marker in (("gymnasium SyncVectorEnv B=64", "s"), ("gymnasium AsyncVectorEnv B=64", "^")):
         if k in rows:
             ax.plot([64], [rows[k]], marker, label=k.replace(" B=64", ""))

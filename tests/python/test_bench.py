@@ -67,6 +67,8 @@ def test_bench_rows(tmp_path, monkeypatch):
         c = by_rate[value]
         assert (c["num_envs"], c["threads"]) == (b, t)
         assert seconds <= c["timed_steps"] / value <= c["wall_s"]
+    never_end = rows.pop("native B=1024 threads=2, episodes never end")
+    assert (by_rate[never_end]["num_envs"], by_rate[never_end]["threads"]) == (1024, 2)
     sync = rows.pop("gymnasium SyncVectorEnv B=64")
     async_ = rows.pop("gymnasium AsyncVectorEnv B=64")
     assert by_rate[sync]["num_envs"] == by_rate[async_]["num_envs"] == 64
@@ -75,6 +77,7 @@ def test_bench_rows(tmp_path, monkeypatch):
     assert rows == {}  # no other rows
     best64 = max(native[64, 1], native[64, 2])
     assert res["ratios"] == {
+        "native B=1024 threads=2: autoreset / episodes never end": native[1024, 2] / never_end,
         "native B=64 / SyncVectorEnv B=64": best64 / sync,
         "native B=64 / AsyncVectorEnv B=64": best64 / async_,
         "core / NumPy reference, B=1024": core / numpy_ref,
