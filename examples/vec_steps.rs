@@ -6,7 +6,9 @@
 //! batch steps (not timed), as a training loop's own work would evict the env's data.
 //! `LANES=0`: every env's simulator steps one env at a time (the lane kernel off).
 //! `NO_RESETS=1`: collisions do not end episodes and there is no time limit (no resets).
-//! `STEPS=N`: N env steps per size (default 400,000), the first tenth untimed.
+//! `STEPS=N`: N env steps per size (default 400,000), the first tenth untimed. `CHURN=k`
+//! (`CHURN_SAME=1`): before timing, k rounds of resetting a random tenth of the envs to new
+//! galleries (to the same ones).
 use rand::{RngExt, SeedableRng};
 use vl_gym::course::CourseConfig;
 use vl_gym::env::EnvConfig;
@@ -45,7 +47,8 @@ fn main() {
         let ad = v.action_dim();
         let mut out = Outputs::new(&v);
         v.reset(&(0..b as u64).map(Some).collect::<Vec<_>>(), None, None, &mut out.obs, &mut out.info).unwrap();
-        // CHURN=k: k rounds of resetting a random tenth of the envs first (untimed).
+        // CHURN=k: k rounds of resetting a random tenth of the envs first (untimed), to new
+        // galleries, or with CHURN_SAME=1 to the ones they had.
         let churn: usize = std::env::var("CHURN").ok().and_then(|s| s.parse().ok()).unwrap_or(0);
         let mut crng = rand::rngs::StdRng::seed_from_u64(1);
         for k in 0..churn {

@@ -128,15 +128,15 @@ def run(quick: bool = False, seconds: float | None = None, sb3: bool = True) -> 
         for threads in (1, 2):
             key = f"native B={b} threads={threads}"
             rows[key] = native(b, threads, secs)
-            print(f"{key:<36} {rows[key]:>12,.0f} env steps/s", flush=True)
+            print(f"{key:<46} {rows[key]:>12,.0f} env steps/s", flush=True)
     big = sizes[-1]
     no_resets = f"native B={big} threads=2, episodes never end"
     rows[no_resets] = native(big, 2, secs, **NO_RESETS)
-    print(f"{no_resets:<36} {rows[no_resets]:>12,.0f} env steps/s", flush=True)
+    print(f"{no_resets:<46} {rows[no_resets]:>12,.0f} env steps/s", flush=True)
     for mode in ("sync", "async"):
         key = f"gymnasium {mode.capitalize()}VectorEnv B=64"
         rows[key] = python_vectorised(mode, 64, secs)
-        print(f"{key:<36} {rows[key]:>12,.0f} env steps/s", flush=True)
+        print(f"{key:<46} {rows[key]:>12,.0f} env steps/s", flush=True)
     best64 = max(rows["native B=64 threads=1"], rows["native B=64 threads=2"])
     b_np = 1024 if quick else 8192
     rows.update(numpy_rows(b_np, secs))
@@ -147,7 +147,7 @@ def run(quick: bool = False, seconds: float | None = None, sb3: bool = True) -> 
             key = f"SB3 PPO on {'native VecEnv' if kind == 'native' else 'SubprocVecEnv'}, 16 envs"
             rows[key], shares[key] = ppo_rate(kind, 16, steps)
             print(
-                f"{key:<36} {rows[key]:>12,.0f} env steps/s ({100 * shares[key]:.1f}% of wall time in the env)",
+                f"{key:<46} {rows[key]:>12,.0f} env steps/s ({100 * shares[key]:.1f}% of wall time in the env)",
                 flush=True,
             )
     ratios = {

@@ -32,7 +32,7 @@ def run(args) -> int:
     output_file("--plot", args.plot, figure=True)
     result = bench.run(args.quick, args.seconds, sb3=not args.no_sb3)
     for k, v in result["ratios"].items():
-        print(f"{k}: {v:.1f}x")
+        print(f"{k}: {v:.2f}x")
     if args.json:
         with open(args.json, "w") as f:
             json.dump(result, f, indent=2)
