@@ -3,7 +3,8 @@
     vl-gym bench [--quick] [--json FILE]
 
 Rows: the native vector env at B = 1, 64, 1024, 8192 with 1 and 2 threads (and at the
-largest B with 2 threads again, its episodes never ending: what autoresets cost), gymnasium's
+largest B with 2 threads again, its episodes never ending: no autoresets, though its agents
+also leave the gallery, so the two differ by more than the resets), gymnasium's
 ``SyncVectorEnv`` and ``AsyncVectorEnv`` over single envs at B = 64, the NumPy reference
 (``benches/numpy_reference.py``, checked against the core first) at B = 8192, and stable-baselines3 PPO
 training throughput on the native ``VecEnv`` against SB3's ``SubprocVecEnv`` over single envs
@@ -41,7 +42,7 @@ def rate(env, seconds: float, seed: int = 0) -> float:
             return steps / elapsed
 
 
-# Episodes that never end: the same env without autoresets, to show what they cost.
+# Episodes that never end: the same env without autoresets (its agents also leave the gallery).
 NO_RESETS = {"terminate_on_collision": False, "max_episode_steps": 10**8}
 
 
