@@ -345,8 +345,8 @@ impl Gallery {
         let lo = origin + corners.iter().fold(corners[0], |m, c| m.inf(c));
         let hi = origin + corners.iter().fold(corners[0], |m, c| m.sup(c));
         // Each side keeps its nearest crossing into an obstacle (`out`) and out of one (`exits`).
-        index.boxes.for_each_in(lo, hi, |s| {
-            let (ra, rb) = (self.segments[s].a() - origin, self.segments[s].b() - origin);
+        index.boxes.for_each_in(lo, hi, |l| {
+            let (ra, rb) = (from_f32(l.a) - origin, from_f32(l.b) - origin);
             let (ua, ub) = (ra.dot(&dir), rb.dot(&dir));
             let (umin, umax) = (ua.min(ub), ua.max(ub));
             let (va, vb) = (ra.dot(&left), rb.dot(&left));

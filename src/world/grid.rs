@@ -5,7 +5,7 @@
 //! one cell's list answers them); [`BoxGrid`] lists each segment in the cells its bounding
 //! box overlaps (box queries: every segment in a box, once per cell of the box listing it).
 
-use crate::sim::geometry::Vec2;
+use crate::sim::geometry::{Vec2, to_f32};
 
 /// Most cells a grid allocates (the cell side grows beyond it).
 const MAX_CELLS: f64 = 4e6;
@@ -62,18 +62,18 @@ fn floor_index(x: f64) -> Option<usize> {
     (x >= 0.0).then_some(x as usize)
 }
 
-/// Each cell's list of segment indices, stored back to back.
+/// Each cell's list of items (segment indices, or segments), stored back to back.
 #[derive(Clone, Debug, Default)]
-struct Buckets {
+struct Buckets<T = u32> {
     /// Where each cell's list starts in `items` (one more entry than cells).
     starts: Vec<u32>,
-    items: Vec<u32>,
+    items: Vec<T>,
 }
 
-impl Buckets {
-    /// The lists of `cells` cells from (cell, segment) pairs, by a counting sort into the
-    /// two buffers already held (not one allocation per cell).
-    fn refill(&mut self, cells: usize, pairs: &[(u32, u32)]) {
+impl<T: Copy + Default> Buckets<T> {
+    /// The lists of `cells` cells from (cell, item) pairs, by a counting sort into the two
+    /// buffers already held (not one allocation per cell).
+    fn refill(&mut self, cells: usize, pairs: &[(u32, T)]) {
         let Self { starts, items } = self;
         starts.clear();
         starts.resize(cells + 1, 0);
@@ -85,7 +85,7 @@ impl Buckets {
         }
         let mut fill = starts.clone();
         items.clear();
-        items.resize(pairs.len(), 0);
+        items.resize(pairs.len(), T::default());
         for &(c, s) in pairs {
             items[fill[c as usize] as usize] = s;
             fill[c as usize] += 1;
@@ -93,13 +93,8 @@ impl Buckets {
     }
 
     /// Cell `c`'s list.
-    fn get(&self, c: usize) -> &[u32] {
-        self.run(c, c)
-    }
-
-    /// The lists of cells `first..=last`, back to back.
-    fn run(&self, first: usize, last: usize) -> &[u32] {
-        &self.items[self.starts[first] as usize..self.starts[last + 1] as usize]
+    fn get(&self, c: usize) -> &[T] {
+        &self.items[self.starts[c] as usize..self.starts[c + 1] as usize]
     }
 }
 
@@ -218,13 +213,23 @@ impl SegmentGrid {
     }
 }
 
+/// A segment as a [`BoxGrid`] lists it: its ends (m, f32 as the galleries keep them) and the
+/// lowest column and row of its box (so that a box query visits it once). Kept in the cell's
+/// list itself, so a query reads its cells' lists in order and nothing else.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Listed {
+    /// One end.
+    pub a: [f32; 2],
+    /// The other end.
+    pub b: [f32; 2],
+    first_cell: [u32; 2],
+}
+
 /// Segments bucketed into every cell their bounding box overlaps, for box queries.
 #[derive(Clone, Debug, Default)]
 pub struct BoxGrid {
     layout: Layout,
-    lists: Buckets,
-    /// Each segment's lowest column and row, so that a box query visits it once.
-    first_cell: Vec<[u32; 2]>,
+    lists: Buckets<Listed>,
 }
 
 impl BoxGrid {
@@ -233,13 +238,12 @@ impl BoxGrid {
     pub fn rebuild(&mut self, segments: &[(Vec2, Vec2)], cell: f64) {
         let layout = Layout::covering(segments, cell, 0.0);
         let mut pairs = Vec::with_capacity(4 * segments.len());
-        self.first_cell.clear();
-        for (s, (a, b)) in segments.iter().enumerate() {
+        for (a, b) in segments {
             let ((i0, j0), (i1, j1)) = (layout.clamped(a.inf(b)), layout.clamped(a.sup(b)));
-            self.first_cell.push([i0 as u32, j0 as u32]);
+            let listed = Listed { a: to_f32(*a), b: to_f32(*b), first_cell: [i0 as u32, j0 as u32] };
             for j in j0..=j1 {
                 for i in i0..=i1 {
-                    pairs.push(((j * layout.nx + i) as u32, s as u32));
+                    pairs.push(((j * layout.nx + i) as u32, listed));
                 }
             }
         }
@@ -247,17 +251,17 @@ impl BoxGrid {
         self.lists.refill(layout.nx * layout.ny, &pairs);
     }
 
-    /// Calls `f` once with the index of every segment whose bounding box overlaps the box
-    /// `lo`..`hi` (and perhaps a few more nearby), in no particular order.
-    pub fn for_each_in(&self, lo: Vec2, hi: Vec2, mut f: impl FnMut(usize)) {
+    /// Calls `f` once with every segment whose bounding box overlaps the box `lo`..`hi` (and
+    /// perhaps a few more nearby), in no particular order.
+    pub fn for_each_in(&self, lo: Vec2, hi: Vec2, mut f: impl FnMut(&Listed)) {
         let ((i0, j0), (i1, j1)) = (self.layout.clamped(lo), self.layout.clamped(hi));
         for j in j0..=j1 {
             for i in i0..=i1 {
-                for &s in self.lists.get(j * self.layout.nx + i) {
+                for l in self.lists.get(j * self.layout.nx + i) {
                     // Only in the first cell the segment's box and the query's share.
-                    let [si, sj] = self.first_cell[s as usize];
+                    let [si, sj] = l.first_cell;
                     if (si as usize == i || i == i0) && (sj as usize == j || j == j0) {
-                        f(s as usize);
+                        f(l);
                     }
                 }
             }
@@ -344,7 +348,7 @@ mod tests {
         ] {
             let (lo, hi) = (Vec2::new(lo.0, lo.1), Vec2::new(hi.0, hi.1));
             let mut seen = vec![0; segs.len()];
-            g.for_each_in(lo, hi, |s| seen[s] += 1);
+            g.for_each_in(lo, hi, |l| seen[segs.iter().position(|(a, _)| to_f32(*a) == l.a).unwrap()] += 1);
             for (s, (a, b)) in segs.iter().enumerate() {
                 // Once if some cell of the box lists it, else not at all.
                 let (q0, q1) = (g.layout.clamped(lo), g.layout.clamped(hi));
