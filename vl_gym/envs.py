@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import functools
 import json
+import math
 import threading
 from typing import Any
 
@@ -70,6 +71,13 @@ def _info_types(spec: dict[str, Any]) -> list[tuple[str, np.dtype]]:
 def _check_action(action: Any, shape: tuple[int, ...]) -> np.ndarray:
     """Float32, C-contiguous copy of a valid action, or ValueError saying what is wrong."""
     a = np.asarray(action)
+    if a.dtype == np.float32 and a.shape == shape:
+        # The common case, cheaply (a single env's numpy calls cost more than its step): the
+        # core clips float32 actions to [-1, 1] itself.
+        flat = a.ravel()
+        finite = all(map(math.isfinite, flat.tolist())) if flat.size <= 64 else bool(np.isfinite(flat).all())
+        if finite:
+            return np.array(a, order="C")
     if a.dtype.kind != "f":
         raise ValueError(f"action dtype must be floating point, got {a.dtype}")
     if a.shape != shape:

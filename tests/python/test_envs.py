@@ -595,6 +595,21 @@ def test_a_finite_float64_action_beyond_float32_is_clipped_not_inf():
     assert a[1] == b[1]
 
 
+@pytest.mark.parametrize("num_envs", [4, 32])  # 16 and 128 entries: both ways of checking float32 actions
+def test_float32_batches_are_checked_and_clipped_by_size(num_envs):
+    env, ref = vl_gym.GalleryVectorEnv(num_envs), vl_gym.GalleryVectorEnv(num_envs)
+    env.reset(seed=0)
+    ref.reset(seed=0)
+    a = np.random.default_rng(0).uniform(-3, 3, (num_envs, 4)).astype(np.float32)
+    bad = a.copy()
+    bad[num_envs - 1, 2] = np.nan
+    with pytest.raises(ValueError, match=rf"action\[{num_envs - 1}, 2\] is nan: actions must be finite"):
+        env.step(bad)
+    out, want = env.step(a), ref.step(np.clip(a, -1, 1))
+    np.testing.assert_array_equal(out[0], want[0])
+    np.testing.assert_array_equal(out[1], want[1])
+
+
 def test_max_episode_steps_reaches_the_core_through_each_maker():
     # gym.make consumes max_episode_steps for its TimeLimit (the env never sees it), so the
     # env's own limit is set as a config key; make_vec passes it to the vector entry point.
