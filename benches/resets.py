@@ -20,8 +20,7 @@ import time
 import numpy as np
 
 import vl_gym
-
-NO_RESETS = {"terminate_on_collision": False, "max_episode_steps": 10**8}
+from vl_gym.bench import NO_RESETS
 
 
 def timed_round(env, actions: list[np.ndarray], seconds: float) -> tuple[float, int]:
