@@ -67,8 +67,9 @@ impl Course {
     }
 
     /// [`new`](Self::new) into this course's buffers (the next episode's course where the
-    /// last one was in memory); on an error the course is left part-built.
-    pub fn rebuild(
+    /// last one was in memory); on an error the course is left part-built, so only for
+    /// courses that cannot fail (the generator's).
+    pub(crate) fn rebuild(
         &mut self,
         gallery: Gallery,
         centerline: &[Vec2],
