@@ -1,13 +1,18 @@
-"""Whether autoresets stall a batch: the native vector env stepped with episodes that end and
-are reset within the step, side by side with the same env whose episodes never end.
+"""What autoresets cost a batch: the native vector env stepped with episodes that end and are
+reset within the step, side by side with the same env drawing its galleries from a pool built
+beforehand, and with the same env whose episodes never end.
 
     .venv/bin/python benches/resets.py [--envs 64 1024 8192] [--threads 2] [--rounds 6] [--seconds 2]
 
-Default env config (random galleries, a new one built at every reset; random actions, so an
-episode ends about every few hundred env steps, mostly by collision) against the same config with
-``terminate_on_collision=False`` and ``max_episode_steps`` beyond the run (no reset at all).
-The two are stepped in alternating rounds of equal length, so that both see the same machine;
-each row gives the medians and the ratio of the medians.
+- "autoreset": the default env config (random galleries, a new one built at every reset;
+  random actions, so an episode ends about every hundred env steps, mostly by collision);
+- "pool": the same with ``gallery="pool:B"`` (B random galleries built when the env is made, one
+  drawn per episode): the same resets, but none builds a gallery;
+- "no resets": the default with ``terminate_on_collision=False`` and ``max_episode_steps`` beyond
+  the run. Its agents also leave the gallery, so it differs from "autoreset" by more than resets.
+
+The three are stepped in alternating rounds of equal length, so that all see the same machine;
+each row gives the medians and the ratios of the medians to "autoreset".
 """
 
 from __future__ import annotations
@@ -38,6 +43,7 @@ def timed_round(env, actions: list[np.ndarray], seconds: float) -> tuple[float, 
 def compare(num_envs: int, threads: int, rounds: int, seconds: float) -> dict:
     envs = {
         "autoreset": vl_gym.GalleryVectorEnv(num_envs, num_threads=threads),
+        "pool": vl_gym.GalleryVectorEnv(num_envs, num_threads=threads, gallery=f"pool:{num_envs}"),
         "no resets": vl_gym.GalleryVectorEnv(num_envs, num_threads=threads, **NO_RESETS),
     }
     rng = np.random.default_rng(0)
@@ -49,7 +55,7 @@ def compare(num_envs: int, threads: int, rounds: int, seconds: float) -> dict:
         env.reset(seed=0)
         timed_round(env, actions, 0.2)  # warm up
     for r in range(rounds):
-        for k in envs if r % 2 == 0 else reversed(list(envs)):
+        for k in list(envs)[r % 3 :] + list(envs)[: r % 3]:
             rate, n = timed_round(envs[k], actions, seconds)
             rates[k].append(rate)
             ended[k] += n
@@ -63,12 +69,14 @@ def compare(num_envs: int, threads: int, rounds: int, seconds: float) -> dict:
         "env_steps_per_s": med,
         "runs": rates,
         "resets_per_1000_env_steps": {k: 1000 * ended[k] / steps[k] for k in envs},
-        "ratio_no_resets_over_autoreset": med["no resets"] / med["autoreset"],
+        "ratio_over_autoreset": {k: med[k] / med["autoreset"] for k in envs},
     }
+    per_1000 = row["resets_per_1000_env_steps"]
     print(
         f"B={num_envs:>5} threads={threads}: autoreset {med['autoreset']:>10,.0f} env steps/s "
-        f"({row['resets_per_1000_env_steps']['autoreset']:.1f} resets per 1000 env steps), "
-        f"no resets {med['no resets']:>10,.0f}: ratio {row['ratio_no_resets_over_autoreset']:.3f}",
+        f"({per_1000['autoreset']:.1f} resets per 1000 env steps), pool {med['pool']:>10,.0f} "
+        f"({per_1000['pool']:.1f}; {row['ratio_over_autoreset']['pool']:.3f}x), "
+        f"no resets {med['no resets']:>10,.0f} ({row['ratio_over_autoreset']['no resets']:.3f}x)",
         flush=True,
     )
     return row

@@ -3,7 +3,8 @@
     vl-gym bench [--quick] [--json FILE]
 
 Rows: the native vector env at B = 1, 64, 1024, 8192 with 1 and 2 threads (and at the
-largest B with 2 threads again, its episodes never ending: no autoresets, though its agents
+largest B with 2 threads twice more: its galleries drawn from a pool of B built beforehand, so
+that a reset builds none; and its episodes never ending: no autoresets, though its agents
 also leave the gallery, so the two differ by more than the resets), gymnasium's
 ``SyncVectorEnv`` and ``AsyncVectorEnv`` over single envs at B = 64, the NumPy reference
 (``benches/numpy_reference.py``, checked against the core first) at B = 8192, and stable-baselines3 PPO
@@ -131,9 +132,12 @@ def run(quick: bool = False, seconds: float | None = None, sb3: bool = True) -> 
             rows[key] = native(b, threads, secs)
             print(f"{key:<46} {rows[key]:>12,.0f} env steps/s", flush=True)
     big = sizes[-1]
+    pooled = f"native B={big} threads=2, a pool of {big} galleries"
+    rows[pooled] = native(big, 2, secs, gallery=f"pool:{big}")
     no_resets = f"native B={big} threads=2, episodes never end"
     rows[no_resets] = native(big, 2, secs, **NO_RESETS)
-    print(f"{no_resets:<46} {rows[no_resets]:>12,.0f} env steps/s", flush=True)
+    for key in (pooled, no_resets):
+        print(f"{key:<46} {rows[key]:>12,.0f} env steps/s", flush=True)
     for mode in ("sync", "async"):
         key = f"gymnasium {mode.capitalize()}VectorEnv B=64"
         rows[key] = python_vectorised(mode, 64, secs)
@@ -154,6 +158,8 @@ def run(quick: bool = False, seconds: float | None = None, sb3: bool = True) -> 
     ratios = {
         f"native B={big} threads=2: autoreset / episodes never end": rows[f"native B={big} threads=2"]
         / rows[no_resets],
+        f"native B={big} threads=2: galleries built at reset / from a pool": rows[f"native B={big} threads=2"]
+        / rows[pooled],
         "native B=64 / SyncVectorEnv B=64": best64 / rows["gymnasium SyncVectorEnv B=64"],
         "native B=64 / AsyncVectorEnv B=64": best64 / rows["gymnasium AsyncVectorEnv B=64"],
     }
@@ -194,6 +200,8 @@ def plot(result: dict[str, Any], path: str) -> None:
     for k, v in rows.items():
         if k.endswith("episodes never end"):
             ax.plot([int(k.split("B=")[1].split()[0])], [v], "x", label="native, 2 threads, no resets")
+        if k.endswith("galleries"):
+            ax.plot([int(k.split("B=")[1].split()[0])], [v], "+", label="native, 2 threads, a pool of B galleries")
     for k, marker in (("gymnasium SyncVectorEnv B=64", "s"), ("gymnasium AsyncVectorEnv B=64", "^")):
         if k in rows:
             ax.plot([64], [rows[k]], marker, label=k.replace(" B=64", ""))

@@ -3,9 +3,13 @@
 Every key of the Rust ``EnvConfig`` can be given as a keyword; nested tables merge
 (``reward={"coverage": 1.0}`` changes one weight). Shorthands:
 
-- ``gallery="random" | "paper" | "suite:NAME"`` (a hand-designed gallery of ``configs/galleries/``,
-  see :func:`vl_gym.suite_galleries`) or a dict (``{"kind": "walls", "walls": [...], "centerline": [...]}``);
-- ``difficulty=0.7``: the random gallery's difficulty (implies ``gallery="random"``);
+- ``gallery="random" | "paper" | "suite:NAME" | "pool:N"`` (a hand-designed gallery of
+  ``configs/galleries/``, see :func:`vl_gym.suite_galleries`; ``N`` random galleries built when
+  the env is made, one drawn per episode, so resets build nothing) or a dict
+  (``{"kind": "walls", "walls": [...], "centerline": [...]}``,
+  ``{"kind": "pool", "size": 1024, "seed": 0, "random": {...}}``);
+- ``difficulty=0.7``: the random galleries' difficulty (implies ``gallery="random"``; with a
+  pool, sets its ``random.difficulty``);
 - ``linkage="2link" | "3link"`` or a linkage dict.
 
 Unknown keys are rejected by the core with a ``ValueError`` naming them.
@@ -77,18 +81,28 @@ def read_config_file(path: str | os.PathLike) -> dict[str, Any]:
 
 
 def gallery_config(gallery: Any) -> dict[str, Any]:
-    """Normalise a gallery shorthand (``"paper"``, ``"random"`` or a dict) to a course config."""
+    """Normalise a gallery shorthand (``"paper"``, ``"random"``, ``"suite:NAME"``, ``"pool:N"`` or a
+    dict) to a course config."""
     if isinstance(gallery, str):
         if gallery.startswith("suite:"):
             return {"kind": "suite", "name": gallery[len("suite:") :]}
+        if gallery.startswith("pool:"):
+            size = gallery[len("pool:") :]
+            if not size.isdigit():
+                raise config_error("gallery", f"'pool:N' needs a whole number N of galleries, got {gallery!r}")
+            return {"kind": "pool", "size": int(size)}
         if gallery not in ("paper", "random"):
-            raise config_error("gallery", f"must be 'paper', 'random', 'suite:NAME' or a dict, got {gallery!r}")
+            raise config_error(
+                "gallery", f"must be 'paper', 'random', 'suite:NAME', 'pool:N' or a dict, got {gallery!r}"
+            )
         return {"kind": gallery}
     if isinstance(gallery, Mapping):
         g = dict(gallery)
         g.setdefault("kind", "walls" if "walls" in g else "random")
         return g
-    raise config_error("gallery", f"must be 'paper', 'random', 'suite:NAME' or a dict, not {type(gallery).__name__}")
+    raise config_error(
+        "gallery", f"must be 'paper', 'random', 'suite:NAME', 'pool:N' or a dict, not {type(gallery).__name__}"
+    )
 
 
 def _merge(base: dict[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
@@ -121,8 +135,12 @@ def build_env_config(config: str | os.PathLike | Mapping[str, Any] | None = None
     _merge(cfg, kwargs)
     if difficulty is not None:
         g = cfg.setdefault("gallery", {"kind": "random"})
-        if g.get("kind") != "random":
-            raise config_error("difficulty", f"applies to random galleries only, but gallery is {g.get('kind')!r}")
+        if g.get("kind") == "pool":
+            g = g.setdefault("random", {})
+        elif g.get("kind") != "random":
+            raise config_error(
+                "difficulty", f"applies to random galleries and pools only, but gallery is {g.get('kind')!r}"
+            )
         g["difficulty"] = difficulty
     # The core fills defaults and rejects unknown keys and bad values (naming the key).
     return json.loads(_core.env_config(to_json(cfg)))

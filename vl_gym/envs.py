@@ -24,7 +24,9 @@ pass an obstacle gallery. The policy schedules what the paper's Eqs. 13-15 hard-
   Collisions and clearance are checked at the end of each env step; ``info["min_clearance"]``
   reads clearances up to 0.2 m minus the agent radius (0.17 m by default).
 - **Galleries**: ``gallery="random"`` (default, a new seeded gallery each episode, see
-  ``difficulty``), ``"paper"``, or explicit walls; ``reset(options={"gallery": ...})`` replaces
+  ``difficulty``), ``"pool:N"`` (N random galleries built once, one drawn per episode: resets
+  build nothing, for large batches), ``"paper"``, ``"suite:NAME"`` or explicit walls;
+  ``reset(options={"gallery": ...})`` replaces
   it for one episode. Vertices are kept to f32 precision.
 """
 

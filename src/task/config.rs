@@ -309,9 +309,7 @@ impl EnvConfig {
         require_at_most("start_noise_m", cfg.start_noise_m, 1.0, "m")?;
         cfg.communication.validate()?;
         cfg.randomize.validate()?;
-        if let CourseConfig::Random(rc) = &cfg.gallery {
-            rc.validate("gallery")?;
-        }
+        cfg.gallery.validate()?;
         Ok(linkage)
     }
 }

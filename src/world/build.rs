@@ -8,7 +8,7 @@ use crate::world::course::Course;
 use crate::world::gallery::{Gallery, Wall};
 use crate::world::generator::{random_course, random_course_into};
 use crate::world::suite::suite_gallery;
-use rand::{Rng, SeedableRng};
+use rand::{Rng, RngExt, SeedableRng};
 use std::sync::Arc;
 
 /// Builds and validates the gallery a config names.
@@ -26,6 +26,9 @@ pub fn build_course(cfg: &CourseConfig, passable_half_width: f64, rng: &mut impl
     match cfg {
         CourseConfig::Paper {} => Ok(Course::paper()),
         CourseConfig::Random(r) => Ok(random_course(r, passable_half_width, rng)),
+        CourseConfig::Pool { size, seed, random } => {
+            Ok(pool_member(random, passable_half_width, *seed, rng.random_range(0..*size)))
+        }
         CourseConfig::Suite { name } => build_course(&suite_gallery(name)?.course_config(), passable_half_width, rng),
         CourseConfig::Walls { walls, centerline, start_s, exit_s } => {
             let cl: Vec<Vec2> = centerline.iter().map(|p| Vec2::new(p[0], p[1])).collect();
@@ -59,11 +62,21 @@ fn walls_of(cfg: &[WallConfig]) -> Result<Vec<Wall>> {
     Ok(walls)
 }
 
-/// Where an episode's course comes from: a course built once, or the generator.
+/// Member `i` of the pool `seed`: a random course from its own stream.
+fn pool_member(cfg: &RandomGalleryConfig, passable_half_width: f64, seed: u64, i: usize) -> Course {
+    let mut key = [0u8; 32];
+    key[..8].copy_from_slice(&seed.to_le_bytes());
+    key[8..16].copy_from_slice(&(i as u64).to_le_bytes());
+    random_course(cfg, passable_half_width, &mut rand::rngs::StdRng::from_seed(key))
+}
+
+/// Where an episode's course comes from: a course built once, a pool of them, or the generator.
 #[derive(Clone, Debug)]
 pub enum CourseSource {
     /// The same course every episode.
     Fixed(Arc<Course>),
+    /// Courses built once; each episode draws one.
+    Pool(Arc<[Arc<Course>]>),
     /// A fresh random course every episode, for a formation of this passable half-width (m).
     Random(RandomGalleryConfig, f64),
 }
@@ -72,11 +85,12 @@ impl CourseSource {
     /// Validates `cfg` and builds a fixed course once; `passable_half_width` is the
     /// formation's half-span at θ_min plus the agent radius (m). Errors name keys under `gallery`.
     pub fn new(cfg: &CourseConfig, passable_half_width: f64) -> Result<Self> {
+        cfg.validate()?;
         match cfg {
-            CourseConfig::Random(rc) => {
-                rc.validate("gallery")?;
-                Ok(Self::Random(rc.clone(), passable_half_width))
-            }
+            CourseConfig::Random(rc) => Ok(Self::Random(rc.clone(), passable_half_width)),
+            CourseConfig::Pool { size, seed, random } => Ok(Self::Pool(
+                (0..*size).map(|i| Arc::new(pool_member(random, passable_half_width, *seed, i))).collect(),
+            )),
             fixed => {
                 let mut unused = rand::rngs::StdRng::seed_from_u64(0);
                 Ok(Self::Fixed(Arc::new(build_course(fixed, passable_half_width, &mut unused)?)))
@@ -89,6 +103,7 @@ impl CourseSource {
     pub fn draw_into(&self, rng: &mut impl Rng, course: &mut Arc<Course>) {
         match (self, Arc::get_mut(course)) {
             (Self::Fixed(c), _) => *course = c.clone(),
+            (Self::Pool(p), _) => *course = p[rng.random_range(0..p.len())].clone(),
             (Self::Random(rc, half_width), Some(c)) => random_course_into(rc, *half_width, rng, c),
             (Self::Random(rc, half_width), None) => *course = Arc::new(random_course(rc, *half_width, rng)),
         }

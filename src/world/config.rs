@@ -185,6 +185,19 @@ pub enum CourseConfig {
     Paper {},
     /// A fresh random gallery every episode.
     Random(RandomGalleryConfig),
+    /// Random galleries built once, when the env is made; each episode draws one of them, so
+    /// a reset builds nothing. Member `i` depends only on `seed` and `i` (a smaller pool is a
+    /// prefix of a larger one).
+    Pool {
+        /// How many galleries, 1 to [`MAX_POOL`].
+        size: usize,
+        /// The pool's seed. Default 0.
+        #[serde(default)]
+        seed: u64,
+        /// The generator's settings, as for `random`.
+        #[serde(default)]
+        random: RandomGalleryConfig,
+    },
     /// A gallery of the hand-designed benchmark suite (`configs/galleries/NAME.toml`).
     Suite {
         /// Its name.
@@ -205,8 +218,28 @@ pub enum CourseConfig {
     },
 }
 
+/// The largest gallery pool (a generated course takes about 17 KB).
+pub const MAX_POOL: usize = 65_536;
+
 fn default_start_s() -> f64 {
     0.5
+}
+
+impl CourseConfig {
+    /// Checks the generator's settings of `random` and `pool` courses (the others are checked
+    /// when built), naming keys under `gallery`.
+    pub fn validate(&self) -> Result<()> {
+        match self {
+            CourseConfig::Random(rc) => rc.validate("gallery"),
+            CourseConfig::Pool { size, random, .. } => {
+                if !(1..=MAX_POOL).contains(size) {
+                    return Err(ConfigError::new("gallery.size", format!("must lie in 1..={MAX_POOL}, got {size}")));
+                }
+                random.validate("gallery.random")
+            }
+            _ => Ok(()),
+        }
+    }
 }
 
 impl Default for CourseConfig {

@@ -28,6 +28,7 @@ def _counting_rate(calls):
             {
                 "num_envs": env.num_envs,
                 "threads": getattr(env, "num_threads", None),
+                "gallery": getattr(env, "config", {}).get("gallery", {}).get("kind"),
                 "rate": value,
                 "timed_steps": counted[0] - env.num_envs,
                 "wall_s": time.perf_counter() - start,
@@ -69,6 +70,9 @@ def test_bench_rows(tmp_path, monkeypatch):
         assert seconds <= c["timed_steps"] / value <= c["wall_s"]
     never_end = rows.pop("native B=1024 threads=2, episodes never end")
     assert (by_rate[never_end]["num_envs"], by_rate[never_end]["threads"]) == (1024, 2)
+    pooled = rows.pop("native B=1024 threads=2, a pool of 1024 galleries")
+    assert (by_rate[pooled]["num_envs"], by_rate[pooled]["gallery"]) == (1024, "pool")
+    assert by_rate[native[1024, 2]]["gallery"] == "random"
     sync = rows.pop("gymnasium SyncVectorEnv B=64")
     async_ = rows.pop("gymnasium AsyncVectorEnv B=64")
     assert by_rate[sync]["num_envs"] == by_rate[async_]["num_envs"] == 64
@@ -78,6 +82,7 @@ def test_bench_rows(tmp_path, monkeypatch):
     best64 = max(native[64, 1], native[64, 2])
     assert res["ratios"] == {
         "native B=1024 threads=2: autoreset / episodes never end": native[1024, 2] / never_end,
+        "native B=1024 threads=2: galleries built at reset / from a pool": native[1024, 2] / pooled,
         "native B=64 / SyncVectorEnv B=64": best64 / sync,
         "native B=64 / AsyncVectorEnv B=64": best64 / async_,
         "core / NumPy reference, B=1024": core / numpy_ref,

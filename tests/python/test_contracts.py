@@ -149,6 +149,18 @@ def test_equals_sync_vector_env_with_random_partial_resets(mode):
     assert_varied_ends(ends)
 
 
+@pytest.mark.parametrize("mode", [AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP], ids=["NEXT_STEP", "SAME_STEP"])
+def test_a_gallery_pool_equals_sync_vector_env(mode):
+    """A pool built once (by the vector env for all its rows, by each single env for itself)
+    draws the same gallery for the same seed: outputs equal SyncVectorEnv's exactly."""
+    random = {k: v for k, v in COURSE.items() if k != "kind"}
+    pool = {"gallery": {"kind": "pool", "size": 6, "seed": 5, "random": random}}
+    ours, sync = make_ours(mode, 5, **pool), make_sync(mode, 5, **pool)
+    ends = drive(ours, sync, steps=200, partial_resets=0.05)
+    assert_varied_ends(ends)
+    assert len({ours.course(i)["exit_s"] for i in range(5)} | {sync.envs[0].course["exit_s"]}) <= 6
+
+
 @pytest.mark.parametrize("mode", MODES, ids=MODE_IDS)
 def test_observations_lie_in_the_observation_space(mode):
     """Every reset and step observation (and final_obs) is in ``observation_space``."""

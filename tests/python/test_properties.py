@@ -685,6 +685,7 @@ RESET_ENVS = {
     "paper_noisy": dict(gallery="paper", start_noise_m=0.02, disturbances={"velocity_noise_mps": 0.03}),
     "3link_spread": dict(linkage="3link", gallery={"kind": "random", "difficulty": 0.0, "difficulty_max": 1.0}),
     "short": dict(max_episode_steps=3, difficulty=1.0),
+    "pool": dict(gallery="pool:3", difficulty=0.8),
 }
 BAD_OPTIONS = st.sampled_from(
     [
@@ -697,6 +698,9 @@ BAD_OPTIONS = st.sampled_from(
         {"gallery": {"kind": "walls"}},
         {"gallery": {"kind": "suite", "name": "nope"}},
         {"gallery": "suite:nope"},
+        {"gallery": "pool:0"},
+        {"gallery": "pool:many"},
+        {"gallery": {"kind": "pool", "size": 2, "random": {"difficulty": -1}}},
         {"gallery": "paper", "bogus": 1},
         {"bogus": None},
         {"reset_mask": np.ones(1, bool)},
