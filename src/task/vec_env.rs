@@ -287,6 +287,9 @@ impl VecEnv {
                     cmds[l] = env.begin_step(&a[l * ad..(l + 1) * ad]).expect("actions checked and envs reset");
                     live[l] = true;
                 }
+                for env in envs.iter() {
+                    env.course().prefetch();
+                }
                 let tracking = lanes::periods(&task, envs, &live, &cmds);
                 for (l, env) in envs.iter_mut().enumerate().filter(|&(l, _)| live[l]) {
                     let (o, inf) = (&mut o[l * od..(l + 1) * od], &mut inf[l * id..(l + 1) * id]);

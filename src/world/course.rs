@@ -5,7 +5,7 @@
 use crate::error::{ConfigError, Result};
 use crate::sim::geometry::{Vec2, from_f32, round_f32, to_f32};
 use crate::world::gallery::{Gallery, PAPER_UPPER_WALL, check_polyline};
-use crate::world::grid::SegmentGrid;
+use crate::world::grid::{SegmentGrid, prefetch};
 
 /// A gallery with its centre line, start and exit.
 #[derive(Clone, Debug, Default)]
@@ -172,6 +172,14 @@ impl Course {
             i = last + 1;
         }
         best
+    }
+
+    /// Asks the CPU to bring what an env step's queries read into its cache, so that a batch
+    /// can ask for an env's course ahead of the queries.
+    pub fn prefetch(&self) {
+        self.gallery.prefetch();
+        prefetch(&self.pieces);
+        self.index.prefetch();
     }
 
     /// Projects `p` onto the nearest point of the centre line.

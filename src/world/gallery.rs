@@ -3,7 +3,7 @@
 
 use crate::error::{ConfigError, Result};
 use crate::sim::geometry::{Vec2, from_f32, round_f32, to_f32};
-use crate::world::grid::{BoxGrid, SegmentGrid};
+use crate::world::grid::{BoxGrid, SegmentGrid, prefetch};
 use serde::{Deserialize, Serialize};
 
 /// Which side of a wall polyline, walking from its first point to its last, is solid.
@@ -252,6 +252,17 @@ impl Gallery {
         }
         index.boxes.rebuild(&ends, RAY_CELL);
         self.index = Some(index);
+    }
+
+    /// Asks the CPU to bring what the queries read into its cache (for a batch, ahead of them).
+    pub fn prefetch(&self) {
+        prefetch(&self.segments);
+        prefetch(&self.end_normals);
+        if let Some(index) = &self.index {
+            index.near.prefetch();
+            prefetch(&index.inside);
+            index.boxes.prefetch();
+        }
     }
 
     /// The walls.

@@ -57,6 +57,22 @@ fn ceil_index(x: f64) -> usize {
     }
 }
 
+/// Asks the CPU to bring `data` into its (second-level) cache, a cache line at a time, without
+/// waiting for it; nothing on other targets.
+pub(crate) fn prefetch<T>(data: &[T]) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_MM_HINT_T1, _mm_prefetch};
+        let (start, bytes) = (data.as_ptr().cast::<i8>(), std::mem::size_of_val(data));
+        for off in (0..bytes).step_by(64) {
+            // SAFETY: a prefetch reads nothing and cannot fault; the address lies in `data`.
+            unsafe { _mm_prefetch::<_MM_HINT_T1>(start.add(off)) };
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = data;
+}
+
 /// ⌊x⌋ as an index, `None` below 0.
 fn floor_index(x: f64) -> Option<usize> {
     (x >= 0.0).then_some(x as usize)
@@ -90,6 +106,12 @@ impl<T: Copy + Default> Buckets<T> {
             items[fill[c as usize] as usize] = s;
             fill[c as usize] += 1;
         }
+    }
+
+    /// Asks the CPU to bring both buffers into its cache.
+    fn prefetch(&self) {
+        prefetch(&self.starts);
+        prefetch(&self.items);
     }
 
     /// Cell `c`'s list.
@@ -145,6 +167,11 @@ fn capsule_row(a: Vec2, b: Vec2, r: f64, yc: f64) -> Option<(f64, f64)> {
 }
 
 impl SegmentGrid {
+    /// Asks the CPU to bring the lists into its cache.
+    pub fn prefetch(&self) {
+        self.lists.prefetch();
+    }
+
     /// Buckets `segments` (`(a, b)` pairs, m) into cells of side `cell` (m), each listing at
     /// least the segments within `reach` (m) of it (those within `reach` of the cell's centre
     /// plus half its diagonal: a cheap, slightly generous test). Reuses the grid's buffers.
@@ -233,6 +260,11 @@ pub struct BoxGrid {
 }
 
 impl BoxGrid {
+    /// Asks the CPU to bring the lists into its cache.
+    pub fn prefetch(&self) {
+        self.lists.prefetch();
+    }
+
     /// Buckets `segments` (`(a, b)` pairs, m) into cells of side `cell` (m), reusing the
     /// grid's buffers.
     pub fn rebuild(&mut self, segments: &[(Vec2, Vec2)], cell: f64) {
@@ -278,6 +310,16 @@ mod tests {
         let d = b - a;
         let t = ((p - a).dot(&d) / d.norm_squared()).clamp(0.0, 1.0);
         (p - (a + t * d)).norm()
+    }
+
+    #[test]
+    fn prefetching_any_slice_changes_nothing() {
+        let data: Vec<u8> = (0..=255).collect();
+        for (from, to) in [(0, 0), (3, 3), (1, 200), (0, 256)] {
+            prefetch(&data[from..to]);
+        }
+        prefetch::<Listed>(&[]);
+        assert!(data.iter().enumerate().all(|(i, &v)| v as usize == i));
     }
 
     #[test]
