@@ -2,16 +2,19 @@
 reset within the step, side by side with the same env drawing its galleries from a pool built
 beforehand, and with the same env whose episodes never end.
 
-    .venv/bin/python benches/resets.py [--envs 64 1024 8192] [--threads 2] [--rounds 6] [--seconds 2]
+    .venv/bin/python benches/resets.py [--envs 64 1024 8192] [--threads 2] [--rounds 8] [--seconds 2]
 
 - "autoreset": the default env config (random galleries, a new one built at every reset;
   random actions, so an episode ends about every hundred env steps, mostly by collision);
 - "pool": the same with ``gallery="pool:B"`` (B random galleries built when the env is made, one
-  drawn per episode): the same resets, but none builds a gallery;
+  drawn per episode): the same resets, but none builds a gallery. Rows then share galleries
+  (about 63 % of the pool is in use at a time), so their data take less cache;
+- "pool 8B": a pool of 8 B (at most 65,536), so that nearly every row has a gallery of its own:
+  against "autoreset", what building the galleries at reset costs;
 - "no resets": the default with ``terminate_on_collision=False`` and ``max_episode_steps`` beyond
   the run. Its agents also leave the gallery, so it differs from "autoreset" by more than resets.
 
-The three are stepped in alternating rounds of equal length, so that all see the same machine;
+The four are stepped in rotating rounds of equal length, so that all see the same machine;
 each row gives the medians and the ratios of the medians to "autoreset".
 """
 
@@ -44,6 +47,7 @@ def compare(num_envs: int, threads: int, rounds: int, seconds: float) -> dict:
     envs = {
         "autoreset": vl_gym.GalleryVectorEnv(num_envs, num_threads=threads),
         "pool": vl_gym.GalleryVectorEnv(num_envs, num_threads=threads, gallery=f"pool:{num_envs}"),
+        "pool 8B": vl_gym.GalleryVectorEnv(num_envs, num_threads=threads, gallery=f"pool:{min(8 * num_envs, 65536)}"),
         "no resets": vl_gym.GalleryVectorEnv(num_envs, num_threads=threads, **NO_RESETS),
     }
     rng = np.random.default_rng(0)
@@ -55,7 +59,7 @@ def compare(num_envs: int, threads: int, rounds: int, seconds: float) -> dict:
         env.reset(seed=0)
         timed_round(env, actions, 0.2)  # warm up
     for r in range(rounds):
-        for k in list(envs)[r % 3 :] + list(envs)[: r % 3]:
+        for k in list(envs)[r % len(envs) :] + list(envs)[: r % len(envs)]:
             rate, n = timed_round(envs[k], actions, seconds)
             rates[k].append(rate)
             ended[k] += n
@@ -74,9 +78,8 @@ def compare(num_envs: int, threads: int, rounds: int, seconds: float) -> dict:
     per_1000 = row["resets_per_1000_env_steps"]
     print(
         f"B={num_envs:>5} threads={threads}: autoreset {med['autoreset']:>10,.0f} env steps/s "
-        f"({per_1000['autoreset']:.1f} resets per 1000 env steps), pool {med['pool']:>10,.0f} "
-        f"({per_1000['pool']:.1f}; {row['ratio_over_autoreset']['pool']:.3f}x), "
-        f"no resets {med['no resets']:>10,.0f} ({row['ratio_over_autoreset']['no resets']:.3f}x)",
+        f"({per_1000['autoreset']:.1f} resets per 1000 env steps); "
+        + ", ".join(f"{k} {med[k]:,.0f} ({row['ratio_over_autoreset'][k]:.3f}x)" for k in list(envs)[1:]),
         flush=True,
     )
     return row
@@ -86,7 +89,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--envs", type=int, nargs="+", default=[64, 1024, 8192])
     p.add_argument("--threads", type=int, default=2)
-    p.add_argument("--rounds", type=int, default=6)
+    p.add_argument("--rounds", type=int, default=8)
     p.add_argument("--seconds", type=float, default=2.0)
     p.add_argument("--json", default=None, help="write the rows here")
     a = p.parse_args(argv)

@@ -6,6 +6,7 @@
 //! batch steps (not timed), as a training loop's own work would evict the env's data.
 //! `LANES=0`: every env's simulator steps one env at a time (the lane kernel off).
 //! `NO_RESETS=1`: collisions do not end episodes and there is no time limit (no resets).
+//! `NEXT_STEP=1`: NextStep autoreset (a row that ended resets at the next batch step).
 //! `STEPS=N`: N env steps per size (default 400,000), the first tenth untimed. `CHURN=k`
 //! (`CHURN_SAME=1`): before timing, k rounds of resetting a random tenth of the envs to new
 //! galleries (to the same ones).
@@ -40,7 +41,8 @@ fn main() {
             cfg.max_episode_steps = Some(100_000_000);
         }
         let rss0 = rss_bytes();
-        let mut v = VecEnv::new(&cfg, b, threads, AutoresetMode::SameStep).unwrap();
+        let mode = if std::env::var("NEXT_STEP").is_ok() { AutoresetMode::NextStep } else { AutoresetMode::SameStep };
+        let mut v = VecEnv::new(&cfg, b, threads, mode).unwrap();
         if std::env::var("LANES").is_ok_and(|s| s == "0") {
             v.set_lanes(false);
         }
