@@ -6,6 +6,7 @@
 //! batch steps (not timed), as a training loop's own work would evict the env's data.
 //! `LANES=0`: every env's simulator steps one env at a time (the lane kernel off).
 //! `NO_RESETS=1`: collisions do not end episodes and there is no time limit (no resets).
+//! `POOL=N`: galleries drawn from a pool of N built beforehand (`gallery = "pool:N"`).
 //! `NEXT_STEP=1`: NextStep autoreset (a row that ended resets at the next batch step).
 //! `STEPS=N`: N env steps per size (default 400,000), the first tenth untimed. `CHURN=k`
 //! (`CHURN_SAME=1`): before timing, k rounds of resetting a random tenth of the envs to new
@@ -39,6 +40,9 @@ fn main() {
         if std::env::var("NO_RESETS").is_ok() {
             cfg.terminate_on_collision = false;
             cfg.max_episode_steps = Some(100_000_000);
+        }
+        if let Some(size) = std::env::var("POOL").ok().and_then(|s| s.parse().ok()) {
+            cfg.gallery = CourseConfig::Pool { size, seed: 0, random: Default::default() };
         }
         let rss0 = rss_bytes();
         let mode = if std::env::var("NEXT_STEP").is_ok() { AutoresetMode::NextStep } else { AutoresetMode::SameStep };
