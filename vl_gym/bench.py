@@ -4,8 +4,9 @@
 
 Rows: the native vector env at B = 1, 64, 1024, 8192 with 1 and 2 threads (and at the
 largest B with 2 threads twice more: its galleries drawn from a pool of B built beforehand, so
-that a reset builds none; and its episodes never ending: no autoresets, though its agents
-also leave the gallery, so the two differ by more than the resets), gymnasium's
+that a reset builds none, though rows then also share galleries and so cache (``benches/resets.py``
+separates the two); and its episodes never ending: no autoresets, though its agents also leave
+the gallery, so that row differs from the default by more than the resets), gymnasium's
 ``SyncVectorEnv`` and ``AsyncVectorEnv`` over single envs at B = 64, the NumPy reference
 (``benches/numpy_reference.py``, checked against the core first) at B = 8192, and stable-baselines3 PPO
 training throughput on the native ``VecEnv`` against SB3's ``SubprocVecEnv`` over single envs

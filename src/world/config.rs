@@ -218,7 +218,7 @@ pub enum CourseConfig {
     },
 }
 
-/// The largest gallery pool (a generated course takes about 17 KB).
+/// The largest gallery pool (a generated course takes about 14 KB).
 pub const MAX_POOL: usize = 65_536;
 
 fn default_start_s() -> f64 {
