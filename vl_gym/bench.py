@@ -70,6 +70,7 @@ def ppo_rate(kind: str, num_envs: int, timesteps: int) -> tuple[float, float]:
     """(env steps/s, share of wall time in env.step) of SB3 PPO learning on `kind` envs."""
     from stable_baselines3 import PPO
     from stable_baselines3.common.env_util import make_vec_env as sb3_make_vec_env
+    from stable_baselines3.common.logger import Logger
     from stable_baselines3.common.vec_env import SubprocVecEnv
 
     from .sb3 import make_vec_env
@@ -81,6 +82,7 @@ def ppo_rate(kind: str, num_envs: int, timesteps: int) -> tuple[float, float]:
         env = sb3_make_vec_env(ENV_ID, n_envs=num_envs, seed=0, vec_env_cls=SubprocVecEnv)
     timer = _timed(env)
     model = PPO("MlpPolicy", timer, n_steps=128, batch_size=1024, n_epochs=5, device="cpu", seed=0, verbose=0)
+    model.set_logger(Logger(None, []))  # SB3's default logger would leave a folder in the temp dir
     start = time.perf_counter()
     model.learn(total_timesteps=timesteps)
     wall = time.perf_counter() - start

@@ -1,6 +1,7 @@
 """rl-zoo3 and the Ray Tune sweep, on tiny budgets; the rl-zoo3 hyperparameters against the TOML."""
 
 import csv
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -65,7 +66,9 @@ def test_rl_zoo3_hyperparams_load_and_train(tmp_path):
         "n_steps:256",
         "batch_size:128",
     ]
-    out = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    # rl-zoo3 leaves SB3's default log folder in the temp dir unless told where to put it.
+    env = {**os.environ, "SB3_LOGDIR": str(tmp_path / "sb3_log")}
+    out = subprocess.run(cmd, capture_output=True, text=True, timeout=600, env=env)
     assert out.returncode == 0, out.stderr[-2000:]
     assert list(tmp_path.glob("ppo/*/vl_gym-Gallery3Link-v0.zip"))
 

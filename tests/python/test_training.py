@@ -240,12 +240,14 @@ def test_ppo_learns_on_native_vec_env():
     ahead at 0.2 m/s) often passes already. When written: return 25 -> 57 and success 0.16 -> 0.44 (seeds
     1-5 gained 17-39 and 0.16-0.34); with learning_rate=0 the scores end at 30 and 0.22, and this fails."""
     from stable_baselines3 import PPO
+    from stable_baselines3.common.logger import Logger
     from stable_baselines3.common.vec_env import VecNormalize
 
     from vl_gym.sb3 import make_vec_env
 
     env = VecNormalize(make_vec_env(8, seed=0, difficulty=0.5))
     model = PPO("MlpPolicy", env, n_steps=128, batch_size=256, n_epochs=5, seed=0, device="cpu")
+    model.set_logger(Logger(None, []))  # no folder left in the temp dir
     ret0, success0 = _scores(model, env)
     model.learn(total_timesteps=32_768)
     ret, success = _scores(model, env)
