@@ -287,7 +287,8 @@ impl VecEnv {
                     cmds[l] = env.begin_step(&a[l * ad..(l + 1) * ad]).expect("actions checked and envs reset");
                     live[l] = true;
                 }
-                for env in envs.iter() {
+                // The courses the queries after the simulator steps will read, asked for now.
+                for (env, _) in envs.iter().zip(live).filter(|(_, live)| *live) {
                     env.course().prefetch();
                 }
                 let tracking = lanes::periods(&task, envs, &live, &cmds);

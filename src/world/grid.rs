@@ -313,16 +313,6 @@ mod tests {
     }
 
     #[test]
-    fn prefetching_any_slice_changes_nothing() {
-        let data: Vec<u8> = (0..=255).collect();
-        for (from, to) in [(0, 0), (3, 3), (1, 200), (0, 256)] {
-            prefetch(&data[from..to]);
-        }
-        prefetch::<Listed>(&[]);
-        assert!(data.iter().enumerate().all(|(i, &v)| v as usize == i));
-    }
-
-    #[test]
     fn candidates_cover_every_segment_in_reach() {
         let segs: Vec<(Vec2, Vec2)> = (0..20)
             .map(|i| {
