@@ -15,7 +15,7 @@ import platform
 import time
 
 import vl_gym  # noqa: F401 - registers the env ids
-from vl_gym.bench import native, python_vectorised
+from vl_gym.lab.bench import native, python_vectorised
 
 
 def main(argv=None) -> dict:

@@ -4,7 +4,7 @@ no infinity, no panic), and the cost of the faults in env steps/s, side by side.
     .venv/bin/python benches/faults.py [--steps 1e6] [--configs 16] [--json benches/faults.json]
 
 (a) ``--configs`` vector envs of 64, each with its own disturbances: every fault class of
-``vl_gym.robustness.FAULTS`` at a severity drawn uniformly between none and its high level (all
+``vl_gym.lab.robustness.FAULTS`` at a severity drawn uniformly between none and its high level (all
 classes at once), random galleries, ``terminate_on_collision=False``, random actions; every
 observation, reward and info value is checked finite after every step. (b) B = 256 with no
 disturbance and with every fault class at its mid severity, stepped in alternating rounds of
@@ -21,7 +21,7 @@ import time
 import numpy as np
 
 import vl_gym
-from vl_gym.robustness import FAULTS
+from vl_gym.lab.robustness import FAULTS
 
 
 def random_faults(rng: np.random.Generator) -> dict:

@@ -294,7 +294,7 @@ def main(argv=None) -> dict:
     print(f"NumPy reference vs Rust core, max agent position difference over 40 env steps: {err:.3g} m")
     if not err <= 1e-9:
         raise SystemExit("the NumPy reference does not reproduce the core's trajectories; not timing it")
-    from vl_gym.bench import rate
+    from vl_gym.lab.bench import rate
 
     b = a.num_envs
     core = vl_gym.GalleryVectorEnv(num_envs=b, gallery="paper", terminate_on_collision=False, max_episode_steps=10_000)

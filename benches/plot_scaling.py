@@ -9,7 +9,7 @@ from __future__ import annotations
 import argparse
 import json
 
-from vl_gym.plots import _plt
+from vl_gym.lab.plots import _plt
 
 
 def main(argv=None) -> None:

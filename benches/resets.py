@@ -28,7 +28,7 @@ import time
 import numpy as np
 
 import vl_gym
-from vl_gym.bench import NO_RESETS
+from vl_gym.lab.bench import NO_RESETS
 
 
 def timed_round(env, actions: list[np.ndarray], seconds: float) -> tuple[float, int]:

@@ -2,7 +2,7 @@
 """Evaluate a trained policy against PaperSchedule and GeometricPlanner:
 `python training/evaluate.py --model runs/ppo_gallery/model.zip`.
 
-The same as `vl-gym evaluate` (`--help` lists the flags); the evaluation is `vl_gym.evaluate.evaluate`.
+The same as `vl-gym evaluate` (`--help` lists the flags); the evaluation is `vl_gym.lab.evaluate.evaluate`.
 """
 
 import sys

@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Sweep seeds and hyperparameters on Ray Tune: `python training/sweep.py --config configs/train/sweep.toml`.
 
-The same as `vl-gym sweep`: each trial is a train + evaluate (see `vl_gym.sweep`); `--address`
+The same as `vl-gym sweep`: each trial is a train + evaluate (see `vl_gym.lab.sweep`); `--address`
 joins an existing cluster.
 """
 

@@ -6,7 +6,8 @@ import time
 import gymnasium as gym
 import numpy as np
 
-from vl_gym import bench, cli
+from vl_gym import cli
+from vl_gym.lab import bench
 
 
 def _counting_rate(calls):

@@ -6,11 +6,11 @@ import sys
 
 import pytest
 
-import vl_gym.bench
 import vl_gym.cli.reproduce
 import vl_gym.cli.simulate
-import vl_gym.evaluate
-import vl_gym.train
+import vl_gym.lab.bench
+import vl_gym.lab.evaluate
+import vl_gym.lab.train
 from vl_gym import cli
 
 
@@ -33,11 +33,11 @@ def _never(*args, **kwargs):
 def no_work(monkeypatch):
     """Fail the test if training, evaluation, a simulation or a benchmark starts."""
     for module, name in (
-        (vl_gym.train, "make_envs"),
-        (vl_gym.evaluate, "run_batch"),
+        (vl_gym.lab.train, "make_envs"),
+        (vl_gym.lab.evaluate, "run_batch"),
         (vl_gym.cli.simulate, "run_scenario"),
         (vl_gym.cli.reproduce, "run_scenario"),
-        (vl_gym.bench, "run"),
+        (vl_gym.lab.bench, "run"),
     ):
         monkeypatch.setattr(module, name, _never)
     monkeypatch.setitem(sys.modules, "ray", None)  # importing Ray (to sweep) fails too
@@ -100,10 +100,10 @@ def test_sb3_refusals_are_errors_naming_algo_kwargs():
     """What the signature cannot tell (SB3's own checks) is refused when the model is built, before training."""
     from vl_gym.sb3 import make_vec_env
 
-    cfg = vl_gym.train.load_train_config(None, algo_kwargs={"batch_size": 1})
+    cfg = vl_gym.lab.train.load_train_config(None, algo_kwargs={"batch_size": 1})
     env = make_vec_env(2, seed=0)
     with pytest.raises(ValueError, match="algo_kwargs: PPO refuses them: `batch_size` must be greater than 1"):
-        vl_gym.train.build_model(cfg, env, None)
+        vl_gym.lab.train.build_model(cfg, env, None)
 
 
 def _config(tmp_path, *lines: str) -> str:
@@ -142,7 +142,7 @@ def test_evaluate_creates_its_output_folders_first(tmp_path, capsys, monkeypatch
     def evaluate(model, n_galleries, difficulties, out_dir, json_path):
         assert out_dir.is_dir() and json_path.parent.is_dir()
 
-    monkeypatch.setattr(vl_gym.evaluate, "evaluate", evaluate)
+    monkeypatch.setattr(vl_gym.lab.evaluate, "evaluate", evaluate)
     assert cli.main(["evaluate", "--out", str(out), "--json", str(js)]) == 0
     (tmp_path / "file").write_text("")
     _fails(capsys, ["evaluate", "--out", str(tmp_path / "file")], "--out: ", "is a file, not a folder")
@@ -190,11 +190,11 @@ def test_bench_output_paths_are_checked_before_benchmarking(tmp_path, capsys, mo
         assert js.parent.is_dir() and png.parent.is_dir()
         return {"ratios": {"r": 2.0}}
 
-    monkeypatch.setattr(vl_gym.bench, "run", run)
-    monkeypatch.setattr(vl_gym.bench, "plot", lambda result, path: None)
+    monkeypatch.setattr(vl_gym.lab.bench, "run", run)
+    monkeypatch.setattr(vl_gym.lab.bench, "plot", lambda result, path: None)
     assert cli.main(["bench", "--json", str(js), "--plot", str(png)]) == 0
     assert json.loads(js.read_text()) == {"ratios": {"r": 2.0}}
-    monkeypatch.setattr(vl_gym.bench, "run", _never)
+    monkeypatch.setattr(vl_gym.lab.bench, "run", _never)
     _fails(capsys, ["bench", "--json", str(tmp_path)], "--json: ", "is a folder")
     _fails(capsys, ["bench", "--plot", str(tmp_path / "b.txt")], "--plot: ", ".png")
     _fails(capsys, ["bench", "--seconds", "inf"], "--seconds: must be > 0 and finite")

@@ -15,7 +15,7 @@ ZOO_CONF = ROOT / "configs" / "train" / "rl_zoo3_ppo.yml"
 
 def test_rl_zoo3_hyperparams_match_the_toml():
     """configs/train/rl_zoo3_ppo.yml says the same as configs/train/ppo_scratch.toml, key for key."""
-    from vl_gym.train import load_train_config
+    from vl_gym.lab.train import load_train_config
 
     cfg = load_train_config(ROOT / "configs" / "train" / "ppo_scratch.toml")
     assert cfg.imitation.iterations == 0  # rl-zoo3 has no imitation phase
@@ -25,7 +25,7 @@ def test_rl_zoo3_hyperparams_match_the_toml():
     assert hp.pop("n_envs") == cfg.num_envs
     assert hp.pop("n_timesteps") == cfg.total_timesteps
     assert hp.pop("env_kwargs") == cfg.env
-    assert hp.pop("policy") == "MlpPolicy"  # what vl_gym.train.build_model uses
+    assert hp.pop("policy") == "MlpPolicy"  # what vl_gym.lab.train.build_model uses
 
     def python(key):  # rl-zoo3 evaluates these strings as Python
         return eval(hp.pop(key), {"__builtins__": {}, "dict": dict})
@@ -74,7 +74,7 @@ def test_rl_zoo3_hyperparams_load_and_train(tmp_path):
 
 
 def _tiny_sweep(tmp_path, address=None) -> list[dict]:
-    from vl_gym.sweep import sweep
+    from vl_gym.lab.sweep import sweep
 
     cfg = tmp_path / "sweep.toml"
     cfg.write_text(f"""
@@ -143,7 +143,7 @@ def test_sweep_on_a_running_cluster(tmp_path):
 
 
 def test_mean_ci_over_seeds():
-    from vl_gym.sweep import mean_ci
+    from vl_gym.lab.sweep import mean_ci
 
     m, lo, hi = mean_ci([{"suite/success": v} for v in (1.0, 0.8, 0.9)], ["suite/success", "seed"])["suite/success"]
     assert m == pytest.approx(0.9) and hi - m == pytest.approx(4.303 * 0.1 / 3**0.5, rel=1e-4) and m - lo == hi - m

@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 
 from vl_gym import cli
-from vl_gym.curriculum import CurriculumConfig
-from vl_gym.evaluate import LearnedPolicy, evaluate
-from vl_gym.imitation import ImitationConfig
-from vl_gym.train import HELD_OUT_SEED, EvalConfig, NormalizeConfig, TrainConfig, load_train_config, train
+from vl_gym.lab.curriculum import CurriculumConfig
+from vl_gym.lab.evaluate import LearnedPolicy, evaluate
+from vl_gym.lab.imitation import ImitationConfig
+from vl_gym.lab.train import HELD_OUT_SEED, EvalConfig, NormalizeConfig, TrainConfig, load_train_config, train
 
 TINY = dict(total_timesteps=2048, num_envs=8, imitation={"iterations": 0})  # RL alone
 
@@ -109,7 +109,7 @@ def test_evaluate_the_baselines_alone(tmp_path):
 
 
 def test_wilson_interval():
-    from vl_gym.evaluate import wilson
+    from vl_gym.lab.evaluate import wilson
 
     lo, hi = wilson(0, 10)
     assert lo == 0.0 and abs(hi - 0.2775) < 1e-3
@@ -235,7 +235,7 @@ def _scores(model, norm, n: int = 32) -> tuple[float, float]:
 
 @pytest.mark.slow
 def test_ppo_learns_on_native_vec_env():
-    """32k steps of PPO (seconds) on the native VecEnv, normalised as vl_gym.train does, clearly beat the
+    """32k steps of PPO (seconds) on the native VecEnv, normalised as vl_gym.lab.train does, clearly beat the
     untrained policy on held-out galleries. Difficulty 0.5, because at 0 the untrained policy (straight
     ahead at 0.2 m/s) often passes already. When written: return 25 -> 57 and success 0.16 -> 0.44 (seeds
     1-5 gained 17-39 and 0.16-0.34); with learning_rate=0 the scores end at 30 and 0.22, and this fails."""

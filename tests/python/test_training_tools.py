@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 from vl_gym import ConfigError, GalleryVectorEnv
-from vl_gym.evaluate import LearnedPolicy
+from vl_gym.lab.evaluate import LearnedPolicy
+from vl_gym.lab.train import load_train_config, train
 from vl_gym.sb3 import GallerySB3VecEnv
-from vl_gym.train import load_train_config, train
 
 BACK = np.array([-1.0, 0.0, 0.0, 0.0], np.float32)  # backwards at full speed: the time limit ends it
 

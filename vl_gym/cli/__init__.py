@@ -2,8 +2,9 @@
 
 - ``vl-gym reproduce [--out DIR]``: the paper's five simulations, PNG figures and ``summary.md``.
 - ``vl-gym simulate CONFIG [--plot FILE]``: one scenario's metrics as JSON.
-- ``vl-gym train``, ``evaluate``, ``robustness``, ``sweep`` and ``bench``: see ``vl_gym.train``,
-  ``vl_gym.evaluate``, ``vl_gym.robustness``, ``vl_gym.sweep`` and ``vl_gym.bench`` (``vl-gym train --help``).
+- ``vl-gym train``, ``evaluate``, ``robustness``, ``sweep`` and ``bench``: see ``vl_gym.lab.train``,
+  ``vl_gym.lab.evaluate``, ``vl_gym.lab.robustness``, ``vl_gym.lab.sweep`` and ``vl_gym.lab.bench``
+  (``vl-gym train --help``).
 
 The sub-commands import torch, stable-baselines3 and Ray only when they run. They check their
 arguments before any work: a bad one is a one-line error naming it (exit code 2), and the

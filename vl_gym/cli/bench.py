@@ -1,4 +1,4 @@
-"""``vl-gym bench``: environment throughput, every row in one run (see :mod:`vl_gym.bench`)."""
+"""``vl-gym bench``: environment throughput, every row in one run (see :mod:`vl_gym.lab.bench`)."""
 
 from __future__ import annotations
 
@@ -23,7 +23,7 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    from .. import bench
+    from ..lab import bench
 
     if args.seconds is not None and not 0 < args.seconds < math.inf:
         raise ValueError(f"--seconds: must be > 0 and finite, got {args.seconds}")

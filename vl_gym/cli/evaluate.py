@@ -1,4 +1,4 @@
-"""``vl-gym evaluate``: a policy against the analytic planners (see :mod:`vl_gym.evaluate`)."""
+"""``vl-gym evaluate``: a policy against the analytic planners (see :mod:`vl_gym.lab.evaluate`)."""
 
 from __future__ import annotations
 
@@ -26,7 +26,7 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    from ..evaluate import check_settings, evaluate
+    from ..lab.evaluate import check_settings, evaluate
 
     try:
         difficulties = tuple(float(x) for x in args.difficulties.split(","))

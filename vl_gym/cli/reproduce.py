@@ -73,7 +73,7 @@ def _cross_checks(runs: dict[str, Trajectory]) -> list[tuple[str, str]]:
 
 def reproduce(out: Path) -> Path:
     """Run the paper's five scenarios into ``out``; return the path of ``summary.md``."""
-    from .. import plots
+    from ..lab import plots
 
     order = list(builtin_scenarios())  # the crate's order, which is the paper's
     out.mkdir(parents=True, exist_ok=True)

@@ -34,7 +34,7 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    from ..robustness import study
+    from ..lab.robustness import study
 
     missing = [m for m in args.model if not Path(m).is_file()]
     if missing:

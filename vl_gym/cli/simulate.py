@@ -27,7 +27,7 @@ def simulate(config: str, plot: str | None) -> dict:
     tr = run_scenario(config)
     print(json.dumps(tr.metrics, indent=2))
     if plot:
-        from .. import plots
+        from ..lab import plots
 
         plots.plot_trajectory(tr).savefig(plot, dpi=120)
         print(f"wrote {plot}", file=sys.stderr)

@@ -1,4 +1,4 @@
-"""``vl-gym sweep``: train and evaluate a grid of configs on Ray Tune (see :mod:`vl_gym.sweep`)."""
+"""``vl-gym sweep``: train and evaluate a grid of configs on Ray Tune (see :mod:`vl_gym.lab.sweep`)."""
 
 from __future__ import annotations
 
@@ -22,7 +22,7 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    from ..sweep import load_sweep, sweep
+    from ..lab.sweep import load_sweep, sweep
 
     output_dir("--runs-dir", Path(args.runs_dir) / load_sweep(args.config)["name"])
     sweep(args.config, args.address, args.runs_dir)

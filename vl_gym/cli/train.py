@@ -1,4 +1,4 @@
-"""``vl-gym train``: train a gallery policy with stable-baselines3 (see :mod:`vl_gym.train`)."""
+"""``vl-gym train``: train a gallery policy with stable-baselines3 (see :mod:`vl_gym.lab.train`)."""
 
 from __future__ import annotations
 
@@ -24,7 +24,7 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    from ..train import load_train_config, train
+    from ..lab.train import load_train_config, train
 
     cfg = load_train_config(
         args.config, name=args.name, total_timesteps=args.total_timesteps, seed=args.seed, runs_dir=args.runs_dir

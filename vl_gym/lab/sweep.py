@@ -2,7 +2,7 @@
 
     vl-gym sweep --config configs/train/sweep.toml [--address ray://host:10001]
 
-Each trial trains (``vl_gym.train``) and evaluates (``vl_gym.evaluate``) one point of the
+Each trial trains (``vl_gym.lab.train``) and evaluates (``vl_gym.lab.evaluate``) one point of the
 grid; the results are gathered into ``<runs_dir>/<name>/results.csv`` and ``results.md``.
 ``ray.init()`` starts a local cluster unless ``--address`` names one to join. Needs the
 ``distributed`` extra: ``pip install vl-gym[distributed]``.
@@ -17,7 +17,7 @@ from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
-from .config import read_config_file
+from ..config import read_config_file
 from .evaluate import check_settings, t_interval
 
 

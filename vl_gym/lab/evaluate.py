@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from .baselines import GeometricPlanner, OraclePlanner, PaperSchedule
+from ..baselines import GeometricPlanner, OraclePlanner, PaperSchedule
 from .train import load_model, load_train_config
 
 EVAL_SEED = 2_000_000
@@ -52,7 +52,7 @@ class LearnedPolicy:
     def __init__(self, model_path: str | Path, device: str = "cpu"):
         from stable_baselines3.common.vec_env import VecNormalize
 
-        from .sb3 import GallerySB3VecEnv
+        from ..sb3 import GallerySB3VecEnv
 
         path = Path(model_path)
         if not path.is_file():
@@ -81,7 +81,7 @@ def run_batch(
     one native batch driven by ``make_policy(env)``. Returns per-episode metric rows and, for
     the first ``record`` galleries, their trajectories (positions and joint angles at every
     step, and the course)."""
-    from .sb3 import GallerySB3VecEnv
+    from ..sb3 import GallerySB3VecEnv
 
     env = GallerySB3VecEnv(n, fixed_seed=first_seed, **env_kwargs)
     policy = make_policy(env)
@@ -185,7 +185,7 @@ def check_settings(n_galleries, difficulties, suite=None, name=lambda setting: s
     """``ValueError`` naming the setting (as ``name`` spells it) unless ``n_galleries`` is a positive
     integer, ``difficulties`` a non-empty list of numbers in [0, 1] and ``suite`` ``None`` or a list
     of suite gallery names."""
-    from .config import suite_galleries
+    from ..config import suite_galleries
 
     if isinstance(n_galleries, bool) or not isinstance(n_galleries, int) or n_galleries < 1:
         raise ValueError(f"{name('n_galleries')}: must be a positive integer, got {n_galleries!r}")
@@ -235,8 +235,8 @@ def evaluate(
 ) -> Path:
     """Evaluate (see the module docstring); return the path of ``report.md``. ``suite`` limits
     the suite galleries (default: all)."""
+    from ..config import suite_galleries
     from . import plots
-    from .config import suite_galleries
 
     check_settings(n_galleries, difficulties, suite)
     makers: dict[str, Any] = {}

@@ -26,8 +26,8 @@ from typing import Any
 
 import numpy as np
 
+from ..scenarios import load_scenario, run_scenario
 from .evaluate import EVAL_SEED, PLANNERS, LearnedPolicy, run_batch, t_interval, wilson
-from .scenarios import load_scenario, run_scenario
 
 SEVERITIES = ("low", "mid", "high")
 LOST = (1, 7, 3)  # agents lost to their link servers (not a tip, not the joint)
@@ -125,8 +125,8 @@ def study(
     """Runs the study (see the module docstring); returns the report's path. ``follow=False``
     runs GeometricPlanner and the oracle without slowing for agents that trail their
     placeholders (see :mod:`vl_gym.baselines`)."""
+    from ..config import suite_galleries
     from . import plots
-    from .config import suite_galleries
 
     names = list(suite_galleries()) if galleries is None else list(galleries)
     unknown = sorted(set(names) - set(suite_galleries()))

@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from .config import read_config_file
+from ..config import read_config_file
 from .curriculum import CurriculumConfig, make_callback
 from .imitation import ImitationConfig, imitate
 
@@ -175,7 +175,7 @@ def check_device(device: str, here: bool = False) -> None:
 
 def _gallery(cfg: TrainConfig) -> dict[str, Any]:
     """The run's gallery config, as the env resolves it."""
-    from .config import build_env_config
+    from ..config import build_env_config
 
     return build_env_config(None, **cfg.env)["gallery"]
 
@@ -258,7 +258,7 @@ def make_envs(cfg: TrainConfig, run_dir: Path | None):
     from stable_baselines3.common.monitor import Monitor
     from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
-    from .sb3 import make_vec_env
+    from ..sb3 import make_vec_env
 
     norm = cfg.normalize
     train = make_vec_env(cfg.num_envs, num_threads=cfg.num_threads, seed=cfg.seed, **cfg.env)

@@ -73,7 +73,7 @@ def ppo_rate(kind: str, num_envs: int, timesteps: int) -> tuple[float, float]:
     from stable_baselines3.common.logger import Logger
     from stable_baselines3.common.vec_env import SubprocVecEnv
 
-    from .sb3 import make_vec_env
+    from ..sb3 import make_vec_env
     from .train import _timed
 
     if kind == "native":
@@ -95,7 +95,7 @@ def numpy_reference_module():
     import importlib.util
     from pathlib import Path
 
-    for root in (Path.cwd(), Path(__file__).resolve().parents[1]):
+    for root in (Path.cwd(), Path(__file__).resolve().parents[2]):
         path = root / "benches" / "numpy_reference.py"
         if path.exists():
             spec = importlib.util.spec_from_file_location("numpy_reference", path)

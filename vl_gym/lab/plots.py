@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .scenarios import Trajectory
+from ..scenarios import Trajectory
 
 LINK_COLOURS = ["tab:blue", "tab:red", "tab:orange", "tab:purple", "tab:brown", "tab:pink"]
 

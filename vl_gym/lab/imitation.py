@@ -93,7 +93,7 @@ def imitate(model, env, cfg: ImitationConfig, seed: int, out=None, log=print) ->
     the dataset before and after fitting, seconds."""
     import torch as th
 
-    from .baselines import OraclePlanner
+    from ..baselines import OraclePlanner
 
     expert = OraclePlanner(env, margin_m=cfg.margin_m)
     policy = model.policy
