@@ -29,7 +29,8 @@ def one(num_envs: int, env_threads: int, torch_threads: int, n_steps: int, steps
     import torch
 
     from vl_gym.config import read_config_file
-    from vl_gym.lab.train import load_train_config, train
+    from vl_gym.lab.train import train
+    from vl_gym.lab.train_config import load_train_config
 
     torch.set_num_threads(torch_threads)
     kwargs = {**read_config_file(CONFIG)["algo_kwargs"], "n_steps": n_steps}

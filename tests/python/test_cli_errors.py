@@ -11,6 +11,7 @@ import vl_gym.cli.simulate
 import vl_gym.lab.bench
 import vl_gym.lab.evaluate
 import vl_gym.lab.train
+import vl_gym.lab.train_config
 from vl_gym import cli
 
 
@@ -100,7 +101,7 @@ def test_sb3_refusals_are_errors_naming_algo_kwargs():
     """What the signature cannot tell (SB3's own checks) is refused when the model is built, before training."""
     from vl_gym.sb3 import make_vec_env
 
-    cfg = vl_gym.lab.train.load_train_config(None, algo_kwargs={"batch_size": 1})
+    cfg = vl_gym.lab.train_config.load_train_config(None, algo_kwargs={"batch_size": 1})
     env = make_vec_env(2, seed=0)
     with pytest.raises(ValueError, match="algo_kwargs: PPO refuses them: `batch_size` must be greater than 1"):
         vl_gym.lab.train.build_model(cfg, env, None)

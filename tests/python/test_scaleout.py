@@ -15,7 +15,7 @@ ZOO_CONF = ROOT / "configs" / "train" / "rl_zoo3_ppo.yml"
 
 def test_rl_zoo3_hyperparams_match_the_toml():
     """configs/train/rl_zoo3_ppo.yml says the same as configs/train/ppo_scratch.toml, key for key."""
-    from vl_gym.lab.train import load_train_config
+    from vl_gym.lab.train_config import load_train_config
 
     cfg = load_train_config(ROOT / "configs" / "train" / "ppo_scratch.toml")
     assert cfg.imitation.iterations == 0  # rl-zoo3 has no imitation phase

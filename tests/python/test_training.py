@@ -10,7 +10,8 @@ from vl_gym import cli
 from vl_gym.lab.curriculum import CurriculumConfig
 from vl_gym.lab.evaluate import LearnedPolicy, evaluate
 from vl_gym.lab.imitation import ImitationConfig
-from vl_gym.lab.train import HELD_OUT_SEED, EvalConfig, NormalizeConfig, TrainConfig, load_train_config, train
+from vl_gym.lab.train import train
+from vl_gym.lab.train_config import HELD_OUT_SEED, EvalConfig, NormalizeConfig, TrainConfig, load_train_config
 
 TINY = dict(total_timesteps=2048, num_envs=8, imitation={"iterations": 0})  # RL alone
 

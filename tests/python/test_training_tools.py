@@ -8,7 +8,8 @@ import pytest
 
 from vl_gym import ConfigError, GalleryVectorEnv
 from vl_gym.lab.evaluate import LearnedPolicy
-from vl_gym.lab.train import load_train_config, train
+from vl_gym.lab.train import train
+from vl_gym.lab.train_config import load_train_config
 from vl_gym.sb3 import GallerySB3VecEnv
 
 BACK = np.array([-1.0, 0.0, 0.0, 0.0], np.float32)  # backwards at full speed: the time limit ends it

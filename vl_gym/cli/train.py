@@ -24,7 +24,8 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    from ..lab.train import load_train_config, train
+    from ..lab.train import train
+    from ..lab.train_config import load_train_config
 
     cfg = load_train_config(
         args.config, name=args.name, total_timesteps=args.total_timesteps, seed=args.seed, runs_dir=args.runs_dir

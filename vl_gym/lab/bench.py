@@ -74,13 +74,13 @@ def ppo_rate(kind: str, num_envs: int, timesteps: int) -> tuple[float, float]:
     from stable_baselines3.common.vec_env import SubprocVecEnv
 
     from ..sb3 import make_vec_env
-    from .train import _timed
+    from .train_envs import timed
 
     if kind == "native":
         env = make_vec_env(num_envs, seed=0)
     else:
         env = sb3_make_vec_env(ENV_ID, n_envs=num_envs, seed=0, vec_env_cls=SubprocVecEnv)
-    timer = _timed(env)
+    timer = timed(env)
     model = PPO("MlpPolicy", timer, n_steps=128, batch_size=1024, n_epochs=5, device="cpu", seed=0, verbose=0)
     model.set_logger(Logger(None, []))  # SB3's default logger would leave a folder in the temp dir
     start = time.perf_counter()

@@ -27,7 +27,8 @@ from typing import Any
 import numpy as np
 
 from ..baselines import GeometricPlanner, OraclePlanner, PaperSchedule
-from .train import load_model, load_train_config
+from .train import load_model
+from .train_config import load_train_config
 
 EVAL_SEED = 2_000_000
 FAMILIES = ("necks", "funnel", "bends", "open")

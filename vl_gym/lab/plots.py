@@ -1,10 +1,12 @@
 """Matplotlib figures in the spirit of the paper's: trajectories with link and linkage
 snapshots (Figs. 12-14, 19-20, 23, 28), tracking errors (Figs. 15, 24), attitude and joint
-angles desired vs real (Figs. 16-17, 25-26) and the communication comparison (Figs. 10, 21, 29).
+angles desired vs real (Figs. 16-17, 25-26) and the communication comparison (Figs. 10, 21, 29);
+and the lab's: the evaluation's, the robustness study's and a training run's learning curve.
 Angles are plotted in degrees."""
 
 from __future__ import annotations
 
+import json
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 
@@ -282,3 +284,51 @@ def save_robustness_figures(result: dict, faults: list[str], severities: Sequenc
         fig.savefig(out / name, dpi=110)
         plt.close(fig)
     return list(figs)
+
+
+def plot_learning_curve(run_dir: Path) -> Path | None:
+    """``learning_curve.png``: training episode return and evaluation success against steps."""
+    from stable_baselines3.common.monitor import get_monitor_files, load_results
+
+    if not get_monitor_files(str(run_dir)):  # written by make_envs' VecMonitor
+        return None
+    episodes = load_results(str(run_dir))
+    plt = _plt()
+    fig, (a, b) = plt.subplots(1, 2, figsize=(11, 3.8))
+    if len(episodes):
+        r = episodes["r"].to_numpy()
+        steps = np.cumsum(episodes["l"].to_numpy())  # episode lengths summed: env steps
+        num_envs = json.loads((run_dir / "config.json").read_text())["num_envs"]
+        k = max(1, len(r) // 100)
+        smooth = np.convolve(r, np.ones(k) / k, mode="valid")
+        a.plot(steps[k - 1 :], smooth)
+        a.set_title(f"training episode return ({num_envs} envs, moving mean of {k})")
+    a.set_xlabel("env steps")
+    a.set_ylabel("return")
+    imitation = run_dir / "imitation.json"
+    if imitation.exists():  # DAgger's steps come first; RL's count on from them
+        hist = json.loads(imitation.read_text())
+        x = [h["samples"] for h in hist]
+        b.plot(x, [h["success"] for h in hist], marker="s", color="tab:orange", label="imitation rollouts")
+        b.plot(x[-1], hist[-1]["eval_success"], marker="*", ms=12, color="tab:green", ls="", label="after imitation")
+    evals = run_dir / "evaluations.npz"
+    if evals.exists():
+        d = np.load(evals)
+        if "successes" in d and len(d["successes"]):
+            b.plot(d["timesteps"], d["successes"].mean(axis=1), marker="o", color="tab:green", label="RL, held out")
+            ret = b.twinx()
+            ret.plot(d["timesteps"], d["results"].mean(axis=1), marker=".", color="tab:blue")
+            ret.set_ylabel("mean return (deterministic)", color="tab:blue")
+    if b.lines:
+        b.legend(fontsize=8, loc="lower right")
+    b.set_ylim(-0.02, 1.02)
+    for ax in (a, b):
+        ax.ticklabel_format(axis="x", style="sci", scilimits=(0, 0))
+    b.set_xlabel("env steps")
+    b.set_ylabel("success rate", color="tab:green")
+    b.set_title("success: imitation rollouts, then held-out galleries")
+    fig.tight_layout()
+    path = run_dir / "learning_curve.png"
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path

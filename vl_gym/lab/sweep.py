@@ -72,7 +72,7 @@ def load_sweep(path: str | Path) -> dict[str, Any]:
 
 def trial_configs(sweep: dict[str, Any], runs_dir: Path) -> list[dict[str, Any]]:
     """One training config per grid point (the Cartesian product), each in its own run dir."""
-    from .train import load_train_config
+    from .train_config import load_train_config
 
     base = load_train_config(sweep["base"])
     keys = list(sweep["grid"])
