@@ -20,7 +20,7 @@ use crate::sim::geometry::{Pose2, Vec2, wrap_angle};
 use crate::sim::linkage::Linkage;
 use crate::sim::schedules::{attitude_from_heading, heading_from_attitude};
 use crate::task::config::{EnvConfig, RandomizeConfig};
-use crate::task::spec::{EnvSpec, Readings, RewardTerms};
+use crate::task::spec::{Command, EnvSpec, Readings, RewardTerms};
 use crate::world::build::CourseSource;
 use crate::world::config::CourseConfig;
 use crate::world::course::Course;
@@ -79,15 +79,6 @@ impl Reference {
     }
 }
 
-/// What one env step commands the reference: forward and lateral speed (m/s), heading rate
-/// (rad/s); the joint rates are the action's.
-#[derive(Clone, Copy, Debug, Default)]
-pub(crate) struct Command {
-    pub speed: f64,
-    pub lateral: f64,
-    pub turn: f64,
-}
-
 /// An env's state that the simulator steps change (see [`GalleryEnv::kinematics`]).
 pub(crate) struct Kinematics<'a> {
     pub positions: &'a mut [Vec2],
@@ -97,8 +88,8 @@ pub(crate) struct Kinematics<'a> {
     pub position: &'a mut Vec2,
     pub heading: &'a mut f64,
     pub theta: &'a mut [f64],
-    /// The clipped action of this step.
-    pub action: &'a [f32],
+    /// What this step's action commands.
+    pub cmd: &'a Command,
 }
 
 /// The agents on the course: their mean arc length (m), whether all are past the exit, and
@@ -222,6 +213,8 @@ pub struct GalleryEnv {
     theta_start: Vec<f64>,
     prev_action: Vec<f32>,
     action: Vec<f32>,
+    /// What the last action commands.
+    cmd: Command,
     steps: usize,
     /// This episode's time limit (env steps).
     max_steps: usize,
@@ -265,6 +258,7 @@ impl GalleryEnv {
             positions,
             prev_action: vec![0.0; act_dim],
             action: vec![0.0; act_dim],
+            cmd: Command::new(nj),
             steps: 0,
             max_steps: 0,
             mean_s: 0.0,
@@ -330,7 +324,7 @@ impl GalleryEnv {
         self.max_steps
     }
 
-    /// Action dimension: 3 + (k − 1).
+    /// Action dimension (see [`ACTION`](crate::task::spec::ACTION)).
     pub fn action_dim(&self) -> usize {
         self.task.spec.action_dim()
     }
@@ -401,13 +395,13 @@ impl GalleryEnv {
         obs: &mut [f32],
         info: &mut [f64],
     ) -> std::result::Result<StepOutcome, StepError> {
-        let cmd = self.begin_step(action)?;
-        let tracking = self.periods(&cmd);
+        self.begin_step(action)?;
+        let tracking = self.periods();
         Ok(self.finish_step(tracking, obs, info))
     }
 
-    /// Checks and takes an action (see [`step`](Self::step)); returns what it commands.
-    pub(crate) fn begin_step(&mut self, action: &[f32]) -> std::result::Result<Command, StepError> {
+    /// Checks and takes an action (see [`step`](Self::step)): decodes what it commands.
+    pub(crate) fn begin_step(&mut self, action: &[f32]) -> std::result::Result<(), StepError> {
         check_action(action, self.action_dim())?;
         if self.needs_reset {
             return Err(StepError::ResetNeeded(
@@ -417,21 +411,15 @@ impl GalleryEnv {
         for (a, &x) in self.action.iter_mut().zip(action) {
             *a = x.clamp(-1.0, 1.0);
         }
-        let lim = &self.task.cfg.limits;
-        let a = &self.action;
+        self.task.spec.decode_action(&self.action, &mut self.cmd);
         self.theta_start.copy_from_slice(&self.reference.theta);
-        Ok(Command {
-            speed: lim.min_speed_mps + 0.5 * (a[0] as f64 + 1.0) * (lim.max_speed_mps - lim.min_speed_mps),
-            lateral: a[1] as f64 * lim.max_lateral_mps,
-            turn: a[2] as f64 * lim.max_heading_rate_deg.to_radians(),
-        })
+        Ok(())
     }
 
     /// The `frame_skip` simulator steps of an env step; returns the largest tracking error (m).
-    pub(crate) fn periods(&mut self, cmd: &Command) -> f64 {
+    pub(crate) fn periods(&mut self) -> f64 {
         let cfg = &self.task.cfg;
-        let Command { speed, lateral, turn } = *cmd;
-        let joint_rate = cfg.limits.max_joint_rate_deg.to_radians();
+        let Command { speed, lateral, turn, .. } = self.cmd;
         let (dt, theta_min) = (cfg.dt, self.task.theta_min);
         let mut tracking = 0.0f64;
         self.ctrl.forget_lookahead();
@@ -446,7 +434,7 @@ impl GalleryEnv {
             self.next.heading = wrap_angle(self.reference.heading + dt * turn);
             (s, c) = (s * cd + c * sd, c * cd - s * sd);
             for (j, th) in self.next.theta.iter_mut().enumerate() {
-                *th = (self.reference.theta[j] + dt * joint_rate * self.action[3 + j] as f64).clamp(theta_min, PI);
+                *th = (self.reference.theta[j] + dt * self.cmd.joint_rates[j]).clamp(theta_min, PI);
             }
             let next = self.next.pose();
             let t = (self.steps * cfg.frame_skip + m) as f64 * dt;
@@ -485,7 +473,7 @@ impl GalleryEnv {
             position: &mut self.reference.position,
             heading: &mut self.reference.heading,
             theta: &mut self.reference.theta,
-            action: &self.action,
+            cmd: &self.cmd,
         }
     }
 

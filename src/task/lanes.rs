@@ -9,7 +9,7 @@
 use crate::sim::geometry::{Pose2, Vec2, wrap_angle};
 use crate::sim::lanes::{Lane, LaneBlock, LaneGains, Poses};
 use crate::sim::schedules::{attitude_from_heading, heading_from_attitude};
-use crate::task::env::{Command, GalleryEnv, Task};
+use crate::task::env::{GalleryEnv, Task};
 use std::cell::RefCell;
 use std::f64::consts::PI;
 
@@ -30,17 +30,17 @@ thread_local! {
 }
 
 /// The simulator steps of an env step for the envs `envs[l]` with `live[l]` (up to [`LANES`]
-/// envs of one task, each after [`GalleryEnv::begin_step`] with its command in `cmds[l]`);
+/// envs of one task, each after [`GalleryEnv::begin_step`]);
 /// returns each one's largest tracking error (m), as [`GalleryEnv::step`]'s own loop would.
 /// Two or more live envs (of a lane-ready task) run as lanes; a lone one runs alone, as the
 /// other lanes would only repeat it. The other envs are left alone.
-pub(crate) fn periods(task: &Task, envs: &mut [GalleryEnv], live: &[bool], cmds: &[Command]) -> [f64; LANES] {
+pub(crate) fn periods(task: &Task, envs: &mut [GalleryEnv], live: &[bool]) -> [f64; LANES] {
     let mut tracking = [0.0; LANES];
     let mut alive = (0..envs.len()).filter(|&l| live[l]);
     match (alive.next(), alive.next()) {
         (None, _) => return tracking,
         (Some(l), None) => {
-            tracking[l] = envs[l].periods(&cmds[l]);
+            tracking[l] = envs[l].periods();
             return tracking;
         }
         _ => {}
@@ -59,17 +59,17 @@ pub(crate) fn periods(task: &Task, envs: &mut [GalleryEnv], live: &[bool], cmds:
                 shape,
             }),
         };
-        run(task, scratch, envs, live, cmds)
+        run(task, scratch, envs, live)
     })
 }
 
-fn run(task: &Task, sc: &mut Scratch, envs: &mut [GalleryEnv], live: &[bool], cmds: &[Command]) -> [f64; LANES] {
+fn run(task: &Task, sc: &mut Scratch, envs: &mut [GalleryEnv], live: &[bool]) -> [f64; LANES] {
     #[cfg(target_arch = "x86_64")]
     if use_avx2() {
         // SAFETY: the CPU has AVX2 (checked by `use_avx2`).
-        return unsafe { run_avx2(task, sc, envs, live, cmds) };
+        return unsafe { run_avx2(task, sc, envs, live) };
     }
-    run_lanes(task, sc, envs, live, cmds)
+    run_lanes(task, sc, envs, live)
 }
 
 /// Whether the AVX2 build of the lane step runs: the CPU has AVX2 and `VL_GYM_NO_AVX2` is
@@ -84,18 +84,17 @@ fn use_avx2() -> bool {
 /// the same order as the baseline build (no fused multiply-add), so the same bits.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn run_avx2(task: &Task, sc: &mut Scratch, envs: &mut [GalleryEnv], live: &[bool], cmds: &[Command]) -> [f64; LANES] {
-    run_lanes(task, sc, envs, live, cmds)
+fn run_avx2(task: &Task, sc: &mut Scratch, envs: &mut [GalleryEnv], live: &[bool]) -> [f64; LANES] {
+    run_lanes(task, sc, envs, live)
 }
 
 #[inline(always)]
-fn run_lanes(task: &Task, sc: &mut Scratch, envs: &mut [GalleryEnv], live: &[bool], cmds: &[Command]) -> [f64; LANES] {
+fn run_lanes(task: &Task, sc: &mut Scratch, envs: &mut [GalleryEnv], live: &[bool]) -> [f64; LANES] {
     let (cfg, lk) = (&task.cfg, &task.linkage);
     let n = envs.len();
     let is_live = |l: usize| l < n && live[l];
     let first = (0..LANES).find(|&l| is_live(l)).expect("two or more live envs");
     let (dt, theta_min) = (cfg.dt, task.theta_min);
-    let joint_rate = cfg.limits.max_joint_rate_deg.to_radians();
     let gains = LaneGains::new(&cfg.controller);
     let b = &mut sc.block;
     b.forget_lookahead();
@@ -108,7 +107,7 @@ fn run_lanes(task: &Task, sc: &mut Scratch, envs: &mut [GalleryEnv], live: &[boo
         (rx[l], ry[l], rh[l]) = (e.position.x, e.position.y, *e.heading);
         for (j, th) in e.theta.iter().enumerate() {
             sc.theta[j][l] = *th;
-            sc.rates[j][l] = e.action[3 + j] as f64;
+            sc.rates[j][l] = e.cmd.joint_rates[j];
         }
         for (i, p) in e.positions.iter().enumerate() {
             (b.px[i][l], b.py[i][l]) = (p.x, p.y);
@@ -117,8 +116,7 @@ fn run_lanes(task: &Task, sc: &mut Scratch, envs: &mut [GalleryEnv], live: &[boo
             f.set(l, *frame);
         }
         b.fitted.set(l, e.ctrl.fitted_pose());
-        let c = cmds[src(l)];
-        (speed[l], lateral[l], turn[l]) = (c.speed, c.lateral, c.turn);
+        (speed[l], lateral[l], turn[l]) = (e.cmd.speed, e.cmd.lateral, e.cmd.turn);
     }
     let (mut s, mut c, mut sd, mut cd) = ([0.0; LANES], [0.0; LANES], [0.0; LANES], [0.0; LANES]);
     let mut now = Poses::default();
@@ -140,7 +138,7 @@ fn run_lanes(task: &Task, sc: &mut Scratch, envs: &mut [GalleryEnv], live: &[boo
         }
         for (j, th) in sc.theta_next.iter_mut().enumerate() {
             for l in 0..LANES {
-                th[l] = (sc.theta[j][l] + dt * joint_rate * sc.rates[j][l]).clamp(theta_min, PI);
+                th[l] = (sc.theta[j][l] + dt * sc.rates[j][l]).clamp(theta_min, PI);
             }
         }
         for l in 0..LANES {

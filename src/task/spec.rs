@@ -212,7 +212,28 @@ pub const INFO_KEYS: [&str; INFO.len()] = {
     keys
 };
 
-/// One action entry: the value in `unit` at action −1 and +1 (linear between).
+/// What one env step commands the reference, in SI units: each [`ACTION`] entry writes its field.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Command {
+    /// Forward speed (m/s).
+    pub speed: f64,
+    /// Lateral speed, + left (m/s).
+    pub lateral: f64,
+    /// Heading rate (rad/s).
+    pub turn: f64,
+    /// Joint-angle rates (rad/s), one per joint.
+    pub joint_rates: Vec<f64>,
+}
+
+impl Command {
+    /// A zero command for `n_joints` joints.
+    pub fn new(n_joints: usize) -> Self {
+        Self { joint_rates: vec![0.0; n_joints], ..Default::default() }
+    }
+}
+
+/// One action entry: the value in `unit` at action −1 and +1 (linear between), and the field
+/// of the step's [`Command`] it writes.
 pub struct ActionEntry {
     /// Name.
     pub name: &'static str,
@@ -224,15 +245,31 @@ pub struct ActionEntry {
     pub doc: &'static str,
     /// The scaled values at −1 and +1.
     pub scale: fn(&ActionLimits) -> (f64, f64),
+    /// Writes instance `i`'s scaled value into the command.
+    pub write: fn(&mut Command, usize, f64),
+}
+
+impl ActionEntry {
+    /// The scaled value of action `a` in [−1, 1]: `a · high` for a symmetric range, else linear
+    /// from `low` at −1 to `high` at +1.
+    pub fn scaled(lo: f64, hi: f64, a: f64) -> f64 {
+        if lo == -hi { a * hi } else { lo + 0.5 * (a + 1.0) * (hi - lo) }
+    }
+
+    /// The action in [−1, 1] whose scaled value is `v` (clipped): the inverse of [`scaled`](Self::scaled).
+    pub fn unscaled(lo: f64, hi: f64, v: f64) -> f64 {
+        let a = if lo == -hi { v / hi.max(1e-12) } else { 2.0 * (v - lo) / (hi - lo).max(1e-9) - 1.0 };
+        a.clamp(-1.0, 1.0)
+    }
 }
 
 /// The action, in order (float32 in [−1, 1]).
 #[rustfmt::skip]
 pub const ACTION: &[ActionEntry] = &[
-    ActionEntry { name: "speed", per: Per::Once, unit: "m/s", doc: "forward speed of the reference", scale: |l| (l.min_speed_mps, l.max_speed_mps) },
-    ActionEntry { name: "lateral", per: Per::Once, unit: "m/s", doc: "lateral speed of the reference, + left", scale: |l| (-l.max_lateral_mps, l.max_lateral_mps) },
-    ActionEntry { name: "heading_rate", per: Per::Once, unit: "rad/s", doc: "turn rate of the heading", scale: |l| (-l.max_heading_rate_deg.to_radians(), l.max_heading_rate_deg.to_radians()) },
-    ActionEntry { name: "joint_rate", per: Per::Joint, unit: "rad/s", doc: "rate of a commanded joint angle (clamped to [theta_min, pi])", scale: |l| (-l.max_joint_rate_deg.to_radians(), l.max_joint_rate_deg.to_radians()) },
+    ActionEntry { name: "speed", per: Per::Once, unit: "m/s", doc: "forward speed of the reference", scale: |l| (l.min_speed_mps, l.max_speed_mps), write: |c, _, v| c.speed = v },
+    ActionEntry { name: "lateral", per: Per::Once, unit: "m/s", doc: "lateral speed of the reference, + left", scale: |l| (-l.max_lateral_mps, l.max_lateral_mps), write: |c, _, v| c.lateral = v },
+    ActionEntry { name: "heading_rate", per: Per::Once, unit: "rad/s", doc: "turn rate of the heading", scale: |l| (-l.max_heading_rate_deg.to_radians(), l.max_heading_rate_deg.to_radians()), write: |c, _, v| c.turn = v },
+    ActionEntry { name: "joint_rate", per: Per::Joint, unit: "rad/s", doc: "rate of a commanded joint angle (clamped to [theta_min, pi])", scale: |l| (-l.max_joint_rate_deg.to_radians(), l.max_joint_rate_deg.to_radians()), write: |c, j, v| c.joint_rates[j] = v },
 ];
 
 /// One value of the observation or action, as a user sees it.
@@ -359,6 +396,20 @@ impl EnvSpec {
     /// Observation bounds (f32, as the observation).
     pub fn observation_bounds(&self) -> (Vec<f32>, Vec<f32>) {
         self.observation().iter().map(|v| (v.low as f32, v.high as f32)).unzip()
+    }
+
+    /// Decodes an action (each value in [−1, 1]) into `cmd` in table order: every entry scales
+    /// its values and writes its own field.
+    pub fn decode_action(&self, action: &[f32], cmd: &mut Command) {
+        let mut i = 0;
+        for e in ACTION {
+            let (lo, hi) = (e.scale)(&self.limits);
+            for k in 0..self.count(e.per) {
+                (e.write)(cmd, k, ActionEntry::scaled(lo, hi, action[i] as f64));
+                i += 1;
+            }
+        }
+        debug_assert_eq!(i, action.len());
     }
 
     /// Writes the observation row in table order, each value clipped to its bounds.

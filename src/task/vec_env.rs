@@ -6,7 +6,7 @@
 
 use crate::error::{ConfigError, Result};
 use crate::task::config::EnvConfig;
-use crate::task::env::{Command, GalleryEnv, StepError, Task, check_action};
+use crate::task::env::{GalleryEnv, StepError, Task, check_action};
 use crate::task::lanes::{self, LANES};
 use crate::task::spec::INFO_KEYS;
 use crate::task::workers::{Workers, for_each_shared};
@@ -275,7 +275,6 @@ impl VecEnv {
             groups,
             |(((((envs, a), (o, inf)), ((r, te), tr)), ((fo, fi), hf)), d)| {
                 let mut live = [false; LANES];
-                let mut cmds = [Command::default(); LANES];
                 for (l, env) in envs.iter_mut().enumerate() {
                     hf[l] = false;
                     let (o, inf) = (&mut o[l * od..(l + 1) * od], &mut inf[l * id..(l + 1) * id]);
@@ -284,14 +283,14 @@ impl VecEnv {
                         (r[l], te[l], tr[l], d[l]) = (0.0, false, false, false);
                         continue;
                     }
-                    cmds[l] = env.begin_step(&a[l * ad..(l + 1) * ad]).expect("actions checked and envs reset");
+                    env.begin_step(&a[l * ad..(l + 1) * ad]).expect("actions checked and envs reset");
                     live[l] = true;
                 }
                 // The courses the queries after the simulator steps will read, asked for now.
                 for (env, _) in envs.iter().zip(live).filter(|(_, live)| *live) {
                     env.course().prefetch();
                 }
-                let tracking = lanes::periods(&task, envs, &live, &cmds);
+                let tracking = lanes::periods(&task, envs, &live);
                 for (l, env) in envs.iter_mut().enumerate().filter(|&(l, _)| live[l]) {
                     let (o, inf) = (&mut o[l * od..(l + 1) * od], &mut inf[l * id..(l + 1) * id]);
                     let s = env.finish_step(tracking[l], o, inf);
