@@ -27,7 +27,7 @@ def old_check(action, shape):
     return np.ascontiguousarray(np.clip(a, -1.0, 1.0), dtype=np.float32)
 
 
-new_check = E._check_action
+new_check = E.check_action
 envs = {
     "single env (gym.make)": gym.make("vl_gym/Gallery-v0"),
     "native vector B=1": gym.make_vec(
@@ -38,7 +38,7 @@ envs = {
 res = {k: {"before": [], "after": []} for k in envs}
 for r in range(6):
     for which in ("before", "after") if r % 2 == 0 else ("after", "before"):
-        E._check_action = old_check if which == "before" else new_check
+        E.check_action = old_check if which == "before" else new_check
         for k, env in envs.items():
             env.reset(seed=r)
             rng = np.random.default_rng(r)

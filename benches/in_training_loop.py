@@ -52,10 +52,10 @@ def main(argv: list[str] | None = None) -> dict[str, list[float]]:
             for _ in range(a.steps):
                 before_step(s)
                 t = time.perf_counter()
-                env._batch.step(actions)
+                env.batch.step(actions)
                 spent += time.perf_counter() - t
             result[s].append(spent / a.steps * 1e6)
-    print(f"native batch step, {a.num_envs} envs, {env._core.num_threads} threads (us per batch step, two rounds):")
+    print(f"native batch step, {a.num_envs} envs, {env.core.num_threads} threads (us per batch step, two rounds):")
     for s, v in result.items():
         print(f"  {s:<30} {v[0]:7.0f} {v[1]:7.0f}")
     return result

@@ -28,7 +28,7 @@ def main() -> None:
     env.reset()
     t = time.perf_counter()
     for i in range(args.envs):
-        env._core.corridor(i, 0.02)
+        env.core.corridor(i, 0.02)
     print(f"corridor (2 cm stations): {1e3 * (time.perf_counter() - t) / args.envs:.2f} ms per gallery")
     for planner in (PaperSchedule, GeometricPlanner, OraclePlanner):
         env.seed(0)

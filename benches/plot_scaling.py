@@ -9,7 +9,7 @@ from __future__ import annotations
 import argparse
 import json
 
-from vl_gym.lab.plots import _plt
+from vl_gym.lab.plots import pyplot
 
 
 def main(argv=None) -> None:
@@ -22,7 +22,7 @@ def main(argv=None) -> None:
     rows = data["by_n"]
     n = [r["n"] for r in rows]
     t = [r["period_us"] for r in rows]
-    plt = _plt()
+    plt = pyplot()
     fig, (left, right) = plt.subplots(1, 2, figsize=(9, 3.6))
     left.plot(n, t, "o-", label="measured")
     left.plot(n, [t[0] * x / n[0] for x in n], "--", color="grey", label="linear from N = 9")

@@ -58,7 +58,9 @@ def env_spec(config: dict[str, Any]) -> dict[str, Any]:
     return _core.env_spec(json.dumps(config))
 
 
-def _spaces(spec: dict[str, Any]) -> tuple[spaces.Box, spaces.Box]:
+def spec_spaces(spec: dict[str, Any]) -> tuple[spaces.Box, spaces.Box]:
+    """(observation space, action space) of one env of the interface ``spec`` (see :func:`env_spec`):
+    float32 boxes, the observation's bounds from the spec, actions in [-1, 1]."""
     lo = np.array([v["low"] for v in spec["observation"]], np.float32)
     hi = np.array([v["high"] for v in spec["observation"]], np.float32)
     act = spaces.Box(-1.0, 1.0, (len(spec["action"]),), dtype=np.float32)
@@ -70,7 +72,7 @@ def _info_types(spec: dict[str, Any]) -> list[tuple[str, np.dtype]]:
     return [(name, np.dtype(dtype)) for name, dtype, _, _ in spec["info"]]
 
 
-def _check_action(action: Any, shape: tuple[int, ...]) -> np.ndarray:
+def check_action(action: Any, shape: tuple[int, ...]) -> np.ndarray:
     """Float32, C-contiguous copy of a valid action, or ValueError saying what is wrong."""
     a = np.asarray(action)
     if a.dtype == np.float32 and a.shape == shape:
@@ -110,7 +112,9 @@ def serialised(method):
     return locked
 
 
-def _gallery_json(options: dict[str, Any] | None) -> str | None:
+def gallery_json(options: dict[str, Any] | None) -> str | None:
+    """The ``"gallery"`` reset option as JSON text for the core, or ``None`` without one; a bad
+    gallery is a ``ConfigError`` naming its key."""
     if options and options.get("gallery") is not None:
         return to_json(gallery_config(options["gallery"]), "gallery")
     return None
@@ -123,7 +127,7 @@ def whole(x: Any, where: str) -> int:
     return int(x)
 
 
-def _seed_list(seed: Any, n: int) -> list[int | None]:
+def seed_list(seed: Any, n: int) -> list[int | None]:
     """Per-sub-env seeds as SyncVectorEnv takes them: None, one int (then ``seed + i``) or one
     entry per sub-env (int or None); anything else is an error naming ``seed``."""
 
@@ -140,7 +144,7 @@ def _seed_list(seed: Any, n: int) -> list[int | None]:
     return [None if x is None else whole(x, f"seed[{i}]") for i, x in enumerate(seed)]
 
 
-class _Batch:
+class NativeBatch:
     """A native batch with its preallocated output buffers (shared by the Gymnasium and SB3
     vector facades): the core writes into these numpy arrays in place."""
 
@@ -216,7 +220,7 @@ class GalleryEnv(gym.Env):
         self._lock = threading.RLock()
         self._core = _core.GalleryEnv(json.dumps(self.config), seed)
         self.interface = env_spec(self.config)
-        self.observation_space, self.action_space = _spaces(self.interface)
+        self.observation_space, self.action_space = spec_spaces(self.interface)
         self.observation_names: list[str] = list(self.interface["observation_names"])
         self._info_types = [
             (k, {np.bool_: bool, np.int64: int}.get(t.type, float)) for k, t in _info_types(self.interface)
@@ -235,7 +239,7 @@ class GalleryEnv(gym.Env):
         check_options(options, ("gallery",))
         core_seed = None if seed is None else whole(seed, "seed")
         obs = np.empty(self.observation_space.shape, np.float32)
-        self._core.reset(obs, self._info, core_seed, _gallery_json(options))
+        self._core.reset(obs, self._info, core_seed, gallery_json(options))
         super().reset(seed=core_seed)  # gymnasium's np_random, once the core has accepted the reset
         if self.render_mode == "human":
             self.render()
@@ -243,7 +247,7 @@ class GalleryEnv(gym.Env):
 
     @serialised
     def step(self, action):
-        a = _check_action(action, self.action_space.shape)
+        a = check_action(action, self.action_space.shape)
         obs = np.empty(self.observation_space.shape, np.float32)
         reward, terminated, truncated = self._core.step(a, obs, self._info)
         if self.render_mode == "human":
@@ -280,6 +284,12 @@ class GalleryEnv(gym.Env):
     def half_span(self, theta: float) -> float:
         """The formation's half-width across its heading at joint angle theta (rad), m."""
         return self._core.half_span(theta)
+
+    @property
+    def core(self) -> _core.GalleryEnv:
+        """The native env this facade steps (``vl_gym._core.GalleryEnv``), for what only the core
+        offers (e.g. ``core.corridor(step_m)``); calling it bypasses the facade's checks and lock."""
+        return self._core
 
     def __getstate__(self):
         # The core is rebuilt from the constructor arguments; reset to start an episode.
@@ -335,7 +345,7 @@ class GalleryVectorEnv(VectorEnv):
             AutoresetMode.DISABLED: "disabled",
         }[mode]
         self._lock = threading.RLock()
-        self._batch = _Batch(self.config, num_envs, num_threads, core_mode)
+        self._batch = NativeBatch(self.config, num_envs, num_threads, core_mode)
         self._core = self._batch.core
         self.num_envs = int(num_envs)
         self.render_mode = render_mode
@@ -343,7 +353,7 @@ class GalleryVectorEnv(VectorEnv):
         self.metadata = {**self.metadata, "autoreset_mode": mode}
         self.interface = env_spec(self.config)
         self._info_types = _info_types(self.interface)
-        self.single_observation_space, self.single_action_space = _spaces(self.interface)
+        self.single_observation_space, self.single_action_space = spec_spaces(self.interface)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self._all = np.ones(self.num_envs, np.bool_)
@@ -352,6 +362,18 @@ class GalleryVectorEnv(VectorEnv):
     def num_threads(self) -> int:
         """Threads asked for, the calling thread included (no more than one per core run)."""
         return self._core.num_threads
+
+    @property
+    def core(self) -> _core.VecEnv:
+        """The native batch this facade steps (``vl_gym._core.VecEnv``), for what only the core
+        offers; calling it bypasses the facade's checks and lock."""
+        return self._core
+
+    @property
+    def batch(self) -> NativeBatch:
+        """The native batch with its output buffers: ``batch.step(actions)`` steps it without the
+        facade's checks (e.g. to time the core alone), writing into ``batch.obs``, ``batch.rewards``, ..."""
+        return self._batch
 
     def _infos(self, rows: np.ndarray, mask: np.ndarray) -> dict[str, Any]:
         out: dict[str, Any] = {}
@@ -365,7 +387,7 @@ class GalleryVectorEnv(VectorEnv):
     @serialised
     def reset(self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None):
         """Reset all sub-envs, or those in ``options["reset_mask"]``; seeds as SyncVectorEnv."""
-        seeds = _seed_list(seed, self.num_envs)
+        seeds = seed_list(seed, self.num_envs)
         mask = None
         options = dict(options or {})
         if "reset_mask" in options:
@@ -385,7 +407,7 @@ class GalleryVectorEnv(VectorEnv):
             mask = np.ascontiguousarray(mask)
         check_options(options, ("reset_mask", "gallery"))
         bt = self._batch
-        bt.reset(seeds, mask, _gallery_json(options))
+        bt.reset(seeds, mask, gallery_json(options))
         infos = self._infos(bt.info, self._all if mask is None else mask)
         return (bt.obs.copy() if self.copy else bt.obs), infos
 
@@ -394,7 +416,7 @@ class GalleryVectorEnv(VectorEnv):
         if np.ndim(actions) == 0:  # as SyncVectorEnv, which cannot iterate over it
             raise TypeError(f"actions must be one row per sub-env, shape {self.action_space.shape}; got {actions!r}")
         bt = self._batch
-        bt.step(_check_action(actions, self.action_space.shape))
+        bt.step(check_action(actions, self.action_space.shape))
         infos = self._infos(bt.info, self._all)
         if bt.has_final.any():
             final_obs = np.full(self.num_envs, None, dtype=object)

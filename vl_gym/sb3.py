@@ -15,19 +15,20 @@ from typing import Any
 import numpy as np
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
+from . import _core
 from .config import build_env_config
 from .envs import (
     INFO_KEYS,
     RENDER_SIZE,
     RENDER_SPAN_M,
     GalleryEnv,
-    _Batch,
-    _check_action,
-    _gallery_json,
-    _seed_list,
-    _spaces,
+    NativeBatch,
+    check_action,
     check_options,
     env_spec,
+    gallery_json,
+    seed_list,
+    spec_spaces,
 )
 
 _EPISODE_KEYS = (
@@ -71,16 +72,28 @@ class GallerySB3VecEnv(VecEnv):
         # Attributes set on some sub-envs by set_attr (what DummyVecEnv's envs would hold).
         self._attrs: list[dict[str, Any]] = [{} for _ in range(int(num_envs))]
         self.config = build_env_config(config, **kwargs)
-        self._batch = _Batch(self.config, num_envs, num_threads, "same_step")
+        self._batch = NativeBatch(self.config, num_envs, num_threads, "same_step")
         self._core = self._batch.core
         self.render_mode = render_mode
         self.interface = env_spec(self.config)
-        obs_space, act_space = _spaces(self.interface)
+        obs_space, act_space = spec_spaces(self.interface)
         self._actions: np.ndarray | None = None
         self._key = {k: j for j, k in enumerate(INFO_KEYS)}
         self.fixed_seed = fixed_seed
         super().__init__(int(num_envs), obs_space, act_space)
         self.metadata["render_fps"] = GalleryEnv.metadata["render_fps"]  # VecVideoRecorder's frame rate
+
+    @property
+    def core(self) -> _core.VecEnv:
+        """The native batch this adapter steps (``vl_gym._core.VecEnv``), for what only the core
+        offers (e.g. ``core.corridor(index, step_m)``); calling it bypasses the adapter's checks and lock."""
+        return self._core
+
+    @property
+    def batch(self) -> NativeBatch:
+        """The native batch with its output buffers: ``batch.step(actions)`` steps it without the
+        adapter's checks (e.g. to time the core alone), writing into ``batch.obs``, ``batch.rewards``, ..."""
+        return self._batch
 
     @property
     def last_info(self) -> dict[str, np.ndarray]:
@@ -94,8 +107,8 @@ class GallerySB3VecEnv(VecEnv):
     def _reset(self) -> np.ndarray:
         if self.fixed_seed is not None:
             self._seeds = [self.fixed_seed + i for i in range(self.num_envs)]
-        seeds = _seed_list(self._seeds, self.num_envs)
-        gallery = {_gallery_json(o) for o in self._options}
+        seeds = seed_list(self._seeds, self.num_envs)
+        gallery = {gallery_json(o) for o in self._options}
         if len(gallery) > 1:
             raise ValueError("set_options() with different galleries per env is not supported; give one for all")
         self._batch.reset(seeds, None, gallery.pop())
@@ -111,7 +124,7 @@ class GallerySB3VecEnv(VecEnv):
         super().set_options(options)
 
     def step_async(self, actions: np.ndarray) -> None:
-        self._actions = _check_action(actions, (self.num_envs, *self.action_space.shape))
+        self._actions = check_action(actions, (self.num_envs, *self.action_space.shape))
 
     def step_wait(self):
         if self._actions is None:
@@ -191,6 +204,10 @@ class GallerySB3VecEnv(VecEnv):
     def course(self, index: int = 0) -> dict[str, Any]:
         """Sub-env ``index``'s current walls, centre line, start and exit."""
         return self._core.course(index)
+
+    def state(self, index: int = 0) -> dict[str, Any]:
+        """Sub-env ``index``'s agent positions, placeholders and joint angles."""
+        return self._core.state(index)
 
     def set_gallery(self, gallery: Any = None) -> None:
         """From now on, resets without a gallery option (autoresets included) draw from

@@ -265,10 +265,15 @@ class PauseAfterNativeStep:
 
 
 def _install(kind: str, env) -> PauseAfterNativeStep:
-    """Puts a PauseAfterNativeStep in front of ``env``'s native core."""
-    holder, name = (env, "_core") if kind == "single" else (env._batch, "core")
-    hook = PauseAfterNativeStep(getattr(holder, name))
-    setattr(holder, name, hook)
+    """Puts a PauseAfterNativeStep in front of ``env``'s native core: the vector envs' batch
+    steps ``env.batch.core``; the single env steps the core ``env.core`` returns, which no public
+    name replaces, so the test sets the attribute behind it by name."""
+    if kind == "single":
+        hook = PauseAfterNativeStep(env.core)
+        vars(env)["_core"] = hook
+    else:
+        hook = PauseAfterNativeStep(env.batch.core)
+        env.batch.core = hook
     return hook
 
 

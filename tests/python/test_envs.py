@@ -1,7 +1,6 @@
 """The gallery environments: Gymnasium and SB3 contracts, determinism, errors, baselines."""
 
 import copy
-import json
 import math
 import pickle
 
@@ -298,10 +297,8 @@ def test_baselines_predict_batches():
 def test_default_env_config_file_lists_the_defaults():
     from pathlib import Path
 
-    from vl_gym import _core
-
     path = Path(__file__).resolve().parents[2] / "configs" / "envs" / "default.toml"
-    assert vl_gym.build_env_config(path) == json.loads(_core.default_env_config())
+    assert vl_gym.build_env_config(path) == vl_gym.build_env_config()
 
 
 def test_edge_inputs_are_errors_not_crashes():
@@ -312,9 +309,9 @@ def test_edge_inputs_are_errors_not_crashes():
     with pytest.raises(ValueError, match="length_m"):
         env.reset(options={"gallery": {"kind": "random", "length_m": [0.8, 0.9]}})
     with pytest.raises(ValueError, match="width"):
-        env._core.render(100_000, 100_000, 4.0)
+        env.core.render(100_000, 100_000, 4.0)
     with pytest.raises(ValueError, match="span_m"):
-        env._core.render(64, 64, 1e-9)
+        env.core.render(64, 64, 1e-9)
     # Geometry is bounded (the grids behind the queries grow with it) with an error naming the
     # key and the limit; within the bound a 10 km diagonal builds (the index coarsens).
     far = {"walls": [{"points": [[0, 1], [1e4, 1e4]], "solid": "left"}], "centerline": [[0, 0], [1e4, 1e4 - 1]]}
@@ -456,7 +453,7 @@ def test_oracle_passes_the_whole_suite():
 def test_corridor_profile():
     env = vl_gym.GalleryEnv(gallery="paper")
     env.reset(seed=0)
-    c = env._core.corridor(0.1)
+    c = env.core.corridor(0.1)
     # The paper's gallery: 1.2 m wide, 0.6 m in the constriction (centre line from x = -0.5).
     k_open, k_neck = int(round(1.0 / 0.1)), int(round(3.0 / 0.1))
     assert abs(c["lo"][k_open] + 0.6) < 0.03 and abs(c["hi"][k_open] - 0.6) < 0.03

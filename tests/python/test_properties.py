@@ -722,15 +722,14 @@ OPS = st.lists(
 def _refused_reset(env, seed, options) -> None:
     """A reset that must be refused; it changes neither the episode nor the RNGs."""
     state, course = env.state, env.course
-    rng_state = copy.deepcopy(env.np_random.bit_generator.state) if env._np_random is not None else None
+    rng_state = copy.deepcopy(env.np_random.bit_generator.state)  # (an unseeded env draws its RNG now)
     with pytest.raises((ValueError, TypeError, OverflowError, gymnasium.error.Error)) as e:
         with _no_panics("refused reset"):
             env.reset(seed=seed, options=copy.deepcopy(options))
     note(f"refused reset({seed=!r}, {options=!r}): {type(e.value).__name__}: {e.value}")
     _same_state(state, env.state, "a refused reset changed the state")
     assert env.course == course, "a refused reset changed the course"
-    if rng_state is not None:
-        assert env.np_random.bit_generator.state == rng_state, "a refused reset changed env.np_random"
+    assert env.np_random.bit_generator.state == rng_state, "a refused reset changed env.np_random"
 
 
 def _play(env, ops, act_seed: int) -> None:

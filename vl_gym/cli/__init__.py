@@ -9,7 +9,7 @@
 The sub-commands import torch, stable-baselines3 and Ray only when they run. They check their
 arguments before any work: a bad one is a one-line error naming it (exit code 2), and the
 missing folders of output paths (``--out``, ``--json``, ``--plot``, the runs directory) are
-created first (see ``_paths``).
+created first (see ``paths``).
 """
 
 from __future__ import annotations

@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 import math
 
-from ._paths import output_file
+from .paths import output_file
 
 
 def register(subparsers) -> None:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ._paths import output_dir, output_file
+from .paths import output_dir, output_file
 
 
 def register(subparsers) -> None:

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from ..scenarios import Trajectory, builtin_scenarios, load_scenario, run_scenario
-from ._paths import output_dir
+from .paths import output_dir
 
 
 def register(subparsers) -> None:

@@ -6,7 +6,7 @@ import json
 import sys
 
 from ..scenarios import builtin_scenarios, run_scenario
-from ._paths import output_file
+from .paths import output_file
 
 
 def register(subparsers) -> None:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ._paths import output_dir
+from .paths import output_dir
 
 
 def register(subparsers) -> None:

@@ -188,9 +188,9 @@ def run(quick: bool = False, seconds: float | None = None, sb3: bool = True) -> 
 def plot(result: dict[str, Any], path: str) -> None:
     """Env steps/s against B for the native vector env (1 and 2 threads), with the Python
     vector envs at B = 64 as points."""
-    from .plots import _plt
+    from .plots import pyplot
 
-    plt = _plt()
+    plt = pyplot()
     rows = result["env_steps_per_s"]
     fig, ax = plt.subplots(figsize=(6.5, 4))
     for threads in (1, 2):

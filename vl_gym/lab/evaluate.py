@@ -102,8 +102,9 @@ def run_batch(
     bound = [(c["exit_s"] - c["start_s"]) / v_max for c in map(env.course, range(n))]
     traj = [{"positions": [], "theta": [], "course": env.course(i)} for i in range(min(record, n))]
     for i, t in enumerate(traj):
-        t["positions"].append(env._core.state(i)["positions"])
-        t["theta"].append(env._core.state(i)["theta"])
+        st = env.state(i)
+        t["positions"].append(st["positions"])
+        t["theta"].append(st["theta"])
     while not done.all():
         act, _ = policy.predict(obs, deterministic=True)
         act = np.clip(np.asarray(act, np.float32), -1, 1)
@@ -128,7 +129,7 @@ def run_batch(
         steps[live] += 1
         for i, t in enumerate(traj):
             if live[i] and not dones[i]:  # an ended env already shows its next episode
-                st = env._core.state(i)
+                st = env.state(i)
                 t["positions"].append(st["positions"])
                 t["theta"].append(st["theta"])
         for i in np.flatnonzero(dones & live):

@@ -17,7 +17,9 @@ from ..scenarios import Trajectory
 LINK_COLOURS = ["tab:blue", "tab:red", "tab:orange", "tab:purple", "tab:brown", "tab:pink"]
 
 
-def _plt():
+def pyplot():
+    """``matplotlib.pyplot``, on the Agg backend (files, no window) unless an interactive one is
+    already in use."""
     import matplotlib
 
     if matplotlib.get_backend().lower() not in ("agg", "module://matplotlib_inline.backend_inline"):
@@ -55,7 +57,7 @@ def draw_formation(ax, tr: Trajectory, i: int, alpha: float = 1.0) -> None:
 
 def plot_trajectory(tr: Trajectory, ax=None, snapshots: int = 6):
     """Agent paths with formation snapshots and the gallery walls."""
-    plt = _plt()
+    plt = pyplot()
     if ax is None:
         _, ax = plt.subplots(figsize=(8, 4.5))
     draw_walls(ax, tr.walls)
@@ -73,7 +75,7 @@ def plot_trajectory(tr: Trajectory, ax=None, snapshots: int = 6):
 
 def plot_tracking(tr: Trajectory):
     """Max and mean agent-to-placeholder distance against time, log scale."""
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(7, 3.5))
     floor = 1e-16
     ax.semilogy(tr.t, np.maximum(tr.tracking_max, floor), label="max over agents")
@@ -90,7 +92,7 @@ def plot_tracking(tr: Trajectory):
 
 def plot_angles(tr: Trajectory):
     """Attitude psi and each joint angle: desired vs real (top) and their errors (bottom)."""
-    plt = _plt()
+    plt = pyplot()
     nj = tr.theta_desired.shape[1]
     fig, axes = plt.subplots(2, 1 + nj, figsize=(4.2 * (1 + nj), 5.5), sharex=True, squeeze=False)
     psi_d = np.degrees(np.unwrap(tr.pose_desired[:, 2]))
@@ -120,7 +122,7 @@ def plot_angles(tr: Trajectory):
 
 def plot_communication(trajs: Sequence[Trajectory]):
     """Bits per reconfiguration (linkage vs virtual structure) and largest per-server load."""
-    plt = _plt()
+    plt = pyplot()
     fig, (a, b) = plt.subplots(1, 2, figsize=(10, 3.8))
     names = [tr.name for tr in trajs]
     x = np.arange(len(trajs))
@@ -142,7 +144,7 @@ def plot_communication(trajs: Sequence[Trajectory]):
 
 def save_scenario_figures(tr: Trajectory, out_dir: str | Path) -> list[Path]:
     """Write the trajectory, tracking and angle figures of one run as PNGs; return their paths."""
-    plt = _plt()
+    plt = pyplot()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     paths = []
@@ -171,7 +173,7 @@ def save_evaluation_figures(trajs: dict, by_family: dict, suite: list[str], plan
     """The evaluation's figures: every planner through every suite gallery, success per family,
     and the planners through the paper's gallery with their joint-angle schedules. Returns
     their paths."""
-    plt = _plt()
+    plt = pyplot()
     out = Path(out)
     paths = []
     if suite:
@@ -242,7 +244,7 @@ def save_evaluation_figures(trajs: dict, by_family: dict, suite: list[str], plan
 
 def _by_severity(fig_title: str, faults: list[str], severities: Sequence[str], series: dict[str, dict], ylabel: str):
     """One panel per fault class: each series' value at nominal (0) and each severity."""
-    plt = _plt()
+    plt = pyplot()
     cols = 4
     rows = -(-len(faults) // cols)
     fig, axes = plt.subplots(rows, cols, figsize=(3.2 * cols, 2.6 * rows), sharey=True, squeeze=False)
@@ -266,7 +268,7 @@ def _by_severity(fig_title: str, faults: list[str], severities: Sequence[str], s
 def save_robustness_figures(result: dict, faults: list[str], severities: Sequence[str], out: str | Path) -> list[str]:
     """The robustness study's figures: formation error of the linkage against the virtual
     structure, and suite success of each planner, against severity per fault class."""
-    plt = _plt()
+    plt = pyplot()
     out = Path(out)
     figs = {
         "robustness_formation.png": _by_severity(
@@ -293,7 +295,7 @@ def plot_learning_curve(run_dir: Path) -> Path | None:
     if not get_monitor_files(str(run_dir)):  # written by make_envs' VecMonitor
         return None
     episodes = load_results(str(run_dir))
-    plt = _plt()
+    plt = pyplot()
     fig, (a, b) = plt.subplots(1, 2, figsize=(11, 3.8))
     if len(episodes):
         r = episodes["r"].to_numpy()
