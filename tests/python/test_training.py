@@ -6,7 +6,7 @@ from dataclasses import asdict
 import numpy as np
 import pytest
 
-from vl_gym import cli
+from vl_gym import ConfigError, cli
 from vl_gym.lab.curriculum import CurriculumConfig
 from vl_gym.lab.evaluate import LearnedPolicy, evaluate
 from vl_gym.lab.imitation import ImitationConfig
@@ -169,9 +169,9 @@ def test_bad_training_configs(tmp_path):
         load_train_config(bad)
     with pytest.raises(ValueError, match="lerning_rate: unknown training key"):
         load_train_config(None, lerning_rate=1)
-    with pytest.raises(ValueError, match=r"eval: unknown keys \['freq'\]"):
+    with pytest.raises(ValueError, match=r"eval.freq: unknown key; expected one of \['freq_steps', "):
         load_train_config(None, eval={"freq": 1})
-    with pytest.raises(ValueError, match=r"normalize: unknown keys \['observations'\]"):
+    with pytest.raises(ValueError, match=r"normalize.observations: unknown key"):
         load_train_config(None, normalize={"observations": False})
     with pytest.raises(ValueError, match="num_envs: must be a positive integer"):
         load_train_config(None, num_envs=0)
@@ -189,6 +189,58 @@ def test_bad_training_configs(tmp_path):
         load_train_config(tmp_path / "missing.toml")
     assert cli.main(["evaluate", "--model", str(tmp_path / "nope.zip")]) == 2
     assert cli.main(["train", "--config", str(bad)]) == 2
+
+
+@pytest.mark.parametrize(
+    "overrides, key",
+    [
+        ({"imitation": {"batch_size": "big"}}, "imitation.batch_size"),  # a wrong type in [imitation]
+        ({"imitation": {"save_dataset": 1}}, "imitation.save_dataset"),
+        ({"normalize": {"gamma": "x"}}, "normalize.gamma"),
+        ({"lerning_rate": 1e-4}, "lerning_rate"),  # unknown keys, at the top and in a table
+        ({"eval": {"freq": 1}}, "eval.freq"),
+        ({"curriculum": {"rate": 1}}, "curriculum.rate"),
+        ({"eval": {"n_galleries": 0}}, "eval.n_galleries"),
+        ({"algo_kwargs": {"not_a_kwarg": 1}}, "algo_kwargs.not_a_kwarg"),  # what SB3's signature lacks
+        ({"algo_kwargs": {"policy_kwargs": {"bogus": 1}}}, "algo_kwargs.policy_kwargs.bogus"),
+        ({"algo": "sac", "imitation": {"iterations": 1}}, "imitation"),
+    ],
+)
+def test_training_config_errors_are_config_errors_naming_the_dotted_key(overrides, key):
+    with pytest.raises(ConfigError) as e:
+        load_train_config(None, **overrides)
+    assert e.value.key == key
+    assert str(e.value).startswith(f"{key}: ")
+
+
+def test_algo_kwargs_sb3_refuses_are_a_config_error_naming_algo_kwargs():
+    """What the signature cannot tell (SB3's own checks) is refused when the model is built."""
+    from vl_gym.lab.train import build_model
+    from vl_gym.sb3 import make_vec_env
+
+    cfg = load_train_config(None, algo_kwargs={"batch_size": 1})
+    with pytest.raises(ConfigError, match="PPO refuses them") as e:
+        build_model(cfg, make_vec_env(2, seed=0), None)
+    assert e.value.key == "algo_kwargs"
+
+
+def test_sweep_and_evaluation_setting_errors_name_the_key(tmp_path):
+    from vl_gym.lab.evaluate import check_settings
+    from vl_gym.lab.sweep import load_sweep
+
+    (tmp_path / "base.toml").write_text("total_timesteps = 64\n")
+    sweep = tmp_path / "sweep.toml"
+    sweep.write_text("base = 'base.toml'\n[grid]\nseed = [0]\n[evaluate]\nn_gallery = 3\n")
+    with pytest.raises(ConfigError) as e:
+        load_sweep(sweep)
+    assert e.value.key == "evaluate.n_gallery"
+    sweep.write_text("base = 'base.toml'\n")
+    with pytest.raises(ConfigError) as e:
+        load_sweep(sweep)
+    assert e.value.key == "grid"
+    with pytest.raises(ConfigError) as e:
+        check_settings(25, [0.5, 2.0], name=lambda setting: "--" + setting.replace("_", "-"))
+    assert e.value.key == "--difficulties"
 
 
 def test_learned_policy_normalises_as_vecnormalize_did(tmp_path):

@@ -93,7 +93,7 @@ def test_training_tool_configs_are_checked():
         load_train_config(None, algo="sac", imitation={"iterations": 1})
     with pytest.raises(ValueError, match="curriculum: needs a random gallery"):
         load_train_config(None, env={"gallery": "paper"}, curriculum={"enabled": True})
-    with pytest.raises(ValueError, match=r"curriculum: unknown keys \['rate'\]"):
+    with pytest.raises(ValueError, match=r"curriculum.rate: unknown key"):
         load_train_config(None, curriculum={"rate": 1})
     with pytest.raises(ValueError, match="total_timesteps: must be an integer >= 1"):
         load_train_config(None, total_timesteps=0)

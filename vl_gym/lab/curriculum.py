@@ -15,6 +15,8 @@ from typing import Any
 
 import numpy as np
 
+from ..config import config_error
+
 
 @dataclass
 class CurriculumConfig:
@@ -27,16 +29,20 @@ class CurriculumConfig:
     window: int = 200
 
     def validate(self, gallery: dict[str, Any]) -> None:
+        """A ``ConfigError`` naming ``curriculum.<key>`` if a value is out of range, or ``curriculum`` if it is
+        enabled on a ``gallery`` config that is not random."""
         if not isinstance(self.enabled, bool):
-            raise ValueError(f"curriculum.enabled: must be true or false, got {self.enabled!r}")
+            raise config_error("curriculum.enabled", f"must be true or false, got {self.enabled!r}")
         for key, lo, hi in (("start", 0.0, 1.0), ("step", 1e-3, 1.0), ("promote_at", 0.0, 1.0)):
             v = getattr(self, key)
             if not isinstance(v, (int, float)) or not lo <= v <= hi:
-                raise ValueError(f"curriculum.{key}: must be in [{lo}, {hi}], got {v!r}")
+                raise config_error(f"curriculum.{key}", f"must be in [{lo}, {hi}], got {v!r}")
         if not isinstance(self.window, int) or self.window < 1:
-            raise ValueError(f"curriculum.window: must be a positive integer, got {self.window!r}")
+            raise config_error("curriculum.window", f"must be a positive integer, got {self.window!r}")
         if self.enabled and gallery.get("kind") != "random":
-            raise ValueError(f"curriculum: needs a random gallery (kind = 'random'), got kind {gallery.get('kind')!r}")
+            raise config_error(
+                "curriculum", f"needs a random gallery (kind = 'random'), got kind {gallery.get('kind')!r}"
+            )
 
 
 def difficulty_range(gallery: dict[str, Any]) -> tuple[float, float]:

@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 
 from ..baselines import GeometricPlanner, OraclePlanner, PaperSchedule
+from ..config import config_error, suite_galleries
 from .train import load_model
 from .train_config import load_train_config
 
@@ -57,7 +58,7 @@ class LearnedPolicy:
 
         path = Path(model_path)
         if not path.is_file():
-            raise ValueError(f"--model: no such file {str(path)!r}")
+            raise config_error("--model", f"no such file {str(path)!r}")
         cfg_path = path.parent / "config.json"
         self.train_config = load_train_config(cfg_path if cfg_path.exists() else None)
         self.model = load_model(self.train_config.algo, path, "--model", device=device)
@@ -184,23 +185,21 @@ def _stats(rows: list[dict]) -> dict[str, tuple[float, float]]:
 
 
 def check_settings(n_galleries, difficulties, suite=None, name=lambda setting: setting) -> None:
-    """``ValueError`` naming the setting (as ``name`` spells it) unless ``n_galleries`` is a positive
+    """``ConfigError`` naming the setting (as ``name`` spells it) unless ``n_galleries`` is a positive
     integer, ``difficulties`` a non-empty list of numbers in [0, 1] and ``suite`` ``None`` or a list
     of suite gallery names."""
-    from ..config import suite_galleries
-
     if isinstance(n_galleries, bool) or not isinstance(n_galleries, int) or n_galleries < 1:
-        raise ValueError(f"{name('n_galleries')}: must be a positive integer, got {n_galleries!r}")
+        raise config_error(name("n_galleries"), f"must be a positive integer, got {n_galleries!r}")
     if not (
         isinstance(difficulties, (list, tuple))
         and difficulties
         and all(isinstance(d, (int, float)) and not isinstance(d, bool) and 0 <= d <= 1 for d in difficulties)
     ):
-        raise ValueError(f"{name('difficulties')}: must be numbers, each in [0, 1], got {difficulties!r}")
+        raise config_error(name("difficulties"), f"must be numbers, each in [0, 1], got {difficulties!r}")
     if suite is not None:
         known = suite_galleries()
         if not (isinstance(suite, (list, tuple)) and all(g in known for g in map(str, suite))):
-            raise ValueError(f"{name('suite')}: must be a list of suite gallery names {sorted(known)}, got {suite!r}")
+            raise config_error(name("suite"), f"must be a list of suite gallery names {sorted(known)}, got {suite!r}")
 
 
 def _sets(n_galleries: int, difficulties, suite) -> list[tuple[str, str, dict, int, int]]:
@@ -237,7 +236,6 @@ def evaluate(
 ) -> Path:
     """Evaluate (see the module docstring); return the path of ``report.md``. ``suite`` limits
     the suite galleries (default: all)."""
-    from ..config import suite_galleries
     from . import plots
 
     check_settings(n_galleries, difficulties, suite)

@@ -22,6 +22,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ..config import config_error
+
 
 @dataclass
 class ImitationConfig:
@@ -48,15 +50,16 @@ class ImitationConfig:
     save_dataset: bool = False
 
     def validate(self) -> None:
+        """A ``ConfigError`` naming ``imitation.<key>`` if a value is of the wrong kind or out of range."""
         for key in ("iterations", "steps_per_iteration", "epochs", "batch_size"):
             v, least = getattr(self, key), 0 if key == "iterations" else 1
             if not isinstance(v, int) or v < least:
-                raise ValueError(f"imitation.{key}: must be an integer >= {least}, got {v!r}")
+                raise config_error(f"imitation.{key}", f"must be an integer >= {least}, got {v!r}")
         ranges = {"learning_rate": (1e-6, 1.0), "beta_decay": (0, 1), "noise_std": (0, 2), "margin_m": (0, 0.5)}
         for key, (lo, hi) in ranges.items():
             v = getattr(self, key)
             if not isinstance(v, (int, float)) or not lo <= v <= hi:
-                raise ValueError(f"imitation.{key}: must be in [{lo}, {hi}], got {v!r}")
+                raise config_error(f"imitation.{key}", f"must be in [{lo}, {hi}], got {v!r}")
 
 
 def _loss(policy, x, y, scale):

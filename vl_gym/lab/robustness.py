@@ -26,6 +26,7 @@ from typing import Any
 
 import numpy as np
 
+from ..config import config_error, suite_galleries
 from ..scenarios import load_scenario, run_scenario
 from .evaluate import EVAL_SEED, PLANNERS, LearnedPolicy, run_batch, t_interval, wilson
 
@@ -125,15 +126,15 @@ def study(
     """Runs the study (see the module docstring); returns the report's path. ``follow=False``
     runs GeometricPlanner and the oracle without slowing for agents that trail their
     placeholders (see :mod:`vl_gym.baselines`)."""
-    from ..config import suite_galleries
     from . import plots
 
     names = list(suite_galleries()) if galleries is None else list(galleries)
     unknown = sorted(set(names) - set(suite_galleries()))
     if unknown:
-        raise ValueError(f"--galleries: {unknown} are not suite galleries; see vl_gym.suite_galleries()")
-    if seeds < 1 or scenario_seeds < 1:
-        raise ValueError("--seeds and --scenario-seeds must be >= 1")
+        raise config_error("--galleries", f"{unknown} are not suite galleries; see vl_gym.suite_galleries()")
+    for option, n in (("--seeds", seeds), ("--scenario-seeds", scenario_seeds)):
+        if n < 1:
+            raise config_error(option, f"must be >= 1, got {n}")
     makers: dict[str, Any] = {
         "paper": PLANNERS["paper"],
         "geometric": lambda env: PLANNERS["geometric"](env, follow=follow),
@@ -147,7 +148,9 @@ def study(
         drop = ("gallery", "difficulty", "disturbances", "randomize")
         envs = [{k: v for k, v in p.train_config.env.items() if k not in drop} for p in policies]
         if any(e != envs[0] for e in envs):
-            raise ValueError("--model: the models were trained with different env configs; pass seeds of one config")
+            raise config_error(
+                "--model", "the models were trained with different env configs; pass seeds of one config"
+            )
         env_kwargs = envs[0]
         for name, policy in zip(seeds_of, policies):
             makers[name] = lambda env, p=policy: p

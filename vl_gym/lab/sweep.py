@@ -17,7 +17,7 @@ from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
-from ..config import read_config_file
+from ..config import config_error, read_config_file
 from .evaluate import check_settings, t_interval
 
 
@@ -26,7 +26,7 @@ def _set(cfg: dict[str, Any], dotted: str, value: Any) -> None:
     for i, k in enumerate(keys[:-1]):
         cfg = cfg.setdefault(k, {})
         if not isinstance(cfg, dict):
-            raise ValueError(f"{dotted}: {'.'.join(keys[: i + 1])} is not a table")
+            raise config_error(dotted, f"{'.'.join(keys[: i + 1])} is not a table")
     cfg[keys[-1]] = value
 
 
@@ -37,29 +37,30 @@ def load_sweep(path: str | Path) -> dict[str, Any]:
     allowed = {"name", "base", "grid", "evaluate", "overrides", "cpus_per_trial"}
     unknown = set(raw) - allowed
     if unknown:
-        raise ValueError(f"{sorted(unknown)[0]}: unknown sweep key; expected one of {sorted(allowed)}")
-    if "base" not in raw or "grid" not in raw:
-        raise ValueError("a sweep config needs 'base' (a training config) and a [grid] table")
+        raise config_error(sorted(unknown)[0], f"unknown sweep key; expected one of {sorted(allowed)}")
+    for key in ("base", "grid"):
+        if key not in raw:
+            raise config_error(key, "missing: a sweep config needs 'base' (a training config) and a [grid] table")
     for key, kind in (("name", str), ("base", str), ("grid", dict), ("overrides", dict), ("evaluate", dict)):
         if not isinstance(raw.get(key, kind()), kind):
-            raise ValueError(f"{key}: must be {'a string' if kind is str else 'a table'}, got {raw[key]!r}")
+            raise config_error(key, f"must be {'a string' if kind is str else 'a table'}, got {raw[key]!r}")
     for k, v in raw["grid"].items():
         if not isinstance(v, list) or not v:
-            raise ValueError(f"grid.{k}: must be a non-empty list")
+            raise config_error(f"grid.{k}", "must be a non-empty list")
     cpus = raw.get("cpus_per_trial", 1)
     if isinstance(cpus, bool) or not isinstance(cpus, int) or cpus < 1:
-        raise ValueError(f"cpus_per_trial: must be a positive integer, got {cpus!r}")
+        raise config_error("cpus_per_trial", f"must be a positive integer, got {cpus!r}")
     # The evaluation settings are checked now, not after each trial's training.
     ev = {"n_galleries": 10, "difficulties": [0.5], **raw.get("evaluate", {})}
     unknown = set(ev) - {"n_galleries", "difficulties", "suite"}
     if unknown:
-        raise ValueError(f"evaluate.{sorted(unknown)[0]}: unknown key; expected n_galleries, difficulties or suite")
+        raise config_error(f"evaluate.{sorted(unknown)[0]}", "unknown key; expected n_galleries, difficulties or suite")
     check_settings(ev["n_galleries"], ev["difficulties"], ev.get("suite"), name=lambda setting: f"evaluate.{setting}")
     base = Path(raw["base"])
     if not base.is_absolute():
         base = (Path(path).parent / base).resolve() if not base.exists() else base.resolve()
     if not base.is_file():
-        raise ValueError(f"base: file {str(base)!r} does not exist")
+        raise config_error("base", f"file {str(base)!r} does not exist")
     return {
         "name": raw.get("name", "sweep"),
         "base": str(base),

@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..config import config_error
 from .curriculum import make_callback
 from .imitation import imitate
 from .plots import plot_learning_curve
@@ -29,17 +30,17 @@ from .train_envs import make_envs
 
 
 def load_model(algo: str, path: str | os.PathLike, option: str, **kwargs):
-    """The saved ``algo`` model at ``path`` (``kwargs`` to SB3's ``load``); ``ValueError`` naming ``option`` if it
+    """The saved ``algo`` model at ``path`` (``kwargs`` to SB3's ``load``); ``ConfigError`` naming ``option`` if it
     cannot be loaded (not an SB3 zip, spaces that do not match, ...)."""
     try:
         return algo_class(algo).load(str(path), **kwargs)
     except (ValueError, KeyError, AssertionError) as e:
-        raise ValueError(f"{option}: cannot load {str(path)!r} as a {algo.upper()} model: {e}") from None
+        raise config_error(option, f"cannot load {str(path)!r} as a {algo.upper()} model: {e}") from None
 
 
 def build_model(cfg: TrainConfig, env, run_dir: Path | None):
     """The run's SB3 model on ``env`` (``MlpPolicy``, its seed, device and ``algo_kwargs``; TensorBoard logs in
-    ``run_dir/tb``); ``ValueError`` naming ``algo_kwargs`` if SB3 refuses them."""
+    ``run_dir/tb``); ``ConfigError`` naming ``algo_kwargs`` if SB3 refuses them."""
     cls = algo_class(cfg.algo)
     kwargs = copy.deepcopy(cfg.algo_kwargs)
     try:
@@ -53,7 +54,7 @@ def build_model(cfg: TrainConfig, env, run_dir: Path | None):
             **kwargs,
         )
     except (TypeError, ValueError, AssertionError) as e:  # SB3 checks its arguments with asserts
-        raise ValueError(f"algo_kwargs: {cls.__name__} refuses them: {e}") from None
+        raise config_error("algo_kwargs", f"{cls.__name__} refuses them: {e}") from None
 
 
 def success_rate(model, env) -> float:
@@ -77,7 +78,7 @@ def train(cfg: TrainConfig, resume: str | None = None, progress: bool = True) ->
 
     check_device(cfg.device, here=True)
     if resume and not Path(resume).is_file():
-        raise ValueError(f"--resume: no such file {resume!r}")
+        raise config_error("--resume", f"no such file {resume!r}")
     run_dir = Path(cfg.runs_dir) / cfg.name
     run_dir.mkdir(parents=True, exist_ok=True)
     (run_dir / "config.json").write_text(json.dumps(asdict(cfg), indent=2))

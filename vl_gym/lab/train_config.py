@@ -12,7 +12,7 @@ import os
 from dataclasses import dataclass, field, fields, is_dataclass, replace
 from typing import Any
 
-from ..config import build_env_config, read_config_file
+from ..config import build_env_config, config_error, read_config_file
 from .curriculum import CurriculumConfig
 from .imitation import ImitationConfig
 
@@ -71,7 +71,7 @@ _KINDS = {bool: "true or false", int: "an integer", float: "a number", str: "a s
 
 
 def _check_kinds(cfg, prefix: str = "") -> None:
-    """``ValueError`` naming the first value of the dataclass ``cfg`` (recursively) not of its
+    """``ConfigError`` naming the first value of the dataclass ``cfg`` (recursively) not of its
     default's kind; an integer may stand for a float, a bool for nothing else."""
     defaults = type(cfg)()
     for name in _names(cfg):
@@ -84,7 +84,9 @@ def _check_kinds(cfg, prefix: str = "") -> None:
         else:
             ok = isinstance(v, (int, float) if isinstance(default, float) else type(default))
         if not ok:
-            raise ValueError(f"{prefix}{name}: must be {_KINDS.get(type(default), type(default).__name__)}, got {v!r}")
+            raise config_error(
+                f"{prefix}{name}", f"must be {_KINDS.get(type(default), type(default).__name__)}, got {v!r}"
+            )
 
 
 def algo_class(algo: str):
@@ -95,18 +97,18 @@ def algo_class(algo: str):
 
 
 def _check_kwargs(key: str, kwargs: dict[str, Any], fn, set_by_run: dict[str, str]) -> None:
-    """``ValueError`` naming the first of ``kwargs`` that ``fn`` does not take, that the run sets
+    """``ConfigError`` naming the first of ``kwargs`` that ``fn`` does not take, that the run sets
     itself (``set_by_run``: name to what it is set to) or that is a string for a number."""
     params = inspect.signature(fn).parameters
     valid = sorted(p for p in params if p not in set_by_run and not p.startswith("_"))
     for k, v in kwargs.items():
         if k in set_by_run:
-            raise ValueError(f"{key}.{k}: set by the training run ({set_by_run[k]}), not here")
+            raise config_error(f"{key}.{k}", f"set by the training run ({set_by_run[k]}), not here")
         if k not in valid:
-            raise ValueError(f"{key}.{k}: not an argument of {fn.__name__}; expected one of {valid}")
+            raise config_error(f"{key}.{k}", f"not an argument of {fn.__name__}; expected one of {valid}")
         default = params[k].default
         if isinstance(v, str) and isinstance(default, (int, float)) and not isinstance(default, bool):
-            raise ValueError(f"{key}.{k}: must be a number, got {v!r}")
+            raise config_error(f"{key}.{k}", f"must be a number, got {v!r}")
 
 
 def _check_algo_kwargs(algo: str, kwargs: dict[str, Any]) -> None:
@@ -130,13 +132,13 @@ def _check_algo_kwargs(algo: str, kwargs: dict[str, Any]) -> None:
     )
     policy_kwargs = kwargs.get("policy_kwargs") or {}
     if not isinstance(policy_kwargs, dict):
-        raise ValueError(f"algo_kwargs.policy_kwargs: must be a table, got {policy_kwargs!r}")
+        raise config_error("algo_kwargs.policy_kwargs", f"must be a table, got {policy_kwargs!r}")
     spaces = {"observation_space": "the env's", "action_space": "the env's", "lr_schedule": "from learning_rate"}
     _check_kwargs("algo_kwargs.policy_kwargs", policy_kwargs, cls.policy_aliases["MlpPolicy"], spaces)
 
 
 def check_device(device: str, here: bool = False) -> None:
-    """``ValueError`` naming ``device`` unless it is "auto" (SB3: CUDA if there is one) or a CPU,
+    """``ConfigError`` naming ``device`` unless it is "auto" (SB3: CUDA if there is one) or a CPU,
     CUDA or MPS torch device; with ``here``, also unless this machine has it."""
     if device in ("cpu", "auto"):
         return  # (without importing torch)
@@ -147,10 +149,10 @@ def check_device(device: str, here: bool = False) -> None:
     except RuntimeError:
         dev = None
     if dev is None or dev.type not in ("cpu", "cuda", "mps"):
-        raise ValueError(f"device: must be 'cpu', 'cuda', 'cuda:N', 'mps' or 'auto', got {device!r}")
+        raise config_error("device", f"must be 'cpu', 'cuda', 'cuda:N', 'mps' or 'auto', got {device!r}")
     count = {"cpu": 1, "cuda": th.cuda.device_count(), "mps": int(th.backends.mps.is_available())}[dev.type]
     if here and (dev.index or 0) >= count:  # SB3 would fall back to the CPU, silently
-        raise ValueError(f"device: {device!r} is not available on this machine; use 'cpu' or 'auto'")
+        raise config_error("device", f"{device!r} is not available on this machine; use 'cpu' or 'auto'")
 
 
 def run_gallery(cfg: TrainConfig) -> dict[str, Any]:
@@ -161,45 +163,46 @@ def run_gallery(cfg: TrainConfig) -> dict[str, Any]:
 def load_train_config(path: str | os.PathLike | None, **overrides: Any) -> TrainConfig:
     """A training config: defaults, then the TOML/JSON file, then ``overrides`` (``None`` ones
     ignored); ``normalize`` and ``eval`` tables merge over what is there, other keys replace it.
-    ``ValueError`` naming the key if one is unknown or a value is out of range."""
+    A ``ConfigError`` (a ``ValueError``) naming the dotted key (``eval.n_galleries``,
+    ``algo_kwargs.n_steps``) if one is unknown or a value is of the wrong kind or out of range."""
     cfg = TrainConfig()
     for source in (read_config_file(path) if path is not None else {}, overrides):
         for k, v in source.items():
             if v is None:
                 continue
             if k not in _names(TrainConfig):
-                raise ValueError(f"{k}: unknown training key; expected one of {sorted(_names(TrainConfig))}")
+                raise config_error(k, f"unknown training key; expected one of {sorted(_names(TrainConfig))}")
             current = getattr(cfg, k)
             if (is_dataclass(current) or isinstance(current, dict)) and not isinstance(v, (dict, type(current))):
-                raise ValueError(f"{k}: must be a table, got {v!r}")
+                raise config_error(k, f"must be a table, got {v!r}")
             if is_dataclass(current) and not isinstance(v, type(current)):
-                unknown = set(v) - set(_names(current))
+                unknown = sorted(set(v) - set(_names(current)))
                 if unknown:
-                    raise ValueError(f"{k}: unknown keys {sorted(unknown)}")
+                    raise config_error(f"{k}.{unknown[0]}", f"unknown key; expected one of {sorted(_names(current))}")
                 v = replace(current, **v)
             setattr(cfg, k, v)
     if cfg.algo not in ALGOS:
-        raise ValueError(f"algo: must be one of {ALGOS}, got {cfg.algo!r}")
+        raise config_error("algo", f"must be one of {ALGOS}, got {cfg.algo!r}")
     cfg.imitation.validate()
     cfg.curriculum.validate(run_gallery(cfg))
     if cfg.imitation.iterations and cfg.algo != "ppo":
-        raise ValueError(f"imitation: needs algo = 'ppo' (a Gaussian policy to fit), got {cfg.algo!r}")
+        raise config_error("imitation", f"needs algo = 'ppo' (a Gaussian policy to fit), got {cfg.algo!r}")
     if not isinstance(cfg.num_envs, int) or cfg.num_envs < 1:
-        raise ValueError(f"num_envs: must be a positive integer, got {cfg.num_envs!r}")
+        raise config_error("num_envs", f"must be a positive integer, got {cfg.num_envs!r}")
     # With imitation, RL may be skipped (0 steps); without, it is the whole run.
     least = 0 if cfg.imitation.iterations else 1
     if not isinstance(cfg.total_timesteps, int) or cfg.total_timesteps < least:
-        raise ValueError(f"total_timesteps: must be an integer >= {least}, got {cfg.total_timesteps!r}")
+        raise config_error("total_timesteps", f"must be an integer >= {least}, got {cfg.total_timesteps!r}")
     for key, v in (("eval.n_galleries", cfg.eval.n_galleries), ("eval.freq_steps", cfg.eval.freq_steps)):
         if not isinstance(v, int) or v < 1:
-            raise ValueError(f"{key}: must be a positive integer, got {v!r}")
+            raise config_error(key, f"must be a positive integer, got {v!r}")
     if not isinstance(cfg.checkpoint_freq_steps, int) or cfg.checkpoint_freq_steps < 1:
-        raise ValueError(f"checkpoint_freq_steps: must be a positive integer, got {cfg.checkpoint_freq_steps!r}")
+        raise config_error("checkpoint_freq_steps", f"must be a positive integer, got {cfg.checkpoint_freq_steps!r}")
     _check_kinds(cfg)  # every other value (the checks above name their ranges too)
     if not 0 <= cfg.seed < 2**32:  # numpy's, so SB3's
-        raise ValueError(f"seed: must be in [0, 2**32 - 1], got {cfg.seed}")
+        raise config_error("seed", f"must be in [0, 2**32 - 1], got {cfg.seed}")
     check_device(cfg.device)  # whether this machine has it: in train, which runs where the training does
     _check_algo_kwargs(cfg.algo, cfg.algo_kwargs)
     if cfg.eval.seed < cfg.seed + cfg.num_envs:
-        raise ValueError("eval.seed: must exceed seed + num_envs so evaluation galleries are held out")
+        raise config_error("eval.seed", "must exceed seed + num_envs so evaluation galleries are held out")
     return cfg
