@@ -3,10 +3,11 @@
 
 use rand::{RngExt, SeedableRng, rngs::StdRng};
 use std::hint::black_box;
-use vl_gym::env::{EnvConfig, GalleryEnv, INFO_KEYS};
-use vl_gym::geometry::{Pose2, Vec2, rigid_fit};
 use vl_gym::sim::disturbances::Sensed;
-use vl_gym::vec_env::{AutoresetMode, Outputs, VecEnv};
+use vl_gym::sim::geometry::{Pose2, Vec2, rigid_fit};
+use vl_gym::task::config::EnvConfig;
+use vl_gym::task::env::{GalleryEnv, INFO_KEYS};
+use vl_gym::task::vec_env::{AutoresetMode, Outputs, VecEnv};
 
 #[path = "common.rs"]
 mod common;
@@ -28,14 +29,15 @@ fn main() {
     });
 
     // One control period of the paper's 9-agent linkage, in formation, moving straight.
-    let linkage = vl_gym::Linkage::new(&vl_gym::LinkageConfig::uniform(9, 2, 0.1).unwrap()).unwrap();
+    let linkage =
+        vl_gym::sim::linkage::Linkage::new(&vl_gym::sim::linkage::LinkageConfig::uniform(9, 2, 0.1).unwrap()).unwrap();
     let theta = [std::f64::consts::PI];
     let mut frames = [Pose2::IDENTITY; 2];
     let mut positions = [Vec2::zeros(); 9];
     let start = Pose2::new(0.0, 0.0, std::f64::consts::FRAC_PI_2);
     linkage.link_frames(&start, &theta, &mut frames);
     linkage.placeholders_from_frames(&frames, &mut positions);
-    let mut ctrl = vl_gym::controller::Controller::new(linkage, Default::default(), &positions);
+    let mut ctrl = vl_gym::sim::controller::Controller::new(linkage, Default::default(), &positions);
     let mut u = [Vec2::zeros(); 9];
     let mut k = 0u64;
     time("control period, 9 agents in 2 links", 1.0, "periods", || {

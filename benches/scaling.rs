@@ -12,10 +12,10 @@
 use rayon::prelude::*;
 use serde_json::json;
 use std::hint::black_box;
-use vl_gym::controller::{Controller, ControllerConfig};
-use vl_gym::geometry::{Pose2, Vec2, rigid_fit_by, rigid_fit_row};
-use vl_gym::linkage::{Linkage, LinkageConfig};
+use vl_gym::sim::controller::{Controller, ControllerConfig};
 use vl_gym::sim::disturbances::Sensed;
+use vl_gym::sim::geometry::{Pose2, Vec2, rigid_fit_by, rigid_fit_row};
+use vl_gym::sim::linkage::{Linkage, LinkageConfig};
 
 #[path = "common.rs"]
 mod common;

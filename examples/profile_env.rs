@@ -1,5 +1,6 @@
 //! Steps one env for a fixed count, for profilers: `cargo run --release --example profile_env`.
-use vl_gym::env::{EnvConfig, GalleryEnv, INFO_KEYS};
+use vl_gym::task::config::EnvConfig;
+use vl_gym::task::env::{GalleryEnv, INFO_KEYS};
 fn main() {
     let steps: usize = std::env::args().nth(1).and_then(|s| s.parse().ok()).unwrap_or(20000);
     let mut env = GalleryEnv::new(EnvConfig::default(), Some(1)).unwrap();

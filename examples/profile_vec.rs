@@ -1,8 +1,8 @@
 //! Steps a batch of envs (default 1024) on one thread with random actions, for profilers:
 //! `profile_vec [batch steps] [envs]`; `LANES=0` steps one env at a time (the lane kernel off).
 use rand::{RngExt, SeedableRng};
-use vl_gym::env::EnvConfig;
-use vl_gym::vec_env::{AutoresetMode, Outputs, VecEnv};
+use vl_gym::task::config::EnvConfig;
+use vl_gym::task::vec_env::{AutoresetMode, Outputs, VecEnv};
 fn main() {
     let b: usize = std::env::args().nth(2).and_then(|s| s.parse().ok()).unwrap_or(1024);
     let mut v = VecEnv::new(&EnvConfig::default(), b, 1, AutoresetMode::SameStep).unwrap();

@@ -12,9 +12,9 @@
 //! (`CHURN_SAME=1`): before timing, k rounds of resetting a random tenth of the envs to new
 //! galleries (to the same ones).
 use rand::{RngExt, SeedableRng};
-use vl_gym::course::CourseConfig;
-use vl_gym::env::EnvConfig;
-use vl_gym::vec_env::{AutoresetMode, Outputs, VecEnv};
+use vl_gym::task::config::EnvConfig;
+use vl_gym::task::vec_env::{AutoresetMode, Outputs, VecEnv};
+use vl_gym::world::config::CourseConfig;
 
 fn rss_bytes() -> f64 {
     let statm = std::fs::read_to_string("/proc/self/statm").unwrap_or_default();

@@ -6,10 +6,11 @@
 
 use rand::{RngExt, SeedableRng, rngs::StdRng};
 use std::collections::BTreeMap;
-use vl_gym::course::CourseConfig;
-use vl_gym::env::{EnvConfig, GalleryEnv};
 use vl_gym::scenario::{BUILTIN_SCENARIOS, Scenario, ScenarioConfig};
-use vl_gym::vec_env::{AutoresetMode, Outputs, VecEnv};
+use vl_gym::task::config::EnvConfig;
+use vl_gym::task::env::GalleryEnv;
+use vl_gym::task::vec_env::{AutoresetMode, Outputs, VecEnv};
+use vl_gym::world::config::CourseConfig;
 
 /// FNV-1a over the bit patterns of everything fed to it.
 struct Hash(u64);
@@ -51,7 +52,7 @@ fn single_env(cfg: EnvConfig, seeds: &[u64], course: Option<&CourseConfig>) -> S
     let mut env = GalleryEnv::new(cfg, Some(7)).unwrap();
     let (od, ad) = (env.observation_dim(), env.action_dim());
     let mut obs = vec![0.0f32; od];
-    let mut info = vec![0.0f64; vl_gym::env::INFO_KEYS.len()];
+    let mut info = vec![0.0f64; vl_gym::task::env::INFO_KEYS.len()];
     let mut h = Hash::new();
     let mut rng = StdRng::seed_from_u64(99);
     for &s in seeds {

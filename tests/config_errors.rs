@@ -1,10 +1,10 @@
 //! Every bad config is an error naming the key and the reason.
 
-use vl_gym::{Scenario, ScenarioConfig};
+use vl_gym::scenario::{Scenario, ScenarioConfig};
 
 const GOOD: &str = include_str!("../configs/scenarios/gallery_2link.toml");
 
-fn error_of(text: &str) -> vl_gym::ConfigError {
+fn error_of(text: &str) -> vl_gym::error::ConfigError {
     match ScenarioConfig::from_toml(text).and_then(Scenario::new) {
         Ok(_) => panic!("config should be rejected:\n{text}"),
         Err(e) => e,
@@ -12,7 +12,7 @@ fn error_of(text: &str) -> vl_gym::ConfigError {
 }
 
 /// `e` names `key` and says `reason_part`.
-fn assert_names(e: &vl_gym::ConfigError, key: &str, reason_part: &str) {
+fn assert_names(e: &vl_gym::error::ConfigError, key: &str, reason_part: &str) {
     assert_eq!(e.key, key, "wrong key in: {e}");
     assert!(e.to_string().contains(reason_part), "'{e}' does not say '{reason_part}'");
 }
@@ -85,7 +85,7 @@ fn physical_bounds_name_the_key_and_the_limit() {
 }
 
 /// The env's config error for `json` (validated and its course built, as at construction).
-fn env_error(json: &str) -> vl_gym::ConfigError {
+fn env_error(json: &str) -> vl_gym::error::ConfigError {
     use vl_gym::task::{config::EnvConfig, env::Task};
     match EnvConfig::from_json(json).and_then(Task::new) {
         Ok(_) => panic!("env config should be rejected: {json}"),

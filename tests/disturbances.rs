@@ -1,7 +1,7 @@
 //! Each disturbance and fault, on the paper's scenarios: its effect is visible in the run,
 //! the formation feedback holds the shape within a bound, and nothing becomes NaN or infinite.
 
-use vl_gym::{Scenario, ScenarioConfig, Trajectory};
+use vl_gym::scenario::{Scenario, ScenarioConfig, Trajectory};
 
 const GALLERY: &str = include_str!("../configs/scenarios/gallery_2link.toml");
 const CIRCLE: &str = include_str!("../configs/scenarios/circle_9.toml");

@@ -11,8 +11,9 @@ use proptest::test_runner::{Config, RngAlgorithm, TestCaseError, TestRng, TestRu
 use serde_json::{Value, json};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::{Duration, Instant};
-use vl_gym::env::{EnvConfig, GalleryEnv, INFO_KEYS, StepError, Task};
-use vl_gym::vec_env::{AutoresetMode, Outputs, VecEnv};
+use vl_gym::task::config::EnvConfig;
+use vl_gym::task::env::{GalleryEnv, INFO_KEYS, StepError, Task};
+use vl_gym::task::vec_env::{AutoresetMode, Outputs, VecEnv};
 
 /// The numeric keys a config may perturb.
 const KEYS: [&str; 28] = [
@@ -88,7 +89,7 @@ fn perturbed() -> impl Strategy<Value = (Value, Vec<&'static str>)> {
     })
 }
 
-fn env_config(v: Value) -> vl_gym::Result<EnvConfig> {
+fn env_config(v: Value) -> vl_gym::error::Result<EnvConfig> {
     vl_gym::error::from_value(v, "")
 }
 

@@ -2,7 +2,7 @@
 
 use rand::{RngExt, SeedableRng, rngs::StdRng};
 use rand_distr::{Distribution, Normal};
-use vl_gym::geometry::{Pose2, Vec2, fit_cost, rigid_fit, wrap_angle};
+use vl_gym::sim::geometry::{Pose2, Vec2, fit_cost, rigid_fit, wrap_angle};
 
 fn random_points(rng: &mut StdRng, n: usize) -> Vec<Vec2> {
     (0..n).map(|_| Vec2::new(rng.random_range(-2.0..2.0), rng.random_range(-2.0..2.0))).collect()

@@ -1,7 +1,7 @@
 //! The paper's simulations, reproduced: each test states one claim of the simulator issue.
 
 use vl_gym::scenario::{BUILTIN_SCENARIOS, builtin};
-use vl_gym::{Scenario, ScenarioConfig, Trajectory};
+use vl_gym::scenario::{Scenario, ScenarioConfig, Trajectory};
 
 fn run(cfg: ScenarioConfig) -> Trajectory {
     Scenario::new(cfg).expect("valid scenario").run()
@@ -72,7 +72,7 @@ fn circle_from_many_random_starts() {
 fn three_links_with_straight_second_joint_reproduce_two_links() {
     let two = run_builtin("gallery_2link");
     let mut cfg = builtin("gallery_3link").unwrap();
-    if let vl_gym::planner::ScheduleConfig::Gallery { theta_keyframes, .. } = &mut cfg.schedule {
+    if let vl_gym::sim::schedules::ScheduleConfig::Gallery { theta_keyframes, .. } = &mut cfg.schedule {
         theta_keyframes[1] = vec![[0.0, 180.0]];
     } else {
         panic!("gallery_3link uses the gallery schedule");
@@ -92,7 +92,7 @@ fn three_links_with_straight_second_joint_reproduce_two_links() {
 #[test]
 fn a_line_held_straight_collides_with_the_gallery() {
     let mut cfg = builtin("gallery_2link").unwrap();
-    if let vl_gym::planner::ScheduleConfig::Gallery { theta_keyframes, .. } = &mut cfg.schedule {
+    if let vl_gym::sim::schedules::ScheduleConfig::Gallery { theta_keyframes, .. } = &mut cfg.schedule {
         *theta_keyframes = vec![vec![[0.0, 180.0]]];
     }
     let m = run(cfg).metrics.unwrap();
@@ -115,7 +115,7 @@ fn communication_figures() {
     assert_eq!(vl.bits_broadcast * 27, vs.bits_broadcast * 2);
     // k = N: every agent its own link server (links of 2 agents sharing joints need N − 1
     // links, so compare the closed form directly).
-    let full = vl_gym::communication::Communication::new(9, 9, 2, &Default::default());
+    let full = vl_gym::sim::communication::Communication::new(9, 9, 2, &Default::default());
     assert!((full.ratio - 1.0 / 3.0).abs() < 1e-15);
     assert_eq!(vl.dof, 4);
 }

@@ -1,10 +1,11 @@
 //! The hand-designed suite: every file is listed, builds, and is passable at θ_min.
 
 use rand::SeedableRng;
-use vl_gym::course::Course;
-use vl_gym::env::{EnvConfig, Task};
+use vl_gym::task::config::EnvConfig;
+use vl_gym::task::env::Task;
 use vl_gym::world::build::build_course;
 use vl_gym::world::config::CourseConfig;
+use vl_gym::world::course::Course;
 use vl_gym::world::suite::{SUITE, suite_gallery};
 
 /// Room kept beyond the formation's half-span at θ_min plus the agent radius, each side (m).
