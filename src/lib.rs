@@ -11,7 +11,8 @@
 //!   [`sim::communication`]);
 //! - [`world`]: galleries and courses;
 //! - [`scenario`]: a paper scenario (sim plus an optional gallery) run whole;
-//! - [`task`]: the RL task over one and many episodes.
+//! - [`task`]: the RL task over one and many episodes;
+//! - [`plan`]: the analytic planners over a task, batched.
 //!
 //! Each type has one public path, through its layer's module.
 //!
@@ -19,6 +20,7 @@
 //! Units are SI (m, s, rad); degrees appear only in config keys ending in `_deg`.
 
 pub mod error;
+pub mod plan;
 pub mod scenario;
 pub mod sim;
 pub mod task;

@@ -4,6 +4,7 @@
 //! Python exceptions in one place ([`config_error`], [`step_error`]).
 
 use crate::error::{ConfigError, from_json};
+use crate::plan::Planner;
 use crate::scenario::{BUILTIN_SCENARIOS, Scenario, ScenarioConfig};
 use crate::sim::linkage::{LINKAGE_NAMES, named_linkage};
 use crate::sim::schedules::{PAPER_SPEED_MPS, paper_theta_keyframes};
@@ -15,9 +16,10 @@ use crate::world::config::CourseConfig;
 use crate::world::course::Course;
 use crate::world::suite::{SUITE, suite_gallery};
 use numpy::{
-    IntoPyArray, PyArray3, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyReadwriteArray1, PyReadwriteArray2,
+    IntoPyArray, PyArray2, PyArray3, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyReadwriteArray1,
+    PyReadwriteArray2, PyUntypedArrayMethods,
 };
-use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use std::panic::{AssertUnwindSafe, catch_unwind};
@@ -198,13 +200,6 @@ fn env_spec<'py>(py: Python<'py>, config_json: &str) -> PyResult<Bound<'py, PyDi
 fn env_config(config_json: &str) -> PyResult<String> {
     let task = task(config_json)?;
     Ok(serde_json::to_string(&task.cfg).expect("configs serialise"))
-}
-
-/// The formation's half-span across its heading at each joint angle θ₁ in `thetas` (rad), m.
-#[pyfunction]
-fn half_spans(config_json: &str, thetas: Vec<f64>) -> PyResult<Vec<f64>> {
-    let task = task(config_json)?;
-    Ok(thetas.iter().map(|&t| task.half_span(t)).collect())
 }
 
 /// The named formations as `{name: linkage JSON}`.
@@ -434,6 +429,76 @@ impl PyVecEnv {
     }
 }
 
+/// An analytic planner for the envs of one config (the core of `vl_gym.baselines`).
+#[pyclass(module = "vl_gym._core", name = "Planner")]
+struct PyPlanner {
+    inner: Planner,
+}
+
+#[pymethods]
+impl PyPlanner {
+    /// `kind` is "paper", "geometric" or "oracle"; `settings_json` its settings (an object).
+    #[new]
+    #[pyo3(signature = (config_json, kind, settings_json="{}"))]
+    fn new(config_json: &str, kind: &str, settings_json: &str) -> PyResult<Self> {
+        let task = task(config_json)?;
+        Ok(Self { inner: guarded("Planner()", || Planner::new(&task, kind, settings_json))?.map_err(config_error)? })
+    }
+
+    /// Its settings as JSON, every key with its value.
+    #[getter]
+    fn settings_json(&self) -> String {
+        self.inner.settings_json()
+    }
+
+    /// Whether `act` needs the env the observations come from.
+    #[getter]
+    fn needs_env(&self) -> bool {
+        self.inner.needs_envs()
+    }
+
+    /// Actions [B, act_dim] (float32) for observations [B, obs_dim] (float64), row i from sub-env
+    /// i of `env` (a core `GalleryEnv` or `VecEnv`), shared between its threads, GIL released.
+    #[pyo3(signature = (obs, env=None))]
+    fn act<'py>(
+        &mut self,
+        py: Python<'py>,
+        obs: PyReadonlyArray2<'py, f64>,
+        env: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyArray2<f32>>> {
+        let (rows, od, ad) = (obs.shape()[0], self.inner.layout().obs_dim, self.inner.layout().act_dim);
+        if obs.shape()[1] != od {
+            return Err(PyValueError::new_err(format!(
+                "observation has shape ({rows}, {}), expected (B, {od}) for this env",
+                obs.shape()[1]
+            )));
+        }
+        let o = obs.as_slice().map_err(|_| PyValueError::new_err("observation must be C-contiguous"))?;
+        let out = PyArray2::<f32>::zeros(py, [rows, ad], false);
+        {
+            let mut w = out.readwrite();
+            let a = w.as_slice_mut().expect("a new array is contiguous");
+            let inner = &mut self.inner;
+            let done = match env {
+                None => py.detach(|| guarded("planner", || inner.act(o, None, a)))?,
+                Some(e) => {
+                    if let Ok(mut v) = e.extract::<PyRefMut<'_, PyVecEnv>>() {
+                        let (envs, workers) = v.inner.envs_and_workers();
+                        py.detach(|| guarded("planner", || inner.act_shared(o, Some(envs), workers, a)))?
+                    } else if let Ok(g) = e.extract::<PyRef<'_, PyGalleryEnv>>() {
+                        let envs = std::slice::from_ref(&g.env);
+                        py.detach(|| guarded("planner", || inner.act(o, Some(envs), a)))?
+                    } else {
+                        return Err(PyTypeError::new_err("env must be a vl_gym core GalleryEnv or VecEnv"));
+                    }
+                }
+            };
+            done.map_err(config_error)?;
+        }
+        Ok(out)
+    }
+}
+
 /// A validated scenario from TOML or JSON text.
 fn scenario(text: &str, format: &str) -> PyResult<Scenario> {
     let cfg = parse(text, format)?;
@@ -530,12 +595,12 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(default_env_config, m)?)?;
     m.add_function(wrap_pyfunction!(env_config, m)?)?;
     m.add_function(wrap_pyfunction!(env_spec, m)?)?;
-    m.add_function(wrap_pyfunction!(half_spans, m)?)?;
     m.add_function(wrap_pyfunction!(named_linkages, m)?)?;
     m.add_function(wrap_pyfunction!(paper_schedule, m)?)?;
     m.add_function(wrap_pyfunction!(suite_galleries, m)?)?;
     m.add("INFO_KEYS", INFO_KEYS.to_vec())?;
     m.add_class::<PyGalleryEnv>()?;
     m.add_class::<PyVecEnv>()?;
+    m.add_class::<PyPlanner>()?;
     Ok(())
 }

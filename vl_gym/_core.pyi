@@ -13,13 +13,13 @@ __all__ = [
     "default_env_config",
     "env_config",
     "env_spec",
-    "half_spans",
     "named_linkages",
     "paper_schedule",
     "suite_galleries",
     "INFO_KEYS",
     "GalleryEnv",
     "VecEnv",
+    "Planner",
 ]
 
 __version__: str
@@ -50,9 +50,6 @@ def env_spec(config_json: str) -> dict[str, Any]:
     ``observation_names``, ``info`` ((name, dtype, unit, doc) tuples in write order),
     ``env_step_s``, ``max_episode_steps``, ``stations_m``, ``n_joints``, ``theta_min_rad``
     and ``passable_half_width_m``."""
-
-def half_spans(config_json: str, thetas: list[float]) -> list[float]:
-    """The formation's half-span across its heading at each joint angle theta_1 (rad), m."""
 
 def named_linkages() -> dict[str, str]:
     """The named formations as ``{name: linkage JSON}``."""
@@ -132,3 +129,15 @@ class VecEnv:
     def state(self, index: int) -> dict[str, Any]: ...
     def corridor(self, index: int, step_m: float = 0.02, reach_m: float = 3.0) -> dict[str, np.ndarray]: ...
     def render(self, index: int, width: int, height: int, span_m: float) -> np.ndarray: ...
+
+@final
+class Planner:
+    """An analytic planner ("paper", "geometric" or "oracle") for the envs of one config."""
+
+    def __new__(cls, config_json: str, kind: str, settings_json: str = "{}") -> Planner: ...
+    @property
+    def settings_json(self) -> str: ...
+    @property
+    def needs_env(self) -> bool: ...
+    def act(self, obs: np.ndarray, env: GalleryEnv | VecEnv | None = None) -> np.ndarray:
+        """Actions [B, act_dim] (float32) for observations [B, obs_dim] (float64), row i from env i."""

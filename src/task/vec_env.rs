@@ -317,6 +317,11 @@ impl VecEnv {
         if self.lanes && self.envs.len() >= LANES * threads { LANES } else { 1 }
     }
 
+    /// The envs and the threads that step them, for other work over the batch (a planner's).
+    pub(crate) fn envs_and_workers(&mut self) -> (&[GalleryEnv], Option<&mut Workers>) {
+        (&self.envs, self.workers.as_mut())
+    }
+
     /// Whether sub-env `i` has ended and awaits a reset.
     pub fn needs_reset(&self, i: usize) -> bool {
         self.done[i]

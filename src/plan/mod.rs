@@ -1,0 +1,145 @@
+//! Planners over a task: the analytic baselines that the learned policies are measured
+//! against, batched over a [`VecEnv`](crate::task::vec_env::VecEnv)'s envs (or one
+//! [`GalleryEnv`]), reading the courses and the agents directly.
+//!
+//! - [`paper`]: PaperSchedule, the paper's Eqs. 13–15 replayed in time (observation only);
+//! - [`geometric`]: GeometricPlanner, the largest joint angle that fits the look-ahead rays
+//!   (observation only);
+//! - [`oracle`]: OraclePlanner, which plans from the whole course (reads the env).
+//!
+//! Every planner reads the observation's columns and writes the action's entries by name
+//! ([`layout`]), so neither a position in the observation nor one in the action is written
+//! here.
+
+pub mod geometric;
+pub mod layout;
+pub mod oracle;
+pub mod paper;
+
+use crate::error::{ConfigError, Result, from_json};
+use crate::task::env::{GalleryEnv, Task};
+use crate::task::workers::{Workers, for_each_shared};
+use geometric::Geometric;
+use layout::Layout;
+use oracle::{Oracle, Plan};
+use paper::Paper;
+
+/// The planners by name.
+pub const PLANNER_KINDS: [&str; 3] = ["paper", "geometric", "oracle"];
+
+#[derive(Clone, Debug)]
+enum Kind {
+    Paper(Paper),
+    Geometric(Geometric),
+    Oracle(Oracle),
+}
+
+/// A planner for the envs of one task, acting on a batch of observation rows (row i is env i's).
+#[derive(Clone, Debug)]
+pub struct Planner {
+    layout: Layout,
+    kind: Kind,
+    /// The oracle's plan of each env's course, rebuilt when its episode starts.
+    plans: Vec<Option<Plan>>,
+}
+
+impl Planner {
+    /// The planner `kind` (one of [`PLANNER_KINDS`]) with its settings as JSON (an object;
+    /// missing keys take their defaults), for `task`'s envs.
+    pub fn new(task: &Task, kind: &str, settings_json: &str) -> Result<Self> {
+        let layout = Layout::new(task)?;
+        let kind = match kind {
+            "paper" => Kind::Paper(Paper::new(from_json(settings_json, "planner")?)?),
+            "geometric" => Kind::Geometric(Geometric::new(from_json(settings_json, "planner")?, &layout)?),
+            "oracle" => Kind::Oracle(Oracle::new(from_json(settings_json, "planner")?, &layout)?),
+            other => {
+                return Err(ConfigError::new(
+                    "planner",
+                    format!("unknown planner {other:?}; one of {}", PLANNER_KINDS.join(", ")),
+                ));
+            }
+        };
+        Ok(Self { layout, kind, plans: Vec::new() })
+    }
+
+    /// Whether it reads the envs (not only the observation).
+    pub fn needs_envs(&self) -> bool {
+        matches!(self.kind, Kind::Oracle(_))
+    }
+
+    /// Its settings, every key with its value (defaults filled), as JSON.
+    pub fn settings_json(&self) -> String {
+        let json = match &self.kind {
+            Kind::Paper(p) => serde_json::to_string(p.config()),
+            Kind::Geometric(g) => serde_json::to_string(g.config()),
+            Kind::Oracle(o) => serde_json::to_string(o.config()),
+        };
+        json.expect("settings serialise")
+    }
+
+    /// What it reads and writes.
+    pub fn layout(&self) -> &Layout {
+        &self.layout
+    }
+
+    /// Actions [B, act_dim] for observations [B, obs_dim] (row i from `envs[i]`, which a
+    /// planner that [needs envs](Self::needs_envs) reads). Every action entry a planner does
+    /// not drive is 0.
+    pub fn act(&mut self, obs: &[f64], envs: Option<&[GalleryEnv]>, out: &mut [f32]) -> Result<()> {
+        self.act_shared(obs, envs, None, out)
+    }
+
+    /// [`act`](Self::act), the rows shared between `workers`' threads.
+    pub(crate) fn act_shared(
+        &mut self,
+        obs: &[f64],
+        envs: Option<&[GalleryEnv]>,
+        workers: Option<&mut Workers>,
+        out: &mut [f32],
+    ) -> Result<()> {
+        let (od, ad) = (self.layout.obs_dim, self.layout.act_dim);
+        if obs.len() % od != 0 || obs.is_empty() {
+            return Err(ConfigError::new(
+                "observation",
+                format!("has {} values, not a whole number of rows of {od} (this env's observation size)", obs.len()),
+            ));
+        }
+        let rows = obs.len() / od;
+        if out.len() != rows * ad {
+            return Err(ConfigError::new("actions", format!("has {} values, expected {rows} x {ad}", out.len())));
+        }
+        if let Some(i) = obs.iter().position(|v| !v.is_finite()) {
+            return Err(ConfigError::new("observation", format!("value {i} is {} (must be finite)", obs[i])));
+        }
+        let envs: Vec<Option<&GalleryEnv>> = match envs {
+            Some(e) if e.len() == rows => e.iter().map(Some).collect(),
+            Some(e) => {
+                return Err(ConfigError::new(
+                    "observation",
+                    format!("has {rows} rows for {} envs (row i is env i's observation)", e.len()),
+                ));
+            }
+            None if self.needs_envs() => {
+                return Err(ConfigError::new("env", "this planner reads its env's course: build it from the env"));
+            }
+            None => vec![None; rows],
+        };
+        self.plans.resize(rows, None);
+        out.fill(0.0);
+        let (lay, kind) = (&self.layout, &self.kind);
+        let items = obs.chunks(od).zip(out.chunks_mut(ad)).zip(self.plans.iter_mut().zip(envs));
+        for_each_shared(workers, items, |((o, a), (plan, env))| match kind {
+            Kind::Paper(p) => p.act(lay, o, a),
+            Kind::Geometric(g) => g.act(lay, o, a),
+            Kind::Oracle(orc) => {
+                let env = env.expect("envs checked");
+                if plan.is_none() || o[lay.time] == 0.0 {
+                    *plan = Some(orc.plan(lay, env.course()));
+                }
+                let s_tip = env.course().project(env.positions()[lay.tip_agent]).s;
+                orc.act(lay, o, plan.as_ref().expect("planned"), s_tip, a);
+            }
+        });
+        Ok(())
+    }
+}
