@@ -41,12 +41,14 @@ study: install
 reproduce: install
 	$(VENV)/bin/vl-gym reproduce --out $(OUT)
 
-# Formatting, lints and the extension's type stub against the built module.
+# Formatting, lints (no module uses another's private names: tools/check_private_names.py) and
+# the extension's type stub against the built module.
 lint: install
 	cargo fmt --check
 	cargo clippy --all-targets --features python -- -D warnings
 	$(VENV)/bin/ruff check .
 	$(VENV)/bin/ruff format --check .
+	$(PY) tools/check_private_names.py
 	$(PY) -m mypy.stubtest vl_gym._core
 
 # The lane tests again with the baseline build of the lane step (AVX2 off), so both run here.
