@@ -48,3 +48,47 @@ def test_observation_planners_reproduce_every_recorded_action_bit_for_bit(planne
 def test_the_oracle_reproduces_its_recorded_actions_within_float32_rounding_of_the_course():
     same, total, worst = replay("oracle")
     assert total > 100_000 and same >= 0.995 * total and worst <= 1e-5, (same, total, worst)
+
+
+@pytest.mark.parametrize(
+    "config",
+    [
+        {"linkage": {"n_agents": 5, "links": [{"agents": [0, 1, 2, 3, 4], "spacing_m": 0.1}]}},
+        {"sensing": {"stations_m": [0.5]}},
+        {"sensing": {"stations_m": [0.6, 1.2]}},
+        {"limits": {"max_lateral_mps": 0.0, "max_heading_rate_deg": 0.0}},
+    ],
+    ids=["one link", "one station", "none near", "zero limits"],
+)
+def test_every_planner_acts_finitely_on_envs_the_python_planners_failed_on(config):
+    from vl_gym import GalleryEnv
+
+    env = GalleryEnv(gallery="paper", **config)
+    for planner in PLANNERS.values():
+        policy = planner(env)
+        obs, _ = env.reset(seed=0)
+        for _ in range(20):
+            action, _ = policy.predict(obs)
+            assert action.shape == env.action_space.shape and np.isfinite(action).all()
+            obs, _, terminated, truncated, _ = env.step(action)
+            if terminated or truncated:
+                break
+
+
+def test_bad_settings_and_observations_are_refused_by_name():
+    from vl_gym import ConfigError, GalleryEnv
+    from vl_gym.baselines import GeometricPlanner, OraclePlanner
+
+    env = GalleryEnv(gallery="paper")
+    with pytest.raises(ConfigError, match="margin") as e:
+        GeometricPlanner(env, margin_m=-1.0)
+    assert e.value.key == "planner.margin_m"
+    with pytest.raises(ConfigError) as e:
+        OraclePlanner(env, horizon=3.0)
+    assert e.value.key.startswith("planner") and "horizon" in str(e.value)
+    assert GeometricPlanner(env, slow_mps=0.1).settings["slow_mps"] == 0.1
+    with pytest.raises(ValueError, match="expected"):
+        GeometricPlanner(env).predict(np.zeros(7))
+    obs, _ = env.reset(seed=0)
+    with pytest.raises(ValueError, match="2 rows for 1 envs"):
+        OraclePlanner(env).predict(np.stack([obs, obs]))
