@@ -686,15 +686,18 @@ def test_sb3_render_equals_dummy_vec_env():
 
 
 def test_sb3_render_human_does_not_recurse():
-    """``render_mode="human"`` (GalleryEnv has it) either renders or is refused at
-    construction with a ValueError; render() must not recurse (VecEnv.render calls
-    env_method("render"), which ours turns into self.render())."""
-    try:
-        env = make_sb3(2, render_mode="human")
-    except ValueError:
-        return
+    """``render_mode="human"`` (GalleryEnv has it) is refused at construction with a ValueError
+    naming it; and were it set, render() must not recurse: VecEnv.render then calls
+    env_method("render"), which ours answers with each sub-env's frame instead of calling
+    self.render() again."""
+    with pytest.raises(ValueError, match="render_mode"):
+        make_sb3(2, render_mode="human")
+    env = make_sb3(2, render_mode="rgb_array")
     env.reset()
-    env.render()
+    env.render_mode = "human"  # past the constructor's check: VecEnv.render's "human" branch
+    assert env.render() is None  # a RecursionError if env_method("render") came back here
+    frames = env.env_method("render")
+    assert len(frames) == 2 and all(f.shape == (288, 480, 3) and f.dtype == np.uint8 for f in frames)
 
 
 def test_sb3_bad_render_mode_is_refused():

@@ -31,12 +31,12 @@ from ..scenarios import load_scenario, run_scenario
 from .evaluate import EVAL_SEED, PLANNERS, LearnedPolicy, run_batch, t_interval, wilson
 
 SEVERITIES = ("low", "mid", "high")
-LOST = (1, 7, 3)  # agents lost to their link servers (not a tip, not the joint)
 FAULTS: dict[str, list[dict[str, Any]]] = {
     "velocity_noise": [{"velocity_noise_mps": v} for v in (0.01, 0.03, 0.05)],
     "localisation_noise": [{"localisation_noise_m": v} for v in (0.005, 0.01, 0.02)],
     "drift": [{"drift_mps": [0.0, v]} for v in (0.02, 0.05, 0.1)],
     "limits": [{"speed_limit_mps": v, "accel_limit_mps2": a} for v, a in ((0.5, 5.0), (0.3, 2.0), (0.2, 1.0))],
+    # Agents lost to their link servers: 1, then 7, then 3 (not a tip, not the joint).
     "lost_agents": [
         {"failures": [{"agent": a, "time_s": 2.0, "mode": "lost"} for a in (1, 7, 3)[:k]]} for k in (1, 2, 3)
     ],
