@@ -483,8 +483,8 @@ impl PyPlanner {
                 None => py.detach(|| guarded("planner", || inner.act(o, None, a)))?,
                 Some(e) => {
                     if let Ok(mut v) = e.extract::<PyRefMut<'_, PyVecEnv>>() {
-                        let (envs, workers) = v.inner.envs_and_workers();
-                        py.detach(|| guarded("planner", || inner.act_shared(o, Some(envs), workers, a)))?
+                        let vec = &mut v.inner;
+                        py.detach(|| guarded("planner", || inner.act_vec(o, vec, a)))?
                     } else if let Ok(g) = e.extract::<PyRef<'_, PyGalleryEnv>>() {
                         let envs = std::slice::from_ref(&g.env);
                         py.detach(|| guarded("planner", || inner.act(o, Some(envs), a)))?

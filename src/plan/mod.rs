@@ -18,6 +18,7 @@ pub mod paper;
 
 use crate::error::{ConfigError, Result, from_json};
 use crate::task::env::{GalleryEnv, Task};
+use crate::task::vec_env::VecEnv;
 use crate::task::workers::{Workers, for_each_shared};
 use geometric::Geometric;
 use layout::Layout;
@@ -89,8 +90,14 @@ impl Planner {
         self.act_shared(obs, envs, None, out)
     }
 
-    /// [`act`](Self::act), the rows shared between `workers`' threads.
-    pub(crate) fn act_shared(
+    /// [`act`](Self::act) for the envs of `vec` (row i from sub-env i), shared between the
+    /// threads that step them.
+    pub fn act_vec(&mut self, obs: &[f64], vec: &mut VecEnv, out: &mut [f32]) -> Result<()> {
+        let (envs, workers) = vec.envs_and_workers();
+        self.act_shared(obs, Some(envs), workers, out)
+    }
+
+    fn act_shared(
         &mut self,
         obs: &[f64],
         envs: Option<&[GalleryEnv]>,

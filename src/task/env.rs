@@ -237,11 +237,10 @@ impl GalleryEnv {
         let positions = vec![Vec2::zeros(); n];
         let reference = Reference { position: Vec2::zeros(), heading: 0.0, theta: vec![PI; nj] };
         let act_dim = task.spec.action_dim();
-        // Until the first reset, the fixed course, the pool's first or (a placeholder) the paper's.
+        // Until the first reset, the fixed course or (a placeholder) the paper's.
         let course = match &task.courses {
             CourseSource::Fixed(c) => c.clone(),
-            CourseSource::Pool(p) => p[0].clone(),
-            CourseSource::Random(..) => Arc::new(Course::paper()),
+            CourseSource::Pool(_) | CourseSource::Random(..) => Arc::new(Course::paper()),
         };
         Self {
             ctrl: Controller::new(task.linkage.clone(), task.cfg.controller.clone(), &positions),
@@ -745,19 +744,21 @@ mod tests {
     fn a_pool_is_built_once_and_each_episode_draws_from_it() {
         let pool = |size| CourseConfig::Pool { size, seed: 3, random: Default::default() };
         let (mut e, mut o, mut i) = env(EnvConfig { gallery: pool(5), ..Default::default() });
-        let CourseSource::Pool(members) = &e.task().courses else { panic!("a pool") };
-        let members = members.clone();
+        let CourseSource::Pool(built) = &e.task().courses else { panic!("a pool") };
+        assert!(!built.is_built(), "a pool is built when first drawn from, not before");
+        let built = built.clone();
         let mut drawn = std::collections::BTreeSet::new();
         for seed in 0..40 {
             e.reset(Some(seed), None, &mut o, &mut i);
-            let at = members.iter().position(|m| Arc::ptr_eq(m, &e.course)).expect("a member of the pool");
+            let at = built.members().iter().position(|m| Arc::ptr_eq(m, &e.course)).expect("a member of the pool");
             drawn.insert(at);
         }
         assert_eq!(drawn.len(), 5, "40 episodes draw every member of 5");
         // Member i depends on the seed and i only: a smaller pool is a prefix of a larger one.
         let small = Task::new(EnvConfig { gallery: pool(2), ..Default::default() }).unwrap();
         let CourseSource::Pool(prefix) = &small.courses else { panic!("a pool") };
-        for (a, b) in prefix.iter().zip(members.iter()) {
+        let members = built.members();
+        for (a, b) in prefix.members().iter().zip(members) {
             assert_eq!(a.centerline(), b.centerline());
         }
         assert_ne!(members[0].centerline(), members[1].centerline());

@@ -9,7 +9,7 @@ use crate::world::gallery::{Gallery, Wall};
 use crate::world::generator::{random_course, random_course_into};
 use crate::world::suite::suite_gallery;
 use rand::{Rng, RngExt, SeedableRng};
-use std::sync::Arc;
+use std::sync::{Arc, OnceLock};
 
 /// Builds and validates the gallery a config names.
 pub fn build_gallery(cfg: &GalleryConfig) -> Result<Gallery> {
@@ -70,27 +70,59 @@ fn pool_member(cfg: &RandomGalleryConfig, passable_half_width: f64, seed: u64, i
     random_course(cfg, passable_half_width, &mut rand::rngs::StdRng::from_seed(key))
 }
 
+/// Random courses built once, when an episode first draws from them (so validating a config
+/// builds none); member i depends only on the seed and i.
+#[derive(Debug)]
+pub struct Pool {
+    random: RandomGalleryConfig,
+    size: usize,
+    seed: u64,
+    passable_half_width: f64,
+    members: OnceLock<Arc<[Arc<Course>]>>,
+}
+
+impl Pool {
+    /// The members, built on the first call.
+    pub fn members(&self) -> &[Arc<Course>] {
+        self.members.get_or_init(|| {
+            (0..self.size)
+                .map(|i| Arc::new(pool_member(&self.random, self.passable_half_width, self.seed, i)))
+                .collect()
+        })
+    }
+
+    /// Whether the members have been built.
+    pub fn is_built(&self) -> bool {
+        self.members.get().is_some()
+    }
+}
+
 /// Where an episode's course comes from: a course built once, a pool of them, or the generator.
 #[derive(Clone, Debug)]
 pub enum CourseSource {
     /// The same course every episode.
     Fixed(Arc<Course>),
     /// Courses built once; each episode draws one.
-    Pool(Arc<[Arc<Course>]>),
+    Pool(Arc<Pool>),
     /// A fresh random course every episode, for a formation of this passable half-width (m).
     Random(RandomGalleryConfig, f64),
 }
 
 impl CourseSource {
-    /// Validates `cfg` and builds a fixed course once; `passable_half_width` is the
-    /// formation's half-span at θ_min plus the agent radius (m). Errors name keys under `gallery`.
+    /// Validates `cfg` and builds a fixed course once (a pool is built when first drawn from);
+    /// `passable_half_width` is the formation's half-span at θ_min plus the agent radius (m).
+    /// Errors name keys under `gallery`.
     pub fn new(cfg: &CourseConfig, passable_half_width: f64) -> Result<Self> {
         cfg.validate()?;
         match cfg {
             CourseConfig::Random(rc) => Ok(Self::Random(rc.clone(), passable_half_width)),
-            CourseConfig::Pool { size, seed, random } => Ok(Self::Pool(
-                (0..*size).map(|i| Arc::new(pool_member(random, passable_half_width, *seed, i))).collect(),
-            )),
+            CourseConfig::Pool { size, seed, random } => Ok(Self::Pool(Arc::new(Pool {
+                random: random.clone(),
+                size: *size,
+                seed: *seed,
+                passable_half_width,
+                members: OnceLock::new(),
+            }))),
             fixed => {
                 let mut unused = rand::rngs::StdRng::seed_from_u64(0);
                 Ok(Self::Fixed(Arc::new(build_course(fixed, passable_half_width, &mut unused)?)))
@@ -103,7 +135,10 @@ impl CourseSource {
     pub fn draw_into(&self, rng: &mut impl Rng, course: &mut Arc<Course>) {
         match (self, Arc::get_mut(course)) {
             (Self::Fixed(c), _) => *course = c.clone(),
-            (Self::Pool(p), _) => *course = p[rng.random_range(0..p.len())].clone(),
+            (Self::Pool(p), _) => {
+                let members = p.members();
+                *course = members[rng.random_range(0..members.len())].clone();
+            }
             (Self::Random(rc, half_width), Some(c)) => random_course_into(rc, *half_width, rng, c),
             (Self::Random(rc, half_width), None) => *course = Arc::new(random_course(rc, *half_width, rng)),
         }
