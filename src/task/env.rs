@@ -92,6 +92,26 @@ pub(crate) struct Kinematics<'a> {
     pub cmd: &'a Command,
 }
 
+/// Agents touching a wall, overlapping pairs, and the smallest clearance (m, read up to the
+/// gallery's query reach).
+#[derive(Clone, Copy, Debug)]
+struct Contacts {
+    wall: usize,
+    pair: usize,
+    min_clear: f64,
+}
+
+/// How an env step (or a reset) ended, as its observation and info report it.
+struct StepEnd {
+    success: bool,
+    contacts: Contacts,
+    /// Largest tracking error over the step (m).
+    tracking: f64,
+    /// Formation width across the centre line (m).
+    coverage: f64,
+    reward: RewardTerms,
+}
+
 /// The agents on the course: their mean arc length (m), whether all are past the exit, and
 /// the formation's width across the centre line (the spread of their lateral offsets, m).
 struct OnCourse {
@@ -379,10 +399,14 @@ impl GalleryEnv {
         let at = self.on_course();
         self.mean_s = at.mean_s;
         self.needs_reset = false;
-        let tracking = self.tracking_now();
-        let (wall, pair, min_clear) = self.collisions();
-        let dir = self.heading_dir();
-        self.write(obs, info, false, wall, pair, min_clear, tracking, at.width, dir, RewardTerms::default());
+        let end = StepEnd {
+            success: false,
+            contacts: self.collisions(),
+            tracking: self.tracking_now(),
+            coverage: at.width,
+            reward: RewardTerms::default(),
+        };
+        self.write(obs, info, &end);
     }
 
     /// One env step: checks the action (every entry finite; values outside [−1, 1] are
@@ -485,9 +509,9 @@ impl GalleryEnv {
             // One broadcast of the new joint angles to the k link servers.
             self.bits += (self.task.linkage.k() as u64 * cfg.communication.bits_per_coordinate as u64) as f64;
         }
-        let (wall, pair, min_clear) = self.collisions();
+        let contacts = self.collisions();
+        let Contacts { wall, pair, min_clear } = contacts;
         let OnCourse { mean_s, all_past: success, width: coverage } = self.on_course();
-        let dir = self.heading_dir();
         let cfg = &self.task.cfg;
         let w = &cfg.reward;
         let smooth: f32 = self.action.iter().zip(&self.prev_action).map(|(a, b)| (a - b) * (a - b)).sum::<f32>()
@@ -507,7 +531,7 @@ impl GalleryEnv {
         let terminated = success || (collided && cfg.terminate_on_collision);
         let truncated = !terminated && self.steps >= self.max_steps;
         self.needs_reset = terminated || truncated;
-        self.write(obs, info, success, wall, pair, min_clear, tracking, coverage, dir, terms);
+        self.write(obs, info, &StepEnd { success, contacts, tracking, coverage, reward: terms });
         StepOutcome { reward: terms.sum(), terminated, truncated }
     }
 
@@ -516,11 +540,11 @@ impl GalleryEnv {
         worst.fold(0.0, f64::max).sqrt()
     }
 
-    fn collisions(&mut self) -> (usize, usize, f64) {
+    fn collisions(&mut self) -> Contacts {
         let r = self.task.cfg.agents.radius_m;
-        let min = self.course.gallery.clearances_capped(&self.positions, r, &mut self.clearance);
+        let min_clear = self.course.gallery.clearances_capped(&self.positions, r, &mut self.clearance);
         let wall = self.clearance.iter().filter(|&&c| c < 0.0).count();
-        (wall, agent_collisions(&self.positions, r), min)
+        Contacts { wall, pair: agent_collisions(&self.positions, r), min_clear }
     }
 
     /// Where the agents are along the course.
@@ -544,22 +568,9 @@ impl GalleryEnv {
     }
 
     /// Measures what the observation reads (the look-ahead rays, the fitted tip on the
-    /// course) and writes the observation and info rows; `dir` is the unit vector along the
-    /// reference heading.
-    #[allow(clippy::too_many_arguments)]
-    fn write(
-        &mut self,
-        obs: &mut [f32],
-        info: &mut [f64],
-        success: bool,
-        wall: usize,
-        pair: usize,
-        min_clear: f64,
-        tracking: f64,
-        coverage: f64,
-        dir: Vec2,
-        reward: RewardTerms,
-    ) {
+    /// course) and writes the observation and info rows of a step that ended as `end` says.
+    fn write(&mut self, obs: &mut [f32], info: &mut [f64], end: &StepEnd) {
+        let dir = self.heading_dir();
         let task = &*self.task;
         let (cfg, c) = (&task.cfg, &*self.course);
         let sensing = &cfg.sensing;
@@ -583,18 +594,18 @@ impl GalleryEnv {
             theta_cmd: &self.reference.theta,
             controller: &self.ctrl,
             pose_error: [dir.x * d.x + dir.y * d.y, -dir.y * d.x + dir.x * d.y, cmd.angle_to(&fitted)],
-            tracking,
+            tracking: end.tracking,
             rays: &self.rays,
             prev_action: &self.prev_action,
-            success,
-            wall_collisions: wall,
-            agent_collisions: pair,
-            min_clearance: min_clear,
-            coverage,
+            success: end.success,
+            wall_collisions: end.contacts.wall,
+            agent_collisions: end.contacts.pair,
+            min_clearance: end.contacts.min_clear,
+            coverage: end.coverage,
             progress: (self.mean_s - c.start_s) / (c.exit_s - c.start_s),
             bits: self.bits,
             time_s: self.steps as f64 * cfg.frame_skip as f64 * cfg.dt,
-            reward,
+            reward: end.reward,
         };
         task.spec.write_info(&r, info);
         task.spec.write_observation(&r, obs);
@@ -612,8 +623,6 @@ pub fn check_action(action: &[f32], dim: usize) -> std::result::Result<(), StepE
     Ok(())
 }
 
-/// Half-span across the heading of the formation at joint angle θ₁ = `theta`, other joints
-/// straight (m): the larger of the two sides of the symmetric arrow.
 /// The formation's placeholders for `reference` (m).
 fn placeholders(linkage: &Linkage, reference: &Reference) -> Vec<Vec2> {
     let mut p = vec![Vec2::zeros(); linkage.n_agents()];
@@ -628,6 +637,8 @@ fn placeholders_into(linkage: &Linkage, reference: &Reference, out: &mut [Vec2])
     linkage.placeholders_from_frames(&frames, out);
 }
 
+/// Half-span across the heading of the formation at joint angle θ₁ = `theta`, other joints
+/// straight (m): the larger of the two sides of the symmetric arrow.
 fn half_span(linkage: &Linkage, theta: f64) -> f64 {
     let nj = linkage.n_joints();
     let mut th = vec![PI; nj];

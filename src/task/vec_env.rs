@@ -62,6 +62,26 @@ pub struct StepBuffers<'a> {
     pub has_final: &'a mut [bool],
 }
 
+impl<'a> StepBuffers<'a> {
+    /// The buffers in groups of `g` rows (`od`, `id`: observation and info length per row).
+    fn groups(self, g: usize, od: usize, id: usize) -> impl DoubleEndedIterator<Item = Self> + ExactSizeIterator {
+        let Self { obs, rewards, terminated, truncated, info, final_obs, final_info, has_final } = self;
+        let rows = (obs.chunks_mut(g * od).zip(info.chunks_mut(g * id)))
+            .zip(rewards.chunks_mut(g).zip(terminated.chunks_mut(g)).zip(truncated.chunks_mut(g)))
+            .zip(final_obs.chunks_mut(g * od).zip(final_info.chunks_mut(g * id)).zip(has_final.chunks_mut(g)));
+        rows.map(|(((obs, info), ((rewards, terminated), truncated)), ((final_obs, final_info), has_final))| Self {
+            obs,
+            rewards,
+            terminated,
+            truncated,
+            info,
+            final_obs,
+            final_info,
+            has_final,
+        })
+    }
+}
+
 /// Owned output buffers sized for a batch, for Rust callers (Python hands in numpy arrays).
 pub struct Outputs {
     /// `[B, obs_dim]`
@@ -263,49 +283,40 @@ impl VecEnv {
         }
         let g = self.group_size();
         let (mode, courses, task) = (self.mode, self.courses.as_ref(), self.envs[0].task().clone());
-        let StepBuffers { obs, rewards, terminated, truncated, info, final_obs, final_info, has_final } = out;
-        let groups = (self.envs.chunks_mut(g).zip(actions.chunks(g * ad)))
-            .zip(obs.chunks_mut(g * od).zip(info.chunks_mut(g * id)))
-            .zip(rewards.chunks_mut(g).zip(terminated.chunks_mut(g)).zip(truncated.chunks_mut(g)))
-            .zip(final_obs.chunks_mut(g * od).zip(final_info.chunks_mut(g * id)).zip(has_final.chunks_mut(g)))
-            .zip(self.done.chunks_mut(g));
-        // Envs, actions, obs, info; rewards, terminated, truncated; final obs, final info, has-final; done.
-        for_each_shared(
-            self.workers.as_mut(),
-            groups,
-            |(((((envs, a), (o, inf)), ((r, te), tr)), ((fo, fi), hf)), d)| {
-                let mut live = [false; LANES];
-                for (l, env) in envs.iter_mut().enumerate() {
-                    hf[l] = false;
-                    let (o, inf) = (&mut o[l * od..(l + 1) * od], &mut inf[l * id..(l + 1) * id]);
-                    if d[l] && mode == AutoresetMode::NextStep {
-                        env.reset(None, courses, o, inf);
-                        (r[l], te[l], tr[l], d[l]) = (0.0, false, false, false);
-                        continue;
-                    }
-                    env.begin_step(&a[l * ad..(l + 1) * ad]).expect("actions checked and envs reset");
-                    live[l] = true;
+        // Each group: its envs, their actions, their done flags and their rows of the buffers.
+        let groups = self.envs.chunks_mut(g).zip(actions.chunks(g * ad)).zip(self.done.chunks_mut(g));
+        for_each_shared(self.workers.as_mut(), groups.zip(out.groups(g, od, id)), |(((envs, a), d), out)| {
+            let mut live = [false; LANES];
+            for (l, env) in envs.iter_mut().enumerate() {
+                out.has_final[l] = false;
+                let (o, inf) = (&mut out.obs[l * od..(l + 1) * od], &mut out.info[l * id..(l + 1) * id]);
+                if d[l] && mode == AutoresetMode::NextStep {
+                    env.reset(None, courses, o, inf);
+                    (out.rewards[l], out.terminated[l], out.truncated[l], d[l]) = (0.0, false, false, false);
+                    continue;
                 }
-                // The courses the queries after the simulator steps will read, asked for now.
-                for (env, _) in envs.iter().zip(live).filter(|(_, live)| *live) {
-                    env.course().prefetch();
+                env.begin_step(&a[l * ad..(l + 1) * ad]).expect("actions checked and envs reset");
+                live[l] = true;
+            }
+            // The courses the queries after the simulator steps will read, asked for now.
+            for (env, _) in envs.iter().zip(live).filter(|(_, live)| *live) {
+                env.course().prefetch();
+            }
+            let tracking = lanes::periods(&task, envs, &live);
+            for (l, env) in envs.iter_mut().enumerate().filter(|&(l, _)| live[l]) {
+                let (o, inf) = (&mut out.obs[l * od..(l + 1) * od], &mut out.info[l * id..(l + 1) * id]);
+                let s = env.finish_step(tracking[l], o, inf);
+                (out.rewards[l], out.terminated[l], out.truncated[l]) = (s.reward, s.terminated, s.truncated);
+                d[l] = s.terminated || s.truncated;
+                if d[l] && mode == AutoresetMode::SameStep {
+                    out.final_obs[l * od..(l + 1) * od].copy_from_slice(o);
+                    out.final_info[l * id..(l + 1) * id].copy_from_slice(inf);
+                    out.has_final[l] = true;
+                    env.reset(None, courses, o, inf);
+                    d[l] = false;
                 }
-                let tracking = lanes::periods(&task, envs, &live);
-                for (l, env) in envs.iter_mut().enumerate().filter(|&(l, _)| live[l]) {
-                    let (o, inf) = (&mut o[l * od..(l + 1) * od], &mut inf[l * id..(l + 1) * id]);
-                    let s = env.finish_step(tracking[l], o, inf);
-                    (r[l], te[l], tr[l]) = (s.reward, s.terminated, s.truncated);
-                    d[l] = s.terminated || s.truncated;
-                    if d[l] && mode == AutoresetMode::SameStep {
-                        fo[l * od..(l + 1) * od].copy_from_slice(o);
-                        fi[l * id..(l + 1) * id].copy_from_slice(inf);
-                        hf[l] = true;
-                        env.reset(None, courses, o, inf);
-                        d[l] = false;
-                    }
-                }
-            },
-        );
+            }
+        });
         Ok(())
     }
 
