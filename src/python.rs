@@ -12,7 +12,8 @@ use crate::task::config::EnvConfig;
 use crate::task::env::{GalleryEnv, StepError, Task};
 use crate::task::spec::{Dtype, INFO, INFO_KEYS, Value};
 use crate::task::vec_env::{AutoresetMode, StepBuffers, VecEnv};
-use crate::world::config::CourseConfig;
+use crate::world::config::{CourseConfig, FAMILY_NAMES};
+use crate::world::gallery::QUERY_REACH;
 use crate::world::course::Course;
 use crate::world::suite::{SUITE, suite_gallery};
 use numpy::{
@@ -200,6 +201,16 @@ fn env_spec<'py>(py: Python<'py>, config_json: &str) -> PyResult<Bound<'py, PyDi
 fn env_config(config_json: &str) -> PyResult<String> {
     let task = task(config_json)?;
     Ok(serde_json::to_string(&task.cfg).expect("configs serialise"))
+}
+
+/// The core's constants that Python reports: the generator's family names and the reach of
+/// the clearance queries (m).
+#[pyfunction]
+fn constants(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("families", FAMILY_NAMES.to_vec())?;
+    d.set_item("query_reach_m", QUERY_REACH)?;
+    Ok(d)
 }
 
 /// The named formations as `{name: linkage JSON}`.
@@ -595,6 +606,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(default_env_config, m)?)?;
     m.add_function(wrap_pyfunction!(env_config, m)?)?;
     m.add_function(wrap_pyfunction!(env_spec, m)?)?;
+    m.add_function(wrap_pyfunction!(constants, m)?)?;
     m.add_function(wrap_pyfunction!(named_linkages, m)?)?;
     m.add_function(wrap_pyfunction!(paper_schedule, m)?)?;
     m.add_function(wrap_pyfunction!(suite_galleries, m)?)?;

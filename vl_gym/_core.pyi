@@ -13,6 +13,7 @@ __all__ = [
     "default_env_config",
     "env_config",
     "env_spec",
+    "constants",
     "named_linkages",
     "paper_schedule",
     "suite_galleries",
@@ -50,6 +51,9 @@ def env_spec(config_json: str) -> dict[str, Any]:
     ``observation_names``, ``info`` ((name, dtype, unit, doc) tuples in write order),
     ``env_step_s``, ``max_episode_steps``, ``stations_m``, ``n_joints``, ``theta_min_rad``
     and ``passable_half_width_m``."""
+
+def constants() -> dict[str, Any]:
+    """The generator's ``families`` and the clearance queries' ``query_reach_m``."""
 
 def named_linkages() -> dict[str, str]:
     """The named formations as ``{name: linkage JSON}``."""

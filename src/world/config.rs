@@ -36,6 +36,9 @@ impl Default for GalleryConfig {
     }
 }
 
+/// The generator's families, as `gallery.families` names them.
+pub const FAMILY_NAMES: [&str; 4] = ["necks", "funnel", "bends", "open"];
+
 /// Relative weights of the generator's families of galleries.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -151,7 +154,7 @@ impl RandomGalleryConfig {
         check_range(&format!("{key}.neck_length_m"), self.neck_length_m, 100.0)?;
         check_range(&format!("{key}.ramp_length_m"), self.ramp_length_m, 100.0)?;
         let f = &self.families;
-        for (k, w) in [("necks", f.necks), ("funnel", f.funnel), ("bends", f.bends), ("open", f.open)] {
+        for (k, w) in FAMILY_NAMES.into_iter().zip([f.necks, f.funnel, f.bends, f.open]) {
             require_at_most(&format!("{key}.families.{k}"), w, 1e6, "")?;
         }
         if !(f.necks + f.funnel + f.bends + f.open > 0.0) {

@@ -27,12 +27,11 @@ from typing import Any
 import numpy as np
 
 from ..baselines import GeometricPlanner, OraclePlanner, PaperSchedule
-from ..config import config_error, suite_galleries
+from ..config import FAMILIES, QUERY_REACH_M, config_error, suite_galleries
 from .train import load_model
 from .train_config import load_train_config
 
 EVAL_SEED = 2_000_000
-FAMILIES = ("necks", "funnel", "bends", "open")
 PLANNERS = {"paper": PaperSchedule, "geometric": GeometricPlanner, "oracle": OraclePlanner}
 METRICS = [
     "success",
@@ -356,7 +355,7 @@ def _report(model, result, by_set, by_stratum, rows_by, names, planners, n_galle
         f"{result['n_random']} held-out galleries, {n_galleries} per family and difficulty (seeds from {EVAL_SEED}, "
         "disjoint from training). Success with its 95 % Wilson interval; time to exit over successful episodes; "
         "coverage is the formation's width across the centre line, weighted by progress; clearances are read up "
-        "to 0.2 m minus the agent radius.",
+        f"to {QUERY_REACH_M:g} m minus the agent radius.",
         "",
         "| galleries | planner | success [95 % CI] | time to exit (s) | coverage (m) | min clearance (m) "
         "| collisions |",
