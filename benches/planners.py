@@ -1,6 +1,7 @@
 """What the analytic planners cost: env steps/s of each driving B native envs on the default
-run's training galleries (difficulty 0.25..1), and the corridor the oracle plans from, per
-gallery. The oracle is DAgger's teacher, so its rate bounds the imitation phase.
+run's training galleries (difficulty 0.25..1), the planner's own rate (observations labelled
+per second, its ``predict`` alone), and the corridor the oracle plans from, per gallery. The
+oracle is DAgger's teacher, so its rate bounds the imitation phase.
 
     python benches/planners.py [--envs 64] [--steps 300]
 """
@@ -36,14 +37,21 @@ def main() -> None:
         policy = planner(env)
         episodes = successes = 0
         t = time.perf_counter()
+        predicting = 0.0
         for _ in range(args.steps):
+            t0 = time.perf_counter()
             act, _ = policy.predict(obs)
+            predicting += time.perf_counter() - t0
             obs, _, dones, infos = env.step(act)
             for i in np.flatnonzero(dones):
                 episodes += 1
                 successes += infos[i]["is_success"]
         rate = args.envs * args.steps / (time.perf_counter() - t)
-        print(f"{planner.__name__:<17} {rate:>9,.0f} env steps/s  ({successes}/{episodes} episodes ended in success)")
+        own = args.envs * args.steps / predicting
+        print(
+            f"{planner.__name__:<17} {rate:>9,.0f} env steps/s, {own:>11,.0f} observations/s labelled "
+            f"({successes}/{episodes} episodes ended in success)"
+        )
 
 
 if __name__ == "__main__":
