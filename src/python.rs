@@ -13,8 +13,8 @@ use crate::task::env::{GalleryEnv, StepError, Task};
 use crate::task::spec::{Dtype, INFO, INFO_KEYS, Value};
 use crate::task::vec_env::{AutoresetMode, StepBuffers, VecEnv};
 use crate::world::config::{CourseConfig, FAMILY_NAMES};
-use crate::world::gallery::QUERY_REACH;
 use crate::world::course::Course;
+use crate::world::gallery::QUERY_REACH;
 use crate::world::suite::{SUITE, suite_gallery};
 use numpy::{
     IntoPyArray, PyArray2, PyArray3, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyReadwriteArray1,

@@ -98,6 +98,11 @@ fn finite(obs: &[f32], info: &[f64]) -> bool {
 }
 
 /// Actions with some entries out of range and some non-finite.
+/// The default formation's action length.
+fn act_dim() -> usize {
+    vl_gym::task::spec::EnvSpec::new(&EnvConfig::default(), 1).action_dim()
+}
+
 fn action(dim: usize) -> impl Strategy<Value = Vec<f32>> {
     let entry = prop_oneof![8 => -1.5f32..1.5, 1 => Just(f32::NAN), 1 => Just(f32::INFINITY), 1 => any::<f32>()];
     prop::collection::vec(entry, dim)
@@ -266,7 +271,7 @@ proptest! {
     fn refused_actions_change_nothing(
         seed in any::<u64>(),
         gallery in gallery_choice(),
-        actions in prop::collection::vec(action(4), 1..60),
+        actions in prop::collection::vec(action(act_dim()), 1..60),
     ) {
         action_property(seed, gallery, actions)?;
     }
@@ -296,7 +301,7 @@ fn fuzz() {
                 .run(&(perturbed(), any::<u64>()), |((cfg, keys), s)| config_property(cfg, keys, s))
                 .map_err(|e| e.to_string()),
             1 => runner
-                .run(&(any::<u64>(), gallery_choice(), prop::collection::vec(action(4), 1..60)), |(s, g, a)| {
+                .run(&(any::<u64>(), gallery_choice(), prop::collection::vec(action(act_dim()), 1..60)), |(s, g, a)| {
                     action_property(s, g, a)
                 })
                 .map_err(|e| e.to_string()),

@@ -662,6 +662,11 @@ mod tests {
         (e, o, i)
     }
 
+    /// `e`'s action with these values by label, the others 0.
+    fn act(e: &GalleryEnv, values: &[(&str, f32)]) -> Vec<f32> {
+        e.spec().action_with(values).expect("labels of the action")
+    }
+
     #[test]
     fn dims_and_names_agree() {
         let (e, _, _) = env(EnvConfig::default());
@@ -678,8 +683,8 @@ mod tests {
         let (mut e, mut o, mut i) = env(EnvConfig::default());
         e.reset(Some(1), None, &mut o, &mut i);
         let before = (e.positions.clone(), o.clone(), e.steps);
-        assert!(e.step(&[0.0, f32::NAN, 0.0, 0.0], &mut o, &mut i).is_err());
-        assert!(e.step(&[0.0, 0.0, 0.0], &mut o, &mut i).is_err());
+        assert!(e.step(&act(&e, &[("lateral", f32::NAN)]), &mut o, &mut i).is_err());
+        assert!(e.step(&act(&e, &[])[1..], &mut o, &mut i).is_err());
         assert_eq!((e.positions.clone(), o.clone(), e.steps), before);
     }
 
@@ -690,7 +695,7 @@ mod tests {
         e.reset(None, None, &mut o, &mut i);
         let mut out = None;
         for _ in 0..400 {
-            let r = e.step(&[1.0, 0.0, 0.0, 0.0], &mut o, &mut i).unwrap();
+            let r = e.step(&act(&e, &[("speed", 1.0)]), &mut o, &mut i).unwrap();
             if r.terminated || r.truncated {
                 out = Some(r);
                 break;
@@ -710,11 +715,12 @@ mod tests {
         assert!((i[cov] - 0.8).abs() < 1e-9, "{}", i[cov]);
         // Turning the heading 27 deg on the spot turns the line: 0.8 cos 27 deg across the
         // corridor, though still 0.8 m across its own heading.
+        let (turn, stop) = (act(&e, &[("speed", -1.0), ("heading_rate", 1.0)]), act(&e, &[("speed", -1.0)]));
         for _ in 0..6 {
-            e.step(&[-1.0, 0.0, 1.0, 0.0], &mut o, &mut i).unwrap();
+            e.step(&turn, &mut o, &mut i).unwrap();
         }
         for _ in 0..10 {
-            e.step(&[-1.0, 0.0, 0.0, 0.0], &mut o, &mut i).unwrap();
+            e.step(&stop, &mut o, &mut i).unwrap();
         }
         let want = 0.8 * 27f64.to_radians().cos();
         assert!((i[cov] - want).abs() < 1e-3, "{} vs {want}", i[cov]);
@@ -731,7 +737,8 @@ mod tests {
         assert_eq!(e.max_steps(), 1400);
         let (mut e, mut o, mut i) = env(EnvConfig { max_episode_steps: Some(7), ..paper });
         e.reset(Some(0), None, &mut o, &mut i);
-        let steps = (1..).find(|_| e.step(&[-1.0, 0.0, 0.0, 0.0], &mut o, &mut i).unwrap().truncated).unwrap();
+        let stop = act(&e, &[("speed", -1.0)]);
+        let steps = (1..).find(|_| e.step(&stop, &mut o, &mut i).unwrap().truncated).unwrap();
         assert_eq!(steps, 7);
     }
 
@@ -798,7 +805,7 @@ mod tests {
         e.reset(Some(0), None, &mut o, &mut i);
         let start = e.reference.position;
         for _ in 0..30 {
-            e.step(&[1.0, 0.0, 0.0, 0.0], &mut o, &mut i).unwrap();
+            e.step(&act(&e, &[("speed", 1.0)]), &mut o, &mut i).unwrap();
             let lead = (e.reference.position - e.ctrl.fitted_pose().origin()).norm();
             assert!(lead <= max_lead + 1e-9, "the reference leads the fitted formation by {lead} m");
         }

@@ -384,6 +384,17 @@ impl EnvSpec {
         out
     }
 
+    /// An action with the given values by label (`("speed", 1.0)`, `("joint_rate[0]", -1.0)`)
+    /// and every other value 0; `None` if a label is not one of the action's.
+    pub fn action_with(&self, values: &[(&str, f32)]) -> Option<Vec<f32>> {
+        let labels = self.action();
+        let mut a = vec![0.0; labels.len()];
+        for (label, v) in values {
+            a[labels.iter().position(|x| x.label == *label)?] = *v;
+        }
+        Some(a)
+    }
+
     /// Observation labels with unit and meaning, in order.
     pub fn observation_names(&self) -> Vec<String> {
         let unit = |u: &str| if u == "1" { String::new() } else { format!(", {u}") };
@@ -466,6 +477,8 @@ mod tests {
         let act = spec.action();
         assert_eq!((act[0].low, act[0].high, act[1].low), (0.0, 0.4, -0.2));
         assert_eq!((act[4].label.as_str(), act[4].high), ("joint_rate[1]", 40f64.to_radians()));
+        assert_eq!(spec.action_with(&[("speed", 1.0), ("joint_rate[1]", -0.5)]), Some(vec![1.0, 0.0, 0.0, 0.0, -0.5]));
+        assert_eq!(spec.action_with(&[("joint_rate[2]", 1.0)]), None);
         assert_eq!(INFO_KEYS[..2], ["success", "collisions"]);
         assert_eq!(INFO_KEYS.len(), spec.info_dim());
         let (lo, hi) = spec.observation_bounds();

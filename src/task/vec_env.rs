@@ -373,8 +373,13 @@ mod tests {
         EnvConfig { max_episode_steps: Some(2), ..Default::default() }
     }
 
+    /// Action values of the default config's envs.
+    fn act_dim() -> usize {
+        crate::task::spec::EnvSpec::new(&EnvConfig::default(), 1).action_dim()
+    }
+
     fn actions(b: usize, t: usize) -> Vec<f32> {
-        (0..b * 4).map(|k| (((k * 7 + t * 3) % 11) as f32 / 5.0) - 1.0).collect()
+        (0..b * act_dim()).map(|k| (((k * 7 + t * 3) % 11) as f32 / 5.0) - 1.0).collect()
     }
 
     /// A single env stepped with the same actions: (obs, outcome) per step, resets by seed.
@@ -481,8 +486,9 @@ mod tests {
         run.v.set_courses(Some(&paper)).unwrap();
         assert_eq!(length(&run, 0), random, "a running episode keeps its course");
         // Backwards at full speed: the time limit ends env 0's episode; its autoreset is the paper's.
+        let stop = run.v.envs()[0].spec().action_with(&[("speed", -1.0)]).unwrap().repeat(2);
         for t in 0.. {
-            run.step(&[-1.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0]).unwrap();
+            run.step(&stop).unwrap();
             if run.o.has_final[0] {
                 break;
             }
@@ -516,7 +522,9 @@ mod tests {
         assert!(rows.len() == 3 && rows[0] == rows[1] && rows[0] == rows[2] && !rows[0].is_empty());
         // Row i of the batch is the single env seeded 40 + i.
         for i in [0, 4, 8] {
-            let mine: Vec<Vec<f32>> = acts.iter().map(|a| a[i * 4..(i + 1) * 4].to_vec()).take(rows[0].len()).collect();
+            let ad = act_dim();
+            let mine: Vec<Vec<f32>> =
+                acts.iter().map(|a| a[i * ad..(i + 1) * ad].to_vec()).take(rows[0].len()).collect();
             let want = single(&cfg, 40 + i as u64, &mine);
             let od = want[0].0.len();
             for (t, (obs, r)) in rows[0].iter().enumerate() {
