@@ -56,12 +56,13 @@ rust-test:
 	cargo test
 	VL_GYM_NO_AVX2=1 cargo test --lib lanes
 
+# Tests share the cores (pytest-xdist): one worker per core.
 py-test: install
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -n auto
 
 # The Python suite without the slow tests (PPO, Ray, rl-zoo3), for a quick check.
 py-test-fast: install
-	$(PY) -m pytest -q -m "not slow"
+	$(PY) -m pytest -q -n auto -m "not slow"
 
 # Property tests for longer: fresh cases of tests/properties.rs for FUZZ_SECONDS (the case
 # counts are printed), then tests/python/test_properties.py with FUZZ_EXAMPLES examples each.
@@ -69,7 +70,7 @@ FUZZ_SECONDS  ?= 60
 FUZZ_EXAMPLES ?= 400
 fuzz: install
 	VL_GYM_FUZZ_SECONDS=$(FUZZ_SECONDS) cargo test --test properties -- --ignored --nocapture
-	VL_GYM_FUZZ_EXAMPLES=$(FUZZ_EXAMPLES) $(PY) -m pytest -q -p no:cacheprovider tests/python/test_properties.py
+	VL_GYM_FUZZ_EXAMPLES=$(FUZZ_EXAMPLES) $(PY) -m pytest -q -n auto -p no:cacheprovider tests/python/test_properties.py
 
 # The whole test suite: checks, Rust (no Python needed), Python, then a bounded fuzz run.
 test: lint rust-test py-test fuzz
