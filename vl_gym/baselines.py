@@ -40,12 +40,13 @@ PAPER_SPEED = _PAPER["speed_mps"]
 
 
 def _find(env: Any, attr: str) -> Any:
-    """``attr`` of ``env`` or of the env it wraps (gymnasium ``.env``, SB3 ``.venv``)."""
+    """``attr`` of ``env`` or of the env it wraps (gymnasium ``.env``, SB3 ``.venv``): the first
+    layer that sets it itself or whose class defines it (wrappers that forward attributes are
+    passed through, not asked)."""
     seen = 0
     while env is not None and seen < 32:
-        value = env.__dict__.get(attr) if hasattr(env, "__dict__") else None
-        if value is not None:
-            return value
+        if attr in getattr(env, "__dict__", {}) or isinstance(getattr(type(env), attr, None), property):
+            return getattr(env, attr)
         env = getattr(env, "env", None) or getattr(env, "venv", None)
         seen += 1
     raise ValueError(f"cannot find {attr!r}: build the baseline from a vl_gym env (wrapped or not)")
@@ -59,7 +60,7 @@ class _Planner:
     def __init__(self, env: Any, **settings: Any):
         self.config: dict[str, Any] = _find(env, "config")
         self._planner = _core.Planner(to_json(self.config), self.kind, to_json(settings, "planner"))
-        self._env = _find(env, "_core") if self._planner.needs_env else None
+        self._env = _find(env, "core") if self._planner.needs_env else None
 
     @property
     def settings(self) -> dict[str, Any]:

@@ -38,10 +38,12 @@ LINKAGES: dict[str, dict[str, Any]] = {k: json.loads(v) for k, v in _core.named_
 
 ConfigError = _core.ConfigError
 
-FAMILIES: tuple[str, ...] = tuple(_core.constants()["families"])
+_CONSTANTS = _core.constants()
+
+FAMILIES: tuple[str, ...] = tuple(_CONSTANTS["families"])
 """The random generator's families (``gallery.families`` keys), as the core names them."""
 
-QUERY_REACH_M: float = _core.constants()["query_reach_m"]
+QUERY_REACH_M: float = _CONSTANTS["query_reach_m"]
 """How far the clearance queries read (m): clearances are reported up to this minus the radius."""
 
 
