@@ -159,6 +159,24 @@ fn record() -> BTreeMap<String, String> {
         }
     }
     m.insert("vec_three_link_same_step_b6".into(), batch(&three, 6, 2, AutoresetMode::SameStep, 120));
+    // Every disturbance, each robot model and the virtual structure, alone and in batches
+    // (whose groups of four mix envs that see and hear differently).
+    let faults = r#""disturbances": {"velocity_noise_mps": 0.02, "localisation_noise_m": 0.01, "drift_mps": [0.02, -0.01],
+        "speed_limit_mps": 1.0, "accel_limit_mps2": 6.0, "dropout_prob": 0.02, "dropout_s": 0.2,
+        "broadcast_loss_prob": 0.2, "broadcast_delay_s": 0.03, "failures": [{"agent": 2, "time_s": 1.0, "mode": "lost"},
+        {"agent": 7, "time_s": 2.0, "mode": "drift"}]}"#;
+    let cases = [
+        ("faults", format!("{{{faults}}}")),
+        ("faults_randomized", format!(r#"{{{faults}, "randomize": {{"disturbance_scale": [0.0, 1.0], "noise_std_mps": [0.0, 0.02], "speed_limit_mps": [0.5, 1.0]}}}}"#)),
+        ("unicycle", r#"{"agents": {"model": "unicycle"}, "start_noise_m": 0.02}"#.into()),
+        ("double_integrator", r#"{"agents": {"model": "double_integrator"}, "disturbances": {"dropout_prob": 0.05}}"#.into()),
+        ("virtual_structure", format!(r#"{{"controller": {{"mode": "virtual_structure"}}, {faults}}}"#)),
+    ];
+    for (name, json) in cases {
+        let cfg = config(&json);
+        m.insert(format!("{name}_single"), single_env(cfg.clone(), &[0, 1, 2], None));
+        m.insert(format!("vec_{name}_b9_t2"), batch(&cfg, 9, 2, AutoresetMode::SameStep, 120));
+    }
     for (name, text) in BUILTIN_SCENARIOS {
         m.insert(format!("scenario_{name}"), scenario(text));
     }
