@@ -51,10 +51,12 @@ lint: install
 	$(PY) tools/check_private_names.py
 	$(PY) -m mypy.stubtest vl_gym._core
 
-# The lane tests again with the baseline build of the lane step (AVX2 off), so both run here.
+# The recording and the lane tests again with the baseline build of the simulator steps (AVX2
+# off), so both builds run here.
 rust-test:
 	cargo test
 	VL_GYM_NO_AVX2=1 cargo test --lib lanes
+	VL_GYM_NO_AVX2=1 cargo test --test bit_identity
 
 # Tests share the cores (pytest-xdist): one worker per core.
 py-test: install

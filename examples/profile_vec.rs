@@ -1,5 +1,5 @@
 //! Steps a batch of envs (default 1024) on one thread with random actions, for profilers:
-//! `profile_vec [batch steps] [envs]`; `LANES=0` steps one env at a time (the lane kernel off).
+//! `profile_vec [batch steps] [envs]`; `LANES=0` steps one env at a time (groups of one).
 use rand::{RngExt, SeedableRng};
 use vl_gym::task::config::EnvConfig;
 use vl_gym::task::vec_env::{AutoresetMode, Outputs, VecEnv};

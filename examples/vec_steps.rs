@@ -4,9 +4,10 @@
 //! `PAPER=1`: the paper's gallery, collisions not ending episodes (no resets). `RSS=1`: also
 //! print the memory per env after the reset. `FLUSH_KB=N`: write N KB of other memory between
 //! batch steps (not timed), as a training loop's own work would evict the env's data.
-//! `LANES=0`: every env's simulator steps one env at a time (the lane kernel off).
+//! `LANES=0`: every env's simulator steps one env at a time (groups of one).
 //! `NO_RESETS=1`: collisions do not end episodes and there is no time limit (no resets).
 //! `POOL=N`: galleries drawn from a pool of N built beforehand (`gallery = "pool:N"`).
+//! `CONFIG=FILE`: the env config in the JSON file FILE instead of the default one.
 //! `NEXT_STEP=1`: NextStep autoreset (a row that ended resets at the next batch step).
 //! `STEPS=N`: N env steps per size (default 400,000), the first tenth untimed. `CHURN=k`
 //! (`CHURN_SAME=1`): before timing, k rounds of resetting a random tenth of the envs to new
@@ -31,7 +32,10 @@ fn main() {
     let flush = std::env::var("FLUSH_KB").ok().and_then(|s| s.parse::<usize>().ok()).unwrap_or(0) * 1024 / 8;
     let mut junk = vec![1.0f64; flush.max(1)];
     for &b in &sizes {
-        let mut cfg = EnvConfig::default();
+        let mut cfg = match std::env::var("CONFIG") {
+            Ok(path) => EnvConfig::from_json(&std::fs::read_to_string(path).expect("CONFIG: readable")).unwrap(),
+            Err(_) => EnvConfig::default(),
+        };
         if std::env::var("PAPER").is_ok() {
             cfg.gallery = CourseConfig::Paper {};
             cfg.terminate_on_collision = false;

@@ -1,17 +1,15 @@
-//! L formations of one linkage advanced together, one f64 lane per formation (structure of
-//! arrays): the control period of [`Controller::step`](crate::sim::controller::Controller::step)
-//! in its common case (every agent seen and the planner's joint angles heard, the linkage
-//! fit, formation feedback, placeholders, the local controller) and the single integrator.
+//! Lanes: the values of L formations of one linkage side by side, one f64 lane per formation
+//! (structure of arrays), and the linkage's primitives in that form: poses, the rigid fits of
+//! stage A and stage B, chain frames and placeholders. The control period over lanes is
+//! [`LaneBlock`](crate::sim::controller::LaneBlock).
 //!
-//! Each lane runs the scalar code's arithmetic operation for operation, in the same order, so
-//! its results are bit-identical to the scalar path's; the loops over lanes are what the
-//! compiler turns into SIMD. What has no lane form (sine, cosine, arctangent, the held-back
-//! pose of a lead-limited lane) runs per lane as the scalar code does.
+//! Each lane runs the scalar code's arithmetic (geometry.rs, linkage.rs) operation for
+//! operation, in the same order, so its results are bit-identical to the scalar functions';
+//! the loops over lanes are what the compiler turns into SIMD.
 
 // Lane loops index several arrays with one lane index.
 #![allow(clippy::needless_range_loop)]
 
-use crate::sim::controller::ControllerConfig;
 use crate::sim::geometry::Pose2;
 use crate::sim::linkage::Linkage;
 use std::f64::consts::PI;
@@ -60,7 +58,7 @@ impl<const L: usize> Poses<L> {
 
     /// [`Pose2::apply`] of the body point `(bx, by)`, shared by every lane.
     #[inline(always)]
-    fn apply(&self, bx: f64, by: f64) -> (Lane<L>, Lane<L>) {
+    pub(crate) fn apply(&self, bx: f64, by: f64) -> (Lane<L>, Lane<L>) {
         let (mut x, mut y) = ([0.0; L], [0.0; L]);
         for l in 0..L {
             x[l] = self.x[l] + self.c[l] * bx - self.s[l] * by;
@@ -71,7 +69,7 @@ impl<const L: usize> Poses<L> {
 
     /// [`Pose2::compose`] lane by lane.
     #[inline(always)]
-    fn compose(&self, o: &Poses<L>) -> Poses<L> {
+    pub(crate) fn compose(&self, o: &Poses<L>) -> Poses<L> {
         let mut r = Poses::default();
         for l in 0..L {
             r.x[l] = self.x[l] + self.c[l] * o.x[l] - self.s[l] * o.y[l];
@@ -83,293 +81,165 @@ impl<const L: usize> Poses<L> {
     }
 }
 
-/// The controller's constants, as [`Controller`](crate::sim::controller::Controller) derives them.
-#[derive(Clone, Copy, Debug)]
-pub struct LaneGains {
-    kp: f64,
-    max_lead_m: f64,
-    max_lead_rad: f64,
-    cos_max_lead: f64,
+/// The weighted sums of a rigid fit lane by lane ([`FitSums`](crate::sim::geometry::FitSums)),
+/// kept relative to a body point `b0` and a world point `q0` per lane.
+pub(crate) struct Sums<const L: usize> {
+    b0: (Lane<L>, Lane<L>),
+    q0: (Lane<L>, Lane<L>),
+    total: Lane<L>,
+    sb: (Lane<L>, Lane<L>),
+    sq: (Lane<L>, Lane<L>),
+    dot: Lane<L>,
+    cross: Lane<L>,
+    bb: Lane<L>,
+    qq: Lane<L>,
 }
 
-impl LaneGains {
-    /// From a validated controller config.
-    pub fn new(cfg: &ControllerConfig) -> Self {
-        let (max_lead_rad, cos_max_lead) = cfg.max_lead_turn();
-        Self { kp: cfg.kp, max_lead_m: cfg.max_lead_m, max_lead_rad, cos_max_lead }
-    }
-}
-
-/// The state of L formations of one linkage, lane `l` being formation `l`. Allocated once.
-#[derive(Clone, Debug)]
-pub struct LaneBlock<const L: usize> {
-    /// Agent positions (m), x and y, one row per agent.
-    pub px: Vec<Lane<L>>,
-    /// See `px`.
-    pub py: Vec<Lane<L>>,
-    /// Commanded velocities of the last period (m/s).
-    pub ux: Vec<Lane<L>>,
-    /// See `ux`.
-    pub uy: Vec<Lane<L>>,
-    /// Placeholders of the last period (m).
-    pub pdx: Vec<Lane<L>>,
-    /// See `pdx`.
-    pub pdy: Vec<Lane<L>>,
-    /// Fitted chain frames, one per link, kept between periods for degenerate fits.
-    pub links: Vec<Poses<L>>,
-    /// Fitted linkage pose.
-    pub fitted: Poses<L>,
-    /// Commanded linkage pose of the last period.
-    pub commanded: Poses<L>,
-    /// Whether the formation feedback held the commanded pose back in the last period.
-    pub limited: [bool; L],
-    // Scratch. `rel` holds the shape's relative frames, `rel_next` and `nd*` the frames and
-    // placeholders one step ahead, valid in lane l for the pose `key` and shape `key_theta`
-    // when `keyed[l]` (the scalar controller's look-ahead cache, lane by lane).
-    ndx: Vec<Lane<L>>,
-    ndy: Vec<Lane<L>>,
-    rel: Vec<Poses<L>>,
-    rel_next: Vec<Poses<L>>,
-    frames: Vec<Poses<L>>,
-    key: Poses<L>,
-    key_theta: Vec<Lane<L>>,
-    keyed: [bool; L],
-}
-
-impl<const L: usize> LaneBlock<L> {
-    /// A block for formations of `linkage`, every value zero.
-    pub fn new(linkage: &Linkage) -> Self {
-        let (n, k) = (linkage.n_agents(), linkage.k());
-        let rows = vec![[0.0; L]; n];
-        Self {
-            px: rows.clone(),
-            py: rows.clone(),
-            ux: rows.clone(),
-            uy: rows.clone(),
-            pdx: rows.clone(),
-            pdy: rows.clone(),
-            ndx: rows.clone(),
-            ndy: rows,
-            links: vec![Poses::default(); k],
-            fitted: Poses::default(),
-            commanded: Poses::default(),
-            limited: [false; L],
-            rel: vec![Poses::default(); k],
-            rel_next: vec![Poses::default(); k],
-            frames: vec![Poses::default(); k],
-            key: Poses::default(),
-            key_theta: vec![[0.0; L]; linkage.n_joints()],
-            keyed: [false; L],
-        }
-    }
-
-    /// Forgets the look-ahead of the last period, as
-    /// [`Controller::forget_lookahead`](crate::sim::controller::Controller::forget_lookahead) does.
-    pub fn forget_lookahead(&mut self) {
-        self.keyed = [false; L];
-    }
-
-    /// One control period of every lane: [`Controller::step`](crate::sim::controller::Controller::step)
-    /// with perfect sensing, the desired pose and shape `desired`, `theta` (one row per joint,
-    /// rad) and the same one step `dt` (s) later for the feed-forward; writes `ux`, `uy`.
-    #[allow(clippy::too_many_arguments)] // the period's inputs, as Controller::step takes them
-    #[inline(always)] // into the lane step compiled for each instruction set
-    pub fn control(
-        &mut self,
-        lk: &Linkage,
-        g: &LaneGains,
-        desired: &Poses<L>,
-        theta: &[Lane<L>],
-        desired_next: &Poses<L>,
-        theta_next: &[Lane<L>],
-        dt: f64,
-    ) {
-        // The shape's frames: last period's look-ahead where it was for this shape.
-        let mut hit = self.keyed;
-        for (kt, th) in self.key_theta.iter().zip(theta) {
-            for l in 0..L {
-                hit[l] &= kt[l] == th[l];
-            }
-        }
-        if hit.iter().all(|&h| h) {
-            std::mem::swap(&mut self.rel, &mut self.rel_next);
-        } else {
-            relative_frames(lk, theta, &mut self.rel);
-            for l in (0..L).filter(|&l| hit[l]) {
-                for (r, n) in self.rel.iter_mut().zip(&self.rel_next) {
-                    r.set(l, n.get(l));
-                }
-            }
-        }
-        self.fit_links(lk);
-        self.fit_linkage(lk);
-        // Formation feedback: the lanes whose desired pose leads too far are held back.
-        let (f, d) = (&self.fitted, desired);
-        let mut dist = [0.0; L];
-        for l in 0..L {
-            let (lx, ly) = (d.x[l] - f.x[l], d.y[l] - f.y[l]);
-            dist[l] = (lx * lx + ly * ly).sqrt();
-            let cos = f.c[l] * d.c[l] + f.s[l] * d.s[l];
-            self.limited[l] = dist[l] > g.max_lead_m || cos < g.cos_max_lead;
-        }
-        self.commanded = *desired;
-        for l in (0..L).filter(|&l| self.limited[l]) {
-            let (fl, dl) = (f.get(l), d.get(l));
-            let lead = dl.origin() - fl.origin();
-            let o = fl.origin() + lead * (g.max_lead_m / dist[l]).min(1.0);
-            let turn = fl.angle_to(&dl);
-            let turn = turn * (g.max_lead_rad / turn.abs()).min(1.0);
-            self.commanded.set(l, fl.compose(&Pose2::rotation(turn)).with_origin(o));
-        }
-        // The placeholders: last period's look-ahead where it asked for this pose.
-        for l in 0..L {
-            hit[l] &= self.key.get(l) == self.commanded.get(l);
-        }
-        if hit.iter().all(|&h| h) {
-            std::mem::swap(&mut self.pdx, &mut self.ndx);
-            std::mem::swap(&mut self.pdy, &mut self.ndy);
-        } else {
-            place(lk, &self.commanded, &self.rel, &mut self.frames, &mut self.pdx, &mut self.pdy);
-            for l in (0..L).filter(|&l| hit[l]) {
-                for i in 0..self.pdx.len() {
-                    (self.pdx[i][l], self.pdy[i][l]) = (self.ndx[i][l], self.ndy[i][l]);
-                }
-            }
-        }
-        // The look-ahead, for the feed-forward of the lanes not held back.
-        relative_frames(lk, theta_next, &mut self.rel_next);
-        place(lk, desired_next, &self.rel_next, &mut self.frames, &mut self.ndx, &mut self.ndy);
-        self.key = *desired_next;
-        for (kt, th) in self.key_theta.iter_mut().zip(theta_next) {
-            *kt = *th;
-        }
-        self.keyed = self.limited.map(|held| !held);
-        let kp = g.kp;
-        let held = self.limited;
-        for i in 0..self.px.len() {
-            let (px, py, pdx, pdy) = (self.px[i], self.py[i], self.pdx[i], self.pdy[i]);
-            let (ndx, ndy) = (self.ndx[i], self.ndy[i]);
-            let (mut ux, mut uy) = ([0.0; L], [0.0; L]);
-            for l in 0..L {
-                let (fbx, fby) = (kp * (pdx[l] - px[l]), kp * (pdy[l] - py[l]));
-                let (ffx, ffy) = ((ndx[l] - pdx[l]) / dt + fbx, (ndy[l] - pdy[l]) / dt + fby);
-                ux[l] = if held[l] { fbx } else { ffx };
-                uy[l] = if held[l] { fby } else { ffy };
-            }
-            (self.ux[i], self.uy[i]) = (ux, uy);
-        }
-    }
-
-    /// The largest agent-to-placeholder distance of each lane (m).
+impl<const L: usize> Sums<L> {
+    /// Empty sums relative to `b0` and `q0`.
     #[inline(always)]
-    pub fn tracking(&self) -> Lane<L> {
-        let mut worst = [0.0f64; L];
-        for (((px, py), pdx), pdy) in self.px.iter().zip(&self.py).zip(&self.pdx).zip(&self.pdy) {
-            for l in 0..L {
-                let (dx, dy) = (px[l] - pdx[l], py[l] - pdy[l]);
-                worst[l] = worst[l].max(dx * dx + dy * dy);
-            }
-        }
-        worst.map(f64::sqrt)
-    }
-
-    /// One explicit-Euler step of `dt` (s) of single integrators at the commanded velocities.
-    #[inline(always)]
-    pub fn integrate(&mut self, dt: f64) {
-        for (p, u) in self.px.iter_mut().zip(&self.ux).chain(self.py.iter_mut().zip(&self.uy)) {
-            let (mut q, v) = (*p, *u);
-            for l in 0..L {
-                q[l] += dt * v[l];
-            }
-            *p = q;
-        }
-    }
-
-    /// Stage A ([`Linkage::fit_links`]): each chain frame fitted to its agents (a row of
-    /// body points), kept where the fit is degenerate.
-    #[inline(always)]
-    fn fit_links(&mut self, lk: &Linkage) {
-        for (link, frame) in lk.links().iter().zip(self.links.iter_mut()) {
-            let a = &link.agents;
-            let (q0x, q0y) = (self.px[a[0]], self.py[a[0]]);
-            let (mut sx, mut sy, mut tx, mut ty, mut qq) = ([0.0; L], [0.0; L], [0.0; L], [0.0; L], [0.0; L]);
-            for (m, &agent) in a.iter().enumerate().skip(1) {
-                let mf = m as f64;
-                let (wx, wy) = (self.px[agent], self.py[agent]);
-                for l in 0..L {
-                    let (qx, qy) = (wx[l] - q0x[l], wy[l] - q0y[l]);
-                    sx[l] += qx;
-                    sy[l] += qy;
-                    tx[l] += mf * qx;
-                    ty[l] += mf * qy;
-                    qq[l] += qx * qx + qy * qy;
-                }
-            }
-            let nf = a.len() as f64;
-            let mid = 0.5 * (nf - 1.0);
-            let body = nf * (nf * nf - 1.0) / 12.0;
-            let (mut vx, mut vy, mut spread2, mut cqx, mut cqy) = ([0.0; L], [0.0; L], [0.0; L], [0.0; L], [0.0; L]);
-            for l in 0..L {
-                let (mx, my) = (sx[l] / nf, sy[l] / nf);
-                (vx[l], vy[l]) = (tx[l] - mid * sx[l], ty[l] - mid * sy[l]);
-                spread2[l] = body * (qq[l] - nf * (mx * mx + my * my)).max(0.0);
-                (cqx[l], cqy[l]) = (mx + q0x[l], my + q0y[l]);
-            }
-            solve(vx, vy, spread2, ([mid * link.spacing; L], [0.0; L]), (cqx, cqy), frame);
-        }
-    }
-
-    /// Stage B ([`Linkage::fit_linkage_from`]): the linkage pose through the tetrahedra's
-    /// planar vertices; kept where degenerate.
-    #[inline(always)]
-    fn fit_linkage(&mut self, lk: &Linkage) {
-        let (r0, f0) = (&self.rel[0], &self.links[0]);
-        let (b0x, b0y, q0x, q0y) = (r0.x, r0.y, f0.x, f0.y);
+    pub(crate) fn new(b0: (Lane<L>, Lane<L>), q0: (Lane<L>, Lane<L>)) -> Self {
         let z = [0.0; L];
-        let (mut total, mut sbx, mut sby, mut sqx, mut sqy) = (z, z, z, z, z);
-        let (mut dot, mut cross, mut bb, mut qq) = (z, z, z, z);
-        for (r, f) in self.rel.iter().zip(&self.links).take(lk.k()) {
-            let (r, f) = (*r, *f);
+        Self { b0, q0, total: z, sb: (z, z), sq: (z, z), dot: z, cross: z, bb: z, qq: z }
+    }
+
+    /// Adds the pair body point `b`, world point `q`, weight `w`, lane by lane.
+    #[inline(always)]
+    pub(crate) fn add(&mut self, b: (Lane<L>, Lane<L>), q: (Lane<L>, Lane<L>), w: Lane<L>) {
+        for l in 0..L {
+            let (bx, by) = (b.0[l] - self.b0.0[l], b.1[l] - self.b0.1[l]);
+            let (qx, qy) = (q.0[l] - self.q0.0[l], q.1[l] - self.q0.1[l]);
+            let w = w[l];
+            self.total[l] += w;
+            self.sb.0[l] += w * bx;
+            self.sb.1[l] += w * by;
+            self.sq.0[l] += w * qx;
+            self.sq.1[l] += w * qy;
+            self.dot[l] += w * (bx * qx + by * qy);
+            self.cross[l] += w * (bx * qy - by * qx);
+            self.bb[l] += w * (bx * bx + by * by);
+            self.qq[l] += w * (qx * qx + qy * qy);
+        }
+    }
+
+    /// The best pose into the lanes of `out` that are `active` and whose fit is defined.
+    #[inline(always)]
+    pub(crate) fn solve(&self, active: [bool; L], out: &mut Poses<L>) {
+        let z = [0.0; L];
+        let (mut d, mut c, mut spread2, mut cb, mut cq) = (z, z, z, (z, z), (z, z));
+        let mut ok = active;
+        for l in 0..L {
+            let t = self.total[l];
+            ok[l] &= t > 0.0;
+            let (cbx, cby, cqx, cqy) = (self.sb.0[l] / t, self.sb.1[l] / t, self.sq.0[l] / t, self.sq.1[l] / t);
+            d[l] = self.dot[l] - t * (cbx * cqx + cby * cqy);
+            c[l] = self.cross[l] - t * (cbx * cqy - cby * cqx);
+            spread2[l] = (self.bb[l] - t * (cbx * cbx + cby * cby)).max(0.0)
+                * (self.qq[l] - t * (cqx * cqx + cqy * cqy)).max(0.0);
+            (cb.0[l], cb.1[l]) = (cbx + self.b0.0[l], cby + self.b0.1[l]);
+            (cq.0[l], cq.1[l]) = (cqx + self.q0.0[l], cqy + self.q0.1[l]);
+        }
+        solve(d, c, spread2, cb, cq, ok, out);
+    }
+}
+
+/// Stage A ([`Linkage::fit_links`]) in the lanes that are `active`: each chain frame fitted
+/// to its agents at `(px, py)` (a row of body points), kept where the fit is degenerate.
+#[inline(always)]
+pub(crate) fn fit_rows<const L: usize>(
+    lk: &Linkage,
+    px: &[Lane<L>],
+    py: &[Lane<L>],
+    active: [bool; L],
+    frames: &mut [Poses<L>],
+) {
+    for (link, frame) in lk.links().iter().zip(frames.iter_mut()) {
+        let a = &link.agents;
+        let (q0x, q0y) = (px[a[0]], py[a[0]]);
+        let z = [0.0; L];
+        let (mut sx, mut sy, mut tx, mut ty, mut qq) = (z, z, z, z, z);
+        for (m, &agent) in a.iter().enumerate().skip(1) {
+            let mf = m as f64;
+            let (wx, wy) = (px[agent], py[agent]);
             for l in 0..L {
-                // The tetrahedron's planar vertices (0, 0), (1, 0), (0, 1) in each frame.
-                let (rox, roy, rcx, rcy) = (r.x[l], r.y[l], r.c[l], r.s[l]);
-                let (fox, foy, fcx, fcy) = (f.x[l], f.y[l], f.c[l], f.s[l]);
-                let pairs = [
-                    (rox, roy, fox, foy),
-                    (rox + rcx, roy + rcy, fox + fcx, foy + fcy),
-                    (rox + -rcy, roy + rcx, fox + -fcy, foy + fcx),
-                ];
-                for (bx, by, qx, qy) in pairs {
-                    let (bx, by, qx, qy) = (bx - b0x[l], by - b0y[l], qx - q0x[l], qy - q0y[l]);
-                    total[l] += 1.0;
-                    sbx[l] += 1.0 * bx;
-                    sby[l] += 1.0 * by;
-                    sqx[l] += 1.0 * qx;
-                    sqy[l] += 1.0 * qy;
-                    dot[l] += 1.0 * (bx * qx + by * qy);
-                    cross[l] += 1.0 * (bx * qy - by * qx);
-                    bb[l] += 1.0 * (bx * bx + by * by);
-                    qq[l] += 1.0 * (qx * qx + qy * qy);
-                }
+                let (qx, qy) = (wx[l] - q0x[l], wy[l] - q0y[l]);
+                sx[l] += qx;
+                sy[l] += qy;
+                tx[l] += mf * qx;
+                ty[l] += mf * qy;
+                qq[l] += qx * qx + qy * qy;
             }
         }
-        let (mut d, mut c, mut spread2, mut cb, mut cq) = (z, z, z, (z, z), (z, z));
+        let nf = a.len() as f64;
+        let mid = 0.5 * (nf - 1.0);
+        let body = nf * (nf * nf - 1.0) / 12.0;
+        let (mut vx, mut vy, mut spread2, mut cqx, mut cqy) = (z, z, z, z, z);
         for l in 0..L {
-            let t = total[l];
-            let (cbx, cby, cqx, cqy) = (sbx[l] / t, sby[l] / t, sqx[l] / t, sqy[l] / t);
-            d[l] = dot[l] - t * (cbx * cqx + cby * cqy);
-            c[l] = cross[l] - t * (cbx * cqy - cby * cqx);
-            spread2[l] =
-                (bb[l] - t * (cbx * cbx + cby * cby)).max(0.0) * (qq[l] - t * (cqx * cqx + cqy * cqy)).max(0.0);
-            (cb.0[l], cb.1[l], cq.0[l], cq.1[l]) = (cbx + b0x[l], cby + b0y[l], cqx + q0x[l], cqy + q0y[l]);
+            let (mx, my) = (sx[l] / nf, sy[l] / nf);
+            (vx[l], vy[l]) = (tx[l] - mid * sx[l], ty[l] - mid * sy[l]);
+            spread2[l] = body * (qq[l] - nf * (mx * mx + my * my)).max(0.0);
+            (cqx[l], cqy[l]) = (mx + q0x[l], my + q0y[l]);
         }
-        solve(d, c, spread2, cb, cq, &mut self.fitted);
+        solve(vx, vy, spread2, ([mid * link.spacing; L], z), (cqx, cqy), active, frame);
     }
+}
+
+/// Stage A from the agents each lane sees ([`Linkage::fit_links_seen`]), in the lanes with a
+/// mask: a link with fewer than two seen agents keeps its frame.
+#[inline(always)]
+pub(crate) fn fit_rows_seen<const L: usize>(
+    lk: &Linkage,
+    px: &[Lane<L>],
+    py: &[Lane<L>],
+    seen: &[Option<&[bool]>; L],
+    frames: &mut [Poses<L>],
+) {
+    for (link, frame) in lk.links().iter().zip(frames.iter_mut()) {
+        let (a, body) = (&link.agents, &link.body);
+        let mut sums = Sums::new(([body[0].x; L], [body[0].y; L]), (px[a[0]], py[a[0]]));
+        let mut count = [0usize; L];
+        for (&agent, b) in a.iter().zip(body) {
+            let mut w = [0.0; L];
+            for l in 0..L {
+                let s = seen[l].is_some_and(|s| s[agent]);
+                (w[l], count[l]) = (if s { 1.0 } else { 0.0 }, count[l] + s as usize);
+            }
+            sums.add(([b.x; L], [b.y; L]), (px[agent], py[agent]), w);
+        }
+        let mut active = [false; L];
+        for l in 0..L {
+            active[l] = seen[l].is_some() && count[l] >= 2;
+        }
+        sums.solve(active, frame);
+    }
+}
+
+/// Stage B ([`Linkage::fit_linkage_from`]): the linkage pose through the tetrahedra's planar
+/// vertices of the relative frames `rel` and the fitted chain frames `links`; kept where
+/// degenerate.
+#[inline(always)]
+pub(crate) fn fit_linkage<const L: usize>(lk: &Linkage, rel: &[Poses<L>], links: &[Poses<L>], out: &mut Poses<L>) {
+    let (r0, f0) = (&rel[0], &links[0]);
+    let mut sums = Sums::new((r0.x, r0.y), (f0.x, f0.y));
+    let one = [1.0; L];
+    for (r, f) in rel.iter().zip(links).take(lk.k()) {
+        // The tetrahedron's planar vertices (0, 0), (1, 0), (0, 1) in each frame.
+        let (mut v1, mut w1, mut v2, mut w2) = (r.x, f.x, r.x, f.x);
+        let (mut u1, mut z1, mut u2, mut z2) = (r.y, f.y, r.y, f.y);
+        for l in 0..L {
+            (v1[l], u1[l], w1[l], z1[l]) = (r.x[l] + r.c[l], r.y[l] + r.s[l], f.x[l] + f.c[l], f.y[l] + f.s[l]);
+            (v2[l], u2[l], w2[l], z2[l]) = (r.x[l] + -r.s[l], r.y[l] + r.c[l], f.x[l] + -f.s[l], f.y[l] + f.c[l]);
+        }
+        sums.add((r.x, r.y), (f.x, f.y), one);
+        sums.add((v1, u1), (w1, z1), one);
+        sums.add((v2, u2), (w2, z2), one);
+    }
+    sums.solve([true; L], out);
 }
 
 /// The rigid fit's last step lane by lane (`rotation_and_shift` of geometry.rs): the pose
 /// whose rotation has the direction `(dot, cross)` and carries `cb` onto `cq`, written into
-/// `out` where it is defined (the lanes with a degenerate fit keep theirs).
+/// the lanes of `out` that are `active` and where it is defined (the others keep theirs).
 #[inline(always)]
 fn solve<const L: usize>(
     dot: Lane<L>,
@@ -377,12 +247,13 @@ fn solve<const L: usize>(
     spread2: Lane<L>,
     cb: (Lane<L>, Lane<L>),
     cq: (Lane<L>, Lane<L>),
+    active: [bool; L],
     out: &mut Poses<L>,
 ) {
     let mut p = *out;
     for l in 0..L {
         let h2 = dot[l] * dot[l] + cross[l] * cross[l];
-        let ok = spread2[l] > 0.0 && !(h2 <= 1e-24 * spread2[l]);
+        let ok = active[l] && spread2[l] > 0.0 && !(h2 <= 1e-24 * spread2[l]);
         let h = h2.sqrt();
         let (c, s) = (dot[l] / h, cross[l] / h);
         let (bx, by) = (cb.0[l], cb.1[l]);
@@ -397,7 +268,7 @@ fn solve<const L: usize>(
 
 /// [`Linkage::relative_frames`] of every lane's joint angles `theta` (one row per joint).
 #[inline(always)]
-fn relative_frames<const L: usize>(lk: &Linkage, theta: &[Lane<L>], out: &mut [Poses<L>]) {
+pub(crate) fn relative_frames<const L: usize>(lk: &Linkage, theta: &[Lane<L>], out: &mut [Poses<L>]) {
     let links = lk.links();
     let mut frame = Poses::splat(lk.first_frame());
     out[0] = frame;
@@ -414,7 +285,7 @@ fn relative_frames<const L: usize>(lk: &Linkage, theta: &[Lane<L>], out: &mut [P
 /// [`Linkage::link_frames_from`] then [`Linkage::placeholders_from_frames`]: the placeholders
 /// of every lane's formation at `base` with relative frames `rel`, into `(x, y)`.
 #[inline(always)]
-fn place<const L: usize>(
+pub(crate) fn place<const L: usize>(
     lk: &Linkage,
     base: &Poses<L>,
     rel: &[Poses<L>],

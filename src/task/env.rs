@@ -14,12 +14,13 @@
 
 use crate::error::{ConfigError, Result};
 use crate::sim::agents::{RobotModel, Robots};
-use crate::sim::controller::{Controller, FitMode};
+use crate::sim::controller::Controller;
 use crate::sim::disturbances::Disturbances;
 use crate::sim::geometry::{Pose2, Vec2, wrap_angle};
 use crate::sim::linkage::Linkage;
-use crate::sim::schedules::{attitude_from_heading, heading_from_attitude};
+use crate::sim::schedules::attitude_from_heading;
 use crate::task::config::{EnvConfig, RandomizeConfig};
+use crate::task::lanes::{self, Kinematics};
 use crate::task::spec::{Command, EnvSpec, Readings, RewardTerms};
 use crate::world::build::CourseSource;
 use crate::world::config::CourseConfig;
@@ -79,19 +80,6 @@ impl Reference {
     }
 }
 
-/// An env's state that the simulator steps change (see [`GalleryEnv::kinematics`]).
-pub(crate) struct Kinematics<'a> {
-    pub positions: &'a mut [Vec2],
-    pub u: &'a mut [Vec2],
-    pub ctrl: &'a mut Controller,
-    /// The reference: tip position (m), heading (rad), joint angles (rad).
-    pub position: &'a mut Vec2,
-    pub heading: &'a mut f64,
-    pub theta: &'a mut [f64],
-    /// What this step's action commands.
-    pub cmd: &'a Command,
-}
-
 /// Agents touching a wall, overlapping pairs, and the smallest clearance (m, read up to the
 /// gallery's query reach).
 #[derive(Clone, Copy, Debug)]
@@ -136,9 +124,9 @@ pub struct Task {
     pub theta_min: f64,
     /// Half-span at θ_min plus the agent radius: the narrowest half-corridor it fits (m).
     pub passable_half_width: f64,
-    /// Whether the simulator steps are the lane kernel's common case (see
-    /// [`crate::sim::lanes`]): the linkage fit, single integrators, nothing disturbed or randomised.
-    pub lane_ready: bool,
+    /// Single integrators, nothing disturbed or randomised: the simulator steps keep the
+    /// agents in their lanes through an env step (see [`crate::task::lanes`]).
+    pub undisturbed: bool,
 }
 
 impl Task {
@@ -160,11 +148,10 @@ impl Task {
         }
         let courses = CourseSource::new(&cfg.gallery, passable_half_width)?;
         let spec = EnvSpec::new(&cfg, linkage.n_joints());
-        let lane_ready = cfg.controller.mode == FitMode::Linkage
-            && cfg.agents.robot_model() == RobotModel::SingleIntegrator
+        let undisturbed = cfg.agents.robot_model() == RobotModel::SingleIntegrator
             && cfg.disturbances.is_off()
             && cfg.randomize == RandomizeConfig::default();
-        let task = Self { cfg, linkage, spec, courses, theta_min, passable_half_width, lane_ready };
+        let task = Self { cfg, linkage, spec, courses, theta_min, passable_half_width, undisturbed };
         task.check_start(&task.courses)?;
         Ok(task)
     }
@@ -229,7 +216,6 @@ pub struct GalleryEnv {
     rays: Vec<(f64, f64)>,
     exits: Vec<(f64, f64)>,
     reference: Reference,
-    next: Reference,
     theta_start: Vec<f64>,
     prev_action: Vec<f32>,
     action: Vec<f32>,
@@ -271,7 +257,6 @@ impl GalleryEnv {
             clearance: vec![0.0; n],
             rays: vec![(0.0, 0.0); task.spec.stations_m.len()],
             exits: vec![(0.0, 0.0); task.spec.stations_m.len()],
-            next: reference.clone(),
             theta_start: reference.theta.clone(),
             reference,
             positions,
@@ -365,8 +350,6 @@ impl GalleryEnv {
         let (start, heading) = self.course.point_at(self.course.start_s);
         (self.reference.position, self.reference.heading) = (start, heading);
         self.reference.theta.fill(PI);
-        (self.next.position, self.next.heading) = (start, heading);
-        self.next.theta.fill(PI);
         placeholders_into(&self.task.linkage, &self.reference, &mut self.positions);
         // The agents start at their placeholders (kept in `u` until the controller has them),
         // scattered by the start noise.
@@ -419,7 +402,8 @@ impl GalleryEnv {
         info: &mut [f64],
     ) -> std::result::Result<StepOutcome, StepError> {
         self.begin_step(action)?;
-        let tracking = self.periods();
+        let (task, k) = self.kinematics();
+        let tracking = lanes::periods_one(task, k);
         Ok(self.finish_step(tracking, obs, info))
     }
 
@@ -439,65 +423,23 @@ impl GalleryEnv {
         Ok(())
     }
 
-    /// The `frame_skip` simulator steps of an env step; returns the largest tracking error (m).
-    pub(crate) fn periods(&mut self) -> f64 {
-        let cfg = &self.task.cfg;
-        let Command { speed, lateral, turn, .. } = self.cmd;
-        let (dt, theta_min) = (cfg.dt, self.task.theta_min);
-        let mut tracking = 0.0f64;
-        self.ctrl.forget_lookahead();
-        // The heading turns by the same angle every simulator step of this env step: rotate
-        // its direction instead of evaluating sin and cos each time.
-        let (mut s, mut c) = self.reference.heading.sin_cos();
-        let (sd, cd) = (dt * turn).sin_cos();
-        let mut now = self.reference.pose();
-        for m in 0..cfg.frame_skip {
-            self.next.position =
-                self.reference.position + dt * Vec2::new(c * speed - s * lateral, s * speed + c * lateral);
-            self.next.heading = wrap_angle(self.reference.heading + dt * turn);
-            (s, c) = (s * cd + c * sd, c * cd - s * sd);
-            for (j, th) in self.next.theta.iter_mut().enumerate() {
-                *th = (self.reference.theta[j] + dt * self.cmd.joint_rates[j]).clamp(theta_min, PI);
-            }
-            let next = self.next.pose();
-            let t = (self.steps * cfg.frame_skip + m) as f64 * dt;
-            let sensed = self.dist.sense(t, &self.positions, &self.reference.theta, &mut self.rng);
-            self.ctrl.step(&sensed, &now, &self.reference.theta, &next, &self.next.theta, dt, &mut self.u);
-            let mut next = next;
-            if self.ctrl.lead_limited() {
-                // The agents cannot follow: the reference waits where the linkage was held.
-                let held = self.ctrl.commanded_pose();
-                self.next.position = held.origin();
-                self.next.heading = heading_from_attitude(held.theta(), &self.next.theta);
-                (s, c) = self.next.heading.sin_cos();
-                next = self.next.pose();
-            }
-            tracking = tracking.max(self.tracking_now());
-            self.dist.apply(t, &mut self.u, &mut self.rng);
-            self.robots.advance(&mut self.positions, &mut self.u, dt);
-            std::mem::swap(&mut self.reference, &mut self.next);
-            now = next;
-        }
-        tracking
-    }
-
-    /// Whether [`periods`](Self::periods) is the lane kernel's common case: the linkage fit,
-    /// single integrators, nothing disturbed or randomised (the same for every env of a task).
-    pub(crate) fn lane_ready(&self) -> bool {
-        self.task.lane_ready
-    }
-
-    /// The state the lane kernel reads and writes in place of [`periods`](Self::periods).
-    pub(crate) fn kinematics(&mut self) -> Kinematics<'_> {
-        Kinematics {
+    /// The task and the state an env step's simulator steps read and change (see
+    /// [`crate::task::lanes`]).
+    pub(crate) fn kinematics(&mut self) -> (&Task, Kinematics<'_>) {
+        let k = Kinematics {
             positions: &mut self.positions,
             u: &mut self.u,
             ctrl: &mut self.ctrl,
+            dist: &mut self.dist,
+            robots: &mut self.robots,
+            rng: &mut self.rng,
             position: &mut self.reference.position,
             heading: &mut self.reference.heading,
             theta: &mut self.reference.theta,
             cmd: &self.cmd,
-        }
+            periods_done: self.steps * self.task.cfg.frame_skip,
+        };
+        (&self.task, k)
     }
 
     /// Ends an env step after its simulator steps (`tracking`: their largest tracking error,

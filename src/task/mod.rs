@@ -1,6 +1,6 @@
 //! The RL task: its config ([`config`]), the table of its interface ([`spec`]), one gallery
-//! episode ([`env`]), many at once ([`vec_env`], their simulator steps in lanes by
-//! [`lanes`]) and its frames ([`render`]).
+//! episode ([`env`]), many at once ([`vec_env`]), the simulator steps of both ([`lanes`]) and
+//! its frames ([`render`]).
 
 pub mod config;
 pub mod env;

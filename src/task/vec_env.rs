@@ -167,16 +167,13 @@ impl VecEnv {
         })?;
         let (obs_dim, act_dim) = (envs[0].observation_dim(), envs[0].action_dim());
         let done = vec![true; num_envs];
-        let lanes = task.lane_ready;
-        Ok(Self { envs, threads, workers, mode, done, obs_dim, act_dim, started: false, courses: None, lanes })
+        Ok(Self { envs, threads, workers, mode, done, obs_dim, act_dim, started: false, courses: None, lanes: true })
     }
 
-    /// Runs the simulator steps in lanes of [`LANES`] envs (`true`, the default where the task
-    /// allows it: the linkage fit, single integrators, nothing disturbed or randomised) or one
-    /// env at a time; the results are the same bits either way. Returns whether lanes are on.
-    pub fn set_lanes(&mut self, on: bool) -> bool {
-        self.lanes = on && self.envs[0].lane_ready();
-        self.lanes
+    /// Runs the simulator steps in lanes of [`LANES`] envs (`true`, the default) or one env at
+    /// a time; the results are the same bits either way.
+    pub fn set_lanes(&mut self, on: bool) {
+        self.lanes = on;
     }
 
     /// Number of sub-envs B.
@@ -302,7 +299,12 @@ impl VecEnv {
             for (env, _) in envs.iter().zip(live).filter(|(_, live)| *live) {
                 env.course().prefetch();
             }
-            let tracking = lanes::periods(&task, envs, &live);
+            let mut group = envs.iter_mut().zip(live);
+            let kins = std::array::from_fn(|_| match group.next() {
+                Some((env, true)) => Some(env.kinematics().1),
+                _ => None,
+            });
+            let tracking = lanes::periods(&task, kins);
             for (l, env) in envs.iter_mut().enumerate().filter(|&(l, _)| live[l]) {
                 let (o, inf) = (&mut out.obs[l * od..(l + 1) * od], &mut out.info[l * id..(l + 1) * id]);
                 let s = env.finish_step(tracking[l], o, inf);
@@ -534,7 +536,7 @@ mod tests {
     }
 
     #[test]
-    fn lanes_are_the_scalar_path_bit_for_bit() {
+    fn lanes_of_four_are_one_env_at_a_time_bit_for_bit() {
         use rand::{RngExt, SeedableRng};
         let three = crate::sim::linkage::named_linkage("3link").unwrap();
         let configs = [
@@ -543,6 +545,15 @@ mod tests {
             EnvConfig::from_json(r#"{"start_noise_m": 0.05, "controller": {"max_lead_m": 0.01, "max_lead_deg": 1}}"#)
                 .unwrap(),
             EnvConfig { linkage: three, frame_skip: 3, ..Default::default() },
+            // Lanes that see, hear and move differently: faults, randomised, other models.
+            EnvConfig::from_json(
+                r#"{"disturbances": {"localisation_noise_m": 0.01, "dropout_prob": 0.05, "broadcast_loss_prob": 0.3,
+                    "broadcast_delay_s": 0.02, "velocity_noise_mps": 0.01}, "randomize": {"disturbance_scale": [0, 1]},
+                    "controller": {"mode": "virtual_structure"}}"#,
+            )
+            .unwrap(),
+            EnvConfig::from_json(r#"{"agents": {"model": "unicycle"}, "disturbances": {"dropout_prob": 0.05}}"#)
+                .unwrap(),
         ];
         for (k, cfg) in configs.iter().enumerate() {
             for (threads, mode) in [(1, AutoresetMode::SameStep), (2, AutoresetMode::NextStep)] {
@@ -551,7 +562,7 @@ mod tests {
                 let runs: Vec<Run> = [true, false]
                     .map(|on| {
                         let mut run = Run::new(cfg, b, threads, mode);
-                        assert_eq!(run.v.set_lanes(on), on);
+                        run.v.set_lanes(on);
                         run.reset(&(0..b as u64).map(|i| Some(10 * k as u64 + i)).collect::<Vec<_>>(), None).unwrap();
                         run
                     })
@@ -575,12 +586,12 @@ mod tests {
                         }
                         v
                     };
-                    assert!(bits(&on) == bits(&off), "config {k}, {threads} threads: lanes and scalar differ");
+                    assert!(bits(&on) == bits(&off), "config {k}, {threads} threads: groups of four and of one differ");
                     ends += on.o.terminated.iter().chain(&on.o.truncated).filter(|&&f| f).count();
                     held += on.v.envs.iter().filter(|e| e.lead_limited()).count();
                 }
                 assert!(ends > 0, "config {k}: episodes end and reset in the run");
-                assert_eq!(held > 0, k == 1, "config {k}: {held} lead-limited env steps");
+                assert!(k != 1 || held > 0, "config {k}: the lead-limited path is not reached");
             }
         }
     }
