@@ -167,9 +167,17 @@ fn record() -> BTreeMap<String, String> {
         {"agent": 7, "time_s": 2.0, "mode": "drift"}]}"#;
     let cases = [
         ("faults", format!("{{{faults}}}")),
-        ("faults_randomized", format!(r#"{{{faults}, "randomize": {{"disturbance_scale": [0.0, 1.0], "noise_std_mps": [0.0, 0.02], "speed_limit_mps": [0.5, 1.0]}}}}"#)),
+        (
+            "faults_randomized",
+            format!(
+                r#"{{{faults}, "randomize": {{"disturbance_scale": [0.0, 1.0], "noise_std_mps": [0.0, 0.02], "speed_limit_mps": [0.5, 1.0]}}}}"#
+            ),
+        ),
         ("unicycle", r#"{"agents": {"model": "unicycle"}, "start_noise_m": 0.02}"#.into()),
-        ("double_integrator", r#"{"agents": {"model": "double_integrator"}, "disturbances": {"dropout_prob": 0.05}}"#.into()),
+        (
+            "double_integrator",
+            r#"{"agents": {"model": "double_integrator"}, "disturbances": {"dropout_prob": 0.05}}"#.into(),
+        ),
         ("virtual_structure", format!(r#"{{"controller": {{"mode": "virtual_structure"}}, {faults}}}"#)),
     ];
     for (name, json) in cases {

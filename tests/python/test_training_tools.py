@@ -98,3 +98,22 @@ def test_training_tool_configs_are_checked():
     with pytest.raises(ValueError, match="total_timesteps: must be an integer >= 1"):
         load_train_config(None, total_timesteps=0)
     assert load_train_config(None, total_timesteps=0, imitation={"iterations": 1}).total_timesteps == 0
+
+
+def test_one_batch_of_many_galleries_flies_each_as_alone():
+    # The evaluation runs every set in one batch per planner; each env's episode (its own
+    # gallery and seed, ending at its own time) must be the one it flies alone.
+    from vl_gym.config import suite_galleries
+    from vl_gym.lab.evaluate import EVAL_SEED, PLANNERS, run_batch
+
+    suite = f"suite:{next(iter(suite_galleries()))}"
+    episodes = [(suite, EVAL_SEED), ({"kind": "random", "difficulty": 0.8}, EVAL_SEED + 3), ("paper", EVAL_SEED)]
+    for name in ("geometric", "paper"):
+        rows, traj = run_batch(PLANNERS[name], {}, EVAL_SEED, 3, record=3, galleries=episodes)
+        assert len({r["time_to_exit_s"] for r in rows}) == 3, "episodes end at different times"
+        for (gallery, seed), row, tr in zip(episodes, rows, traj):
+            alone, tr_alone = run_batch(PLANNERS[name], {"gallery": gallery}, seed, 1, record=1)
+            assert row == alone[0]
+            assert np.array_equal(tr["positions"], tr_alone[0]["positions"])
+    with pytest.raises(ValueError, match="galleries has 1 entries"):
+        run_batch(PLANNERS["paper"], {}, EVAL_SEED, 2, galleries=episodes[:1])

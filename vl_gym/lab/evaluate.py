@@ -21,6 +21,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import time
 from pathlib import Path
 from typing import Any
 
@@ -28,6 +29,7 @@ import numpy as np
 
 from ..baselines import GeometricPlanner, OraclePlanner, PaperSchedule
 from ..config import FAMILIES, QUERY_REACH_M, config_error, suite_galleries
+from ..envs import gallery_json
 from .train import load_model
 from .train_config import load_train_config
 
@@ -76,18 +78,32 @@ class LearnedPolicy:
 
 
 def run_batch(
-    make_policy, env_kwargs: dict[str, Any], first_seed: int, n: int, record: int = 0
+    make_policy,
+    env_kwargs: dict[str, Any],
+    first_seed: int,
+    n: int,
+    record: int = 0,
+    galleries: list[tuple[Any, int]] | None = None,
 ) -> tuple[list[dict], list[dict]]:
     """One episode on each of the galleries seeded ``first_seed .. first_seed + n - 1``, all in
-    one native batch driven by ``make_policy(env)``. Returns per-episode metric rows and, for
-    the first ``record`` galleries, their trajectories (positions and joint angles at every
-    step, and the course)."""
+    one native batch driven by ``make_policy(env)``; or, with ``galleries``, env i's episode on
+    gallery ``galleries[i][0]`` seeded ``galleries[i][1]`` (e.g. the whole suite in one batch).
+    Returns per-episode metric rows and, for the first ``record`` galleries, their trajectories
+    (positions and joint angles at every step, and the course)."""
     from ..sb3 import GallerySB3VecEnv
 
-    env = GallerySB3VecEnv(n, fixed_seed=first_seed, **env_kwargs)
+    env = GallerySB3VecEnv(n, fixed_seed=None if galleries else first_seed, **env_kwargs)
     policy = make_policy(env)
     obs = env.reset()
     seeds = list(range(first_seed, first_seed + n))
+    if galleries:
+        if len(galleries) != n:
+            raise ValueError(f"galleries has {len(galleries)} entries, expected n={n}")
+        for i, (gallery, seed) in enumerate(galleries):
+            env.batch.reset(
+                [seed if j == i else None for j in range(n)], np.arange(n) == i, gallery_json({"gallery": gallery})
+            )
+        obs, seeds = env.batch.obs.copy(), [seed for _, seed in galleries]
     done = np.zeros(n, bool)
     # Coverage is weighted by progress: the mean width per metre travelled (swept area / distance).
     cov_sum, dist, track_max, steps = np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n)
@@ -256,21 +272,31 @@ def evaluate(
     names = list(suite_galleries()) if suite is None else list(suite)
     rows_by: dict[tuple[str, str, str], list[dict]] = {}
     trajs: dict[tuple[str, str], dict] = {}
-    all_rows: list[dict] = []
-    for set_name, label, kw, seed, count in _sets(n_galleries, difficulties, names):
-        for planner, make in makers.items():
-            rows, traj = run_batch(make, {**env_kwargs, **kw}, seed, count, record=1 if set_name != "random" else 0)
-            for r in rows:
+    sets = _sets(n_galleries, difficulties, names)
+    # Every episode of every set in one batch per planner: env i flies gallery i with its seed.
+    # The suite's and the paper's come first, as their trajectories are drawn.
+    sets.sort(key=lambda st: st[0] == "random")
+    episodes = [(kw["gallery"], seed + k) for _, _, kw, seed, count in sets for k in range(count)]
+    drawn = sum(count for name, *_, count in sets if name != "random")
+    for planner, make in makers.items():
+        t0 = time.perf_counter()
+        rows, traj = run_batch(make, env_kwargs, EVAL_SEED, len(episodes), record=drawn, galleries=episodes)
+        at = 0
+        for set_name, label, _, _, count in sets:
+            for r in rows[at : at + count]:
                 r.update(planner=planner, set=set_name, gallery=label)
-            all_rows += rows
-            rows_by[(set_name, label, planner)] = rows
-            if traj:
-                trajs[(label, planner)] = traj[0]
+            rows_by[(set_name, label, planner)] = rows[at : at + count]
+            if at < drawn:
+                trajs[(label, planner)] = traj[at]
+            at += count
+        print(f"{planner}: {len(episodes)} episodes in {time.perf_counter() - t0:.0f} s", flush=True)
+    for set_name, label, *_ in sets:
         if set_name != "suite":
             line = ", ".join(
                 f"{p} {np.mean([r['success'] for r in rows_by[(set_name, label, p)]]):.2f}" for p in makers
             )
             print(f"{label:<14} success: {line}", flush=True)
+    all_rows = [r for st in _sets(n_galleries, difficulties, names) for p in makers for r in rows_by[(st[0], st[1], p)]]
     planners = list(makers)
     by_set = {
         s: {p: _summary([r for r in all_rows if r["set"] == s and r["planner"] == p]) for p in planners}
