@@ -5,12 +5,15 @@
 //! - [`paper`]: PaperSchedule, the paper's Eqs. 13–15 replayed in time (observation only);
 //! - [`geometric`]: GeometricPlanner, the largest joint angle that fits the look-ahead rays
 //!   (observation only);
-//! - [`oracle`]: OraclePlanner, which plans from the whole course (reads the env).
+//! - [`oracle`]: OraclePlanner, which plans from the whole course (reads the env);
+//! - [`certificate`]: whether a course can be flown at all, by a search of the formation's
+//!   configurations (a course and a linkage, no env).
 //!
 //! Every planner reads the observation's columns and writes the action's entries by name
 //! ([`layout`]), so neither a position in the observation nor one in the action is written
 //! here.
 
+pub mod certificate;
 pub mod geometric;
 pub mod layout;
 pub mod oracle;

@@ -448,11 +448,6 @@ impl Controller {
         &self.cfg
     }
 
-    /// The constants a period reads.
-    pub fn gains(&self) -> &Gains {
-        &self.gains
-    }
-
     /// Fitted linkage pose of the last period.
     pub fn fitted_pose(&self) -> Pose2 {
         self.fitted

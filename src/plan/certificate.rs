@@ -1,0 +1,741 @@
+//! The passability certificate: whether a formation can fly a course from its start to past
+//! its exit touching no wall, with what margin, and where the course is tightest.
+//!
+//! The search runs over the formation's configurations: the tip at arc length `s` along the
+//! centre line and offset `lateral` across it, the heading off the centre line, and the first
+//! joint angle θ (the other joints straight, as the env's passable width assumes), on a
+//! lattice that includes the start (straight, on the line, along it), θ_min and the centre
+//! line itself. A configuration's clearance is the least of its agents' (the exact footprint:
+//! each agent's disc against the walls, read up to the gallery's query reach). The widest
+//! path, the one whose least clearance is largest, is found slice by slice along `s` (a move
+//! advances one slice or stays in it, and changes the heading and the joint angle by at most
+//! one step and the offset by up to the slice's length, so it can follow a wall at 45°;
+//! heading and offset are matched in the world across a bend of the centre line), then flown
+//! again in the world between its lattice points so finely that no agent moves more than
+//! `check_m` between two tests. The course is passable when that check keeps a margin of at
+//! least `check_m / 2` (clearance is 1-Lipschitz in each agent's position, so the continuous
+//! path clears too). A path the search finds is a real one, so "passable" is never wrong; a
+//! course passable only by moves the lattice lacks (steps finer than its own, backing up) is
+//! reported as not passable.
+
+use crate::error::{ConfigError, Result, require_positive};
+use crate::sim::geometry::{Pose2, Vec2, wrap_angle};
+use crate::sim::linkage::Linkage;
+use crate::sim::schedules::attitude_from_heading;
+use crate::world::course::Course;
+use serde::{Deserialize, Serialize};
+use std::f64::consts::PI;
+
+/// The lattice and the path check (`check` table); units as the keys say.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CheckConfig {
+    /// Step along the centre line (m). Default 0.05.
+    pub step_s_m: f64,
+    /// Step of the tip's offset across the centre line (m). Default 0.02.
+    pub step_lateral_m: f64,
+    /// Largest offset of the tip from the centre line (m). Default 0.6.
+    pub max_lateral_m: f64,
+    /// Step of the heading off the centre line (deg). Default 5.
+    pub step_heading_deg: f64,
+    /// Largest heading off the centre line (deg). Default 45.
+    pub max_heading_deg: f64,
+    /// Step of the joint angle between θ_min and 180° (deg, rounded to divide the range). Default 5.
+    pub step_theta_deg: f64,
+    /// Largest move of an agent between two configurations the path check tests (m). Default 0.001.
+    pub check_m: f64,
+}
+
+impl Default for CheckConfig {
+    fn default() -> Self {
+        Self {
+            step_s_m: 0.05,
+            step_lateral_m: 0.02,
+            max_lateral_m: 0.6,
+            step_heading_deg: 5.0,
+            max_heading_deg: 45.0,
+            step_theta_deg: 5.0,
+            check_m: 0.001,
+        }
+    }
+}
+
+/// Most lattice configurations one certificate may hold (about 4 bytes each kept).
+pub const MAX_LATTICE: f64 = 5e7;
+
+impl CheckConfig {
+    /// Checks every key; errors name `check.<key>`.
+    pub fn validate(&self) -> Result<()> {
+        for (key, v) in [
+            ("check.step_s_m", self.step_s_m),
+            ("check.step_lateral_m", self.step_lateral_m),
+            ("check.step_heading_deg", self.step_heading_deg),
+            ("check.step_theta_deg", self.step_theta_deg),
+            ("check.check_m", self.check_m),
+        ] {
+            require_positive(key, v)?;
+        }
+        let bounded = |key: &str, v: f64, max: f64| {
+            if (0.0..=max).contains(&v) {
+                Ok(())
+            } else {
+                Err(ConfigError::new(key, format!("must lie in [0, {max}], got {v}")))
+            }
+        };
+        bounded("check.max_lateral_m", self.max_lateral_m, 10.0)?;
+        bounded("check.max_heading_deg", self.max_heading_deg, 90.0)?;
+        bounded("check.check_m", self.check_m, 0.05)
+    }
+}
+
+/// A configuration of the formation (see the module docs).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Configuration {
+    /// The tip's arc length along the centre line (m).
+    pub s: f64,
+    /// The tip's offset across the centre line, + left (m).
+    pub lateral_m: f64,
+    /// The heading off the centre line's direction at `s` (rad, + left).
+    pub heading_offset: f64,
+    /// The first joint angle (rad).
+    pub theta: f64,
+}
+
+/// What the certificate found.
+#[derive(Clone, Debug, Serialize)]
+pub struct Certificate {
+    /// Whether the formation can fly from the start to past the exit touching no wall.
+    pub passable: bool,
+    /// The least clearance along the widest path (m), from the path check; when the search
+    /// found no path clear of the walls, the best the lattice keeps where it is blocked (an
+    /// upper bound: the search stops measuring a configuration once one agent touches).
+    pub margin_m: f64,
+    /// The configuration at the bottleneck: on the path, or the best one where it is blocked.
+    pub bottleneck: Configuration,
+    /// The agent nearest a wall there, and where it is (m).
+    pub bottleneck_agent: usize,
+    /// See `bottleneck_agent`.
+    pub bottleneck_point: [f64; 2],
+    /// The widest path's lattice configurations, start to past the exit (empty if blocked).
+    pub path: Vec<Configuration>,
+    /// Configurations whose clearance was measured.
+    pub measured: usize,
+}
+
+/// The lattice over one course and formation.
+struct Lattice<'a> {
+    course: &'a Course,
+    linkage: &'a Linkage,
+    radius: f64,
+    s0: f64,
+    ds: f64,
+    slices: usize,
+    nl: usize,
+    dl: f64,
+    nh: usize,
+    dh: f64,
+    nt: usize,
+    dt: f64,
+    theta_min: f64,
+    /// The formation's agents at the origin, heading +x, for each lattice θ.
+    shapes: Vec<Vec<Vec2>>,
+}
+
+impl Lattice<'_> {
+    fn lateral_cells(&self) -> usize {
+        2 * self.nl + 1
+    }
+    fn heading_cells(&self) -> usize {
+        2 * self.nh + 1
+    }
+    fn cells(&self) -> usize {
+        self.lateral_cells() * self.heading_cells() * (self.nt + 1)
+    }
+    fn index(&self, i: usize, h: usize, t: usize) -> usize {
+        (i * self.heading_cells() + h) * (self.nt + 1) + t
+    }
+    fn coords(&self, c: usize) -> (usize, usize, usize) {
+        let t = c % (self.nt + 1);
+        let ih = c / (self.nt + 1);
+        (ih / self.heading_cells(), ih % self.heading_cells(), t)
+    }
+
+    fn configuration(&self, k: usize, c: usize) -> Configuration {
+        let (i, h, t) = self.coords(c);
+        Configuration {
+            s: self.s0 + k as f64 * self.ds,
+            lateral_m: (i as f64 - self.nl as f64) * self.dl,
+            heading_offset: (h as f64 - self.nh as f64) * self.dh,
+            theta: if t == self.nt { PI } else { self.theta_min + t as f64 * self.dt },
+        }
+    }
+
+    /// The agents' positions at lattice configuration `(k, c)` into `out`.
+    fn place_cell(&self, k: usize, c: usize, out: &mut [Vec2]) {
+        pose_shape(self.course, &self.configuration(k, c), &self.shapes[self.coords(c).2], out);
+    }
+
+    /// The least clearance of the agents at `pts` (m); stops at the first below `floor`
+    /// (then an upper bound below `floor`).
+    fn clearance(&self, pts: &[Vec2], floor: f64) -> (f64, usize) {
+        let (mut least, mut at) = (f64::INFINITY, 0);
+        for (a, p) in pts.iter().enumerate() {
+            let c = self.course.gallery.signed_distance_capped(*p) - self.radius;
+            if c < least {
+                (least, at) = (c, a);
+                if least < floor {
+                    break;
+                }
+            }
+        }
+        (least, at)
+    }
+}
+
+/// The agents of a linkage at pose `(0, 0)` heading +x with the first joint at a given angle
+/// and the others straight; scratch allocated once.
+struct Shaper<'a> {
+    linkage: &'a Linkage,
+    theta: Vec<f64>,
+    frames: Vec<Pose2>,
+}
+
+impl<'a> Shaper<'a> {
+    fn new(linkage: &'a Linkage) -> Self {
+        Self { linkage, theta: vec![PI; linkage.n_joints()], frames: vec![Pose2::IDENTITY; linkage.k()] }
+    }
+
+    /// The shape at first joint angle `theta` (rad) into `out`.
+    fn shape(&mut self, theta: f64, out: &mut [Vec2]) {
+        if let Some(t) = self.theta.first_mut() {
+            *t = theta;
+        }
+        let base = Pose2::new(0.0, 0.0, attitude_from_heading(0.0, &self.theta));
+        self.linkage.link_frames(&base, &self.theta, &mut self.frames);
+        self.linkage.placeholders_from_frames(&self.frames, out);
+    }
+}
+
+/// `shape` (agents at the origin, heading +x) moved to configuration `q` of `course`, into `out`.
+fn pose_shape(course: &Course, q: &Configuration, shape: &[Vec2], out: &mut [Vec2]) {
+    let (tip, heading) = tip_pose(course, q);
+    pose_world(tip, heading, shape, out);
+}
+
+/// `shape` (agents at the origin, heading +x) with its tip at `tip` facing `heading` (rad), into `out`.
+fn pose_world(tip: Vec2, heading: f64, shape: &[Vec2], out: &mut [Vec2]) {
+    let (sin, cos) = heading.sin_cos();
+    for (o, b) in out.iter_mut().zip(shape) {
+        *o = tip + Vec2::new(cos * b.x - sin * b.y, sin * b.x + cos * b.y);
+    }
+}
+
+/// Certifies `course` for formations of `linkage` with agents of `radius` (m) folding down
+/// to `theta_min` (rad), on the lattice and check of `cfg` (validated first).
+pub fn certify(
+    course: &Course,
+    linkage: &Linkage,
+    radius: f64,
+    theta_min: f64,
+    cfg: &CheckConfig,
+) -> Result<Certificate> {
+    cfg.validate()?;
+    let mut shaper = Shaper::new(linkage);
+    let mut shapes_at = |theta: f64| {
+        let mut out = vec![Vec2::zeros(); linkage.n_agents()];
+        shaper.shape(theta, &mut out);
+        out
+    };
+    let straight = shapes_at(PI);
+    // Past the exit: the tip at least the straight formation's reach beyond it.
+    let reach = straight.iter().map(|p| p.norm()).fold(0.0, f64::max);
+    let goal_s = (course.exit_s + reach).min(course.length());
+    let ds = cfg.step_s_m;
+    let slices = ((goal_s - course.start_s).max(0.0) / ds).ceil() as usize + 1;
+    let span = PI - theta_min;
+    let nt = if span > 0.0 { (span / cfg.step_theta_deg.to_radians()).round().max(1.0) as usize } else { 0 };
+    let dt = if nt > 0 { span / nt as f64 } else { 0.0 };
+    let (dh, dl) = (cfg.step_heading_deg.to_radians(), cfg.step_lateral_m);
+    let mut lat = Lattice {
+        course,
+        linkage,
+        radius,
+        s0: course.start_s,
+        ds,
+        slices,
+        nl: (cfg.max_lateral_m / dl).floor() as usize,
+        dl,
+        nh: (cfg.max_heading_deg.to_radians() / dh + 1e-9).floor() as usize,
+        dh,
+        nt,
+        dt,
+        theta_min,
+        shapes: Vec::new(),
+    };
+    let size = lat.cells() as f64 * slices as f64;
+    if size > MAX_LATTICE {
+        return Err(ConfigError::new(
+            "check",
+            format!("the lattice would hold {size:.2e} configurations (more than {MAX_LATTICE:e}); coarsen the steps"),
+        ));
+    }
+    lat.shapes = (0..=nt).map(|t| shapes_at(if t == nt { PI } else { theta_min + t as f64 * dt })).collect();
+    Ok(search(&lat, cfg.check_m))
+}
+
+/// `v` (m) rounded down to the micrometre: the search's values, so that paths equally wide
+/// to the micrometre tie (and the fewest moves decide).
+fn micrometres(v: f64) -> f64 {
+    (v * 1e6).floor() / 1e6
+}
+
+/// How far the farthest agent moves between two tests of a move in the search (m).
+const STEP_M: f64 = 0.005;
+
+/// Clearance below which a configuration counts as near a wall (m), and what a move there
+/// costs against one elsewhere (for ties of the widest path).
+const NEAR: f64 = 0.005;
+const NEAR_MOVE: u32 = 1000;
+
+/// The cells a cell of the next slice can come from: about `(i0, h0, t)`, the offset within
+/// `reach` steps, heading and joint angle within one.
+struct Around {
+    i0: isize,
+    h0: isize,
+    t: usize,
+    reach: isize,
+    ni: isize,
+    nh: isize,
+    nt: isize,
+}
+
+impl Around {
+    /// The best of them by value, ties to the fewest moves (a step costing `weight`): its
+    /// value, cell and moves, and the runner-up's value and cell.
+    fn scan(&self, lat: &Lattice, prev: &[f64], moves: &[u32], weight: u32) -> (f64, u32, u32, (f64, u32)) {
+        let (mut best, mut arg, mut fewest, mut second) = (NONE, START, u32::MAX, (NONE, START));
+        for di in -self.reach..=self.reach {
+            let ii = self.i0 + di;
+            if !(0..self.ni).contains(&ii) {
+                continue;
+            }
+            for dh in -1..=1isize {
+                let hh = self.h0 + dh;
+                if !(0..self.nh).contains(&hh) {
+                    continue;
+                }
+                for dt in -1..=1isize {
+                    let tt = self.t as isize + dt;
+                    if !(0..self.nt).contains(&tt) {
+                        continue;
+                    }
+                    let p = lat.index(ii as usize, hh as usize, tt as usize);
+                    let m = moves[p]
+                        .saturating_add(weight * (di.unsigned_abs() + dh.unsigned_abs() + dt.unsigned_abs()) as u32);
+                    if prev[p] > best || (prev[p] == best && m < fewest) {
+                        if prev[p] > best {
+                            second = (best, arg);
+                        }
+                        (best, arg, fewest) = (prev[p], p as u32, m);
+                    } else if prev[p] > second.0 {
+                        second = (prev[p], p as u32);
+                    }
+                }
+            }
+        }
+        (best, arg, fewest, second)
+    }
+}
+
+/// A cell's best bottleneck not yet reached.
+const NONE: f64 = f64::NEG_INFINITY;
+/// A back-pointer to no cell.
+const START: u32 = u32::MAX;
+
+fn search(lat: &Lattice, check_m: f64) -> Certificate {
+    let cells = lat.cells();
+    let floor = 0.5 * check_m;
+    let n = lat.shapes[0].len();
+    let mut pts = vec![Vec2::zeros(); n];
+    let (mut prev, mut cur) = (vec![NONE; cells], vec![NONE; cells]);
+    // Ties of the widest path go to the one with the fewest steps of offset, heading and joint
+    // angle (a path that needs no move makes none, so it grazes no corner making one).
+    let (mut moves_prev, mut moves) = (vec![0u32; cells], vec![0u32; cells]);
+    let (mut clear, mut clear_prev) = (vec![f64::NAN; cells], vec![f64::NAN; cells]);
+    // `from[k * cells + c]`: the cell of slice k − 1 (< cells) or of slice k (cells + cell) it came from.
+    let mut from = vec![START; lat.slices * cells];
+    let mut measured = 0usize;
+    let mut measure = |k: usize, c: usize, clear: &mut [f64]| {
+        if clear[c].is_nan() {
+            lat.place_cell(k, c, &mut pts);
+            clear[c] = micrometres(lat.clearance(&pts, floor).0);
+            measured += 1;
+        }
+        clear[c]
+    };
+    // The least clearance on the way of the move from `(ka, a)` to `(kb, b)` (in the world),
+    // where a move that clears at both ends can graze a corner: +∞ when the ends' clearance
+    // `ends` less half the farthest any agent moves stays at `need` or above, else tested every
+    // `STEP_M` of the farthest agent's move.
+    let mut shaper = Shaper::new(lat.linkage);
+    let (mut at_a, mut at_b, mut mid_shape, mut mid_pts) =
+        (vec![Vec2::zeros(); n], vec![Vec2::zeros(); n], vec![Vec2::zeros(); n], vec![Vec2::zeros(); n]);
+    let mut on_the_way = |ka: usize, a: usize, kb: usize, b: usize, ends: f64, need: f64| {
+        lat.place_cell(ka, a, &mut at_a);
+        lat.place_cell(kb, b, &mut at_b);
+        let moved = at_a.iter().zip(&at_b).map(|(p, q)| (p - q).norm()).fold(0.0, f64::max);
+        if ends - 0.5 * moved >= need {
+            return f64::INFINITY;
+        }
+        let (qa, qb) = (lat.configuration(ka, a), lat.configuration(kb, b));
+        let ((ta, ha), (tb, hb)) = (tip_pose(lat.course, &qa), tip_pose(lat.course, &qb));
+        let cuts = (moved / STEP_M).ceil().max(2.0) as usize;
+        let mut least = f64::INFINITY;
+        for j in 1..cuts {
+            let f = j as f64 / cuts as f64;
+            shaper.shape(qa.theta + f * (qb.theta - qa.theta), &mut mid_shape);
+            pose_world(ta + f * (tb - ta), ha + f * wrap_angle(hb - ha), &mid_shape, &mut mid_pts);
+            least = least.min(micrometres(lat.clearance(&mid_pts, floor).0));
+        }
+        least
+    };
+    let start = lat.index(lat.nl, lat.nh, lat.nt);
+    // Offset steps per slice: enough to follow a wall at 45° across the centre line.
+    let reach = (lat.ds / lat.dl).ceil() as isize;
+    let (ni, nh, nt) = (lat.lateral_cells() as isize, lat.heading_cells() as isize, lat.nt as isize + 1);
+    let mut blocked: Option<(usize, usize, f64)> = None;
+    for k in 0..lat.slices {
+        clear.iter_mut().for_each(|c| *c = f64::NAN);
+        cur.iter_mut().for_each(|c| *c = NONE);
+        moves.iter_mut().for_each(|m| *m = u32::MAX / 2);
+        if k == 0 {
+            (cur[start], moves[start]) = (measure(0, start, &mut clear), 0);
+        } else {
+            // From the slice behind: each coordinate kept or moved by one step, about the cell
+            // of the same world heading and (nearly) the same tip position, as the centre line
+            // may bend between the slices.
+            let (ck, hk) = lat.course.point_at(lat.s0 + k as f64 * lat.ds);
+            let (cp, hp) = lat.course.point_at(lat.s0 + (k - 1) as f64 * lat.ds);
+            let turn = wrap_angle(hk - hp);
+            let shift_h = (turn / lat.dh).round() as isize;
+            let (nk, np) = (Vec2::new(-hk.sin(), hk.cos()), Vec2::new(-hp.sin(), hp.cos()));
+            let lateral_from: Vec<isize> = (0..lat.lateral_cells())
+                .map(|i| {
+                    let tip = ck + (i as f64 - lat.nl as f64) * lat.dl * nk;
+                    ((tip - cp).dot(&np) / lat.dl).round() as isize + lat.nl as isize
+                })
+                .collect();
+            for c in 0..cells {
+                let (i, h, t) = lat.coords(c);
+                let (i0, h0) = (lateral_from[i], h as isize + shift_h);
+                let around = Around { i0, h0, t, reach, ni, nh, nt };
+                let (mut best, mut arg, mut fewest, mut second) = around.scan(lat, &prev, &moves_prev, 1);
+                if best == NONE {
+                    continue;
+                }
+                // Below the floor a path is lost whatever this cell clears: no need to measure it.
+                moves[c] = fewest;
+                if best < floor {
+                    (cur[c], from[k * cells + c]) = (best, arg);
+                    continue;
+                }
+                let here = measure(k, c, &mut clear);
+                if here < NEAR {
+                    // Near a wall a move costs more: ties go to the paths that make theirs elsewhere.
+                    (best, arg, fewest, second) = around.scan(lat, &prev, &moves_prev, NEAR_MOVE);
+                    moves[c] = fewest;
+                }
+                let mut v = best.min(here);
+                if v >= floor {
+                    v = v.min(on_the_way(k - 1, arg as usize, k, c, here.min(clear_prev[arg as usize]), v));
+                    // If the best move grazes on the way: the move straight ahead, then the runner-up.
+                    let ahead = ((0..ni).contains(&i0) && (0..nh).contains(&h0))
+                        .then(|| lat.index(i0 as usize, h0 as usize, t));
+                    for p in [ahead, Some(second.1 as usize).filter(|_| second.1 != START)].into_iter().flatten() {
+                        if prev[p] > v && prev[p] >= floor {
+                            let w = prev[p].min(here);
+                            let w = w.min(on_the_way(k - 1, p, k, c, here.min(clear_prev[p]), w));
+                            if w > v {
+                                (v, arg) = (w, p as u32);
+                                moves[c] = u32::MAX / 2;
+                            }
+                        }
+                    }
+                }
+                (cur[c], from[k * cells + c]) = (v, arg);
+            }
+        }
+        // Within the slice (stopping to fold, turn or shift): one sweep each way along the cells.
+        let strides = [1usize, lat.nt + 1, (lat.nt + 1) * lat.heading_cells()];
+        for forward in [true, false] {
+            for step in 0..cells {
+                let c = if forward { step } else { cells - 1 - step };
+                let (i, h, t) = lat.coords(c);
+                let pos = [t, h, i];
+                let lim = [lat.nt + 1, lat.heading_cells(), lat.lateral_cells()];
+                for a in 0..3 {
+                    for side in [false, true] {
+                        let nb = match side {
+                            false if pos[a] > 0 => c - strides[a],
+                            true if pos[a] + 1 < lim[a] => c + strides[a],
+                            _ => continue,
+                        };
+                        if cur[nb] < cur[c] || (cur[nb] == cur[c] && moves[nb] + 1 >= moves[c]) {
+                            continue;
+                        }
+                        let mut v = if cur[nb] < floor { cur[nb] } else { cur[nb].min(measure(k, c, &mut clear)) };
+                        if v > cur[c] && v >= floor {
+                            v = v.min(on_the_way(k, nb, k, c, clear[c].min(clear[nb]), v));
+                        }
+                        let m = moves[nb] + if clear[c] < NEAR { NEAR_MOVE } else { 1 };
+                        if v > cur[c] || (v == cur[c] && m < moves[c]) {
+                            (cur[c], moves[c]) = (v, m);
+                            from[k * cells + c] = (cells + nb) as u32;
+                        }
+                    }
+                }
+            }
+        }
+        if blocked.is_none() && !cur.iter().any(|&v| v >= floor) {
+            // The first slice the search cannot reach clear: its best measured configuration.
+            let measured_best = (0..cells).filter(|&c| !clear[c].is_nan()).max_by(|&a, &b| cur[a].total_cmp(&cur[b]));
+            blocked = measured_best.map(|c| (k, c, cur[c]));
+        }
+        std::mem::swap(&mut prev, &mut cur);
+        std::mem::swap(&mut moves_prev, &mut moves);
+        std::mem::swap(&mut clear_prev, &mut clear);
+    }
+    let last = lat.slices - 1;
+    let goal =
+        (0..cells).max_by(|&a, &b| prev[a].total_cmp(&prev[b]).then(moves_prev[b].cmp(&moves_prev[a]))).unwrap_or(0);
+    let best = prev[goal];
+    if best < floor {
+        let (k, c, margin) = blocked.unwrap_or((last, goal, best));
+        let q = lat.configuration(k, c);
+        lat.place_cell(k, c, &mut pts);
+        let (_, agent) = lat.clearance(&pts, f64::NEG_INFINITY);
+        return Certificate {
+            passable: false,
+            margin_m: margin,
+            bottleneck: q,
+            bottleneck_agent: agent,
+            bottleneck_point: [pts[agent].x, pts[agent].y],
+            path: Vec::new(),
+            measured,
+        };
+    }
+    // The widest path, back from the goal.
+    let mut cells_on_path = vec![(last, goal)];
+    let (mut k, mut c) = (last, goal);
+    loop {
+        let p = from[k * cells + c] as usize;
+        if p == START as usize {
+            break;
+        }
+        (k, c) = if p < cells { (k - 1, p) } else { (k, p - cells) };
+        cells_on_path.push((k, c));
+    }
+    cells_on_path.reverse();
+    let (margin, at, agent, point) = check_path(lat, &cells_on_path, check_m);
+    Certificate {
+        passable: margin >= floor,
+        margin_m: margin,
+        bottleneck: at,
+        bottleneck_agent: agent,
+        bottleneck_point: point,
+        path: cells_on_path.iter().map(|&(k, c)| lat.configuration(k, c)).collect(),
+        measured,
+    }
+}
+
+/// The tip's position (m) and the world heading (rad) at configuration `q`.
+fn tip_pose(course: &Course, q: &Configuration) -> (Vec2, f64) {
+    let (p, h) = course.point_at(q.s);
+    (p + q.lateral_m * Vec2::new(-h.sin(), h.cos()), h + q.heading_offset)
+}
+
+/// Flies the lattice path again in the world (each move from one lattice configuration to the
+/// next as a straight move of the tip, a turn and a fold, continuous where the centre line
+/// bends), cut until no agent moves more than `check_m` between two tests: its least
+/// clearance (m), where, which agent and at what point.
+fn check_path(lat: &Lattice, path: &[(usize, usize)], check_m: f64) -> (f64, Configuration, usize, [f64; 2]) {
+    let n = lat.shapes[0].len();
+    let mut shaper = Shaper::new(lat.linkage);
+    let (mut shape, mut last, mut pts) = (vec![Vec2::zeros(); n], vec![Vec2::zeros(); n], vec![Vec2::zeros(); n]);
+    let first = lat.configuration(path[0].0, path[0].1);
+    lat.place_cell(path[0].0, path[0].1, &mut last);
+    let (c, agent) = lat.clearance(&last, f64::NEG_INFINITY);
+    let mut worst = (c, first, agent, [last[agent].x, last[agent].y]);
+    for w in path.windows(2) {
+        let (qa, qb) = (lat.configuration(w[0].0, w[0].1), lat.configuration(w[1].0, w[1].1));
+        let ((ta, ha), (tb, hb)) = (tip_pose(lat.course, &qa), tip_pose(lat.course, &qb));
+        let turn = wrap_angle(hb - ha);
+        let mut cuts = 1usize;
+        // More cuts of this move until successive tests are at most `check_m` apart.
+        let (found, end) = loop {
+            let mut prev = last.clone();
+            let mut found = worst;
+            let mut need = None;
+            for j in 1..=cuts {
+                let f = j as f64 / cuts as f64;
+                let lerp = |a: f64, b: f64| a + f * (b - a);
+                let q = Configuration {
+                    s: lerp(qa.s, qb.s),
+                    lateral_m: lerp(qa.lateral_m, qb.lateral_m),
+                    heading_offset: lerp(qa.heading_offset, qb.heading_offset),
+                    theta: lerp(qa.theta, qb.theta),
+                };
+                shaper.shape(q.theta, &mut shape);
+                pose_world(ta + f * (tb - ta), ha + f * turn, &shape, &mut pts);
+                let moved = prev.iter().zip(&pts).map(|(a, b)| (a - b).norm()).fold(0.0, f64::max);
+                if moved > check_m && cuts < 1 << 20 {
+                    need = Some((cuts * 2).max((cuts as f64 * moved / check_m).ceil() as usize));
+                    break;
+                }
+                let (c, agent) = lat.clearance(&pts, f64::NEG_INFINITY);
+                if c < found.0 {
+                    found = (c, q, agent, [pts[agent].x, pts[agent].y]);
+                }
+                prev.copy_from_slice(&pts);
+            }
+            match need {
+                Some(n) => cuts = n,
+                None => break (found, prev),
+            }
+        };
+        (worst, last) = (found, end);
+    }
+    worst
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::linkage::LinkageConfig;
+    use crate::world::gallery::{Gallery, Side, Wall};
+
+    const RADIUS: f64 = 0.03;
+
+    /// The default lattice over the offsets and headings a straight corridor needs.
+    fn small() -> CheckConfig {
+        CheckConfig { max_lateral_m: 0.36, max_heading_deg: 20.0, ..Default::default() }
+    }
+
+    fn arrow() -> Linkage {
+        Linkage::new(&LinkageConfig::uniform(9, 2, 0.1).unwrap()).unwrap()
+    }
+
+    /// The half-span of the arrow at joint angle `theta` heading +x, plus the radius: the
+    /// narrowest half-corridor it fits at that angle (m).
+    fn fits(theta: f64) -> f64 {
+        let mut out = vec![Vec2::zeros(); 9];
+        Shaper::new(&arrow()).shape(theta, &mut out);
+        out.iter().map(|p| p.y.abs()).fold(0.0, f64::max) + RADIUS
+    }
+
+    /// The course between the walls `upper` (solid above) and `lower` (solid below) about the
+    /// centre line `centre`, starting at s = 0.5.
+    fn course(upper: &[[f64; 2]], lower: &[[f64; 2]], centre: &[[f64; 2]], exit_s: f64) -> Course {
+        let walls =
+            vec![Wall::new(upper, Side::Left, "upper").unwrap(), Wall::new(lower, Side::Right, "lower").unwrap()];
+        let cl = centre.iter().map(|p| Vec2::new(p[0], p[1])).collect();
+        Course::new(Gallery::from_walls(walls), cl, 0.5, exit_s, "gallery").unwrap()
+    }
+
+    /// A straight neck of half-width `hw` from x = 2 to 3.5 with 0.3 m ramps (the centre line
+    /// starts at x = −0.5, so s = x + 0.5; the arrow's widest agents trail its tip by 0.39 m).
+    fn straight_neck(hw: f64) -> Course {
+        let up = [[-1.0, 0.6], [1.7, 0.6], [2.0, hw], [3.5, hw], [3.8, 0.6], [6.0, 0.6]];
+        let lo = up.map(|[x, y]| [x, -y]);
+        course(&up, &lo, &[[-0.5, 0.0], [5.5, 0.0]], 4.2)
+    }
+
+    /// The verdict on a straight neck of half-width `crit + delta` for delta = ±1 mm and
+    /// +2 cm; the margin and where the path flies through the neck when it passes.
+    fn flips_at(crit: f64, theta_min: f64, cfg: &CheckConfig, through: impl Fn(&Configuration) -> bool) {
+        for delta in [0.001, -0.001, 0.02] {
+            let c = certify(&straight_neck(crit + delta), &arrow(), RADIUS, theta_min, cfg).unwrap();
+            assert_eq!(c.passable, delta > 0.0, "half-width crit {delta:+}: {c:?}");
+            if c.passable {
+                assert!((c.margin_m - delta).abs() < 5e-4, "margin {} for {delta}", c.margin_m);
+                assert!((2.8..=4.5).contains(&c.bottleneck.s), "the bottleneck is in the neck: {:?}", c.bottleneck);
+                let inside: Vec<_> = c.path.iter().filter(|q| (3.0..3.9).contains(&q.s)).collect();
+                let off: Vec<_> = inside.iter().filter(|q| !through(q)).collect();
+                assert!(!inside.is_empty() && (delta > 0.01 || off.is_empty()), "{off:?}");
+            } else {
+                assert!(c.path.is_empty() && c.margin_m < 5e-4);
+                assert!((2.3..=3.1).contains(&c.bottleneck.s), "blocked at the neck: {:?}", c.bottleneck);
+            }
+        }
+    }
+
+    #[test]
+    fn a_straight_neck_is_passable_exactly_when_the_folded_arrow_fits() {
+        let theta_min = 30f64.to_radians();
+        // Heading along the line: the arrow folded to θ_min, symmetric about it.
+        let along = CheckConfig { max_heading_deg: 0.0, ..small() };
+        let on_line = |q: &Configuration| q.theta == theta_min && q.lateral_m == 0.0 && q.heading_offset == 0.0;
+        flips_at(fits(theta_min), theta_min, &along, on_line);
+        // Heading free: the arrow turned by θ_min / 2 lays one arm along the neck and spans
+        // only L sin θ_min across it (0.2 m for arms of 0.4 m at 30°, against 2 L sin 15° =
+        // 0.207 m), its tip 0.1 m off the line.
+        let tilted =
+            |q: &Configuration| q.theta == theta_min && (q.heading_offset.abs() - theta_min / 2.0).abs() < 1e-9;
+        flips_at(0.4 * theta_min.sin() / 2.0 + RADIUS, theta_min, &small(), tilted);
+    }
+
+    #[test]
+    fn an_offset_neck_is_flown_translating_with_the_heading_off_the_centre_line() {
+        // The hall, then a neck 0.25 m to its left behind 0.3 m ramps: the centre line bends
+        // by 40° into it and out again. The certified path keeps the heading on the neck's
+        // axis through the bends and folds to fit it with its 1 cm to spare.
+        let theta_min = 30f64.to_radians();
+        let hw = fits(theta_min) + 0.01;
+        let (y, x0, x1) = (0.25, 2.5, 4.0);
+        let up = [[-1.0, 0.6], [x0 - 0.3, 0.6], [x0, y + hw], [x1, y + hw], [x1 + 0.3, 0.6], [7.0, 0.6]];
+        let lo = [[-1.0, -0.6], [x0 - 0.3, -0.6], [x0, y - hw], [x1, y - hw], [x1 + 0.3, -0.6], [7.0, -0.6]];
+        let centre = [[-0.5, 0.0], [x0 - 0.3, 0.0], [x0, y], [x1, y], [x1 + 0.3, 0.0], [6.5, 0.0]];
+        let c = course(&up, &lo, &centre, 5.6);
+        let cfg = CheckConfig { max_lateral_m: 0.4, ..Default::default() };
+        let cert = certify(&c, &arrow(), RADIUS, theta_min, &cfg).unwrap();
+        assert!(cert.passable, "{cert:?}");
+        assert!(cert.margin_m > 0.0005 && cert.margin_m < 0.0105, "margin {}", cert.margin_m);
+        let bend = (y / 0.3f64).atan();
+        let ramp_in = |q: &&Configuration| (2.7..2.7 + 0.3 / bend.cos()).contains(&q.s);
+        // Past the bend's first slice (where it turns), the world heading stays near the axis.
+        let turned: Vec<_> = cert.path.iter().filter(ramp_in).map(|q| (q.heading_offset + bend).abs()).collect();
+        assert!(
+            turned.len() > 3 && turned[1..].iter().all(|&e| e < 10f64.to_radians()),
+            "heading on the axis: {turned:?}"
+        );
+    }
+
+    #[test]
+    fn a_long_narrow_corridor_needs_theta_min_all_along() {
+        let theta_min = 40f64.to_radians();
+        let hw = fits(theta_min) + 0.004;
+        let up = [[-1.0, 0.6], [1.2, 0.6], [1.5, hw], [6.5, hw]];
+        let lo = up.map(|[x, y]| [x, -y]);
+        let c = course(&up, &lo, &[[-0.5, 0.0], [6.5, 0.0]], 5.8);
+        let cert = certify(&c, &arrow(), RADIUS, theta_min, &small()).unwrap();
+        assert!(cert.passable, "{cert:?}");
+        let inside: Vec<_> = cert.path.iter().filter(|q| q.s > 2.6).collect();
+        assert!(inside.len() > 50 && inside.iter().all(|q| q.theta == theta_min), "folded all along");
+        // Folding 10° less is too wide for it, tilted or not.
+        let stiff = certify(&c, &arrow(), RADIUS, theta_min + 10f64.to_radians(), &small()).unwrap();
+        assert!(!stiff.passable && stiff.bottleneck.s < 2.6, "{:?}", stiff.bottleneck);
+    }
+
+    #[test]
+    fn bad_settings_name_their_key() {
+        let c = straight_neck(0.3);
+        for (cfg, key) in [
+            (CheckConfig { step_s_m: 0.0, ..Default::default() }, "check.step_s_m"),
+            (CheckConfig { max_heading_deg: 120.0, ..Default::default() }, "check.max_heading_deg"),
+            (CheckConfig { step_lateral_m: 1e-5, ..Default::default() }, "check"),
+        ] {
+            let e = certify(&c, &arrow(), RADIUS, 0.5, &cfg).unwrap_err();
+            assert_eq!(e.key, key, "{e}");
+        }
+    }
+}
