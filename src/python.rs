@@ -5,6 +5,7 @@
 
 use crate::error::{ConfigError, from_json};
 use crate::plan::Planner;
+use crate::plan::certificate::{CheckConfig, certify};
 use crate::scenario::{BUILTIN_SCENARIOS, Scenario, ScenarioConfig};
 use crate::sim::linkage::{LINKAGE_NAMES, named_linkage};
 use crate::sim::schedules::{PAPER_SPEED_MPS, paper_theta_keyframes};
@@ -201,6 +202,24 @@ fn env_spec<'py>(py: Python<'py>, config_json: &str) -> PyResult<Bound<'py, PyDi
 fn env_config(config_json: &str) -> PyResult<String> {
     let task = task(config_json)?;
     Ok(serde_json::to_string(&task.cfg).expect("configs serialise"))
+}
+
+/// The passability certificate of the env config's gallery (a random one drawn with `seed`)
+/// for its formation, on the lattice `check_json` (see `plan::certificate`), as JSON.
+#[pyfunction]
+fn check_gallery(py: Python<'_>, config_json: &str, check_json: &str, seed: u64) -> PyResult<String> {
+    use rand::SeedableRng;
+    let task = task(config_json)?;
+    let check: CheckConfig = from_json(check_json, "check").map_err(config_error)?;
+    let mut course = std::sync::Arc::new(Course::paper());
+    let cert = py.detach(|| {
+        guarded("check_gallery", || {
+            task.courses.draw_into(&mut rand::rngs::StdRng::seed_from_u64(seed), &mut course);
+            let radius = task.cfg.agents.radius_m;
+            certify(&course, &task.linkage, radius, task.theta_min, &check)
+        })
+    })?;
+    Ok(serde_json::to_string(&cert.map_err(config_error)?).expect("certificates serialise"))
 }
 
 /// The core's constants that Python reports: the generator's family names and the reach of
@@ -607,6 +626,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(env_config, m)?)?;
     m.add_function(wrap_pyfunction!(env_spec, m)?)?;
     m.add_function(wrap_pyfunction!(constants, m)?)?;
+    m.add_function(wrap_pyfunction!(check_gallery, m)?)?;
     m.add_function(wrap_pyfunction!(named_linkages, m)?)?;
     m.add_function(wrap_pyfunction!(paper_schedule, m)?)?;
     m.add_function(wrap_pyfunction!(suite_galleries, m)?)?;

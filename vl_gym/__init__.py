@@ -10,6 +10,7 @@ formation's trajectory and joint angles through an obstacle gallery.
 import gymnasium
 
 from ._core import __version__
+from .certificate import check_gallery
 from .config import ConfigError, build_env_config, suite_galleries
 from .envs import INFO_KEYS, GalleryEnv, GalleryVectorEnv, env_spec
 from .scenarios import Trajectory, builtin_scenarios, load_scenario, run_scenario
@@ -31,6 +32,7 @@ __all__ = [
     "Trajectory",
     "__version__",
     "build_env_config",
+    "check_gallery",
     "env_spec",
     "builtin_scenarios",
     "load_scenario",

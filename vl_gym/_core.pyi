@@ -52,6 +52,10 @@ def env_spec(config_json: str) -> dict[str, Any]:
     ``env_step_s``, ``max_episode_steps``, ``stations_m``, ``n_joints``, ``theta_min_rad``
     and ``passable_half_width_m``."""
 
+def check_gallery(config_json: str, check_json: str, seed: int) -> str:
+    """The passability certificate of the env config's gallery (a random one drawn with
+    ``seed``) for its formation, as JSON. Raises ConfigError naming the offending key."""
+
 def constants() -> dict[str, Any]:
     """The generator's ``families`` and the clearance queries' ``query_reach_m``."""
 
