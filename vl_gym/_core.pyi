@@ -14,6 +14,7 @@ __all__ = [
     "env_config",
     "env_spec",
     "constants",
+    "check_gallery",
     "named_linkages",
     "paper_schedule",
     "suite_galleries",
