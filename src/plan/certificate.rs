@@ -18,7 +18,7 @@
 //! course passable only by moves the lattice lacks (steps finer than its own, backing up) is
 //! reported as not passable.
 
-use crate::error::{ConfigError, Result, require_positive};
+use crate::error::{ConfigError, Result, require_at_most, require_positive};
 use crate::sim::geometry::{Pose2, Vec2, wrap_angle};
 use crate::sim::linkage::Linkage;
 use crate::sim::schedules::attitude_from_heading;
@@ -75,16 +75,9 @@ impl CheckConfig {
         ] {
             require_positive(key, v)?;
         }
-        let bounded = |key: &str, v: f64, max: f64| {
-            if (0.0..=max).contains(&v) {
-                Ok(())
-            } else {
-                Err(ConfigError::new(key, format!("must lie in [0, {max}], got {v}")))
-            }
-        };
-        bounded("check.max_lateral_m", self.max_lateral_m, 10.0)?;
-        bounded("check.max_heading_deg", self.max_heading_deg, 90.0)?;
-        bounded("check.check_m", self.check_m, 0.05)
+        require_at_most("check.max_lateral_m", self.max_lateral_m, 10.0, "m")?;
+        require_at_most("check.max_heading_deg", self.max_heading_deg, 90.0, "deg")?;
+        require_at_most("check.check_m", self.check_m, 0.05, "m")
     }
 }
 
@@ -404,6 +397,7 @@ fn search(lat: &Lattice, check_m: f64) -> Certificate {
     let reach = (lat.ds / lat.dl).ceil() as isize;
     let (ni, nh, nt) = (lat.lateral_cells() as isize, lat.heading_cells() as isize, lat.nt as isize + 1);
     let mut blocked: Option<(usize, usize, f64)> = None;
+    let mut lateral_from = vec![0isize; lat.lateral_cells()];
     for k in 0..lat.slices {
         clear.iter_mut().for_each(|c| *c = f64::NAN);
         cur.iter_mut().for_each(|c| *c = NONE);
@@ -419,12 +413,10 @@ fn search(lat: &Lattice, check_m: f64) -> Certificate {
             let turn = wrap_angle(hk - hp);
             let shift_h = (turn / lat.dh).round() as isize;
             let (nk, np) = (Vec2::new(-hk.sin(), hk.cos()), Vec2::new(-hp.sin(), hp.cos()));
-            let lateral_from: Vec<isize> = (0..lat.lateral_cells())
-                .map(|i| {
-                    let tip = ck + (i as f64 - lat.nl as f64) * lat.dl * nk;
-                    ((tip - cp).dot(&np) / lat.dl).round() as isize + lat.nl as isize
-                })
-                .collect();
+            for (i, from_i) in lateral_from.iter_mut().enumerate() {
+                let tip = ck + (i as f64 - lat.nl as f64) * lat.dl * nk;
+                *from_i = ((tip - cp).dot(&np) / lat.dl).round() as isize + lat.nl as isize;
+            }
             for c in 0..cells {
                 let (i, h, t) = lat.coords(c);
                 let (i0, h0) = (lateral_from[i], h as isize + shift_h);
@@ -561,7 +553,8 @@ fn tip_pose(course: &Course, q: &Configuration) -> (Vec2, f64) {
 fn check_path(lat: &Lattice, path: &[(usize, usize)], check_m: f64) -> (f64, Configuration, usize, [f64; 2]) {
     let n = lat.shapes[0].len();
     let mut shaper = Shaper::new(lat.linkage);
-    let (mut shape, mut last, mut pts) = (vec![Vec2::zeros(); n], vec![Vec2::zeros(); n], vec![Vec2::zeros(); n]);
+    let (mut shape, mut last, mut prev, mut pts) =
+        (vec![Vec2::zeros(); n], vec![Vec2::zeros(); n], vec![Vec2::zeros(); n], vec![Vec2::zeros(); n]);
     let first = lat.configuration(path[0].0, path[0].1);
     lat.place_cell(path[0].0, path[0].1, &mut last);
     let (c, agent) = lat.clearance(&last, f64::NEG_INFINITY);
@@ -572,8 +565,8 @@ fn check_path(lat: &Lattice, path: &[(usize, usize)], check_m: f64) -> (f64, Con
         let turn = wrap_angle(hb - ha);
         let mut cuts = 1usize;
         // More cuts of this move until successive tests are at most `check_m` apart.
-        let (found, end) = loop {
-            let mut prev = last.clone();
+        worst = loop {
+            prev.copy_from_slice(&last);
             let mut found = worst;
             let mut need = None;
             for j in 1..=cuts {
@@ -600,10 +593,10 @@ fn check_path(lat: &Lattice, path: &[(usize, usize)], check_m: f64) -> (f64, Con
             }
             match need {
                 Some(n) => cuts = n,
-                None => break (found, prev),
+                None => break found,
             }
         };
-        (worst, last) = (found, end);
+        std::mem::swap(&mut last, &mut prev);
     }
     worst
 }
