@@ -216,7 +216,8 @@ fn check_gallery(py: Python<'_>, config_json: &str, check_json: &str, seed: u64)
         guarded("check_gallery", || {
             task.courses.draw_into(&mut rand::rngs::StdRng::seed_from_u64(seed), &mut course);
             let radius = task.cfg.agents.radius_m;
-            certify(&course, &task.linkage, radius, task.theta_min, &check)
+            let reverse = task.cfg.limits.min_speed_mps < 0.0;
+            certify(&course, &task.linkage, radius, task.theta_min, reverse, &check)
         })
     })?;
     Ok(serde_json::to_string(&cert.map_err(config_error)?).expect("certificates serialise"))
@@ -467,7 +468,7 @@ struct PyPlanner {
 
 #[pymethods]
 impl PyPlanner {
-    /// `kind` is "paper", "geometric" or "oracle"; `settings_json` its settings (an object).
+    /// `kind` is "paper", "geometric", "centreline" or "oracle"; `settings_json` its settings (an object).
     #[new]
     #[pyo3(signature = (config_json, kind, settings_json="{}"))]
     fn new(config_json: &str, kind: &str, settings_json: &str) -> PyResult<Self> {

@@ -141,7 +141,7 @@ class VecEnv:
 
 @final
 class Planner:
-    """An analytic planner ("paper", "geometric" or "oracle") for the envs of one config."""
+    """An analytic planner ("paper", "geometric", "centreline" or "oracle") for the envs of one config."""
 
     def __new__(cls, config_json: str, kind: str, settings_json: str = "{}") -> Planner: ...
     @property

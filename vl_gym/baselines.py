@@ -13,15 +13,24 @@ core (``src/plan/``), batched and with the GIL released; keyword arguments are t
   whose formation fits the narrowest corridor ahead with a margin, steers the tip line to the
   corridor's centre and the heading along the centre line, and slows down while the formation
   does not fit yet. Settings: ``margin_m``, ``slow_mps``, ``k_heading``, ``k_lateral``, ``follow``.
-- :class:`OraclePlanner`: sees the whole gallery (the free corridor along the centre line and
-  where the formation is on it), plans the widest joint angle that fits at every arc length,
-  and flies as fast as it can still fold and shift in time. It reads its env's courses and
-  agents, so it drives only the env it was built from. Settings: ``margin_m``, ``horizon_m``,
-  ``k_lateral``, ``k_heading``, ``step_m``, ``follow``.
+- :class:`CentreLinePlanner`: sees the whole gallery (the free corridor along the centre line
+  and where the formation is on it), plans the widest joint angle that fits at every arc length,
+  and flies as fast as it can still fold and shift in time, the heading on the centre line. A
+  heuristic that sees the map, so a baseline: it fails where a neck is offset behind short ramps.
+  Settings: ``margin_m``, ``horizon_m``, ``k_lateral``, ``k_heading``, ``step_m``, ``follow``.
+- :class:`OraclePlanner`: an upper bound in fact. At each episode's start it searches the
+  formation's configurations for the whole course (the certificate's search, see
+  :func:`vl_gym.check_gallery`) for the path that keeps ``margin_m`` from the walls where it can,
+  with the widest formation across the corridor, then flies it as fast as the action limits
+  allow. Every gallery the certificate passes has a path. Settings: ``margin_m``,
+  ``coverage_weight``, ``coarse`` and ``fine`` (lattices, keys of the certificate's ``check``),
+  ``follow``.
 
-GeometricPlanner and OraclePlanner also slow down while the agents trail their placeholders
-(``follow=True``): the formation feedback reaches the planner, so a speed limit, drift or a
-stuck agent slows the formation instead of tearing its shape.
+CentreLinePlanner and OraclePlanner read their env's courses and agents, so they drive only the
+env they were built from. GeometricPlanner, CentreLinePlanner and OraclePlanner slow down while
+the agents trail their placeholders (``follow=True``): the formation feedback reaches the
+planner, so a speed limit, drift or a stuck agent slows the formation instead of tearing its
+shape.
 """
 
 from __future__ import annotations
@@ -89,9 +98,16 @@ class GeometricPlanner(_Planner):
     kind = "geometric"
 
 
+class CentreLinePlanner(_Planner):
+    """The widest joint angle along the centre line, from the whole gallery (see the module
+    docstring and ``src/plan/centreline.rs``); drives only the env it was built from."""
+
+    kind = "centreline"
+
+
 class OraclePlanner(_Planner):
-    """Plans from the whole gallery (see the module docstring and ``src/plan/oracle.rs``);
-    drives only the env it was built from."""
+    """The search-based oracle (see the module docstring and ``src/plan/oracle.rs``); drives
+    only the env it was built from."""
 
     kind = "oracle"
 

@@ -19,11 +19,14 @@
 //! reported as not passable.
 
 use crate::error::{ConfigError, Result, require_at_most, require_positive};
+use crate::plan::field::DistanceField;
 use crate::sim::geometry::{Pose2, Vec2, wrap_angle};
 use crate::sim::linkage::Linkage;
 use crate::sim::schedules::attitude_from_heading;
 use crate::world::course::Course;
+use crate::world::gallery::QUERY_REACH;
 use serde::{Deserialize, Serialize};
+use std::cell::RefCell;
 use std::f64::consts::PI;
 
 /// The lattice and the path check (`check` table); units as the keys say.
@@ -132,6 +135,20 @@ struct Lattice<'a> {
     theta_min: f64,
     /// The formation's agents at the origin, heading +x, for each lattice θ.
     shapes: Vec<Vec<Vec2>>,
+    /// The width across the centre line at each heading and θ cell (m).
+    widths: Vec<f64>,
+    /// The centre line at each slice: its point, and the sine and cosine of its heading.
+    centre: Vec<(Vec2, f64, f64)>,
+    /// Each offset cell's offset (m).
+    across: Vec<f64>,
+    /// The sine and cosine of each heading cell's offset.
+    offsets: Vec<(f64, f64)>,
+    /// Distance bounds, and scratch for the agents' lower bounds.
+    field: RefCell<(DistanceField<'a>, Vec<f64>)>,
+    /// Whether the formation may back up (else a move's tip goes nowhere behind its heading).
+    reverse: bool,
+    /// The goal's rates, if it counts time.
+    rates: Option<Rates>,
 }
 
 impl Lattice<'_> {
@@ -153,6 +170,48 @@ impl Lattice<'_> {
         (ih / self.heading_cells(), ih % self.heading_cells(), t)
     }
 
+    /// The tip at offset cell `i` of slice `k`, and the direction of heading cell `h` there
+    /// (not normalised).
+    fn tip_and_direction(&self, k: usize, i: usize, h: usize) -> (Vec2, Vec2) {
+        let (p, sin_c, cos_c) = self.centre[k];
+        let (sin_o, cos_o) = self.offsets[h];
+        let normal = Vec2::new(-sin_c, cos_c);
+        (p + self.across[i] * normal, Vec2::new(cos_c * cos_o - sin_c * sin_o, sin_c * cos_o + cos_c * sin_o))
+    }
+
+    /// The cost of the move from `(ka, ia, ha)` to `(kb, ib, hb)` (slice, offset and heading
+    /// cells) without its fold: `None` if the formation cannot make it (its tip would go behind
+    /// the mean of the two headings, and it may not back up); else, with the goal's rates, the
+    /// least time its shift and turn take (s), and without, its steps.
+    fn travel(&self, (ka, ia, ha): (usize, usize, usize), (kb, ib, hb): (usize, usize, usize)) -> Option<f64> {
+        let ((pa, da), (pb, db)) = (self.tip_and_direction(ka, ia, ha), self.tip_and_direction(kb, ib, hb));
+        let (d, mean) = (pb - pa, da + db);
+        if !self.reverse && d.dot(&mean) < -1e-9 {
+            return None;
+        }
+        Some(match &self.rates {
+            None => (ia.abs_diff(ib) + ha.abs_diff(hb)) as f64,
+            Some(r) => {
+                let mean = mean / mean.norm();
+                let (along, across) = (d.dot(&mean), mean.perp(&d));
+                (along.abs() / r.speed).max(across.abs() / r.lateral).max(da.perp(&db).abs().asin() / r.turn)
+            }
+        })
+    }
+
+    /// The cost of a move whose shift and turn cost `travel` and which folds by `folds` steps.
+    fn move_cost(&self, travel: f64, folds: usize) -> f64 {
+        match &self.rates {
+            None => travel + folds as f64,
+            Some(r) => travel.max(folds as f64 * self.dt / r.fold),
+        }
+    }
+
+    /// The formation's width across the centre line at cell `c` (m).
+    fn coverage(&self, c: usize) -> f64 {
+        self.widths[c % (self.heading_cells() * (self.nt + 1))]
+    }
+
     fn configuration(&self, k: usize, c: usize) -> Configuration {
         let (i, h, t) = self.coords(c);
         Configuration {
@@ -165,20 +224,47 @@ impl Lattice<'_> {
 
     /// The agents' positions at lattice configuration `(k, c)` into `out`.
     fn place_cell(&self, k: usize, c: usize, out: &mut [Vec2]) {
-        pose_shape(self.course, &self.configuration(k, c), &self.shapes[self.coords(c).2], out);
+        let (i, h, t) = self.coords(c);
+        let (p, sin_c, cos_c) = self.centre[k];
+        let tip = p + (i as f64 - self.nl as f64) * self.dl * Vec2::new(-sin_c, cos_c);
+        let (sin_o, cos_o) = self.offsets[h];
+        pose_world(tip, (sin_c * cos_o + cos_c * sin_o, cos_c * cos_o - sin_c * sin_o), &self.shapes[t], out);
     }
 
-    /// The least clearance of the agents at `pts` (m); stops at the first below `floor`
-    /// (then an upper bound below `floor`).
+    /// A lower bound of the capped signed distance at `p` (m).
+    fn low_bound(&self, p: Vec2) -> f64 {
+        self.field.borrow_mut().0.bounds(p).0
+    }
+
+    /// The least clearance of the agents at `pts` (m), each capped as the gallery's indexed
+    /// queries are; stops at the first below `floor` (then an upper bound below `floor`).
+    /// Only the agents whose distance bounds could make them the least are measured exactly.
     fn clearance(&self, pts: &[Vec2], floor: f64) -> (f64, usize) {
-        let (mut least, mut at) = (f64::INFINITY, 0);
+        let mut field = self.field.borrow_mut();
+        let (field, low) = &mut *field;
+        low.clear();
+        let (mut least_high, mut at) = (f64::INFINITY, 0);
         for (a, p) in pts.iter().enumerate() {
-            let c = self.course.gallery.signed_distance_capped(*p) - self.radius;
-            if c < least {
-                (least, at) = (c, a);
-                if least < floor {
-                    break;
+            let (lo, hi) = field.bounds(*p);
+            low.push(lo);
+            if hi < least_high || a == 0 {
+                (least_high, at) = (hi, a);
+            }
+        }
+        if least_high - self.radius < floor {
+            return (least_high - self.radius, at);
+        }
+        let mut least = QUERY_REACH - self.radius;
+        for a in std::iter::once(at).chain(0..pts.len()) {
+            if low[a] - self.radius < least {
+                let c = field.exact(pts[a]) - self.radius;
+                if c < least {
+                    (least, at) = (c, a);
+                    if least < floor {
+                        break;
+                    }
                 }
+                low[a] = f64::INFINITY;
             }
         }
         (least, at)
@@ -209,28 +295,37 @@ impl<'a> Shaper<'a> {
     }
 }
 
-/// `shape` (agents at the origin, heading +x) moved to configuration `q` of `course`, into `out`.
-fn pose_shape(course: &Course, q: &Configuration, shape: &[Vec2], out: &mut [Vec2]) {
-    let (tip, heading) = tip_pose(course, q);
-    pose_world(tip, heading, shape, out);
-}
-
-/// `shape` (agents at the origin, heading +x) with its tip at `tip` facing `heading` (rad), into `out`.
-fn pose_world(tip: Vec2, heading: f64, shape: &[Vec2], out: &mut [Vec2]) {
-    let (sin, cos) = heading.sin_cos();
+/// `shape` (agents at the origin, heading +x) with its tip at `tip` facing the heading whose
+/// sine and cosine are `(sin, cos)`, into `out`.
+fn pose_world(tip: Vec2, (sin, cos): (f64, f64), shape: &[Vec2], out: &mut [Vec2]) {
     for (o, b) in out.iter_mut().zip(shape) {
         *o = tip + Vec2::new(cos * b.x - sin * b.y, sin * b.x + cos * b.y);
     }
 }
 
 /// Certifies `course` for formations of `linkage` with agents of `radius` (m) folding down
-/// to `theta_min` (rad), on the lattice and check of `cfg` (validated first).
+/// to `theta_min` (rad), backing up only if `reverse`, on the lattice and check of `cfg`
+/// (validated first).
 pub fn certify(
     course: &Course,
     linkage: &Linkage,
     radius: f64,
     theta_min: f64,
+    reverse: bool,
     cfg: &CheckConfig,
+) -> Result<Certificate> {
+    search_path(course, linkage, radius, theta_min, reverse, cfg, Goal::widest(radius))
+}
+
+/// The best path by `goal` on the lattice of `cfg`, checked as [`certify`] checks its own.
+pub fn search_path(
+    course: &Course,
+    linkage: &Linkage,
+    radius: f64,
+    theta_min: f64,
+    reverse: bool,
+    cfg: &CheckConfig,
+    goal: Goal,
 ) -> Result<Certificate> {
     cfg.validate()?;
     let mut shaper = Shaper::new(linkage);
@@ -249,6 +344,20 @@ pub fn certify(
     let nt = if span > 0.0 { (span / cfg.step_theta_deg.to_radians()).round().max(1.0) as usize } else { 0 };
     let dt = if nt > 0 { span / nt as f64 } else { 0.0 };
     let (dh, dl) = (cfg.step_heading_deg.to_radians(), cfg.step_lateral_m);
+    let nh = (cfg.max_heading_deg.to_radians() / dh + 1e-9).floor() as usize;
+    let nl = (cfg.max_lateral_m / dl).floor() as usize;
+    let centre: Vec<(Vec2, f64, f64)> = (0..slices)
+        .map(|k| {
+            let (p, h) = course.point_at(course.start_s + k as f64 * ds);
+            let (sin, cos) = h.sin_cos();
+            (p, sin, cos)
+        })
+        .collect();
+    // The field covers every agent of every configuration.
+    let pad = Vec2::repeat(cfg.max_lateral_m + reach + radius + 0.05);
+    let (lo, hi) = centre.iter().fold((Vec2::repeat(f64::INFINITY), Vec2::repeat(f64::NEG_INFINITY)), |(lo, hi), c| {
+        (lo.inf(&c.0), hi.sup(&c.0))
+    });
     let mut lat = Lattice {
         course,
         linkage,
@@ -256,14 +365,21 @@ pub fn certify(
         s0: course.start_s,
         ds,
         slices,
-        nl: (cfg.max_lateral_m / dl).floor() as usize,
+        nl,
         dl,
-        nh: (cfg.max_heading_deg.to_radians() / dh + 1e-9).floor() as usize,
+        nh,
         dh,
         nt,
         dt,
         theta_min,
         shapes: Vec::new(),
+        widths: Vec::new(),
+        centre,
+        across: (0..=2 * nl).map(|i| (i as f64 - nl as f64) * dl).collect(),
+        offsets: (0..=2 * nh).map(|h| ((h as f64 - nh as f64) * dh).sin_cos()).collect(),
+        field: RefCell::new((DistanceField::new(&course.gallery, lo - pad, hi + pad), Vec::new())),
+        reverse,
+        rates: goal.rates,
     };
     let size = lat.cells() as f64 * slices as f64;
     if size > MAX_LATTICE {
@@ -273,7 +389,14 @@ pub fn certify(
         ));
     }
     lat.shapes = (0..=nt).map(|t| shapes_at(if t == nt { PI } else { theta_min + t as f64 * dt })).collect();
-    Ok(search(&lat, cfg.check_m))
+    lat.widths = (0..lat.heading_cells() * (nt + 1))
+        .map(|ht| {
+            let (sin, cos) = lat.offsets[ht / (nt + 1)];
+            let across = lat.shapes[ht % (nt + 1)].iter().map(|p| sin * p.x + cos * p.y);
+            across.clone().fold(f64::NEG_INFINITY, f64::max) - across.fold(f64::INFINITY, f64::min)
+        })
+        .collect();
+    Ok(search(&lat, cfg.check_m, goal))
 }
 
 /// `v` (m) rounded down to the micrometre: the search's values, so that paths equally wide
@@ -282,17 +405,55 @@ fn micrometres(v: f64) -> f64 {
     (v * 1e6).floor() / 1e6
 }
 
-/// How far the farthest agent moves between two tests of a move in the search (m).
-const STEP_M: f64 = 0.005;
-
 /// Clearance below which a configuration counts as near a wall (m), and what a move there
 /// costs against one elsewhere (for ties of the widest path).
 const NEAR: f64 = 0.005;
-const NEAR_MOVE: u32 = 1000;
+const NEAR_MOVE: f64 = 1000.0;
+
+/// The formation's top rates, for a goal that counts the time of its moves.
+#[derive(Clone, Copy, Debug)]
+pub struct Rates {
+    /// Forward speed (m/s).
+    pub speed: f64,
+    /// Lateral speed (m/s).
+    pub lateral: f64,
+    /// Heading rate (rad/s).
+    pub turn: f64,
+    /// Joint rate (rad/s).
+    pub fold: f64,
+}
+
+/// What the search maximises: the least clearance along the path, capped at `cap_m` (m), then
+/// `coverage_weight` times the formation's width across the centre line summed over the
+/// slices (m) less the cost of the moves: with `rates`, the least time each takes (s), else
+/// its steps of offset, heading and joint angle; `stop_weight` more where the formation stops
+/// to make it.
+#[derive(Clone, Copy, Debug)]
+pub struct Goal {
+    /// Clearance beyond which paths tie (m).
+    pub cap_m: f64,
+    /// What a metre of coverage in one slice is worth, in moves.
+    pub coverage_weight: f64,
+    /// What stopping for a move costs on top of it, in moves.
+    pub stop_weight: f64,
+    /// The rates that make a move's cost its time.
+    pub rates: Option<Rates>,
+}
+
+impl Goal {
+    /// The certificate's: the widest path (as the gallery's queries reach), then the fewest moves.
+    pub fn widest(radius: f64) -> Self {
+        Self { cap_m: QUERY_REACH - radius, coverage_weight: 0.0, stop_weight: 0.0, rates: None }
+    }
+}
 
 /// The cells a cell of the next slice can come from: about `(i0, h0, t)`, the offset within
 /// `reach` steps, heading and joint angle within one.
 struct Around {
+    /// The slice of the cell `(i, h, t)`.
+    k: usize,
+    i: usize,
+    h: usize,
     i0: isize,
     h0: isize,
     t: usize,
@@ -303,10 +464,10 @@ struct Around {
 }
 
 impl Around {
-    /// The best of them by value, ties to the fewest moves (a step costing `weight`): its
-    /// value, cell and moves, and the runner-up's value and cell.
-    fn scan(&self, lat: &Lattice, prev: &[f64], moves: &[u32], weight: u32) -> (f64, u32, u32, (f64, u32)) {
-        let (mut best, mut arg, mut fewest, mut second) = (NONE, START, u32::MAX, (NONE, START));
+    /// The best of them by value, ties to the least cost (a step costing `weight`): its
+    /// value, cell and cost, and the runner-up's value and cell.
+    fn scan(&self, lat: &Lattice, prev: &[f64], costs: &[f64], weight: f64) -> (f64, u32, f64, (f64, u32)) {
+        let (mut best, mut arg, mut fewest, mut second) = (NONE, START, f64::INFINITY, (NONE, START));
         for di in -self.reach..=self.reach {
             let ii = self.i0 + di;
             if !(0..self.ni).contains(&ii) {
@@ -317,14 +478,16 @@ impl Around {
                 if !(0..self.nh).contains(&hh) {
                     continue;
                 }
+                let Some(travel) = lat.travel((self.k - 1, ii as usize, hh as usize), (self.k, self.i, self.h)) else {
+                    continue;
+                };
                 for dt in -1..=1isize {
                     let tt = self.t as isize + dt;
                     if !(0..self.nt).contains(&tt) {
                         continue;
                     }
                     let p = lat.index(ii as usize, hh as usize, tt as usize);
-                    let m = moves[p]
-                        .saturating_add(weight * (di.unsigned_abs() + dh.unsigned_abs() + dt.unsigned_abs()) as u32);
+                    let m = costs[p] + weight * lat.move_cost(travel, dt.unsigned_abs());
                     if prev[p] > best || (prev[p] == best && m < fewest) {
                         if prev[p] > best {
                             second = (best, arg);
@@ -345,15 +508,17 @@ const NONE: f64 = f64::NEG_INFINITY;
 /// A back-pointer to no cell.
 const START: u32 = u32::MAX;
 
-fn search(lat: &Lattice, check_m: f64) -> Certificate {
+fn search(lat: &Lattice, check_m: f64, goal: Goal) -> Certificate {
     let cells = lat.cells();
     let floor = 0.5 * check_m;
     let n = lat.shapes[0].len();
     let mut pts = vec![Vec2::zeros(); n];
     let (mut prev, mut cur) = (vec![NONE; cells], vec![NONE; cells]);
-    // Ties of the widest path go to the one with the fewest steps of offset, heading and joint
-    // angle (a path that needs no move makes none, so it grazes no corner making one).
-    let (mut moves_prev, mut moves) = (vec![0u32; cells], vec![0u32; cells]);
+    // Ties of the widest path go to the one of least cost: the fewest steps of offset, heading
+    // and joint angle (a path that needs no move makes none, so it grazes no corner making
+    // one), less its coverage as the goal weighs it.
+    let (mut moves_prev, mut moves) = (vec![0.0; cells], vec![0.0; cells]);
+    let cover: Vec<f64> = (0..cells).map(|c| goal.coverage_weight * lat.coverage(c)).collect();
     let (mut clear, mut clear_prev) = (vec![f64::NAN; cells], vec![f64::NAN; cells]);
     // `from[k * cells + c]`: the cell of slice k − 1 (< cells) or of slice k (cells + cell) it came from.
     let mut from = vec![START; lat.slices * cells];
@@ -361,18 +526,20 @@ fn search(lat: &Lattice, check_m: f64) -> Certificate {
     let mut measure = |k: usize, c: usize, clear: &mut [f64]| {
         if clear[c].is_nan() {
             lat.place_cell(k, c, &mut pts);
-            clear[c] = micrometres(lat.clearance(&pts, floor).0);
+            clear[c] = micrometres(lat.clearance(&pts, floor).0.min(goal.cap_m));
             measured += 1;
         }
         clear[c]
     };
     // The least clearance on the way of the move from `(ka, a)` to `(kb, b)` (in the world),
     // where a move that clears at both ends can graze a corner: +∞ when the ends' clearance
-    // `ends` less half the farthest any agent moves stays at `need` or above, else tested every
-    // `STEP_M` of the farthest agent's move.
+    // `ends` less half the farthest any agent moves stays at `need` or above, else the least
+    // over the agents that could fall short of `need` of each one's chord swept against the
+    // walls, less how far the move's middle leaves the chord (the path check is exact).
     let mut shaper = Shaper::new(lat.linkage);
     let (mut at_a, mut at_b, mut mid_shape, mut mid_pts) =
         (vec![Vec2::zeros(); n], vec![Vec2::zeros(); n], vec![Vec2::zeros(); n], vec![Vec2::zeros(); n]);
+    let mut critical = Vec::with_capacity(n);
     let mut on_the_way = |ka: usize, a: usize, kb: usize, b: usize, ends: f64, need: f64| {
         lat.place_cell(ka, a, &mut at_a);
         lat.place_cell(kb, b, &mut at_b);
@@ -380,17 +547,34 @@ fn search(lat: &Lattice, check_m: f64) -> Certificate {
         if ends - 0.5 * moved >= need {
             return f64::INFINITY;
         }
+        // Only an agent whose ends' bounds less half its move fall short of `need` can.
+        critical.clear();
+        for (i, (p, q)) in at_a.iter().zip(&at_b).enumerate() {
+            if 0.5 * (lat.low_bound(*p) + lat.low_bound(*q) - (p - q).norm()) - lat.radius < need {
+                critical.push(i);
+            }
+        }
+        if critical.is_empty() {
+            return f64::INFINITY;
+        }
+        // Each of those swept along its chord, less how far the move's middle leaves the chord.
         let (qa, qb) = (lat.configuration(ka, a), lat.configuration(kb, b));
         let ((ta, ha), (tb, hb)) = (tip_pose(lat.course, &qa), tip_pose(lat.course, &qb));
-        let cuts = (moved / STEP_M).ceil().max(2.0) as usize;
-        let mut least = f64::INFINITY;
-        for j in 1..cuts {
-            let f = j as f64 / cuts as f64;
-            shaper.shape(qa.theta + f * (qb.theta - qa.theta), &mut mid_shape);
-            pose_world(ta + f * (tb - ta), ha + f * wrap_angle(hb - ha), &mid_shape, &mut mid_pts);
-            least = least.min(micrometres(lat.clearance(&mid_pts, floor).0));
-        }
-        least
+        let shape = if qa.theta == qb.theta {
+            &lat.shapes[lat.coords(a).2]
+        } else {
+            shaper.shape(0.5 * (qa.theta + qb.theta), &mut mid_shape);
+            &mid_shape
+        };
+        pose_world(0.5 * (ta + tb), (ha + 0.5 * wrap_angle(hb - ha)).sin_cos(), shape, &mut mid_pts);
+        let gallery = &lat.course.gallery;
+        critical
+            .iter()
+            .map(|&i| {
+                let off = (mid_pts[i] - 0.5 * (at_a[i] + at_b[i])).norm();
+                micrometres((gallery.sweep_distance(at_a[i], at_b[i]) - lat.radius - off).min(goal.cap_m))
+            })
+            .fold(f64::INFINITY, f64::min)
     };
     let start = lat.index(lat.nl, lat.nh, lat.nt);
     // Offset steps per slice: enough to follow a wall at 45° across the centre line.
@@ -401,18 +585,17 @@ fn search(lat: &Lattice, check_m: f64) -> Certificate {
     for k in 0..lat.slices {
         clear.iter_mut().for_each(|c| *c = f64::NAN);
         cur.iter_mut().for_each(|c| *c = NONE);
-        moves.iter_mut().for_each(|m| *m = u32::MAX / 2);
+        moves.iter_mut().for_each(|m| *m = f64::INFINITY);
         if k == 0 {
-            (cur[start], moves[start]) = (measure(0, start, &mut clear), 0);
+            (cur[start], moves[start]) = (measure(0, start, &mut clear), -cover[start]);
         } else {
             // From the slice behind: each coordinate kept or moved by one step, about the cell
             // of the same world heading and (nearly) the same tip position, as the centre line
             // may bend between the slices.
-            let (ck, hk) = lat.course.point_at(lat.s0 + k as f64 * lat.ds);
-            let (cp, hp) = lat.course.point_at(lat.s0 + (k - 1) as f64 * lat.ds);
-            let turn = wrap_angle(hk - hp);
+            let ((ck, sk, ck_cos), (cp, sp, cp_cos)) = (lat.centre[k], lat.centre[k - 1]);
+            let turn = (sk * cp_cos - ck_cos * sp).atan2(ck_cos * cp_cos + sk * sp);
             let shift_h = (turn / lat.dh).round() as isize;
-            let (nk, np) = (Vec2::new(-hk.sin(), hk.cos()), Vec2::new(-hp.sin(), hp.cos()));
+            let (nk, np) = (Vec2::new(-sk, ck_cos), Vec2::new(-sp, cp_cos));
             for (i, from_i) in lateral_from.iter_mut().enumerate() {
                 let tip = ck + (i as f64 - lat.nl as f64) * lat.dl * nk;
                 *from_i = ((tip - cp).dot(&np) / lat.dl).round() as isize + lat.nl as isize;
@@ -420,13 +603,13 @@ fn search(lat: &Lattice, check_m: f64) -> Certificate {
             for c in 0..cells {
                 let (i, h, t) = lat.coords(c);
                 let (i0, h0) = (lateral_from[i], h as isize + shift_h);
-                let around = Around { i0, h0, t, reach, ni, nh, nt };
-                let (mut best, mut arg, mut fewest, mut second) = around.scan(lat, &prev, &moves_prev, 1);
+                let around = Around { k, i, h, i0, h0, t, reach, ni, nh, nt };
+                let (mut best, mut arg, mut fewest, mut second) = around.scan(lat, &prev, &moves_prev, 1.0);
                 if best == NONE {
                     continue;
                 }
                 // Below the floor a path is lost whatever this cell clears: no need to measure it.
-                moves[c] = fewest;
+                moves[c] = fewest - cover[c];
                 if best < floor {
                     (cur[c], from[k * cells + c]) = (best, arg);
                     continue;
@@ -435,21 +618,23 @@ fn search(lat: &Lattice, check_m: f64) -> Certificate {
                 if here < NEAR {
                     // Near a wall a move costs more: ties go to the paths that make theirs elsewhere.
                     (best, arg, fewest, second) = around.scan(lat, &prev, &moves_prev, NEAR_MOVE);
-                    moves[c] = fewest;
+                    moves[c] = fewest - cover[c];
                 }
                 let mut v = best.min(here);
                 if v >= floor {
                     v = v.min(on_the_way(k - 1, arg as usize, k, c, here.min(clear_prev[arg as usize]), v));
                     // If the best move grazes on the way: the move straight ahead, then the runner-up.
                     let ahead = ((0..ni).contains(&i0) && (0..nh).contains(&h0))
-                        .then(|| lat.index(i0 as usize, h0 as usize, t));
+                        .then_some((i0 as usize, h0 as usize))
+                        .filter(|&(ii, hh)| lat.travel((k - 1, ii, hh), (k, i, h)).is_some())
+                        .map(|(ii, hh)| lat.index(ii, hh, t));
                     for p in [ahead, Some(second.1 as usize).filter(|_| second.1 != START)].into_iter().flatten() {
                         if prev[p] > v && prev[p] >= floor {
                             let w = prev[p].min(here);
                             let w = w.min(on_the_way(k - 1, p, k, c, here.min(clear_prev[p]), w));
                             if w > v {
                                 (v, arg) = (w, p as u32);
-                                moves[c] = u32::MAX / 2;
+                                moves[c] = f64::INFINITY;
                             }
                         }
                     }
@@ -472,14 +657,19 @@ fn search(lat: &Lattice, check_m: f64) -> Certificate {
                             true if pos[a] + 1 < lim[a] => c + strides[a],
                             _ => continue,
                         };
-                        if cur[nb] < cur[c] || (cur[nb] == cur[c] && moves[nb] + 1 >= moves[c]) {
+                        let swap = cover[nb] - cover[c];
+                        let (ib, hb, _) = lat.coords(nb);
+                        let Some(travel) = lat.travel((k, ib, hb), (k, i, h)) else { continue };
+                        let step = lat.move_cost(travel, usize::from(a == 0));
+                        let swap = swap + goal.stop_weight;
+                        if cur[nb] < cur[c] || (cur[nb] == cur[c] && moves[nb] + step + swap >= moves[c]) {
                             continue;
                         }
                         let mut v = if cur[nb] < floor { cur[nb] } else { cur[nb].min(measure(k, c, &mut clear)) };
                         if v > cur[c] && v >= floor {
                             v = v.min(on_the_way(k, nb, k, c, clear[c].min(clear[nb]), v));
                         }
-                        let m = moves[nb] + if clear[c] < NEAR { NEAR_MOVE } else { 1 };
+                        let m = moves[nb] + swap + step * if clear[c] < NEAR { NEAR_MOVE } else { 1.0 };
                         if v > cur[c] || (v == cur[c] && m < moves[c]) {
                             (cur[c], moves[c]) = (v, m);
                             from[k * cells + c] = (cells + nb) as u32;
@@ -498,8 +688,9 @@ fn search(lat: &Lattice, check_m: f64) -> Certificate {
         std::mem::swap(&mut clear_prev, &mut clear);
     }
     let last = lat.slices - 1;
-    let goal =
-        (0..cells).max_by(|&a, &b| prev[a].total_cmp(&prev[b]).then(moves_prev[b].cmp(&moves_prev[a]))).unwrap_or(0);
+    let goal = (0..cells)
+        .max_by(|&a, &b| prev[a].total_cmp(&prev[b]).then(moves_prev[b].total_cmp(&moves_prev[a])))
+        .unwrap_or(0);
     let best = prev[goal];
     if best < floor {
         let (k, c, margin) = blocked.unwrap_or((last, goal, best));
@@ -540,8 +731,8 @@ fn search(lat: &Lattice, check_m: f64) -> Certificate {
     }
 }
 
-/// The tip's position (m) and the world heading (rad) at configuration `q`.
-fn tip_pose(course: &Course, q: &Configuration) -> (Vec2, f64) {
+/// The tip's position (m) and the world heading (rad) at configuration `q` of `course`.
+pub fn tip_pose(course: &Course, q: &Configuration) -> (Vec2, f64) {
     let (p, h) = course.point_at(q.s);
     (p + q.lateral_m * Vec2::new(-h.sin(), h.cos()), h + q.heading_offset)
 }
@@ -579,7 +770,7 @@ fn check_path(lat: &Lattice, path: &[(usize, usize)], check_m: f64) -> (f64, Con
                     theta: lerp(qa.theta, qb.theta),
                 };
                 shaper.shape(q.theta, &mut shape);
-                pose_world(ta + f * (tb - ta), ha + f * turn, &shape, &mut pts);
+                pose_world(ta + f * (tb - ta), (ha + f * turn).sin_cos(), &shape, &mut pts);
                 let moved = prev.iter().zip(&pts).map(|(a, b)| (a - b).norm()).fold(0.0, f64::max);
                 if moved > check_m && cuts < 1 << 20 {
                     need = Some((cuts * 2).max((cuts as f64 * moved / check_m).ceil() as usize));
@@ -647,7 +838,7 @@ mod tests {
     /// +2 cm; the margin and where the path flies through the neck when it passes.
     fn flips_at(crit: f64, theta_min: f64, cfg: &CheckConfig, through: impl Fn(&Configuration) -> bool) {
         for delta in [0.001, -0.001, 0.02] {
-            let c = certify(&straight_neck(crit + delta), &arrow(), RADIUS, theta_min, cfg).unwrap();
+            let c = certify(&straight_neck(crit + delta), &arrow(), RADIUS, theta_min, false, cfg).unwrap();
             assert_eq!(c.passable, delta > 0.0, "half-width crit {delta:+}: {c:?}");
             if c.passable {
                 assert!((c.margin_m - delta).abs() < 5e-4, "margin {} for {delta}", c.margin_m);
@@ -690,7 +881,7 @@ mod tests {
         let centre = [[-0.5, 0.0], [x0 - 0.3, 0.0], [x0, y], [x1, y], [x1 + 0.3, 0.0], [6.5, 0.0]];
         let c = course(&up, &lo, &centre, 5.6);
         let cfg = CheckConfig { max_lateral_m: 0.4, ..Default::default() };
-        let cert = certify(&c, &arrow(), RADIUS, theta_min, &cfg).unwrap();
+        let cert = certify(&c, &arrow(), RADIUS, theta_min, false, &cfg).unwrap();
         assert!(cert.passable, "{cert:?}");
         assert!(cert.margin_m > 0.0005 && cert.margin_m < 0.0105, "margin {}", cert.margin_m);
         let bend = (y / 0.3f64).atan();
@@ -710,12 +901,12 @@ mod tests {
         let up = [[-1.0, 0.6], [1.2, 0.6], [1.5, hw], [6.5, hw]];
         let lo = up.map(|[x, y]| [x, -y]);
         let c = course(&up, &lo, &[[-0.5, 0.0], [6.5, 0.0]], 5.8);
-        let cert = certify(&c, &arrow(), RADIUS, theta_min, &small()).unwrap();
+        let cert = certify(&c, &arrow(), RADIUS, theta_min, false, &small()).unwrap();
         assert!(cert.passable, "{cert:?}");
         let inside: Vec<_> = cert.path.iter().filter(|q| q.s > 2.6).collect();
         assert!(inside.len() > 50 && inside.iter().all(|q| q.theta == theta_min), "folded all along");
         // Folding 10° less is too wide for it, tilted or not.
-        let stiff = certify(&c, &arrow(), RADIUS, theta_min + 10f64.to_radians(), &small()).unwrap();
+        let stiff = certify(&c, &arrow(), RADIUS, theta_min + 10f64.to_radians(), false, &small()).unwrap();
         assert!(!stiff.passable && stiff.bottleneck.s < 2.6, "{:?}", stiff.bottleneck);
     }
 
@@ -727,7 +918,7 @@ mod tests {
             (CheckConfig { max_heading_deg: 120.0, ..Default::default() }, "check.max_heading_deg"),
             (CheckConfig { step_lateral_m: 1e-5, ..Default::default() }, "check"),
         ] {
-            let e = certify(&c, &arrow(), RADIUS, 0.5, &cfg).unwrap_err();
+            let e = certify(&c, &arrow(), RADIUS, 0.5, false, &cfg).unwrap_err();
             assert_eq!(e.key, key, "{e}");
         }
     }

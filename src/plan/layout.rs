@@ -59,6 +59,10 @@ pub struct Layout {
     pub theta_min: f64,
     /// Duration of one env step (s).
     pub env_dt: f64,
+    /// Duration of one simulator step (s).
+    pub sim_dt: f64,
+    /// Simulator steps per env step.
+    pub frame_skip: usize,
     /// Agent radius (m).
     pub radius: f64,
     /// [`THETA_STEPS`] joint angles from θ_min to π (rad).
@@ -120,6 +124,8 @@ impl Layout {
             rate_max: (joint.scale)(&spec.limits).1,
             theta_min,
             env_dt: spec.env_step_s,
+            sim_dt: task.cfg.dt,
+            frame_skip: task.cfg.frame_skip,
             radius: task.cfg.agents.radius_m,
             spans: thetas.iter().map(|&t| task.half_span(t)).collect(),
             thetas,

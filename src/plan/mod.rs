@@ -5,15 +5,21 @@
 //! - [`paper`]: PaperSchedule, the paper's Eqs. 13–15 replayed in time (observation only);
 //! - [`geometric`]: GeometricPlanner, the largest joint angle that fits the look-ahead rays
 //!   (observation only);
-//! - [`oracle`]: OraclePlanner, which plans from the whole course (reads the env);
+//! - [`centreline`]: CentreLinePlanner, the widest joint angle that fits the corridor along the
+//!   centre line, with the heading on it (reads the env's course: a heuristic that sees the map);
+//! - [`oracle`]: OraclePlanner, an upper bound in fact: it searches the formation's
+//!   configurations for the whole course and flies the path it finds (reads the env);
 //! - [`certificate`]: whether a course can be flown at all, by a search of the formation's
-//!   configurations (a course and a linkage, no env).
+//!   configurations (a course and a linkage, no env), and the search the oracle plans with;
+//! - [`field`]: the distance bounds behind the search.
 //!
 //! Every planner reads the observation's columns and writes the action's entries by name
 //! ([`layout`]), so neither a position in the observation nor one in the action is written
 //! here.
 
+pub mod centreline;
 pub mod certificate;
+pub mod field;
 pub mod geometric;
 pub mod layout;
 pub mod oracle;
@@ -23,19 +29,28 @@ use crate::error::{ConfigError, Result, from_json};
 use crate::task::env::{GalleryEnv, Task};
 use crate::task::vec_env::VecEnv;
 use crate::task::workers::{Workers, for_each_shared};
+use centreline::CentreLine;
 use geometric::Geometric;
 use layout::Layout;
-use oracle::{Oracle, Plan};
+use oracle::{Oracle, Route};
 use paper::Paper;
 
 /// The planners by name.
-pub const PLANNER_KINDS: [&str; 3] = ["paper", "geometric", "oracle"];
+pub const PLANNER_KINDS: [&str; 4] = ["paper", "geometric", "centreline", "oracle"];
 
 #[derive(Clone, Debug)]
 enum Kind {
     Paper(Paper),
     Geometric(Geometric),
+    CentreLine(CentreLine),
     Oracle(Oracle),
+}
+
+/// What a planner that reads the course keeps of each env's episode.
+#[derive(Clone, Debug)]
+enum Memory {
+    CentreLine(centreline::Plan),
+    Oracle(Route),
 }
 
 /// A planner for the envs of one task, acting on a batch of observation rows (row i is env i's).
@@ -43,8 +58,8 @@ enum Kind {
 pub struct Planner {
     layout: Layout,
     kind: Kind,
-    /// The oracle's plan of each env's course, rebuilt when its episode starts.
-    plans: Vec<Option<Plan>>,
+    /// The plan of each env's course, made when its episode starts.
+    plans: Vec<Option<Memory>>,
 }
 
 impl Planner {
@@ -55,6 +70,7 @@ impl Planner {
         let kind = match kind {
             "paper" => Kind::Paper(Paper::new(from_json(settings_json, "planner")?)?),
             "geometric" => Kind::Geometric(Geometric::new(from_json(settings_json, "planner")?, &layout)?),
+            "centreline" => Kind::CentreLine(CentreLine::new(from_json(settings_json, "planner")?, &layout)?),
             "oracle" => Kind::Oracle(Oracle::new(from_json(settings_json, "planner")?, &layout)?),
             other => {
                 return Err(ConfigError::new(
@@ -68,7 +84,7 @@ impl Planner {
 
     /// Whether it reads the envs (not only the observation).
     pub fn needs_envs(&self) -> bool {
-        matches!(self.kind, Kind::Oracle(_))
+        matches!(self.kind, Kind::CentreLine(_) | Kind::Oracle(_))
     }
 
     /// Its settings, every key with its value (defaults filled), as JSON.
@@ -76,6 +92,7 @@ impl Planner {
         let json = match &self.kind {
             Kind::Paper(p) => serde_json::to_string(p.config()),
             Kind::Geometric(g) => serde_json::to_string(g.config()),
+            Kind::CentreLine(o) => serde_json::to_string(o.config()),
             Kind::Oracle(o) => serde_json::to_string(o.config()),
         };
         json.expect("settings serialise")
@@ -141,13 +158,22 @@ impl Planner {
         for_each_shared(workers, items, |((o, a), (plan, env))| match kind {
             Kind::Paper(p) => p.act(lay, o, a),
             Kind::Geometric(g) => g.act(lay, o, a),
+            Kind::CentreLine(cl) => {
+                let env = env.expect("envs checked");
+                if !matches!(plan, Some(Memory::CentreLine(_))) || o[lay.time] == 0.0 {
+                    *plan = Some(Memory::CentreLine(cl.plan(lay, env.course())));
+                }
+                let Some(Memory::CentreLine(p)) = plan else { unreachable!("planned") };
+                let s_tip = env.course().project(env.positions()[lay.tip_agent]).s;
+                cl.act(lay, o, p, s_tip, a);
+            }
             Kind::Oracle(orc) => {
                 let env = env.expect("envs checked");
-                if plan.is_none() || o[lay.time] == 0.0 {
-                    *plan = Some(orc.plan(lay, env.course()));
+                if !matches!(plan, Some(Memory::Oracle(_))) || o[lay.time] == 0.0 {
+                    *plan = Some(Memory::Oracle(orc.plan(lay, env)));
                 }
-                let s_tip = env.course().project(env.positions()[lay.tip_agent]).s;
-                orc.act(lay, o, plan.as_ref().expect("planned"), s_tip, a);
+                let Some(Memory::Oracle(route)) = plan else { unreachable!("planned") };
+                orc.act(lay, o, route, env, a);
             }
         });
         Ok(())

@@ -1,132 +1,104 @@
-//! OraclePlanner: sees the whole gallery (the free corridor along the centre line and where the
-//! formation is on it), plans the widest joint angle that fits at every arc length, and flies as
-//! fast as it can still fold and shift in time. A heuristic that sees the map: it keeps the
-//! heading on the centre line, so it is a baseline, not an upper bound.
-//!
-//! At arc length s the corridor is free across the centre line from lo(s) to hi(s). The arrow at
-//! joint angle θ is w(θ) wide on either side, narrowing to 0 at the tip for the part behind it;
-//! the tip line at offset y fits at s if every station the formation covers leaves room for it
-//! with `margin_m`; θ_fit(s) is the largest θ for which some y fits. The planner commands the
-//! largest θ from which θ_fit can still be reached at every station ahead (folding at the top
-//! joint rate) and that fits where the tip line is now; steers into the room it will need 0.3 m
-//! ahead without leaving the room it has; and flies at the top speed unless folding or shifting
-//! in time needs it slower.
+//! OraclePlanner, an upper bound in fact: before it flies a course it searches the formation's
+//! configurations for the whole of it ([`super::certificate`]'s search: the tip along and across
+//! the centre line, the heading off the line, the joint angle), for the path that keeps
+//! `margin_m` from the walls where the course allows it (else as much as it allows), the widest
+//! formation across the corridor, and then the fewest moves. A coarse lattice is tried first,
+//! then the certificate's own, then the certificate itself (the widest path), so every course
+//! the certificate passes has a checked path. It flies the path by commanding, each env step,
+//! the farthest point of it the reference can reach within the action limits (the reference
+//! integrates an action in closed form, so the command is exact); that is the fastest way along
+//! the path, slowed while the agents trail their placeholders. Without a path (a course the
+//! certificate does not pass) it flies as [`super::centreline`] does.
 
 use crate::error::{ConfigError, Result, require_at_most, require_non_negative};
-use crate::plan::layout::{Layout, THETA_STEPS};
-use crate::world::course::Course;
+use crate::plan::centreline::{self, CentreLine};
+use crate::plan::certificate::{CheckConfig, Configuration, Goal, Rates, certify, search_path, tip_pose};
+use crate::plan::layout::Layout;
+use crate::sim::geometry::{Vec2, wrap_angle};
+use crate::task::env::GalleryEnv;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
-/// How far across the centre line the corridor is looked for (m).
-const CORRIDOR_REACH_M: f64 = 3.0;
-/// How far ahead of the tip the formation covers stations (m).
-const AHEAD_M: f64 = 0.06;
-/// The planner steers into the room it will need this far ahead (m).
-const STEER_AHEAD_M: f64 = 0.3;
+/// Fractions of a lattice move between the points the carrot tests, and bisections of the
+/// last step.
+const CARROT_STEPS: usize = 8;
+const BISECTIONS: usize = 6;
+/// Slack on the action limits when testing a carrot (relative).
+const SLACK: f64 = 1e-6;
 
 /// OraclePlanner's settings.
 #[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct OracleConfig {
-    /// Clearance kept from the walls (m). Default 0.02.
+    /// Clearance beyond which paths tie and coverage decides (m). Default 0.04.
     pub margin_m: f64,
-    /// How far ahead it plans (m). Default 3.
-    pub horizon_m: f64,
-    /// Lateral gain (1/s). Default 3.
-    pub k_lateral: f64,
-    /// Heading-error gain (1/s). Default 2.
-    pub k_heading: f64,
-    /// Arc length between planned stations (m). Default 0.02.
-    pub step_m: f64,
+    /// What a metre of width across the corridor, kept over one slice of the lattice, is worth
+    /// in seconds of flight. Default 0.5.
+    pub coverage_weight: f64,
+    /// What stopping to fold, turn or shift costs on top of the move's time (s). Default 0.1.
+    pub stop_weight: f64,
+    /// The lattice tried first (keys as the certificate's `check` table). Default: steps of
+    /// 0.1 m along, 0.04 m across, 10° of heading and 10° of joint angle.
+    pub coarse: CheckConfig,
+    /// The lattice tried next, then for the certificate's own widest path. Default: the
+    /// certificate's.
+    pub fine: CheckConfig,
     /// Slow down while the agents trail their placeholders. Default true.
     pub follow: bool,
 }
 
 impl Default for OracleConfig {
     fn default() -> Self {
-        Self { margin_m: 0.02, horizon_m: 3.0, k_lateral: 3.0, k_heading: 2.0, step_m: 0.02, follow: true }
+        let coarse = CheckConfig {
+            step_s_m: 0.1,
+            step_lateral_m: 0.04,
+            step_heading_deg: 10.0,
+            step_theta_deg: 10.0,
+            ..CheckConfig::default()
+        };
+        Self {
+            margin_m: 0.04,
+            coverage_weight: 0.5,
+            stop_weight: 0.1,
+            coarse,
+            fine: CheckConfig::default(),
+            follow: true,
+        }
     }
 }
 
-/// One course's plan.
+/// One course's route: the path's configurations and their tip poses in the world, how far
+/// along it the reference was last sent, or the fallback's plan.
 #[derive(Clone, Debug)]
-pub struct Plan {
-    /// Arc length of each station (m).
-    s: Vec<f64>,
-    /// `low/high[k * THETA_STEPS + t]`: the room of the tip line (offsets, m) with the tip at
-    /// station k and the joint angle at θ index t; empty where `low > high`.
-    low: Vec<f64>,
-    high: Vec<f64>,
-    /// The widest θ index that fits at each station (0 where none does).
-    fit: Vec<usize>,
+pub struct Route {
+    path: Vec<Configuration>,
+    /// The tip's position (m) and world heading (rad) at each configuration.
+    tips: Vec<(Vec2, f64)>,
+    /// The path's point last commanded, in moves (fractional).
+    progress: f64,
+    /// The lattice the path came from: 0 coarse, 1 fine, 2 the widest; None: the fallback.
+    pub source: Option<u8>,
+    fallback: Option<centreline::Plan>,
 }
 
-/// OraclePlanner, its tables built for a layout.
+/// OraclePlanner, ready to plan.
 #[derive(Clone, Debug)]
 pub struct Oracle {
     cfg: OracleConfig,
-    tan_half: Vec<f64>,
-    /// Station offsets from the tip that the arrow covers: `-behind..=ahead`.
-    window: (i64, i64),
-    /// Radius plus margin (m).
-    clear: f64,
+    fallback: CentreLine,
 }
 
 impl Oracle {
-    /// Validates `cfg` and tabulates it for `lay`.
+    /// Validates `cfg` for `lay`.
     pub fn new(cfg: OracleConfig, lay: &Layout) -> Result<Self> {
         require_at_most("planner.margin_m", cfg.margin_m, 0.5, "m")?;
-        if !(0.005..=0.2).contains(&cfg.step_m) {
-            return Err(ConfigError::new("planner.step_m", format!("must be in [0.005, 0.2] m, got {}", cfg.step_m)));
+        require_non_negative("planner.coverage_weight", cfg.coverage_weight)?;
+        require_non_negative("planner.stop_weight", cfg.stop_weight)?;
+        for (key, lattice) in [("planner.coarse", &cfg.coarse), ("planner.fine", &cfg.fine)] {
+            lattice.validate().map_err(|e| ConfigError::new(e.key.replacen("check", key, 1), e.reason))?;
         }
-        if !(cfg.step_m..=100.0).contains(&cfg.horizon_m) {
-            return Err(ConfigError::new(
-                "planner.horizon_m",
-                format!("must be in [step_m, 100] m, got {}", cfg.horizon_m),
-            ));
-        }
-        for (key, v) in [("k_heading", cfg.k_heading), ("k_lateral", cfg.k_lateral)] {
-            require_non_negative(&format!("planner.{key}"), v)?;
-        }
-        let tan_half: Vec<f64> = lay.thetas.iter().map(|t| (t / 2.0).tan()).collect();
-        // The arrow u metres behind its tip is min(u tan(θ/2), span) wide on either side: it
-        // covers stations from its depth behind the tip to AHEAD_M ahead.
-        let depth = lay.spans.iter().zip(&tan_half).map(|(s, t)| s / t.max(1e-9)).fold(f64::NEG_INFINITY, f64::max);
-        let depth = depth.clamp(0.0, 1.0);
-        let window =
-            (-((depth / cfg.step_m).round_ties_even() as i64), (AHEAD_M / cfg.step_m).round_ties_even() as i64);
-        Ok(Self { clear: lay.radius + cfg.margin_m, cfg, tan_half, window })
-    }
-
-    /// The plan of `course`.
-    pub fn plan(&self, lay: &Layout, course: &Course) -> Plan {
-        let step = self.cfg.step_m;
-        let n = (course.length() / step).floor() as usize + 1;
-        let s: Vec<f64> = (0..n).map(|i| i as f64 * step).collect();
-        let (lo, hi): (Vec<f64>, Vec<f64>) =
-            s.iter().map(|&s| course.free_interval(s, CORRIDOR_REACH_M, step / 4.0).unwrap_or((0.0, 0.0))).unzip();
-        let mut low = vec![f64::NEG_INFINITY; n * THETA_STEPS];
-        let mut high = vec![f64::INFINITY; n * THETA_STEPS];
-        for o in self.window.0..=self.window.1 {
-            let behind = (-o as f64 * step).max(0.0);
-            for k in 0..n {
-                let kk = (k as i64 + o).clamp(0, n as i64 - 1) as usize;
-                for t in 0..THETA_STEPS {
-                    let span = lay.spans[t];
-                    let w = if o < 0 { (behind * self.tan_half[t]).min(span) } else { span } + self.clear;
-                    let at = k * THETA_STEPS + t;
-                    low[at] = low[at].max(lo[kk] + w);
-                    high[at] = high[at].min(hi[kk] - w);
-                }
-            }
-        }
-        let fit = (0..n)
-            .map(|k| {
-                (0..THETA_STEPS).rev().find(|&t| low[k * THETA_STEPS + t] <= high[k * THETA_STEPS + t]).unwrap_or(0)
-            })
-            .collect();
-        Plan { s, low, high, fit }
+        let fallback = CentreLine::new(centreline::CentreLineConfig { follow: cfg.follow, ..Default::default() }, lay)?;
+        Ok(Self { cfg, fallback })
     }
 
     /// Its settings.
@@ -134,56 +106,139 @@ impl Oracle {
         &self.cfg
     }
 
-    /// The action for one observation row, the formation's tip at arc length `s_tip` (m).
-    pub fn act(&self, lay: &Layout, o: &[f64], plan: &Plan, s_tip: f64, out: &mut [f32]) {
+    /// The route of `env`'s course, from its start.
+    pub fn plan(&self, lay: &Layout, env: &GalleryEnv) -> Route {
+        let course = env.course();
+        let (linkage, radius, reverse) = (env.linkage(), lay.radius, lay.speed_range.0 < 0.0);
         let c = &self.cfg;
-        let (s, nt) = (&plan.s, THETA_STEPS);
-        let k0 = ((s_tip / c.step_m).round_ties_even().max(0.0) as usize).min(s.len() - 1);
-        let end = s.len().min(k0 + (c.horizon_m / c.step_m) as usize + 1);
-        let theta = lay.theta_cmd(o, 0);
-        let y = o[lay.lateral];
-        let (v_max, now) = (lay.speed_range.1, lay.theta_index(theta));
-        let room = |k: usize| {
-            let it = plan.fit[k].min(now);
-            (plan.low[k * nt + it], plan.high[k * nt + it])
+        let rates = Rates { speed: lay.speed_range.1, lateral: lay.lat_max, turn: lay.turn_max, fold: lay.rate_max };
+        let goal = Goal {
+            cap_m: c.margin_m,
+            coverage_weight: c.coverage_weight,
+            stop_weight: c.stop_weight,
+            rates: Some(rates),
         };
-        // Slow enough to fold and to shift before each station ahead; the widest angle from
-        // which every station ahead can still be reached at top speed.
-        let (mut v, mut goal) = (v_max, PI);
-        for (k, &s_k) in s.iter().enumerate().take(end).skip(k0) {
-            let dist = (s_k - s_tip).max(1e-3);
-            let theta_fit = lay.thetas[plan.fit[k]];
-            let fold = theta - theta_fit;
-            if fold > 1e-3 {
-                v = v.min(lay.rate_max * dist / fold);
+        let tries = [(&self.cfg.coarse, Some(goal)), (&self.cfg.fine, Some(goal)), (&self.cfg.fine, None)];
+        for (source, (lattice, goal)) in tries.into_iter().enumerate() {
+            let found = match goal {
+                Some(g) => search_path(course, linkage, radius, lay.theta_min, reverse, lattice, g),
+                None => certify(course, linkage, radius, lay.theta_min, reverse, lattice),
+            };
+            // The lattices were validated with the settings, so a search fails only on size.
+            if let Some(c) = found.ok().filter(|c| c.passable) {
+                let tips = c.path.iter().map(|q| tip_pose(course, q)).collect();
+                return Route { path: c.path, tips, progress: 0.0, source: Some(source as u8), fallback: None };
             }
-            let (low, high) = room(k);
-            let shift = (low - y).max(y - high);
-            if shift > 1e-3 {
-                v = v.min(0.5 * lay.lat_max * dist / shift);
-            }
-            goal = goal.min(theta_fit + lay.rate_max * dist / v_max);
         }
-        goal = goal.min(lay.thetas[plan.fit[k0]]);
-        // Open no wider than fits where the tip line is now (shift first, then open).
-        let here = k0 * nt;
-        if let Some(t) = (0..nt).rev().find(|&t| plan.low[here + t] <= y + 1e-3 && y - 1e-3 <= plan.high[here + t]) {
-            goal = goal.min(lay.thetas[t]);
-        }
-        let j = (end - k0 - 1).min((STEER_AHEAD_M / c.step_m) as usize);
-        let (low_j, high_j) = room(k0 + j);
-        let mut y_goal = if low_j <= high_j { y.max(low_j).min(high_j) } else { 0.5 * (low_j + high_j) };
-        let (low_0, high_0) = room(k0);
-        if low_0 <= high_0 {
-            // Never leave the room the arrow has where it is.
-            y_goal = y_goal.max(low_0).min(high_0);
-        }
-        out[lay.speed] = lay.speed_action(if c.follow { lay.follow(o, v) } else { v }) as f32;
-        out[lay.lateral_rate] = lay.lateral_action(c.k_lateral * (y_goal - y)) as f32;
-        out[lay.turn] = lay.turn_action(-c.k_heading * o[lay.heading]) as f32;
-        if let Some(&a) = lay.joint_rate.first() {
-            out[a] = lay.joint_action(goal, theta) as f32;
-        }
-        lay.straighten_others(o, out);
+        let fallback = Some(self.fallback.plan(lay, course));
+        Route { path: Vec::new(), tips: Vec::new(), progress: 0.0, source: None, fallback }
     }
+
+    /// The action for one observation row of `env`, along `route`.
+    pub fn act(&self, lay: &Layout, o: &[f64], route: &mut Route, env: &GalleryEnv, out: &mut [f32]) {
+        if let Some(plan) = &route.fallback {
+            let s_tip = env.course().project(env.positions()[lay.tip_agent]).s;
+            return self.fallback.act(lay, o, plan, s_tip, out);
+        }
+        let (position, heading) = env.reference();
+        let theta = env.theta().first().copied().unwrap_or(PI);
+        // The share of the limits the reference may use: less while the agents trail.
+        let share = if self.cfg.follow { lay.follow(o, 1.0) } else { 1.0 };
+        let now = (position, heading, theta);
+        let (last, step) = ((route.path.len() - 1) as f64, 1.0 / CARROT_STEPS as f64);
+        if route.progress >= last {
+            // Past the path's end (beyond the exit): straight on at the top speed.
+            let cmd = Command { speed: share * lay.speed_range.1, lateral: 0.0, turn: 0.0, joint_rate: 0.0 };
+            return write(lay, o, &cmd, out);
+        }
+        let (mut chosen, mut u) = (None, route.progress);
+        let feasible = |u: f64| Some(command(lay, now, route.at(u))).filter(|c| c.within(lay, share));
+        while u < last {
+            let next = (u + step).min(last);
+            let Some(cmd) = feasible(next) else {
+                // The farthest reach lies between u and next: bisected.
+                let (mut lo, mut hi) = (u, next);
+                for _ in 0..BISECTIONS {
+                    let mid = 0.5 * (lo + hi);
+                    match feasible(mid) {
+                        Some(cmd) => (lo, chosen) = (mid, Some((mid, cmd))),
+                        None => hi = mid,
+                    }
+                }
+                break;
+            };
+            (u, chosen) = (next, Some((next, cmd)));
+        }
+        // Nothing within reach (a move the limits cannot make exactly, such as backing up):
+        // towards the next point as far as the limits go, and on from there.
+        let (u, cmd) = chosen.unwrap_or_else(|| {
+            let u = (route.progress + step).min(last);
+            (u, command(lay, now, route.at(u)))
+        });
+        route.progress = u;
+        write(lay, o, &cmd, out);
+    }
+}
+
+/// Writes `cmd` as actions (each clipped to [−1, 1]), the other joints straightened.
+fn write(lay: &Layout, o: &[f64], cmd: &Command, out: &mut [f32]) {
+    out[lay.speed] = lay.speed_action(cmd.speed) as f32;
+    out[lay.lateral_rate] = lay.lateral_action(cmd.lateral) as f32;
+    out[lay.turn] = lay.turn_action(cmd.turn) as f32;
+    if let Some(&a) = lay.joint_rate.first() {
+        out[a] = (cmd.joint_rate / lay.rate_max.max(1e-12)).clamp(-1.0, 1.0) as f32;
+    }
+    lay.straighten_others(o, out);
+}
+
+impl Route {
+    /// The tip's position, world heading and joint angle at `u` moves along the path (each
+    /// move flown as the certificate's check flies it: straight, turning and folding evenly).
+    fn at(&self, u: f64) -> (Vec2, f64, f64) {
+        let j = (u.floor() as usize).min(self.path.len() - 1);
+        let k = (j + 1).min(self.path.len() - 1);
+        let f = u - j as f64;
+        let ((pa, ha), (pb, hb)) = (self.tips[j], self.tips[k]);
+        let (ta, tb) = (self.path[j].theta, self.path[k].theta);
+        (pa + f * (pb - pa), ha + f * wrap_angle(hb - ha), ta + f * (tb - ta))
+    }
+}
+
+/// What one env step commands the reference, in SI units.
+#[derive(Clone, Copy, Debug)]
+struct Command {
+    speed: f64,
+    lateral: f64,
+    turn: f64,
+    joint_rate: f64,
+}
+
+impl Command {
+    /// Whether it is within `share` of every action limit.
+    fn within(&self, lay: &Layout, share: f64) -> bool {
+        let over = |v: f64, max: f64| v.abs() > share * max * (1.0 + SLACK) + 1e-12;
+        self.speed >= lay.speed_range.0 - 1e-9
+            && self.speed <= share * lay.speed_range.1 * (1.0 + SLACK) + 1e-12
+            && !over(self.lateral, lay.lat_max)
+            && !over(self.turn, lay.turn_max)
+            && !over(self.joint_rate, lay.rate_max)
+    }
+}
+
+/// The command that takes the reference from `now` to `target` (tip position, heading and
+/// joint angle) in one env step. The reference holds its body-frame velocity through the
+/// step's simulator steps while its heading turns evenly, so its move is the velocity turned
+/// by the sum of those headings: solved here as a complex division.
+fn command(lay: &Layout, now: (Vec2, f64, f64), target: (Vec2, f64, f64)) -> Command {
+    let (t_env, dt) = (lay.env_dt, lay.sim_dt);
+    let turn = wrap_angle(target.1 - now.1) / t_env;
+    let (mut zx, mut zy) = (0.0, 0.0);
+    for m in 0..lay.frame_skip {
+        let (s, c) = (now.1 + m as f64 * dt * turn).sin_cos();
+        (zx, zy) = (zx + c, zy + s);
+    }
+    let d = (target.0 - now.0) / dt;
+    let norm = zx * zx + zy * zy;
+    let (speed, lateral) = ((d.x * zx + d.y * zy) / norm, (d.y * zx - d.x * zy) / norm);
+    Command { speed, lateral, turn, joint_rate: (target.2 - now.2) / t_env }
 }

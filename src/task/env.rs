@@ -313,6 +313,11 @@ impl GalleryEnv {
         self.ctrl.placeholders()
     }
 
+    /// The reference's tip position (m) and heading (rad).
+    pub fn reference(&self) -> (Vec2, f64) {
+        (self.reference.position, self.reference.heading)
+    }
+
     /// Commanded joint angles (rad).
     pub fn theta(&self) -> &[f64] {
         &self.reference.theta

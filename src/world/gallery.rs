@@ -158,6 +158,21 @@ impl Segment {
     }
 }
 
+/// The distance between the segments `a`–`b` and `c`–`d` (m): 0 if they cross.
+fn segments_apart(a: Vec2, b: Vec2, c: Vec2, d: Vec2) -> f64 {
+    let cross = |o: Vec2, p: Vec2, q: Vec2| (p - o).perp(&(q - o));
+    let (c1, c2, c3, c4) = (cross(a, b, c), cross(a, b, d), cross(c, d, a), cross(c, d, b));
+    if c1 * c2 <= 0.0 && c3 * c4 <= 0.0 && (c1 != 0.0 || c2 != 0.0) {
+        return 0.0;
+    }
+    let to = |p: Vec2, s: Vec2, e: Vec2| {
+        let v = e - s;
+        let t = if v.norm_squared() > 0.0 { ((p - s).dot(&v) / v.norm_squared()).clamp(0.0, 1.0) } else { 0.0 };
+        (p - (s + t * v)).norm()
+    };
+    to(a, c, d).min(to(b, c, d)).min(to(c, a, b)).min(to(d, a, b))
+}
+
 /// The left normal of `v` (not normalised): into free space for an oriented segment.
 fn left_of(v: Vec2) -> Vec2 {
     Vec2::new(-v.y, v.x)
@@ -317,6 +332,20 @@ impl Gallery {
         } else {
             QUERY_REACH
         }
+    }
+
+    /// What a point moving straight from `a` to `b` keeps from the walls (m), capped at
+    /// [`QUERY_REACH`]: the least distance between the segment and a wall, 0 if it crosses
+    /// one, and the capped signed distance of `a` if `a` is inside an obstacle.
+    pub fn sweep_distance(&self, a: Vec2, b: Vec2) -> f64 {
+        let at_a = self.signed_distance_capped(a);
+        let Some(index) = self.index.as_ref().filter(|_| at_a > 0.0) else { return at_a };
+        let reach = Vec2::repeat(QUERY_REACH);
+        let mut least = at_a;
+        index.boxes.for_each_in(a.inf(&b) - reach, a.sup(&b) + reach, |l| {
+            least = least.min(segments_apart(a, b, from_f32(l.a), from_f32(l.b)));
+        });
+        least
     }
 
     /// Distance along a unit ray to the nearest wall, capped at `max` (m); 0 if `origin`

@@ -438,13 +438,14 @@ def test_suite_galleries_select_by_name():
         vl_gym.GalleryEnv(gallery="suite:nope")
 
 
-def test_oracle_passes_the_whole_suite():
-    from vl_gym.baselines import OraclePlanner
+@pytest.mark.parametrize("planner", ["CentreLinePlanner", "OraclePlanner"])
+def test_the_map_planners_pass_the_whole_suite(planner):
+    from vl_gym import baselines
 
     failed = []
     for name in vl_gym.suite_galleries():
         env = vl_gym.GalleryEnv(gallery=f"suite:{name}")
-        out = rollout(env, OraclePlanner(env), seed=0)
+        out = rollout(env, getattr(baselines, planner)(env), seed=0)
         if not out["success"]:
             failed.append(name)
     assert failed == []

@@ -3,7 +3,8 @@ episodes flown by each Python planner (``tests/fixtures/planners.npz``, see
 ``tests/fixtures/record_planners.py``) are replayed, and at every state on the way the core
 planner is asked again.
 
-PaperSchedule and GeometricPlanner reproduce every action bit for bit. The oracle projects the
+PaperSchedule and GeometricPlanner reproduce every action bit for bit. CentreLinePlanner (the
+oracle of then) projects the
 tip onto the centre line with the course's own projection (the Python copy did it in float64
 from the vertices; the course stores segment lengths and directions as float32), so a few of
 its actions differ in the last bits: at most 1e-5 here."""
@@ -16,7 +17,7 @@ import pytest
 
 FIXTURES = Path(__file__).resolve().parents[1] / "fixtures"
 sys.path.insert(0, str(FIXTURES))
-from record_planners import PLANNERS, env_for  # noqa: E402
+from record_planners import PLANNERS, RECORDED_AS, env_for  # noqa: E402
 
 RECORDING = np.load(FIXTURES / "planners.npz")
 EPISODES = [e.split("|") for e in RECORDING["episodes"]]
@@ -30,7 +31,7 @@ def replay(planner: str) -> tuple[int, int, float]:
         env = env_for(config, gallery)
         policy = PLANNERS[planner](env)
         obs, _ = env.reset(seed=int(seed))
-        for recorded in RECORDING[f"{planner}/{e}"]:
+        for recorded in RECORDING[f"{RECORDED_AS.get(planner, planner)}/{e}"]:
             action, _ = policy.predict(obs)
             same += int((action.view(np.uint32) == recorded.view(np.uint32)).sum())
             total += action.size
@@ -45,8 +46,8 @@ def test_observation_planners_reproduce_every_recorded_action_bit_for_bit(planne
     assert total > 100_000 and same == total, f"{total - same} of {total} differ, by up to {worst}"
 
 
-def test_the_oracle_reproduces_its_recorded_actions_within_float32_rounding_of_the_course():
-    same, total, worst = replay("oracle")
+def test_the_centre_line_planner_reproduces_its_recorded_actions_within_float32_rounding():
+    same, total, worst = replay("centreline")
     assert total > 100_000 and same >= 0.995 * total and worst <= 1e-5, (same, total, worst)
 
 

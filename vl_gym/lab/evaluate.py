@@ -2,8 +2,9 @@
 
     vl-gym evaluate --model runs/<name>/model.zip [--n-galleries 25] [--difficulties 0,0.5,1] [--json FILE]
 
-Four planners -- ``learned`` (the model), ``paper`` (PaperSchedule, Eqs. 13-15), ``geometric``
-(GeometricPlanner) and ``oracle`` (OraclePlanner, which sees the whole gallery) -- each drive
+Five planners -- ``learned`` (the model), ``paper`` (PaperSchedule, Eqs. 13-15), ``geometric``
+(GeometricPlanner), ``centreline`` (CentreLinePlanner, a heuristic that sees the whole gallery)
+and ``oracle`` (OraclePlanner, the search over the formation's configurations) -- each drive
 (a) the 30 hand-designed galleries of the suite (``configs/galleries/``, never trained on),
 (b) held-out random galleries stratified by family and difficulty (``--n-galleries`` per
 family and difficulty, 4 x 3 x 25 = 300 by default; seeds from 2,000,000 up, disjoint from
@@ -27,14 +28,19 @@ from typing import Any
 
 import numpy as np
 
-from ..baselines import GeometricPlanner, OraclePlanner, PaperSchedule
+from ..baselines import CentreLinePlanner, GeometricPlanner, OraclePlanner, PaperSchedule
 from ..config import FAMILIES, QUERY_REACH_M, config_error, suite_galleries
 from ..envs import gallery_json
 from .train import load_model
 from .train_config import load_train_config
 
 EVAL_SEED = 2_000_000
-PLANNERS = {"paper": PaperSchedule, "geometric": GeometricPlanner, "oracle": OraclePlanner}
+PLANNERS = {
+    "paper": PaperSchedule,
+    "geometric": GeometricPlanner,
+    "centreline": CentreLinePlanner,
+    "oracle": OraclePlanner,
+}
 METRICS = [
     "success",
     "time_to_exit_s",

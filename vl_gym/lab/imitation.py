@@ -1,5 +1,7 @@
-"""Imitation of the oracle (DAgger): a policy that reads only the observation, taught by the
-planner that sees the whole gallery.
+"""Imitation (DAgger): a policy that reads only the observation, taught by a planner that sees
+the whole gallery: CentreLinePlanner for now. The search-based OraclePlanner plans each course
+for about a second before it flies it, which DAgger's thousands of fresh galleries cannot
+afford yet.
 
 Each iteration rolls out a mixture — the expert's action with probability ``beta``, else the
 student's (plus Gaussian exploration noise) — on fresh random galleries of the training
@@ -96,9 +98,9 @@ def imitate(model, env, cfg: ImitationConfig, seed: int, out=None, log=print) ->
     the dataset before and after fitting, seconds."""
     import torch as th
 
-    from ..baselines import OraclePlanner
+    from ..baselines import CentreLinePlanner
 
-    expert = OraclePlanner(env, margin_m=cfg.margin_m)
+    expert = CentreLinePlanner(env, margin_m=cfg.margin_m)
     policy = model.policy
     rng = np.random.default_rng(seed)
     n = env.num_envs

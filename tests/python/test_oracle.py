@@ -1,0 +1,54 @@
+"""The search-based oracle: an upper bound in fact where the heuristic that sees the map is not."""
+
+from __future__ import annotations
+
+import pytest
+
+import vl_gym
+from vl_gym.baselines import CentreLinePlanner, OraclePlanner, rollout
+
+
+def offset_neck(half_width: float = 0.245, offset: float = 0.25) -> dict:
+    """A hall 1.2 m wide, then a neck ``offset`` to its left behind ramps 0.3 m long, so that
+    the centre line bends by 40 deg into it and out again (the default formation fits its
+    ``half_width`` folded to 60 deg with 1.5 cm to spare)."""
+    x0, x1 = 2.5, 4.0
+    up = [[-1.0, 0.6], [x0 - 0.3, 0.6], [x0, offset + half_width], [x1, offset + half_width], [x1 + 0.3, 0.6]]
+    lo = [[-1.0, -0.6], [x0 - 0.3, -0.6], [x0, offset - half_width], [x1, offset - half_width], [x1 + 0.3, -0.6]]
+    centre = [[-0.5, 0.0], [x0 - 0.3, 0.0], [x0, offset], [x1, offset], [x1 + 0.3, 0.0], [6.5, 0.0]]
+    return {
+        "kind": "walls",
+        "walls": [{"points": up + [[7.0, 0.6]], "solid": "left"}, {"points": lo + [[7.0, -0.6]], "solid": "right"}],
+        "centerline": centre,
+        "start_s": 0.5,
+        "exit_s": 5.6,
+    }
+
+
+def test_the_oracle_passes_an_offset_neck_the_centre_line_heuristic_does_not():
+    assert vl_gym.check_gallery(offset_neck())["passable"]
+    env = vl_gym.GalleryEnv(gallery=offset_neck())
+    flown = rollout(env, OraclePlanner(env), seed=0)
+    assert flown["success"] and flown["collisions"] == 0, flown
+    assert not rollout(env, CentreLinePlanner(env), seed=0)["success"]
+
+
+def test_on_a_gallery_the_certificate_refuses_it_flies_the_fallback():
+    # Too narrow at 60 deg: no path, so it flies as CentreLinePlanner does, and fails.
+    env = vl_gym.GalleryEnv(gallery=offset_neck(half_width=0.2))
+    assert not vl_gym.check_gallery(offset_neck(half_width=0.2))["passable"]
+    ours, theirs = OraclePlanner(env), CentreLinePlanner(env)
+    obs, _ = env.reset(seed=0)
+    assert (ours.predict(obs)[0] == theirs.predict(obs)[0]).all()
+
+
+def test_bad_settings_name_their_key():
+    env = vl_gym.GalleryEnv(gallery="paper")
+    for settings, key in [
+        ({"margin_m": 1.0}, "planner.margin_m"),
+        ({"coarse": {"step_s_m": 0.0}}, "planner.coarse.step_s_m"),
+        ({"stop_weight": -1.0}, "planner.stop_weight"),
+    ]:
+        with pytest.raises(vl_gym.ConfigError) as e:
+            OraclePlanner(env, **settings)
+        assert e.value.key == key
