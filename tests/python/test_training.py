@@ -75,7 +75,7 @@ def test_evaluate_writes_report(tmp_path):
     suite = ["paper", "early_neck"]
     report = evaluate(str(run / "model.zip"), n_galleries=1, difficulties=(0.0, 0.5), out=tmp_path / "ev", suite=suite)
     text = report.read_text()
-    for planner in ("learned", "paper", "geometric", "oracle"):
+    for planner in ("learned", "paper", "geometric", "centreline", "oracle"):
         assert f"| {planner} |" in text
     for f in [
         "episodes.csv",
@@ -87,13 +87,13 @@ def test_evaluate_writes_report(tmp_path):
     ]:
         assert (tmp_path / "ev" / f).exists(), f
     rows = (tmp_path / "ev" / "episodes.csv").read_text().splitlines()
-    assert len(rows) == 1 + 4 * (len(suite) + 4 * 2 + 1)
+    assert len(rows) == 1 + 5 * (len(suite) + 4 * 2 + 1)
     result = json.loads((tmp_path / "ev" / "evaluation.json").read_text())
     assert (
         set(result["suite"])
         == set(result["random"])
         == set(result["paper"])
-        == {"learned", "paper", "geometric", "oracle"}
+        == {"learned", "paper", "geometric", "centreline", "oracle"}
     )
 
 

@@ -157,7 +157,13 @@ def save_scenario_figures(tr: Trajectory, out_dir: str | Path) -> list[Path]:
     return paths
 
 
-PLANNER_COLOURS = {"learned": "tab:green", "paper": "tab:red", "geometric": "tab:blue", "centreline": "tab:orange", "oracle": "tab:purple"}
+PLANNER_COLOURS = {
+    "learned": "tab:green",
+    "paper": "tab:red",
+    "geometric": "tab:blue",
+    "centreline": "tab:orange",
+    "oracle": "tab:purple",
+}
 
 
 def _path(ax, tr: dict, planner: str, snapshots: int = 0) -> None:
