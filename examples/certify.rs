@@ -3,7 +3,7 @@
 //! paper's gallery); `CHECK='{...}'` sets the lattice, `PATH_OUT=1` prints each path.
 use rand::SeedableRng;
 use std::sync::Arc;
-use vl_gym::plan::certificate::{CheckConfig, Goal, search_path};
+use vl_gym::plan::certificate::{CheckConfig, Formation, Goal, search_path};
 use vl_gym::task::config::EnvConfig;
 use vl_gym::task::env::Task;
 use vl_gym::world::course::Course;
@@ -26,8 +26,7 @@ fn main() {
         }
         let t = std::time::Instant::now();
         let goal = Goal { cap_m: cap, coverage_weight: weight, stop_weight: 0.1, rates: None };
-        let c =
-            search_path(&course, &task.linkage, task.cfg.agents.radius_m, task.theta_min, false, &check, goal).unwrap();
+        let c = search_path(&course, &Formation::of(&task), &check, goal).unwrap();
         println!(
             "seed {seed}: {:.2} s, passable {}, margin {:.4} m, {} measured",
             t.elapsed().as_secs_f64(),

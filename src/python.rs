@@ -5,7 +5,7 @@
 
 use crate::error::{ConfigError, from_json};
 use crate::plan::Planner;
-use crate::plan::certificate::{CheckConfig, certify};
+use crate::plan::certificate::{CheckConfig, Formation, certify};
 use crate::scenario::{BUILTIN_SCENARIOS, Scenario, ScenarioConfig};
 use crate::sim::linkage::{LINKAGE_NAMES, named_linkage};
 use crate::sim::schedules::{PAPER_SPEED_MPS, paper_theta_keyframes};
@@ -215,9 +215,7 @@ fn check_gallery(py: Python<'_>, config_json: &str, check_json: &str, seed: u64)
     let cert = py.detach(|| {
         guarded("check_gallery", || {
             task.courses.draw_into(&mut rand::rngs::StdRng::seed_from_u64(seed), &mut course);
-            let radius = task.cfg.agents.radius_m;
-            let reverse = task.cfg.limits.min_speed_mps < 0.0;
-            certify(&course, &task.linkage, radius, task.theta_min, reverse, &check)
+            certify(&course, &Formation::of(&task), &check)
         })
     })?;
     Ok(serde_json::to_string(&cert.map_err(config_error)?).expect("certificates serialise"))

@@ -10,19 +10,21 @@
 //! path, the one whose least clearance is largest, is found slice by slice along `s` (a move
 //! advances one slice or stays in it, and changes the heading and the joint angle by at most
 //! one step and the offset by up to the slice's length, so it can follow a wall at 45°;
-//! heading and offset are matched in the world across a bend of the centre line), then flown
+//! heading and offset are matched in the world across a bend of the centre line; its tip goes
+//! nowhere behind its heading unless the formation may back up), then flown
 //! again in the world between its lattice points so finely that no agent moves more than
 //! `check_m` between two tests. The course is passable when that check keeps a margin of at
 //! least `check_m / 2` (clearance is 1-Lipschitz in each agent's position, so the continuous
 //! path clears too). A path the search finds is a real one, so "passable" is never wrong; a
-//! course passable only by moves the lattice lacks (steps finer than its own, backing up) is
-//! reported as not passable.
+//! course passable only by moves the lattice lacks (steps finer than its own) is reported as
+//! not passable. With a [`Goal`] the same search finds the oracle's path.
 
 use crate::error::{ConfigError, Result, require_at_most, require_positive};
 use crate::plan::field::DistanceField;
 use crate::sim::geometry::{Pose2, Vec2, wrap_angle};
 use crate::sim::linkage::Linkage;
 use crate::sim::schedules::attitude_from_heading;
+use crate::task::env::Task;
 use crate::world::course::Course;
 use crate::world::gallery::QUERY_REACH;
 use serde::{Deserialize, Serialize};
@@ -118,11 +120,35 @@ pub struct Certificate {
     pub measured: usize,
 }
 
+/// The formation a course is certified for.
+#[derive(Clone, Copy, Debug)]
+pub struct Formation<'a> {
+    /// Its linkage.
+    pub linkage: &'a Linkage,
+    /// Agent radius (m).
+    pub radius: f64,
+    /// The least first joint angle (rad).
+    pub theta_min: f64,
+    /// Whether it may back up (an env whose `limits.min_speed_mps` is below 0).
+    pub reverse: bool,
+}
+
+impl<'a> Formation<'a> {
+    /// The formation of `task`'s envs.
+    pub fn of(task: &'a Task) -> Self {
+        Self {
+            linkage: &task.linkage,
+            radius: task.cfg.agents.radius_m,
+            theta_min: task.theta_min,
+            reverse: task.cfg.limits.min_speed_mps < 0.0,
+        }
+    }
+}
+
 /// The lattice over one course and formation.
 struct Lattice<'a> {
     course: &'a Course,
-    linkage: &'a Linkage,
-    radius: f64,
+    form: Formation<'a>,
     s0: f64,
     ds: f64,
     slices: usize,
@@ -132,7 +158,6 @@ struct Lattice<'a> {
     dh: f64,
     nt: usize,
     dt: f64,
-    theta_min: f64,
     /// The formation's agents at the origin, heading +x, for each lattice θ.
     shapes: Vec<Vec<Vec2>>,
     /// The width across the centre line at each heading and θ cell (m).
@@ -145,8 +170,6 @@ struct Lattice<'a> {
     offsets: Vec<(f64, f64)>,
     /// Distance bounds, and scratch for the agents' lower bounds.
     field: RefCell<(DistanceField<'a>, Vec<f64>)>,
-    /// Whether the formation may back up (else a move's tip goes nowhere behind its heading).
-    reverse: bool,
     /// The goal's rates, if it counts time.
     rates: Option<Rates>,
 }
@@ -170,8 +193,7 @@ impl Lattice<'_> {
         (ih / self.heading_cells(), ih % self.heading_cells(), t)
     }
 
-    /// The tip at offset cell `i` of slice `k`, and the direction of heading cell `h` there
-    /// (not normalised).
+    /// The tip at offset cell `i` of slice `k`, and the unit direction of heading cell `h` there.
     fn tip_and_direction(&self, k: usize, i: usize, h: usize) -> (Vec2, Vec2) {
         let (p, sin_c, cos_c) = self.centre[k];
         let (sin_o, cos_o) = self.offsets[h];
@@ -186,7 +208,7 @@ impl Lattice<'_> {
     fn travel(&self, (ka, ia, ha): (usize, usize, usize), (kb, ib, hb): (usize, usize, usize)) -> Option<f64> {
         let ((pa, da), (pb, db)) = (self.tip_and_direction(ka, ia, ha), self.tip_and_direction(kb, ib, hb));
         let (d, mean) = (pb - pa, da + db);
-        if !self.reverse && d.dot(&mean) < -1e-9 {
+        if !self.form.reverse && d.dot(&mean) < -1e-9 {
             return None;
         }
         Some(match &self.rates {
@@ -218,17 +240,15 @@ impl Lattice<'_> {
             s: self.s0 + k as f64 * self.ds,
             lateral_m: (i as f64 - self.nl as f64) * self.dl,
             heading_offset: (h as f64 - self.nh as f64) * self.dh,
-            theta: if t == self.nt { PI } else { self.theta_min + t as f64 * self.dt },
+            theta: if t == self.nt { PI } else { self.form.theta_min + t as f64 * self.dt },
         }
     }
 
     /// The agents' positions at lattice configuration `(k, c)` into `out`.
     fn place_cell(&self, k: usize, c: usize, out: &mut [Vec2]) {
         let (i, h, t) = self.coords(c);
-        let (p, sin_c, cos_c) = self.centre[k];
-        let tip = p + (i as f64 - self.nl as f64) * self.dl * Vec2::new(-sin_c, cos_c);
-        let (sin_o, cos_o) = self.offsets[h];
-        pose_world(tip, (sin_c * cos_o + cos_c * sin_o, cos_c * cos_o - sin_c * sin_o), &self.shapes[t], out);
+        let (tip, dir) = self.tip_and_direction(k, i, h);
+        pose_world(tip, (dir.y, dir.x), &self.shapes[t], out);
     }
 
     /// A lower bound of the capped signed distance at `p` (m).
@@ -251,13 +271,13 @@ impl Lattice<'_> {
                 (least_high, at) = (hi, a);
             }
         }
-        if least_high - self.radius < floor {
-            return (least_high - self.radius, at);
+        if least_high - self.form.radius < floor {
+            return (least_high - self.form.radius, at);
         }
-        let mut least = QUERY_REACH - self.radius;
+        let mut least = QUERY_REACH - self.form.radius;
         for a in std::iter::once(at).chain(0..pts.len()) {
-            if low[a] - self.radius < least {
-                let c = field.exact(pts[a]) - self.radius;
+            if low[a] - self.form.radius < least {
+                let c = self.course.gallery.signed_distance_capped(pts[a]) - self.form.radius;
                 if c < least {
                     (least, at) = (c, a);
                     if least < floor {
@@ -303,31 +323,15 @@ fn pose_world(tip: Vec2, (sin, cos): (f64, f64), shape: &[Vec2], out: &mut [Vec2
     }
 }
 
-/// Certifies `course` for formations of `linkage` with agents of `radius` (m) folding down
-/// to `theta_min` (rad), backing up only if `reverse`, on the lattice and check of `cfg`
-/// (validated first).
-pub fn certify(
-    course: &Course,
-    linkage: &Linkage,
-    radius: f64,
-    theta_min: f64,
-    reverse: bool,
-    cfg: &CheckConfig,
-) -> Result<Certificate> {
-    search_path(course, linkage, radius, theta_min, reverse, cfg, Goal::widest(radius))
+/// Certifies `course` for `form` on the lattice and check of `cfg` (validated first).
+pub fn certify(course: &Course, form: &Formation, cfg: &CheckConfig) -> Result<Certificate> {
+    search_path(course, form, cfg, Goal::widest(form.radius))
 }
 
 /// The best path by `goal` on the lattice of `cfg`, checked as [`certify`] checks its own.
-pub fn search_path(
-    course: &Course,
-    linkage: &Linkage,
-    radius: f64,
-    theta_min: f64,
-    reverse: bool,
-    cfg: &CheckConfig,
-    goal: Goal,
-) -> Result<Certificate> {
+pub fn search_path(course: &Course, form: &Formation, cfg: &CheckConfig, goal: Goal) -> Result<Certificate> {
     cfg.validate()?;
+    let Formation { linkage, radius, theta_min, .. } = *form;
     let mut shaper = Shaper::new(linkage);
     let mut shapes_at = |theta: f64| {
         let mut out = vec![Vec2::zeros(); linkage.n_agents()];
@@ -360,8 +364,7 @@ pub fn search_path(
     });
     let mut lat = Lattice {
         course,
-        linkage,
-        radius,
+        form: *form,
         s0: course.start_s,
         ds,
         slices,
@@ -371,14 +374,12 @@ pub fn search_path(
         dh,
         nt,
         dt,
-        theta_min,
         shapes: Vec::new(),
         widths: Vec::new(),
         centre,
         across: (0..=2 * nl).map(|i| (i as f64 - nl as f64) * dl).collect(),
         offsets: (0..=2 * nh).map(|h| ((h as f64 - nh as f64) * dh).sin_cos()).collect(),
         field: RefCell::new((DistanceField::new(&course.gallery, lo - pad, hi + pad), Vec::new())),
-        reverse,
         rates: goal.rates,
     };
     let size = lat.cells() as f64 * slices as f64;
@@ -432,9 +433,10 @@ pub struct Rates {
 pub struct Goal {
     /// Clearance beyond which paths tie (m).
     pub cap_m: f64,
-    /// What a metre of coverage in one slice is worth, in moves.
+    /// What a metre of coverage in one slice is worth, in the moves' cost (steps, or seconds
+    /// with `rates`).
     pub coverage_weight: f64,
-    /// What stopping for a move costs on top of it, in moves.
+    /// What stopping for a move costs on top of it, in the moves' cost.
     pub stop_weight: f64,
     /// The rates that make a move's cost its time.
     pub rates: Option<Rates>,
@@ -467,7 +469,7 @@ impl Around {
     /// The best of them by value, ties to the least cost (a step costing `weight`): its
     /// value, cell and cost, and the runner-up's value and cell.
     fn scan(&self, lat: &Lattice, prev: &[f64], costs: &[f64], weight: f64) -> (f64, u32, f64, (f64, u32)) {
-        let (mut best, mut arg, mut fewest, mut second) = (NONE, START, f64::INFINITY, (NONE, START));
+        let (mut best, mut arg, mut least_cost, mut second) = (NONE, START, f64::INFINITY, (NONE, START));
         for di in -self.reach..=self.reach {
             let ii = self.i0 + di;
             if !(0..self.ni).contains(&ii) {
@@ -488,18 +490,18 @@ impl Around {
                     }
                     let p = lat.index(ii as usize, hh as usize, tt as usize);
                     let m = costs[p] + weight * lat.move_cost(travel, dt.unsigned_abs());
-                    if prev[p] > best || (prev[p] == best && m < fewest) {
+                    if prev[p] > best || (prev[p] == best && m < least_cost) {
                         if prev[p] > best {
                             second = (best, arg);
                         }
-                        (best, arg, fewest) = (prev[p], p as u32, m);
+                        (best, arg, least_cost) = (prev[p], p as u32, m);
                     } else if prev[p] > second.0 {
                         second = (prev[p], p as u32);
                     }
                 }
             }
         }
-        (best, arg, fewest, second)
+        (best, arg, least_cost, second)
     }
 }
 
@@ -514,11 +516,11 @@ fn search(lat: &Lattice, check_m: f64, goal: Goal) -> Certificate {
     let n = lat.shapes[0].len();
     let mut pts = vec![Vec2::zeros(); n];
     let (mut prev, mut cur) = (vec![NONE; cells], vec![NONE; cells]);
-    // Ties of the widest path go to the one of least cost: the fewest steps of offset, heading
+    // Ties of the widest path go to the one of least cost: the least_cost steps of offset, heading
     // and joint angle (a path that needs no move makes none, so it grazes no corner making
     // one), less its coverage as the goal weighs it.
-    let (mut moves_prev, mut moves) = (vec![0.0; cells], vec![0.0; cells]);
-    let cover: Vec<f64> = (0..cells).map(|c| goal.coverage_weight * lat.coverage(c)).collect();
+    let (mut costs_prev, mut costs) = (vec![0.0; cells], vec![0.0; cells]);
+    let cover = |c: usize| goal.coverage_weight * lat.coverage(c);
     let (mut clear, mut clear_prev) = (vec![f64::NAN; cells], vec![f64::NAN; cells]);
     // `from[k * cells + c]`: the cell of slice k − 1 (< cells) or of slice k (cells + cell) it came from.
     let mut from = vec![START; lat.slices * cells];
@@ -536,7 +538,7 @@ fn search(lat: &Lattice, check_m: f64, goal: Goal) -> Certificate {
     // `ends` less half the farthest any agent moves stays at `need` or above, else the least
     // over the agents that could fall short of `need` of each one's chord swept against the
     // walls, less how far the move's middle leaves the chord (the path check is exact).
-    let mut shaper = Shaper::new(lat.linkage);
+    let mut shaper = Shaper::new(lat.form.linkage);
     let (mut at_a, mut at_b, mut mid_shape, mut mid_pts) =
         (vec![Vec2::zeros(); n], vec![Vec2::zeros(); n], vec![Vec2::zeros(); n], vec![Vec2::zeros(); n]);
     let mut critical = Vec::with_capacity(n);
@@ -550,7 +552,7 @@ fn search(lat: &Lattice, check_m: f64, goal: Goal) -> Certificate {
         // Only an agent whose ends' bounds less half its move fall short of `need` can.
         critical.clear();
         for (i, (p, q)) in at_a.iter().zip(&at_b).enumerate() {
-            if 0.5 * (lat.low_bound(*p) + lat.low_bound(*q) - (p - q).norm()) - lat.radius < need {
+            if 0.5 * (lat.low_bound(*p) + lat.low_bound(*q) - (p - q).norm()) - lat.form.radius < need {
                 critical.push(i);
             }
         }
@@ -572,7 +574,7 @@ fn search(lat: &Lattice, check_m: f64, goal: Goal) -> Certificate {
             .iter()
             .map(|&i| {
                 let off = (mid_pts[i] - 0.5 * (at_a[i] + at_b[i])).norm();
-                micrometres((gallery.sweep_distance(at_a[i], at_b[i]) - lat.radius - off).min(goal.cap_m))
+                micrometres((gallery.sweep_distance(at_a[i], at_b[i]) - lat.form.radius - off).min(goal.cap_m))
             })
             .fold(f64::INFINITY, f64::min)
     };
@@ -585,9 +587,9 @@ fn search(lat: &Lattice, check_m: f64, goal: Goal) -> Certificate {
     for k in 0..lat.slices {
         clear.iter_mut().for_each(|c| *c = f64::NAN);
         cur.iter_mut().for_each(|c| *c = NONE);
-        moves.iter_mut().for_each(|m| *m = f64::INFINITY);
+        costs.iter_mut().for_each(|m| *m = f64::INFINITY);
         if k == 0 {
-            (cur[start], moves[start]) = (measure(0, start, &mut clear), -cover[start]);
+            (cur[start], costs[start]) = (measure(0, start, &mut clear), -cover(start));
         } else {
             // From the slice behind: each coordinate kept or moved by one step, about the cell
             // of the same world heading and (nearly) the same tip position, as the centre line
@@ -597,19 +599,19 @@ fn search(lat: &Lattice, check_m: f64, goal: Goal) -> Certificate {
             let shift_h = (turn / lat.dh).round() as isize;
             let (nk, np) = (Vec2::new(-sk, ck_cos), Vec2::new(-sp, cp_cos));
             for (i, from_i) in lateral_from.iter_mut().enumerate() {
-                let tip = ck + (i as f64 - lat.nl as f64) * lat.dl * nk;
+                let tip = ck + lat.across[i] * nk;
                 *from_i = ((tip - cp).dot(&np) / lat.dl).round() as isize + lat.nl as isize;
             }
             for c in 0..cells {
                 let (i, h, t) = lat.coords(c);
                 let (i0, h0) = (lateral_from[i], h as isize + shift_h);
                 let around = Around { k, i, h, i0, h0, t, reach, ni, nh, nt };
-                let (mut best, mut arg, mut fewest, mut second) = around.scan(lat, &prev, &moves_prev, 1.0);
+                let (mut best, mut arg, mut least_cost, mut second) = around.scan(lat, &prev, &costs_prev, 1.0);
                 if best == NONE {
                     continue;
                 }
                 // Below the floor a path is lost whatever this cell clears: no need to measure it.
-                moves[c] = fewest - cover[c];
+                costs[c] = least_cost - cover(c);
                 if best < floor {
                     (cur[c], from[k * cells + c]) = (best, arg);
                     continue;
@@ -617,8 +619,8 @@ fn search(lat: &Lattice, check_m: f64, goal: Goal) -> Certificate {
                 let here = measure(k, c, &mut clear);
                 if here < NEAR {
                     // Near a wall a move costs more: ties go to the paths that make theirs elsewhere.
-                    (best, arg, fewest, second) = around.scan(lat, &prev, &moves_prev, NEAR_MOVE);
-                    moves[c] = fewest - cover[c];
+                    (best, arg, least_cost, second) = around.scan(lat, &prev, &costs_prev, NEAR_MOVE);
+                    costs[c] = least_cost - cover(c);
                 }
                 let mut v = best.min(here);
                 if v >= floor {
@@ -634,7 +636,7 @@ fn search(lat: &Lattice, check_m: f64, goal: Goal) -> Certificate {
                             let w = w.min(on_the_way(k - 1, p, k, c, here.min(clear_prev[p]), w));
                             if w > v {
                                 (v, arg) = (w, p as u32);
-                                moves[c] = f64::INFINITY;
+                                costs[c] = f64::INFINITY;
                             }
                         }
                     }
@@ -657,21 +659,21 @@ fn search(lat: &Lattice, check_m: f64, goal: Goal) -> Certificate {
                             true if pos[a] + 1 < lim[a] => c + strides[a],
                             _ => continue,
                         };
-                        let swap = cover[nb] - cover[c];
                         let (ib, hb, _) = lat.coords(nb);
                         let Some(travel) = lat.travel((k, ib, hb), (k, i, h)) else { continue };
                         let step = lat.move_cost(travel, usize::from(a == 0));
-                        let swap = swap + goal.stop_weight;
-                        if cur[nb] < cur[c] || (cur[nb] == cur[c] && moves[nb] + step + swap >= moves[c]) {
+                        // This slice's coverage becomes c's, and stopping costs extra.
+                        let swap = cover(nb) - cover(c) + goal.stop_weight;
+                        if cur[nb] < cur[c] || (cur[nb] == cur[c] && costs[nb] + step + swap >= costs[c]) {
                             continue;
                         }
                         let mut v = if cur[nb] < floor { cur[nb] } else { cur[nb].min(measure(k, c, &mut clear)) };
                         if v > cur[c] && v >= floor {
                             v = v.min(on_the_way(k, nb, k, c, clear[c].min(clear[nb]), v));
                         }
-                        let m = moves[nb] + swap + step * if clear[c] < NEAR { NEAR_MOVE } else { 1.0 };
-                        if v > cur[c] || (v == cur[c] && m < moves[c]) {
-                            (cur[c], moves[c]) = (v, m);
+                        let m = costs[nb] + swap + step * if clear[c] < NEAR { NEAR_MOVE } else { 1.0 };
+                        if v > cur[c] || (v == cur[c] && m < costs[c]) {
+                            (cur[c], costs[c]) = (v, m);
                             from[k * cells + c] = (cells + nb) as u32;
                         }
                     }
@@ -684,12 +686,12 @@ fn search(lat: &Lattice, check_m: f64, goal: Goal) -> Certificate {
             blocked = measured_best.map(|c| (k, c, cur[c]));
         }
         std::mem::swap(&mut prev, &mut cur);
-        std::mem::swap(&mut moves_prev, &mut moves);
+        std::mem::swap(&mut costs_prev, &mut costs);
         std::mem::swap(&mut clear_prev, &mut clear);
     }
     let last = lat.slices - 1;
     let goal = (0..cells)
-        .max_by(|&a, &b| prev[a].total_cmp(&prev[b]).then(moves_prev[b].total_cmp(&moves_prev[a])))
+        .max_by(|&a, &b| prev[a].total_cmp(&prev[b]).then(costs_prev[b].total_cmp(&costs_prev[a])))
         .unwrap_or(0);
     let best = prev[goal];
     if best < floor {
@@ -743,7 +745,7 @@ pub fn tip_pose(course: &Course, q: &Configuration) -> (Vec2, f64) {
 /// clearance (m), where, which agent and at what point.
 fn check_path(lat: &Lattice, path: &[(usize, usize)], check_m: f64) -> (f64, Configuration, usize, [f64; 2]) {
     let n = lat.shapes[0].len();
-    let mut shaper = Shaper::new(lat.linkage);
+    let mut shaper = Shaper::new(lat.form.linkage);
     let (mut shape, mut last, mut prev, mut pts) =
         (vec![Vec2::zeros(); n], vec![Vec2::zeros(); n], vec![Vec2::zeros(); n], vec![Vec2::zeros(); n]);
     let first = lat.configuration(path[0].0, path[0].1);
@@ -809,6 +811,12 @@ mod tests {
         Linkage::new(&LinkageConfig::uniform(9, 2, 0.1).unwrap()).unwrap()
     }
 
+    /// The certificate of `course` for the arrow folding down to `theta_min`, not backing up.
+    fn certify_arrow(course: &Course, theta_min: f64, cfg: &CheckConfig) -> Result<Certificate> {
+        let linkage = arrow();
+        certify(course, &Formation { linkage: &linkage, radius: RADIUS, theta_min, reverse: false }, cfg)
+    }
+
     /// The half-span of the arrow at joint angle `theta` heading +x, plus the radius: the
     /// narrowest half-corridor it fits at that angle (m).
     fn fits(theta: f64) -> f64 {
@@ -838,7 +846,7 @@ mod tests {
     /// +2 cm; the margin and where the path flies through the neck when it passes.
     fn flips_at(crit: f64, theta_min: f64, cfg: &CheckConfig, through: impl Fn(&Configuration) -> bool) {
         for delta in [0.001, -0.001, 0.02] {
-            let c = certify(&straight_neck(crit + delta), &arrow(), RADIUS, theta_min, false, cfg).unwrap();
+            let c = certify_arrow(&straight_neck(crit + delta), theta_min, cfg).unwrap();
             assert_eq!(c.passable, delta > 0.0, "half-width crit {delta:+}: {c:?}");
             if c.passable {
                 assert!((c.margin_m - delta).abs() < 5e-4, "margin {} for {delta}", c.margin_m);
@@ -881,7 +889,7 @@ mod tests {
         let centre = [[-0.5, 0.0], [x0 - 0.3, 0.0], [x0, y], [x1, y], [x1 + 0.3, 0.0], [6.5, 0.0]];
         let c = course(&up, &lo, &centre, 5.6);
         let cfg = CheckConfig { max_lateral_m: 0.4, ..Default::default() };
-        let cert = certify(&c, &arrow(), RADIUS, theta_min, false, &cfg).unwrap();
+        let cert = certify_arrow(&c, theta_min, &cfg).unwrap();
         assert!(cert.passable, "{cert:?}");
         assert!(cert.margin_m > 0.0005 && cert.margin_m < 0.0105, "margin {}", cert.margin_m);
         let bend = (y / 0.3f64).atan();
@@ -901,12 +909,12 @@ mod tests {
         let up = [[-1.0, 0.6], [1.2, 0.6], [1.5, hw], [6.5, hw]];
         let lo = up.map(|[x, y]| [x, -y]);
         let c = course(&up, &lo, &[[-0.5, 0.0], [6.5, 0.0]], 5.8);
-        let cert = certify(&c, &arrow(), RADIUS, theta_min, false, &small()).unwrap();
+        let cert = certify_arrow(&c, theta_min, &small()).unwrap();
         assert!(cert.passable, "{cert:?}");
         let inside: Vec<_> = cert.path.iter().filter(|q| q.s > 2.6).collect();
         assert!(inside.len() > 50 && inside.iter().all(|q| q.theta == theta_min), "folded all along");
         // Folding 10° less is too wide for it, tilted or not.
-        let stiff = certify(&c, &arrow(), RADIUS, theta_min + 10f64.to_radians(), false, &small()).unwrap();
+        let stiff = certify_arrow(&c, theta_min + 10f64.to_radians(), &small()).unwrap();
         assert!(!stiff.passable && stiff.bottleneck.s < 2.6, "{:?}", stiff.bottleneck);
     }
 
@@ -918,7 +926,7 @@ mod tests {
             (CheckConfig { max_heading_deg: 120.0, ..Default::default() }, "check.max_heading_deg"),
             (CheckConfig { step_lateral_m: 1e-5, ..Default::default() }, "check"),
         ] {
-            let e = certify(&c, &arrow(), RADIUS, 0.5, false, &cfg).unwrap_err();
+            let e = certify_arrow(&c, 0.5, &cfg).unwrap_err();
             assert_eq!(e.key, key, "{e}");
         }
     }

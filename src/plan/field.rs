@@ -14,7 +14,7 @@ const MAX_NODES: f64 = 4e6;
 /// Slack for the nodes' f32 rounding (m).
 const ROUNDING_M: f64 = 1e-6;
 
-/// Distances to the walls of one gallery, capped at ±[`QUERY_REACH`] as the indexed queries are.
+/// Bounds of [`Gallery::signed_distance_capped`] over one gallery.
 pub struct DistanceField<'a> {
     gallery: &'a Gallery,
     origin: Vec2,
@@ -42,11 +42,6 @@ impl<'a> DistanceField<'a> {
             })
             .collect();
         Self { gallery, origin: lo, cell, nx, ny, values: vec![f32::NAN; nx * ny], ends }
-    }
-
-    /// The exact capped signed distance at `p` (m), as [`Gallery::signed_distance_capped`].
-    pub fn exact(&self, p: Vec2) -> f64 {
-        self.gallery.signed_distance_capped(p)
     }
 
     /// Bounds `(low, high)` of the capped signed distance at `p` (m) from its nearest node;
@@ -84,7 +79,7 @@ mod tests {
         for i in 0..2000 {
             let p = Vec2::new(-0.9 + (i as f64 * 0.7371) % 5.8, -0.9 + (i as f64 * 0.2917) % 1.8);
             let (lo, hi) = f.bounds(p);
-            let d = f.exact(p);
+            let d = g.signed_distance_capped(p);
             assert!(lo <= d && d <= hi && hi - lo <= 2.0 * 0.0142 + 1e-5 || hi.is_infinite(), "{p:?}: {lo} {d} {hi}");
         }
         assert_eq!(f.bounds(Vec2::new(9.0, 0.0)), (f64::NEG_INFINITY, f64::INFINITY));

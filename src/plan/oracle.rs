@@ -12,7 +12,7 @@
 
 use crate::error::{ConfigError, Result, require_at_most, require_non_negative};
 use crate::plan::centreline::{self, CentreLine};
-use crate::plan::certificate::{CheckConfig, Configuration, Goal, Rates, certify, search_path, tip_pose};
+use crate::plan::certificate::{CheckConfig, Configuration, Formation, Goal, Rates, certify, search_path, tip_pose};
 use crate::plan::layout::Layout;
 use crate::sim::geometry::{Vec2, wrap_angle};
 use crate::task::env::GalleryEnv;
@@ -67,7 +67,7 @@ impl Default for OracleConfig {
     }
 }
 
-/// One course's route: the path's configurations and their tip poses in the world, how far
+/// One course's route: the path's configurations and their tip poses in the world and how far
 /// along it the reference was last sent, or the fallback's plan.
 #[derive(Clone, Debug)]
 pub struct Route {
@@ -76,8 +76,6 @@ pub struct Route {
     tips: Vec<(Vec2, f64)>,
     /// The path's point last commanded, in moves (fractional).
     progress: f64,
-    /// The lattice the path came from: 0 coarse, 1 fine, 2 the widest; None: the fallback.
-    pub source: Option<u8>,
     fallback: Option<centreline::Plan>,
 }
 
@@ -108,8 +106,7 @@ impl Oracle {
 
     /// The route of `env`'s course, from its start.
     pub fn plan(&self, lay: &Layout, env: &GalleryEnv) -> Route {
-        let course = env.course();
-        let (linkage, radius, reverse) = (env.linkage(), lay.radius, lay.speed_range.0 < 0.0);
+        let (course, form) = (env.course(), Formation::of(env.task()));
         let c = &self.cfg;
         let rates = Rates { speed: lay.speed_range.1, lateral: lay.lat_max, turn: lay.turn_max, fold: lay.rate_max };
         let goal = Goal {
@@ -119,19 +116,19 @@ impl Oracle {
             rates: Some(rates),
         };
         let tries = [(&self.cfg.coarse, Some(goal)), (&self.cfg.fine, Some(goal)), (&self.cfg.fine, None)];
-        for (source, (lattice, goal)) in tries.into_iter().enumerate() {
+        for (lattice, goal) in tries {
             let found = match goal {
-                Some(g) => search_path(course, linkage, radius, lay.theta_min, reverse, lattice, g),
-                None => certify(course, linkage, radius, lay.theta_min, reverse, lattice),
+                Some(g) => search_path(course, &form, lattice, g),
+                None => certify(course, &form, lattice),
             };
             // The lattices were validated with the settings, so a search fails only on size.
             if let Some(c) = found.ok().filter(|c| c.passable) {
                 let tips = c.path.iter().map(|q| tip_pose(course, q)).collect();
-                return Route { path: c.path, tips, progress: 0.0, source: Some(source as u8), fallback: None };
+                return Route { path: c.path, tips, progress: 0.0, fallback: None };
             }
         }
         let fallback = Some(self.fallback.plan(lay, course));
-        Route { path: Vec::new(), tips: Vec::new(), progress: 0.0, source: None, fallback }
+        Route { path: Vec::new(), tips: Vec::new(), progress: 0.0, fallback }
     }
 
     /// The action for one observation row of `env`, along `route`.
@@ -228,14 +225,16 @@ impl Command {
 /// The command that takes the reference from `now` to `target` (tip position, heading and
 /// joint angle) in one env step. The reference holds its body-frame velocity through the
 /// step's simulator steps while its heading turns evenly, so its move is the velocity turned
-/// by the sum of those headings: solved here as a complex division.
+/// by the sum of those headings: solved here as a complex division (the headings rotated one
+/// step at a time, as the simulator steps do).
 fn command(lay: &Layout, now: (Vec2, f64, f64), target: (Vec2, f64, f64)) -> Command {
     let (t_env, dt) = (lay.env_dt, lay.sim_dt);
     let turn = wrap_angle(target.1 - now.1) / t_env;
+    let ((mut s, mut c), (sd, cd)) = (now.1.sin_cos(), (dt * turn).sin_cos());
     let (mut zx, mut zy) = (0.0, 0.0);
-    for m in 0..lay.frame_skip {
-        let (s, c) = (now.1 + m as f64 * dt * turn).sin_cos();
+    for _ in 0..lay.frame_skip {
         (zx, zy) = (zx + c, zy + s);
+        (s, c) = (s * cd + c * sd, c * cd - s * sd);
     }
     let d = (target.0 - now.0) / dt;
     let norm = zx * zx + zy * zy;

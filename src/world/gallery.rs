@@ -160,9 +160,7 @@ impl Segment {
 
 /// The distance between the segments `a`–`b` and `c`–`d` (m): 0 if they cross.
 fn segments_apart(a: Vec2, b: Vec2, c: Vec2, d: Vec2) -> f64 {
-    let cross = |o: Vec2, p: Vec2, q: Vec2| (p - o).perp(&(q - o));
-    let (c1, c2, c3, c4) = (cross(a, b, c), cross(a, b, d), cross(c, d, a), cross(c, d, b));
-    if c1 * c2 <= 0.0 && c3 * c4 <= 0.0 && (c1 != 0.0 || c2 != 0.0) {
+    if segments_meet(a, b, c, d) {
         return 0.0;
     }
     let to = |p: Vec2, s: Vec2, e: Vec2| {

@@ -37,9 +37,9 @@ def test_on_a_gallery_the_certificate_refuses_it_flies_the_fallback():
     # Too narrow at 60 deg: no path, so it flies as CentreLinePlanner does, and fails.
     env = vl_gym.GalleryEnv(gallery=offset_neck(half_width=0.2))
     assert not vl_gym.check_gallery(offset_neck(half_width=0.2), check={"max_lateral_m": 0.4})["passable"]
-    ours, theirs = OraclePlanner(env), CentreLinePlanner(env)
-    obs, _ = env.reset(seed=0)
-    assert (ours.predict(obs)[0] == theirs.predict(obs)[0]).all()
+    ours, theirs = rollout(env, OraclePlanner(env), seed=0), rollout(env, CentreLinePlanner(env), seed=0)
+    assert not ours["success"] and ours["steps"] == theirs["steps"]
+    assert (ours["positions"] == theirs["positions"]).all()
 
 
 def test_bad_settings_name_their_key():
