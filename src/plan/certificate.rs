@@ -451,53 +451,61 @@ impl Goal {
 
 /// The cells a cell of the next slice can come from: about `(i0, h0, t)`, the offset within
 /// `reach` steps, heading and joint angle within one.
-struct Around {
-    /// The slice of the cell `(i, h, t)`.
-    k: usize,
-    i: usize,
-    h: usize,
+struct Around<'m> {
+    /// The cost of each offset and heading move into `(i, h)` (`None`: not allowed), by
+    /// `(di + reach) * 3 + dh + 1`.
+    moves: &'m [Option<f64>],
+    /// Below it a cell's path is lost: it leads nowhere.
+    floor: f64,
     i0: isize,
     h0: isize,
     t: usize,
     reach: isize,
-    ni: isize,
-    nh: isize,
     nt: isize,
 }
 
-impl Around {
+impl Around<'_> {
+    /// The cost of each offset and heading move from slice `k - 1` into `(k, i, h)`, into `out`.
+    fn moves_into(
+        lat: &Lattice,
+        (k, i, h): (usize, usize, usize),
+        (i0, h0, reach): (isize, isize, isize),
+        out: &mut Vec<Option<f64>>,
+    ) {
+        out.clear();
+        let (ni, nh) = (lat.lateral_cells() as isize, lat.heading_cells() as isize);
+        for ii in i0 - reach..=i0 + reach {
+            for hh in h0 - 1..=h0 + 1 {
+                let inside = (0..ni).contains(&ii) && (0..nh).contains(&hh);
+                out.push(if inside { lat.travel((k - 1, ii as usize, hh as usize), (k, i, h)) } else { None });
+            }
+        }
+    }
+
     /// The best of them by value, ties to the least cost (a step costing `weight`): its
     /// value, cell and cost, and the runner-up's value and cell.
     fn scan(&self, lat: &Lattice, prev: &[f64], costs: &[f64], weight: f64) -> (f64, u32, f64, (f64, u32)) {
         let (mut best, mut arg, mut least_cost, mut second) = (NONE, START, f64::INFINITY, (NONE, START));
-        for di in -self.reach..=self.reach {
-            let ii = self.i0 + di;
-            if !(0..self.ni).contains(&ii) {
-                continue;
-            }
-            for dh in -1..=1isize {
-                let hh = self.h0 + dh;
-                if !(0..self.nh).contains(&hh) {
+        for (j, travel) in self.moves.iter().enumerate() {
+            let Some(travel) = *travel else { continue };
+            let (ii, hh) = ((self.i0 + j as isize / 3 - self.reach) as usize, (self.h0 + j as isize % 3 - 1) as usize);
+            for dt in -1..=1isize {
+                let tt = self.t as isize + dt;
+                if !(0..self.nt).contains(&tt) {
                     continue;
                 }
-                let Some(travel) = lat.travel((self.k - 1, ii as usize, hh as usize), (self.k, self.i, self.h)) else {
+                let p = lat.index(ii, hh, tt as usize);
+                if prev[p] < self.floor {
                     continue;
-                };
-                for dt in -1..=1isize {
-                    let tt = self.t as isize + dt;
-                    if !(0..self.nt).contains(&tt) {
-                        continue;
+                }
+                let m = costs[p] + weight * lat.move_cost(travel, dt.unsigned_abs());
+                if prev[p] > best || (prev[p] == best && m < least_cost) {
+                    if prev[p] > best {
+                        second = (best, arg);
                     }
-                    let p = lat.index(ii as usize, hh as usize, tt as usize);
-                    let m = costs[p] + weight * lat.move_cost(travel, dt.unsigned_abs());
-                    if prev[p] > best || (prev[p] == best && m < least_cost) {
-                        if prev[p] > best {
-                            second = (best, arg);
-                        }
-                        (best, arg, least_cost) = (prev[p], p as u32, m);
-                    } else if prev[p] > second.0 {
-                        second = (prev[p], p as u32);
-                    }
+                    (best, arg, least_cost) = (prev[p], p as u32, m);
+                } else if prev[p] > second.0 {
+                    second = (prev[p], p as u32);
                 }
             }
         }
@@ -584,6 +592,7 @@ fn search(lat: &Lattice, check_m: f64, goal: Goal) -> Certificate {
     let (ni, nh, nt) = (lat.lateral_cells() as isize, lat.heading_cells() as isize, lat.nt as isize + 1);
     let mut blocked: Option<(usize, usize, f64)> = None;
     let mut lateral_from = vec![0isize; lat.lateral_cells()];
+    let mut moves = Vec::with_capacity(3 * (2 * reach as usize + 1));
     for k in 0..lat.slices {
         clear.iter_mut().for_each(|c| *c = f64::NAN);
         cur.iter_mut().for_each(|c| *c = NONE);
@@ -605,17 +614,16 @@ fn search(lat: &Lattice, check_m: f64, goal: Goal) -> Certificate {
             for c in 0..cells {
                 let (i, h, t) = lat.coords(c);
                 let (i0, h0) = (lateral_from[i], h as isize + shift_h);
-                let around = Around { k, i, h, i0, h0, t, reach, ni, nh, nt };
+                if t == 0 {
+                    // The offset and heading moves, the same for every joint angle.
+                    Around::moves_into(lat, (k, i, h), (i0, h0, reach), &mut moves);
+                }
+                let around = Around { moves: &moves, floor, i0, h0, t, reach, nt };
                 let (mut best, mut arg, mut least_cost, mut second) = around.scan(lat, &prev, &costs_prev, 1.0);
                 if best == NONE {
                     continue;
                 }
-                // Below the floor a path is lost whatever this cell clears: no need to measure it.
                 costs[c] = least_cost - cover(c);
-                if best < floor {
-                    (cur[c], from[k * cells + c]) = (best, arg);
-                    continue;
-                }
                 let here = measure(k, c, &mut clear);
                 if here < NEAR {
                     // Near a wall a move costs more: ties go to the paths that make theirs elsewhere.
@@ -659,15 +667,20 @@ fn search(lat: &Lattice, check_m: f64, goal: Goal) -> Certificate {
                             true if pos[a] + 1 < lim[a] => c + strides[a],
                             _ => continue,
                         };
+                        if cur[nb] < floor || cur[nb] < cur[c] {
+                            continue;
+                        }
+                        // A fold (a = 0) moves neither the tip nor the heading.
                         let (ib, hb, _) = lat.coords(nb);
-                        let Some(travel) = lat.travel((k, ib, hb), (k, i, h)) else { continue };
+                        let travel = if a == 0 { Some(0.0) } else { lat.travel((k, ib, hb), (k, i, h)) };
+                        let Some(travel) = travel else { continue };
                         let step = lat.move_cost(travel, usize::from(a == 0));
                         // This slice's coverage becomes c's, and stopping costs extra.
                         let swap = cover(nb) - cover(c) + goal.stop_weight;
-                        if cur[nb] < cur[c] || (cur[nb] == cur[c] && costs[nb] + step + swap >= costs[c]) {
+                        if cur[nb] == cur[c] && costs[nb] + step + swap >= costs[c] {
                             continue;
                         }
-                        let mut v = if cur[nb] < floor { cur[nb] } else { cur[nb].min(measure(k, c, &mut clear)) };
+                        let mut v = cur[nb].min(measure(k, c, &mut clear));
                         if v > cur[c] && v >= floor {
                             v = v.min(on_the_way(k, nb, k, c, clear[c].min(clear[nb]), v));
                         }
@@ -680,22 +693,18 @@ fn search(lat: &Lattice, check_m: f64, goal: Goal) -> Certificate {
                 }
             }
         }
-        if blocked.is_none() && !cur.iter().any(|&v| v >= floor) {
-            // The first slice the search cannot reach clear: its best measured configuration.
+        if !cur.iter().any(|&v| v >= floor) {
+            // The first slice the search cannot reach clear: its best measured configuration
+            // (a path is as wide as its narrowest cell, so none gets further).
             let measured_best = (0..cells).filter(|&c| !clear[c].is_nan()).max_by(|&a, &b| cur[a].total_cmp(&cur[b]));
-            blocked = measured_best.map(|c| (k, c, cur[c]));
+            blocked = Some(measured_best.map_or((k, start, NONE), |c| (k, c, cur[c])));
+            break;
         }
         std::mem::swap(&mut prev, &mut cur);
         std::mem::swap(&mut costs_prev, &mut costs);
         std::mem::swap(&mut clear_prev, &mut clear);
     }
-    let last = lat.slices - 1;
-    let goal = (0..cells)
-        .max_by(|&a, &b| prev[a].total_cmp(&prev[b]).then(costs_prev[b].total_cmp(&costs_prev[a])))
-        .unwrap_or(0);
-    let best = prev[goal];
-    if best < floor {
-        let (k, c, margin) = blocked.unwrap_or((last, goal, best));
+    if let Some((k, c, margin)) = blocked {
         let q = lat.configuration(k, c);
         lat.place_cell(k, c, &mut pts);
         let (_, agent) = lat.clearance(&pts, f64::NEG_INFINITY);
@@ -709,6 +718,10 @@ fn search(lat: &Lattice, check_m: f64, goal: Goal) -> Certificate {
             measured,
         };
     }
+    let last = lat.slices - 1;
+    let goal = (0..cells)
+        .max_by(|&a, &b| prev[a].total_cmp(&prev[b]).then(costs_prev[b].total_cmp(&costs_prev[a])))
+        .unwrap_or(0);
     // The widest path, back from the goal.
     let mut cells_on_path = vec![(last, goal)];
     let (mut k, mut c) = (last, goal);
