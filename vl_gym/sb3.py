@@ -52,8 +52,8 @@ class GallerySB3VecEnv(VecEnv):
     DummyVecEnv's); the full info of the last step is
     ``self.last_info`` (one array per key of ``INFO_KEYS``). An ended episode's info also
     carries ``is_success`` and its final ``success``, ``collisions``, ``min_clearance``,
-    ``progress``, ``time`` etc. ``fixed_seed`` reseeds env i with ``fixed_seed + i`` at every
-    reset: a fixed set of galleries, e.g. for evaluation."""
+    ``progress``, ``time`` etc. ``fixed_seed`` reseeds env i with ``fixed_seed + i`` (or, a list,
+    ``fixed_seed[i]``) at every reset: a fixed set of galleries, e.g. for evaluation."""
 
     def __init__(
         self,
@@ -61,7 +61,7 @@ class GallerySB3VecEnv(VecEnv):
         num_threads: int = 0,
         config=None,
         render_mode: str | None = None,
-        fixed_seed: int | None = None,
+        fixed_seed: int | Sequence[int] | None = None,
         **kwargs,
     ):
         if not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
@@ -79,6 +79,8 @@ class GallerySB3VecEnv(VecEnv):
         obs_space, act_space = spec_spaces(self.interface)
         self._actions: np.ndarray | None = None
         self._key = {k: j for j, k in enumerate(INFO_KEYS)}
+        if fixed_seed is not None:
+            seed_list(fixed_seed, int(num_envs))  # a bad one fails here, not at the first reset
         self.fixed_seed = fixed_seed
         super().__init__(int(num_envs), obs_space, act_space)
         self.metadata["render_fps"] = GalleryEnv.metadata["render_fps"]  # VecVideoRecorder's frame rate
@@ -106,7 +108,7 @@ class GallerySB3VecEnv(VecEnv):
 
     def _reset(self) -> np.ndarray:
         if self.fixed_seed is not None:
-            self._seeds = [self.fixed_seed + i for i in range(self.num_envs)]
+            self._seeds = seed_list(self.fixed_seed, self.num_envs)
         seeds = seed_list(self._seeds, self.num_envs)
         gallery = {gallery_json(o) for o in self._options}
         if len(gallery) > 1:
@@ -116,6 +118,14 @@ class GallerySB3VecEnv(VecEnv):
         self._reset_seeds()
         self._reset_options()
         return self._batch.obs.copy()
+
+    def seed(self, seed: int | Sequence[int] | None = None) -> Sequence[int | None]:
+        """SB3's: env i is seeded with ``seed + i`` at the next reset (from a random ``seed`` if None);
+        or, given a list, with ``seed[i]`` (e.g. independent streams, see :mod:`vl_gym.lab.seeds`)."""
+        if isinstance(seed, (list, tuple, np.ndarray)):
+            self._seeds = seed_list(seed, self.num_envs)
+            return list(self._seeds)
+        return super().seed(seed)
 
     def set_options(self, options: list[dict] | dict | None = None) -> None:
         """Options for the next reset (``{"gallery": ...}``); an unknown key is a ValueError now."""
@@ -216,10 +226,12 @@ class GallerySB3VecEnv(VecEnv):
         self._batch.set_gallery(gallery)
 
 
-def make_vec_env(num_envs: int = 8, num_threads: int = 0, seed: int | None = None, **kwargs) -> GallerySB3VecEnv:
+def make_vec_env(
+    num_envs: int = 8, num_threads: int = 0, seed: int | Sequence[int] | None = None, **kwargs
+) -> GallerySB3VecEnv:
     """A stable-baselines3 ``VecEnv`` of ``num_envs`` gallery envs; kwargs are env config keys.
 
-    ``seed`` seeds env i with ``seed + i`` at the first reset."""
+    ``seed`` seeds env i with ``seed + i`` (or, a list, ``seed[i]``) at the first reset."""
     env = GallerySB3VecEnv(num_envs, num_threads=num_threads, **kwargs)
     if seed is not None:
         env.seed(seed)

@@ -10,6 +10,7 @@ from vl_gym import ConfigError, cli
 from vl_gym.lab.curriculum import CurriculumConfig
 from vl_gym.lab.evaluate import LearnedPolicy, evaluate
 from vl_gym.lab.imitation import ImitationConfig
+from vl_gym.lab.seeds import stream_seeds
 from vl_gym.lab.train import train
 from vl_gym.lab.train_config import HELD_OUT_SEED, EvalConfig, NormalizeConfig, TrainConfig, load_train_config
 
@@ -46,6 +47,10 @@ def test_short_training_saves_loads_and_logs(tmp_path):
     assert any((run / "tb").iterdir())
     summary = json.loads((run / "summary.json").read_text())
     assert summary["total_timesteps"] >= 2048 and 0 < summary["env_share_of_wall_time"] < 1
+    streams = json.loads((run / "streams.json").read_text())
+    assert streams["train"] == stream_seeds(cfg.seed, cfg.num_envs, "train")
+    assert streams["eval"] == stream_seeds(cfg.eval.seed, cfg.eval.n_galleries, "eval")
+    assert streams["note"].startswith("training galleries: SeedSequence(0, spawn_key=(0,)).spawn(8)")
     pol = LearnedPolicy(run / "model.zip")
     assert pol.train_config == cfg
     act, _ = pol.predict(np.zeros((3, pol.model.observation_space.shape[0]), np.float32))
@@ -104,6 +109,7 @@ def test_evaluate_the_baselines_alone(tmp_path):
     )
     result = json.loads((tmp_path / "h.json").read_text())
     assert result == json.loads((out / "evaluation.json").read_text())
+    assert "training galleries: SeedSequence(seed, spawn_key=(0,)).spawn(num_envs)" in (out / "report.md").read_text()
     assert result["suite"]["oracle"] == 1.0 and result["n_random"] == 4
     assert result["suite_by_gallery"]["oracle"] == {"paper": 1.0, "wide_open": 1.0}
     assert result["paper"]["geometric"]["success"] == 1.0 and result["paper"]["geometric"]["time_to_exit_s"] < 20
@@ -183,8 +189,8 @@ def test_bad_training_configs(tmp_path):
     ):
         with pytest.raises(ValueError, match=f"{key}: must be a positive integer"):
             load_train_config(None, **kw)
-    with pytest.raises(ValueError, match="eval.seed: must exceed seed"):
-        load_train_config(None, seed=HELD_OUT_SEED - 4, num_envs=8)
+    with pytest.raises(ValueError, match="eval.seed: must be a non-negative integer"):
+        load_train_config(None, eval={"seed": -1})
     with pytest.raises(ValueError, match="does not exist"):
         load_train_config(tmp_path / "missing.toml")
     assert cli.main(["evaluate", "--model", str(tmp_path / "nope.zip")]) == 2

@@ -31,9 +31,12 @@ import numpy as np
 from ..baselines import CentreLinePlanner, GeometricPlanner, OraclePlanner, PaperSchedule
 from ..config import FAMILIES, QUERY_REACH_M, config_error, suite_galleries
 from ..envs import gallery_json
+from .seeds import describe
 from .train import load_model
 from .train_config import load_train_config
 
+# Galleries here are seeded from EVAL_SEED up, far below STREAM_BASE (2**62), the least seed of any
+# training or periodic-evaluation stream (vl_gym.lab.seeds): never one of those, whatever the run's seed.
 EVAL_SEED = 2_000_000
 PLANNERS = {
     "paper": PaperSchedule,
@@ -385,7 +388,8 @@ def _report(model, result, by_set, by_stratum, rows_by, names, planners, n_galle
     lines += [
         f"Suite: the {len(names)} hand-designed galleries of `configs/galleries/` (never trained on). Random: "
         f"{result['n_random']} held-out galleries, {n_galleries} per family and difficulty (seeds from {EVAL_SEED}, "
-        "disjoint from training). Success with its 95 % Wilson interval; time to exit over successful episodes; "
+        f"below 2^62; training galleries: {describe('seed', 'num_envs')}; disjoint). "
+        "Success with its 95 % Wilson interval; time to exit over successful episodes; "
         "coverage is the formation's width across the centre line, weighted by progress; clearances are read up "
         f"to {QUERY_REACH_M:g} m minus the agent radius.",
         "",

@@ -6,8 +6,9 @@ Everything of a run goes to ``runs/<name>/``: ``model.zip`` and ``vecnormalize.p
 observation/reward normalisation, needed to run the model), ``checkpoints/``, TensorBoard
 logs in ``tb/``, periodic evaluations on held-out galleries (``evaluations.npz``), the
 monitor log of training episodes (``monitor.csv``), ``imitation.json`` (one record per DAgger
-iteration, when ``[imitation]`` is on), ``learning_curve.png`` and ``summary.json``
-(throughput and the share of wall time spent in the environment).
+iteration, when ``[imitation]`` is on), ``learning_curve.png``, ``summary.json``
+(throughput and the share of wall time spent in the environment) and ``streams.json`` (the
+seeds of the training and evaluation envs and how they were derived).
 """
 
 from __future__ import annotations
@@ -26,7 +27,7 @@ from .curriculum import make_callback
 from .imitation import imitate
 from .plots import plot_learning_curve
 from .train_config import TrainConfig, algo_class, check_device, run_gallery
-from .train_envs import make_envs
+from .train_envs import make_envs, streams
 
 
 def load_model(algo: str, path: str | os.PathLike, option: str, **kwargs):
@@ -82,6 +83,7 @@ def train(cfg: TrainConfig, resume: str | None = None, progress: bool = True) ->
     run_dir = Path(cfg.runs_dir) / cfg.name
     run_dir.mkdir(parents=True, exist_ok=True)
     (run_dir / "config.json").write_text(json.dumps(asdict(cfg), indent=2))
+    (run_dir / "streams.json").write_text(json.dumps(streams(cfg), indent=2))
     train_env, eval_env, timer = make_envs(cfg, run_dir)
     if resume:
         ckpt = Path(resume)

@@ -17,8 +17,8 @@ from .curriculum import CurriculumConfig
 from .imitation import ImitationConfig
 
 ALGOS = ("ppo", "sac")
-# Seeds of evaluation galleries start here; training streams are seeded from `seed` + i,
-# i < num_envs, so the two never share a seed.
+# The default seed the periodic evaluation's galleries derive from (`stream_seeds(..., "eval")`,
+# see vl_gym.lab.seeds): disjoint from every training stream whatever the two seeds are.
 HELD_OUT_SEED = 1_000_000
 
 
@@ -34,7 +34,8 @@ class NormalizeConfig:
 @dataclass
 class EvalConfig:
     """Periodic evaluation: every ``freq_steps`` env steps, one episode on each of the
-    ``n_galleries`` galleries seeded ``seed`` up (held out from training)."""
+    ``n_galleries`` galleries of ``stream_seeds(seed, n_galleries, "eval")`` (held out from
+    training, see :mod:`.seeds`)."""
 
     freq_steps: int = 100_000
     n_galleries: int = 64
@@ -201,8 +202,8 @@ def load_train_config(path: str | os.PathLike | None, **overrides: Any) -> Train
     _check_kinds(cfg)  # every other value (the checks above name their ranges too)
     if not 0 <= cfg.seed < 2**32:  # numpy's, so SB3's
         raise config_error("seed", f"must be in [0, 2**32 - 1], got {cfg.seed}")
+    if cfg.eval.seed < 0:  # a SeedSequence's entropy
+        raise config_error("eval.seed", f"must be a non-negative integer, got {cfg.eval.seed}")
     check_device(cfg.device)  # whether this machine has it: in train, which runs where the training does
     _check_algo_kwargs(cfg.algo, cfg.algo_kwargs)
-    if cfg.eval.seed < cfg.seed + cfg.num_envs:
-        raise config_error("eval.seed", "must exceed seed + num_envs so evaluation galleries are held out")
     return cfg
