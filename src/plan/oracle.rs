@@ -17,7 +17,9 @@ use crate::plan::layout::Layout;
 use crate::sim::geometry::{Vec2, wrap_angle};
 use crate::task::env::GalleryEnv;
 use serde::{Deserialize, Serialize};
+use std::collections::HashMap;
 use std::f64::consts::PI;
+use std::sync::{Arc, Mutex};
 
 /// Fractions of a lattice move between the points the carrot tests, and bisections of the
 /// last step.
@@ -67,23 +69,33 @@ impl Default for OracleConfig {
     }
 }
 
-/// One course's route: the path's configurations and their tip poses in the world and how far
-/// along it the reference was last sent, or the fallback's plan.
-#[derive(Clone, Debug)]
-pub struct Route {
-    path: Vec<Configuration>,
-    /// The tip's position (m) and world heading (rad) at each configuration.
+/// A course's checked path: its configurations and the tip's position (m) and world heading
+/// (rad) at each.
+#[derive(Debug)]
+pub struct Path {
+    configurations: Vec<Configuration>,
     tips: Vec<(Vec2, f64)>,
-    /// The path's point last commanded, in moves (fractional).
-    progress: f64,
-    fallback: Option<centreline::Plan>,
 }
+
+/// One episode's route: the course's path and how far along it the reference was last sent
+/// (in moves, fractional), or the fallback's plan.
+#[derive(Clone, Debug)]
+pub enum Route {
+    Searched { path: Arc<Path>, progress: f64 },
+    Fallback(centreline::Plan),
+}
+
+/// Most courses whose paths one planner keeps (about 10 kB each).
+const CACHED_PATHS: usize = 1024;
 
 /// OraclePlanner, ready to plan.
 #[derive(Clone, Debug)]
 pub struct Oracle {
     cfg: OracleConfig,
     fallback: CentreLine,
+    /// The paths of the courses planned so far, by fingerprint (`None`: none found), shared
+    /// by the envs and the threads: an episode on a course already planned starts at once.
+    paths: Arc<Mutex<HashMap<u64, Option<Arc<Path>>>>>,
 }
 
 impl Oracle {
@@ -96,7 +108,7 @@ impl Oracle {
             lattice.validate().map_err(|e| ConfigError::new(e.key.replacen("check", key, 1), e.reason))?;
         }
         let fallback = CentreLine::new(centreline::CentreLineConfig { follow: cfg.follow, ..Default::default() }, lay)?;
-        Ok(Self { cfg, fallback })
+        Ok(Self { cfg, fallback, paths: Arc::default() })
     }
 
     /// Its settings.
@@ -106,6 +118,26 @@ impl Oracle {
 
     /// The route of `env`'s course, from its start.
     pub fn plan(&self, lay: &Layout, env: &GalleryEnv) -> Route {
+        let key = env.course().fingerprint();
+        let known = self.paths.lock().expect("no panic while held").get(&key).cloned();
+        let path = known.unwrap_or_else(|| {
+            let path = self.search(lay, env);
+            let mut paths = self.paths.lock().expect("no panic while held");
+            if paths.len() >= CACHED_PATHS {
+                paths.clear();
+            }
+            paths.insert(key, path.clone());
+            path
+        });
+        match path {
+            Some(path) => Route::Searched { path, progress: 0.0 },
+            None => Route::Fallback(self.fallback.plan(lay, env.course())),
+        }
+    }
+
+    /// The path of `env`'s course: the first found by the coarse lattice, the fine one, then
+    /// the certificate; `None` if the certificate does not pass the course.
+    fn search(&self, lay: &Layout, env: &GalleryEnv) -> Option<Arc<Path>> {
         let (course, form) = (env.course(), Formation::of(env.task()));
         let c = &self.cfg;
         let rates = Rates { speed: lay.speed_range.1, lateral: lay.lat_max, turn: lay.turn_max, fold: lay.rate_max };
@@ -115,41 +147,41 @@ impl Oracle {
             stop_weight: c.stop_weight,
             rates: Some(rates),
         };
-        let tries = [(&self.cfg.coarse, Some(goal)), (&self.cfg.fine, Some(goal)), (&self.cfg.fine, None)];
-        for (lattice, goal) in tries {
+        let tries = [(&c.coarse, Some(goal)), (&c.fine, Some(goal)), (&c.fine, None)];
+        tries.into_iter().find_map(|(lattice, goal)| {
             let found = match goal {
                 Some(g) => search_path(course, &form, lattice, g),
                 None => certify(course, &form, lattice),
             };
             // The lattices were validated with the settings, so a search fails only on size.
-            if let Some(c) = found.ok().filter(|c| c.passable) {
-                let tips = c.path.iter().map(|q| tip_pose(course, q)).collect();
-                return Route { path: c.path, tips, progress: 0.0, fallback: None };
-            }
-        }
-        let fallback = Some(self.fallback.plan(lay, course));
-        Route { path: Vec::new(), tips: Vec::new(), progress: 0.0, fallback }
+            let found = found.ok().filter(|c| c.passable)?;
+            let tips = found.path.iter().map(|q| tip_pose(course, q)).collect();
+            Some(Arc::new(Path { configurations: found.path, tips }))
+        })
     }
 
     /// The action for one observation row of `env`, along `route`.
     pub fn act(&self, lay: &Layout, o: &[f64], route: &mut Route, env: &GalleryEnv, out: &mut [f32]) {
-        if let Some(plan) = &route.fallback {
-            let s_tip = env.course().project(env.positions()[lay.tip_agent]).s;
-            return self.fallback.act(lay, o, plan, s_tip, out);
-        }
+        let (path, progress) = match route {
+            Route::Searched { path, progress } => (&**path, progress),
+            Route::Fallback(plan) => {
+                let s_tip = env.course().project(env.positions()[lay.tip_agent]).s;
+                return self.fallback.act(lay, o, plan, s_tip, out);
+            }
+        };
         let (position, heading) = env.reference();
         let theta = env.theta().first().copied().unwrap_or(PI);
         // The share of the limits the reference may use: less while the agents trail.
         let share = if self.cfg.follow { lay.follow(o, 1.0) } else { 1.0 };
         let now = (position, heading, theta);
-        let (last, step) = ((route.path.len() - 1) as f64, 1.0 / CARROT_STEPS as f64);
-        if route.progress >= last {
+        let (last, step) = ((path.configurations.len() - 1) as f64, 1.0 / CARROT_STEPS as f64);
+        if *progress >= last {
             // Past the path's end (beyond the exit): straight on at the top speed.
             let cmd = Command { speed: share * lay.speed_range.1, lateral: 0.0, turn: 0.0, joint_rate: 0.0 };
             return write(lay, o, &cmd, out);
         }
-        let (mut chosen, mut u) = (None, route.progress);
-        let feasible = |u: f64| Some(command(lay, now, route.at(u))).filter(|c| c.within(lay, share));
+        let (mut chosen, mut u) = (None, *progress);
+        let feasible = |u: f64| Some(command(lay, now, path.at(u))).filter(|c| c.within(lay, share));
         while u < last {
             let next = (u + step).min(last);
             let Some(cmd) = feasible(next) else {
@@ -169,10 +201,10 @@ impl Oracle {
         // Nothing within reach (a move the limits cannot make exactly, such as backing up):
         // towards the next point as far as the limits go, and on from there.
         let (u, cmd) = chosen.unwrap_or_else(|| {
-            let u = (route.progress + step).min(last);
-            (u, command(lay, now, route.at(u)))
+            let u = (*progress + step).min(last);
+            (u, command(lay, now, path.at(u)))
         });
-        route.progress = u;
+        *progress = u;
         write(lay, o, &cmd, out);
     }
 }
@@ -188,15 +220,16 @@ fn write(lay: &Layout, o: &[f64], cmd: &Command, out: &mut [f32]) {
     lay.straighten_others(o, out);
 }
 
-impl Route {
+impl Path {
     /// The tip's position, world heading and joint angle at `u` moves along the path (each
     /// move flown as the certificate's check flies it: straight, turning and folding evenly).
     fn at(&self, u: f64) -> (Vec2, f64, f64) {
-        let j = (u.floor() as usize).min(self.path.len() - 1);
-        let k = (j + 1).min(self.path.len() - 1);
+        let n = self.configurations.len();
+        let j = (u.floor() as usize).min(n - 1);
+        let k = (j + 1).min(n - 1);
         let f = u - j as f64;
         let ((pa, ha), (pb, hb)) = (self.tips[j], self.tips[k]);
-        let (ta, tb) = (self.path[j].theta, self.path[k].theta);
+        let (ta, tb) = (self.configurations[j].theta, self.configurations[k].theta);
         (pa + f * (pb - pa), ha + f * wrap_angle(hb - ha), ta + f * (tb - ta))
     }
 }

@@ -127,6 +127,30 @@ impl Course {
         Self::new(Gallery::paper(), cl, 0.5, 4.4, "gallery").expect("the paper's course is valid")
     }
 
+    /// A hash of everything that makes the course: walls and their solid sides, centre line,
+    /// start and exit (for caches of what was computed for it).
+    pub fn fingerprint(&self) -> u64 {
+        use std::hash::{DefaultHasher, Hasher};
+        let mut h = DefaultHasher::new();
+        let mut points = |ps: &[Vec2]| {
+            h.write_usize(ps.len());
+            for p in ps {
+                h.write_u64(p.x.to_bits());
+                h.write_u64(p.y.to_bits());
+            }
+        };
+        points(&self.centerline);
+        for w in self.gallery.walls() {
+            points(w.points());
+        }
+        for w in self.gallery.walls() {
+            h.write_u8(w.solid_left().into());
+        }
+        h.write_u64(self.start_s.to_bits());
+        h.write_u64(self.exit_s.to_bits());
+        h.finish()
+    }
+
     /// Centre-line vertices (m).
     pub fn centerline(&self) -> &[Vec2] {
         &self.centerline

@@ -116,6 +116,12 @@ impl Wall {
         &self.points
     }
 
+    /// Whether the solid side is on the left of the walking direction.
+    pub fn solid_left(&self) -> bool {
+        let d = self.points[1] - self.points[0];
+        self.free_normals[0].dot(&Vec2::new(-d.y, d.x)) < 0.0
+    }
+
     /// Distance along the unit ray `origin + t·dir` to its first crossing of the wall, or
     /// `max` if it crosses none within `max` (m).
     pub fn ray(&self, origin: Vec2, dir: Vec2, max: f64) -> f64 {
