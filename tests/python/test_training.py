@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from vl_gym import ConfigError, cli
+from vl_gym.lab import plots
 from vl_gym.lab.curriculum import CurriculumConfig
 from vl_gym.lab.evaluate import LearnedPolicy, evaluate
 from vl_gym.lab.imitation import ImitationConfig
@@ -107,6 +108,65 @@ def test_evaluate_the_baselines_alone(tmp_path):
     assert result["suite"]["oracle"] == 1.0 and result["n_random"] == 4
     assert result["suite_by_gallery"]["oracle"] == {"paper": 1.0, "wide_open": 1.0}
     assert result["paper"]["geometric"]["success"] == 1.0 and result["paper"]["geometric"]["time_to_exit_s"] < 20
+
+
+def test_footprint_steps_are_spaced_by_distance():
+    # The centroid moves 0.125 m a step for 29 steps (3.625 m), then stands still: a footprint
+    # every 0.5 m, and the last in place of the one at 3.5 m (less than 0.25 m before it).
+    x = np.r_[0.125 * np.arange(30), np.full(20, 3.625)]
+    pos = np.stack([np.c_[x, np.full_like(x, y)] for y in (-0.1, 0.0, 0.1)], axis=1)
+    assert plots.footprint_steps(pos, 0.5).tolist() == [0, 4, 8, 12, 16, 20, 24, 49]
+    assert plots.footprint_steps(pos, 10.0).tolist() == [0, 49]
+    assert plots.footprint_steps(pos[:1], 0.5).tolist() == [0]
+
+
+def test_evaluation_figures_draw_the_formation(tmp_path):
+    import matplotlib
+    from matplotlib.collections import LineCollection, PatchCollection
+
+    from vl_gym.config import FAMILIES
+    from vl_gym.lab.evaluate import EVAL_SEED, PLANNERS, run_batch
+
+    planners = ["geometric", "paper"]
+    trajs = {}
+    for p in planners:
+        _, traj = run_batch(
+            PLANNERS[p], {}, EVAL_SEED, 2, record=2, galleries=[("suite:early_neck", EVAL_SEED), ("paper", EVAL_SEED)]
+        )
+        trajs.update({("early_neck", p): traj[0], ("paper", p): traj[1]})
+    tr = trajs[("early_neck", "geometric")]
+    assert tr["radius_m"] == 0.03 and tr["links"] == [[0, 1, 2, 3, 4], [4, 5, 6, 7, 8]] and tr["theta_min_deg"] == 60
+    assert tr["success"] == 1.0 and not trajs[("early_neck", "paper")]["success"]  # PaperSchedule folds too late
+    by_family = {p: {f: {"success": 1.0, "ci95": (0.5, 1.0)} for f in FAMILIES} for p in planners}
+    paths = plots.save_evaluation_figures(trajs, by_family, ["early_neck"], planners, tmp_path)
+    names = ["suite.png", "suite_footprints.png", "success_by_family.png", "trajectories.png", "theta.png"]
+    assert [p.name for p in paths] == names
+    assert all(5_000 < p.stat().st_size < 3_000_000 for p in paths)
+
+    fig, ax = plots.pyplot().subplots()
+    steps = plots.draw_footprints(ax, tr, every_m=1.0)
+    travelled = np.linalg.norm(np.diff(tr["positions"].mean(axis=1), axis=0), axis=1).sum()
+    assert travelled // 1 + 1 <= len(steps) <= travelled // 1 + 2  # the first, one a metre, the last
+    assert steps[0] == 0 and steps[-1] == len(tr["positions"]) - 1
+    (discs,) = [c for c in ax.collections if isinstance(c, PatchCollection)]
+    (links,) = [c for c in ax.collections if isinstance(c, LineCollection)]
+    assert len(discs.get_paths()) == 9 * len(steps) and len(links.get_segments()) == 8 * len(steps)
+    first = discs.get_paths()[0].get_extents()  # agent 0 at the start: a disc of the agents' radius
+    np.testing.assert_allclose([first.width, first.height], [0.06, 0.06], rtol=1e-3)
+    np.testing.assert_allclose([first.x0 + 0.03, first.y0 + 0.03], tr["positions"][0, 0], atol=1e-6)
+    # Coloured by theta_1: straight (180 deg) at the start, folded (the neck) somewhere between.
+    colours = discs.get_facecolors()[::9]  # agent 0's, one per footprint
+    np.testing.assert_allclose(colours[0], matplotlib.colormaps[plots.FOOTPRINT_CMAP](1.0))
+    assert len({tuple(c) for c in colours}) > 2
+    assert (discs.get_facecolors().reshape(len(steps), 9, 4) == colours[:, None]).all()  # a colour per footprint
+    assert len(plots.draw_footprints(ax, {**tr, "links": None}, every_m=1e9)) == 2  # the first and the last
+    assert len(ax.collections[-2].get_segments()) == 2 * 8  # no links: one chain in agent order
+    plots.pyplot().close(fig)
+
+    # Two galleries' blocks (two panels each, 3.7 in tall), too wide for one row, too tall for one page.
+    blocks = [(g, [(p, trajs[(g, p)]) for p in planners]) for g in ("early_neck", "paper")]
+    pages = plots.save_footprint_pages(blocks, tmp_path, "pages", width_in=8, height_in=5)
+    assert [p.name for p in pages] == ["pages_1.png", "pages_2.png"]
 
 
 def test_wilson_interval():

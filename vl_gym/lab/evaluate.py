@@ -95,7 +95,8 @@ def run_batch(
     one native batch driven by ``make_policy(env)``; or, with ``galleries``, env i's episode on
     gallery ``galleries[i][0]`` seeded ``galleries[i][1]`` (e.g. the whole suite in one batch).
     Returns per-episode metric rows and, for the first ``record`` galleries, their trajectories
-    (positions and joint angles at every step, and the course)."""
+    (positions and joint angles at every step, the course, the formation's disc radius, links
+    and least joint angle, and the outcome)."""
     from ..sb3 import GallerySB3VecEnv
 
     env = GallerySB3VecEnv(n, fixed_seed=None if galleries else first_seed, **env_kwargs)
@@ -122,7 +123,13 @@ def run_batch(
     # No planner reaches the exit sooner than start-to-exit length over the top speed.
     v_max = env.config["limits"]["max_speed_mps"]
     bound = [(c["exit_s"] - c["start_s"]) / v_max for c in map(env.course, range(n))]
-    traj = [{"positions": [], "theta": [], "course": env.course(i)} for i in range(min(record, n))]
+    cfg = env.config  # what a figure needs to draw the formation: disc radius, links, joint range
+    shape = {
+        "radius_m": cfg["agents"]["radius_m"],
+        "links": [link["agents"] for link in cfg["linkage"]["links"]],
+        "theta_min_deg": cfg["limits"]["theta_min_deg"],
+    }
+    traj = [{"positions": [], "theta": [], "course": env.course(i), **shape} for i in range(min(record, n))]
     for i, t in enumerate(traj):
         st = env.state(i)
         t["positions"].append(st["positions"])
@@ -169,8 +176,9 @@ def run_batch(
                 "action_change": change[i] / steps[i],
             }
         done |= dones
-    for t in traj:
+    for t, r in zip(traj, rows):
         t["positions"], t["theta"] = np.array(t["positions"]), np.array(t["theta"])
+        t.update(success=r["success"], collided=r["collisions"], time_to_exit_s=r["time_to_exit_s"])
     return rows, traj
 
 

@@ -32,11 +32,11 @@ def pyplot():
     return plt
 
 
-def draw_walls(ax, walls: Iterable[Sequence[Sequence[float]]]) -> None:
-    """Draw gallery walls as thick grey polylines."""
+def draw_walls(ax, walls: Iterable[Sequence[Sequence[float]]], lw: float = 3) -> None:
+    """Draw gallery walls as thick grey polylines (``lw`` points)."""
     for w in walls:
         w = np.asarray(w)
-        ax.plot(w[:, 0], w[:, 1], color="0.3", lw=3, solid_capstyle="round")
+        ax.plot(w[:, 0], w[:, 1], color="0.3", lw=lw, solid_capstyle="round")
 
 
 def draw_formation(ax, tr: Trajectory, i: int, alpha: float = 1.0) -> None:
@@ -166,19 +166,212 @@ PLANNER_COLOURS = {
 }
 
 
-def _path(ax, tr: dict, planner: str, snapshots: int = 0) -> None:
-    """A planner's run: the formation's centroid path (and a few snapshots of the agents)."""
-    pos = tr["positions"]
-    c = pos.mean(axis=1)
+def _path(ax, tr: dict, planner: str) -> None:
+    """A planner's run: the formation's centroid path."""
+    c = tr["positions"].mean(axis=1)
     ax.plot(c[:, 0], c[:, 1], lw=1.2, color=PLANNER_COLOURS.get(planner, "k"), label=planner)
-    for k in np.linspace(0, len(pos) - 1, snapshots).round().astype(int) if snapshots else []:
-        ax.plot(pos[k, :, 0], pos[k, :, 1], "o-", ms=2, lw=0.8, color=PLANNER_COLOURS.get(planner, "k"))
 
 
-def save_evaluation_figures(trajs: dict, by_family: dict, suite: list[str], planners: list[str], out: str | Path):
-    """The evaluation's figures: every planner through every suite gallery, success per family,
-    and the planners through the paper's gallery with their joint-angle schedules. Returns
-    their paths."""
+# The formation's footprints (see draw_footprints): one colour per joint angle theta_1, from
+# folded (theta_min) to straight (180 deg), the same on every panel and page.
+FOOTPRINT_CMAP = "viridis"
+
+
+def theta_norm(trajs: Iterable[dict]):
+    """The colour scale of ``theta_1`` in degrees: from the least ``theta_min_deg`` of the
+    trajectories (their least recorded angle if they lack it) to 180."""
+    from matplotlib.colors import Normalize
+
+    lows = [t["theta_min_deg"] if "theta_min_deg" in t else np.degrees(np.min(t["theta"][:, 0])) for t in trajs]
+    return Normalize(min(min(lows, default=60.0), 179.0), 180.0)
+
+
+def footprint_steps(positions: np.ndarray, every_m: float) -> np.ndarray:
+    """The steps at which to draw the formation: the first, each at which the centroid has
+    travelled another ``every_m`` metres, and the last (in place of a previous one less than
+    ``every_m / 2`` before it). Spaced by distance, so a formation that stops is no smear."""
+    c = np.asarray(positions).mean(axis=1)
+    dist = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(c, axis=0), axis=1))])
+    marks = np.searchsorted(dist, every_m * np.arange(1, int(dist[-1] // every_m) + 1))
+    last = len(dist) - 1
+    return np.unique([0, *(k for k in marks if dist[last] - dist[k] >= every_m / 2), last])
+
+
+def draw_footprints(
+    ax, traj: dict, radius: float | None = None, every_m: float = 0.75, cmap=FOOTPRINT_CMAP, norm=None, path=True
+) -> np.ndarray:
+    """Draw a recorded run's formation every ``every_m`` metres of travel (``footprint_steps``):
+    each agent a disc of ``radius`` (default: the trajectory's ``radius_m``, the agents' true
+    radius) and each link a line through its agents, all coloured by the joint angle theta_1 in
+    degrees (``cmap``, ``norm``; default ``theta_norm([traj])``); the centroid's path in grey
+    if ``path``; a red cross where the run ended if it failed (``success`` 0). ``traj`` is a
+    trajectory dict of ``evaluate.run_batch``: ``positions`` [T, N, 2], ``theta`` [T, joints]
+    (rad), ``radius_m`` and ``links`` (each link's agents; if missing, one chain in agent
+    order, which is right for the arrow linkages). Returns the steps drawn."""
+    import matplotlib
+    from matplotlib.collections import LineCollection, PatchCollection
+    from matplotlib.patches import Circle
+
+    pos = np.asarray(traj["positions"])
+    radius = traj["radius_m"] if radius is None else radius
+    links = traj.get("links") or [list(range(pos.shape[1]))]
+    cmap = matplotlib.colormaps[cmap] if isinstance(cmap, str) else cmap
+    norm = norm or theta_norm([traj])
+    steps = footprint_steps(pos, every_m)
+    if path:
+        c = pos.mean(axis=1)
+        ax.plot(c[:, 0], c[:, 1], color="0.55", lw=0.8, zorder=1)
+    colours = cmap(norm(np.degrees(np.asarray(traj["theta"])[steps, 0])))
+    pairs = [(a, b) for link in links for a, b in zip(link[:-1], link[1:])]
+    segments = [pos[k][[a, b]] for k in steps for a, b in pairs]
+    ax.add_collection(LineCollection(segments, colors=np.repeat(colours, len(pairs), axis=0), lw=1.5, zorder=2))
+    discs = PatchCollection(
+        [Circle(xy, radius) for k in steps for xy in pos[k]],
+        facecolors=np.repeat(colours, pos.shape[1], axis=0),
+        edgecolors="k",
+        linewidths=0.3,
+        zorder=3,
+    )
+    ax.add_collection(discs)
+    if not traj.get("success", True):  # where a failed run ended
+        ax.plot(*pos[-1].mean(axis=0), "x", color="tab:red", ms=8, mew=2, zorder=4)
+    return steps
+
+
+def theta_colorbar(fig, cax, norm, cmap=FOOTPRINT_CMAP):
+    """The footprints' colour scale (``draw_footprints``) in the axes ``cax``, ticks every 30 deg."""
+    from matplotlib.cm import ScalarMappable
+    from matplotlib.ticker import MultipleLocator
+
+    bar = fig.colorbar(ScalarMappable(norm, cmap), cax=cax, ticks=MultipleLocator(30))
+    bar.set_label("joint angle θ₁ (deg)", fontsize=8)
+    bar.ax.tick_params(labelsize=7)
+    return bar
+
+
+def _extent(traj: dict, pad: float = 0.08) -> tuple[float, float, float, float]:
+    """x0, y0, x1, y1 (m) around a trajectory's walls and formation."""
+    pts = np.concatenate([*map(np.asarray, traj["course"]["walls"]), np.asarray(traj["positions"]).reshape(-1, 2)])
+    (x0, y0), (x1, y1) = pts.min(axis=0) - pad, pts.max(axis=0) + pad
+    return x0, y0, x1, y1
+
+
+def _outcome(traj: dict) -> str:
+    """``12.3 s to the exit``, ``collision`` or ``time out``; empty if not recorded."""
+    if "success" not in traj:
+        return ""
+    if traj["success"]:
+        return f"{traj['time_to_exit_s']:.1f} s to the exit"
+    return "collision" if traj["collided"] else "time out"
+
+
+# Page layout of save_footprint_pages, in inches: a panel's title above it and tick labels
+# below and left of it; a block's header; gaps between blocks; the page's margin, title and
+# colour bar.
+_TITLE, _TICKS_X, _TICKS_Y, _HEADER, _GAP, _MARGIN, _SUPTITLE, _BAR = 0.2, 0.3, 0.4, 0.28, 0.35, 0.25, 0.45, 1.0
+
+
+def _block(header: str, panels, scale: float, width_in: float, block_in: float) -> dict:
+    """A block's layout: its panels' extents, a cell per panel as large as the largest, and the
+    fewest columns that keep the block within ``width_in`` by ``block_in`` (if none, the
+    columns that overshoot the least)."""
+    ext = [_extent(t) for _, t in panels]
+    cw = _TICKS_Y + scale * max(x1 - x0 for x0, _, x1, _ in ext)
+    ch = _TITLE + scale * max(y1 - y0 for _, y0, _, y1 in ext) + _TICKS_X
+    top = _HEADER if header else 0.0
+    n = len(panels)
+    size = {c: (c * cw, top + -(-n // c) * ch) for c in range(1, n + 1)}
+    fits = [c for c, (w, h) in size.items() if w <= width_in and h <= block_in]
+    cols = fits[0] if fits else min(size, key=lambda c: max(size[c][0] / width_in, size[c][1] / block_in))
+    return dict(header=header, panels=list(zip(panels, ext)), cols=cols, cw=cw, ch=ch, top=top, size=size[cols])
+
+
+def _pack(sizes: Sequence[float], limit: float) -> list[list[int]]:
+    """Consecutive runs of indices whose sizes, with a gap between each two, add up to at most
+    ``limit`` (a larger one alone)."""
+    runs: list[list[int]] = []
+    total = 0.0
+    for i, s in enumerate(sizes):
+        if runs and total + _GAP + s <= limit:
+            runs[-1].append(i)
+            total += _GAP + s
+        else:
+            runs.append([i])
+            total = s
+    return runs
+
+
+def save_footprint_pages(
+    blocks: Sequence[tuple[str, Sequence[tuple[str, dict]]]],
+    out: str | Path,
+    stem: str,
+    title: str = "",
+    every_m: float = 0.75,
+    scale: float = 0.9,
+    width_in: float = 21.0,
+    height_in: float = 28.0,
+    block_in: float = 11.5,
+    dpi: int = 110,
+) -> list[Path]:
+    """Pages of footprint panels (``draw_footprints``), every panel at the same ``scale``
+    (inches per metre) so that discs, gaps and walls look alike on all, and one colour scale
+    (``theta_norm``). ``blocks`` are ``(header, [(panel title, trajectory dict), ...])``: e.g. a
+    gallery and a panel per planner, or a planner and its worst galleries. A block's panels
+    stack in one column (so they share x) unless taller than ``block_in``, then in as few
+    columns as fit; blocks go left to right in rows up to ``width_in`` wide and rows down pages
+    up to ``height_in`` tall. Writes ``<stem>.png``, or ``<stem>_<k>.png`` for several pages;
+    returns their paths."""
+    plt = pyplot()
+    out = Path(out)
+    norm = theta_norm(t for _, panels in blocks for _, t in panels)
+    laid = [_block(header, panels, scale, width_in, block_in) for header, panels in blocks]
+    rows = [[laid[i] for i in run] for run in _pack([b["size"][0] for b in laid], width_in)]
+    heights = [max(b["size"][1] for b in row) for row in rows]
+    pages = [[(rows[i], heights[i]) for i in run] for run in _pack(heights, height_in)]
+    paths = []
+    for k, page in enumerate(pages, 1):
+        content_w = max(sum(b["size"][0] for b in row) + _GAP * (len(row) - 1) for row, _ in page)
+        W = 2 * _MARGIN + content_w + _BAR
+        H = 2 * _MARGIN + _SUPTITLE + sum(h for _, h in page) + _GAP * (len(page) - 1)
+        fig = plt.figure(figsize=(W, H))
+        box = lambda x, y, w, h: [x / W, 1 - (y + h) / H, w / W, h / H]  # noqa: E731  (x, y: from the top left)
+        top = _MARGIN + _SUPTITLE
+        for row, h in page:
+            left = _MARGIN
+            for b in row:
+                fig.text(left / W, 1 - top / H, b["header"], fontsize=10, weight="bold", va="top")
+                for i, ((label, t), (x0, y0, x1, y1)) in enumerate(b["panels"]):
+                    x = left + (i % b["cols"]) * b["cw"] + _TICKS_Y
+                    y = top + b["top"] + (i // b["cols"]) * b["ch"] + _TITLE
+                    ax = fig.add_axes(box(x, y, scale * (x1 - x0), scale * (y1 - y0)))
+                    draw_walls(ax, t["course"]["walls"], lw=2)
+                    draw_footprints(ax, t, every_m=every_m, norm=norm)
+                    ax.set_xlim(x0, x1)
+                    ax.set_ylim(y0, y1)
+                    ax.set_aspect("equal")
+                    ax.locator_params(nbins=6)  # few ticks: on 100 panels, they take the time
+                    ax.tick_params(labelsize=6, length=2, pad=1)
+                    ax.set_title(label, fontsize=8, loc="left", pad=2, y=1)  # y: no search for room
+                left += b["size"][0] + _GAP
+            top += h + _GAP
+        bar = box(W - _MARGIN - 0.6 * _BAR, _MARGIN + _SUPTITLE, 0.15, min(4.0, H - 2 * _MARGIN - _SUPTITLE))
+        theta_colorbar(fig, fig.add_axes(bar), norm)
+        page_no = f"  (page {k} of {len(pages)})" if len(pages) > 1 else ""
+        fig.text(_MARGIN / W, 1 - _MARGIN / H, title + page_no, fontsize=11, va="top")
+        paths.append(out / (f"{stem}_{k}.png" if len(pages) > 1 else f"{stem}.png"))
+        fig.savefig(paths[-1], dpi=dpi)
+        plt.close(fig)
+    return paths
+
+
+def save_evaluation_figures(
+    trajs: dict, by_family: dict, suite: list[str], planners: list[str], out: str | Path, every_m: float = 0.75
+):
+    """The evaluation's figures: every planner's centroid path through every suite gallery
+    (``suite.png``) and its formation's footprints (``suite_footprints*.png``, a gallery a block
+    and a planner a panel, a footprint every ``every_m`` metres), success per family, and the
+    planners through the paper's gallery with their joint-angle schedules. ``trajs`` maps
+    (gallery, planner) to a trajectory dict of ``evaluate.run_batch``. Returns their paths."""
     plt = pyplot()
     out = Path(out)
     paths = []
@@ -203,6 +396,15 @@ def save_evaluation_figures(trajs: dict, by_family: dict, suite: list[str], plan
         paths.append(out / "suite.png")
         fig.savefig(paths[-1], dpi=90)
         plt.close(fig)
+        blocks = [
+            (g, [(f"{p}: {_outcome(trajs[(g, p)])}", trajs[(g, p)]) for p in planners if (g, p) in trajs])
+            for g in suite
+        ]
+        blocks = [b for b in blocks if b[1]]
+        # Galleries of like height share rows and pages: less white space.
+        blocks.sort(key=lambda b: round(_extent(b[1][0][1])[3] - _extent(b[1][0][1])[1], 1))
+        title = f"Suite galleries: the formation every {every_m:g} m of travel, coloured by θ₁ (grey: centroid path)"
+        paths += save_footprint_pages(blocks, out, "suite_footprints", title, every_m=every_m)
     fig, ax = plt.subplots(figsize=(7, 3.5))
     families = list(next(iter(by_family.values())))
     width = 0.8 / len(planners)
@@ -223,16 +425,9 @@ def save_evaluation_figures(trajs: dict, by_family: dict, suite: list[str], plan
     plt.close(fig)
     paper = [p for p in planners if ("paper", p) in trajs]
     if paper:
-        fig, axes = plt.subplots(len(paper), 1, figsize=(7, 2.2 * len(paper)), squeeze=False)
-        for ax, p in zip(axes[:, 0], paper):
-            draw_walls(ax, trajs[("paper", p)]["course"]["walls"])
-            _path(ax, trajs[("paper", p)], p, snapshots=5)
-            ax.set_aspect("equal")
-            ax.set_title(f"{p}: the paper's gallery", fontsize=8)
-        fig.tight_layout()
-        paths.append(out / "trajectories.png")
-        fig.savefig(paths[-1], dpi=110)
-        plt.close(fig)
+        panels = [(f"{p}: {_outcome(trajs[('paper', p)])}", trajs[("paper", p)]) for p in paper]
+        title = "The paper's gallery: the formation every 0.4 m of travel, coloured by θ₁"
+        paths += save_footprint_pages([("", panels)], out, "trajectories", title, every_m=0.4, scale=1.3, block_in=99)
         fig, ax = plt.subplots(figsize=(7, 3.5))
         for p in paper:
             th = np.degrees(trajs[("paper", p)]["theta"][:, 0])
