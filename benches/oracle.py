@@ -20,7 +20,7 @@ import vl_gym
 import vl_gym.config
 from vl_gym.baselines import CentreLinePlanner, GeometricPlanner, OraclePlanner
 from vl_gym.config import read_config_file
-from vl_gym.lab.evaluate import run_batch
+from vl_gym.lab.rollout import run_batch
 
 SEED = 3_000_000
 FAMILIES = list(vl_gym.config.FAMILIES)

@@ -103,6 +103,8 @@ fn course_dict<'py>(py: Python<'py>, c: &Course) -> PyResult<Bound<'py, PyDict>>
     let walls: Vec<Vec<[f64; 2]>> =
         c.gallery.walls().iter().map(|w| w.points().iter().map(|p| [p.x, p.y]).collect()).collect();
     d.set_item("walls", walls)?;
+    let solid: Vec<&str> = c.gallery.walls().iter().map(|w| if w.solid_left() { "left" } else { "right" }).collect();
+    d.set_item("solid", solid)?;
     d.set_item("centerline", c.centerline().iter().map(|p| [p.x, p.y]).collect::<Vec<_>>())?;
     d.set_item("start_s", c.start_s)?;
     d.set_item("exit_s", c.exit_s)?;

@@ -256,6 +256,16 @@ impl Lattice<'_> {
         self.field.borrow_mut().0.bounds(p).0
     }
 
+    /// The least clearance of the agents at `pts` (m) and its agent, each measured exactly as
+    /// the env measures it (no bounds: where walls end in the open, the capped distance the
+    /// env reads is not 1-Lipschitz, so the field's bounds may not hold).
+    fn exact_clearance(&self, pts: &[Vec2]) -> (f64, usize) {
+        let gallery = &self.course.gallery;
+        let least = pts.iter().map(|p| gallery.signed_distance_capped(*p)).enumerate();
+        let (at, d) = least.min_by(|a, b| a.1.total_cmp(&b.1)).expect("a formation has agents");
+        (d - self.form.radius, at)
+    }
+
     /// The least clearance of the agents at `pts` (m), each capped as the gallery's indexed
     /// queries are; stops at the first below `floor` (then an upper bound below `floor`).
     /// Only the agents whose distance bounds could make them the least are measured exactly.
@@ -754,8 +764,8 @@ pub fn tip_pose(course: &Course, q: &Configuration) -> (Vec2, f64) {
 
 /// Flies the lattice path again in the world (each move from one lattice configuration to the
 /// next as a straight move of the tip, a turn and a fold, continuous where the centre line
-/// bends), cut until no agent moves more than `check_m` between two tests: its least
-/// clearance (m), where, which agent and at what point.
+/// bends), cut until no agent moves more than `check_m` between two tests, each agent measured
+/// as the env measures it: its least clearance (m), where, which agent and at what point.
 fn check_path(lat: &Lattice, path: &[(usize, usize)], check_m: f64) -> (f64, Configuration, usize, [f64; 2]) {
     let n = lat.shapes[0].len();
     let mut shaper = Shaper::new(lat.form.linkage);
@@ -763,7 +773,7 @@ fn check_path(lat: &Lattice, path: &[(usize, usize)], check_m: f64) -> (f64, Con
         (vec![Vec2::zeros(); n], vec![Vec2::zeros(); n], vec![Vec2::zeros(); n], vec![Vec2::zeros(); n]);
     let first = lat.configuration(path[0].0, path[0].1);
     lat.place_cell(path[0].0, path[0].1, &mut last);
-    let (c, agent) = lat.clearance(&last, f64::NEG_INFINITY);
+    let (c, agent) = lat.exact_clearance(&last);
     let mut worst = (c, first, agent, [last[agent].x, last[agent].y]);
     for w in path.windows(2) {
         let (qa, qb) = (lat.configuration(w[0].0, w[0].1), lat.configuration(w[1].0, w[1].1));
@@ -791,7 +801,7 @@ fn check_path(lat: &Lattice, path: &[(usize, usize)], check_m: f64) -> (f64, Con
                     need = Some((cuts * 2).max((cuts as f64 * moved / check_m).ceil() as usize));
                     break;
                 }
-                let (c, agent) = lat.clearance(&pts, f64::NEG_INFINITY);
+                let (c, agent) = lat.exact_clearance(&pts);
                 if c < found.0 {
                     found = (c, q, agent, [pts[agent].x, pts[agent].y]);
                 }

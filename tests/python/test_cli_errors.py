@@ -10,6 +10,7 @@ import vl_gym.cli.reproduce
 import vl_gym.cli.simulate
 import vl_gym.lab.bench
 import vl_gym.lab.evaluate
+import vl_gym.lab.rollout
 import vl_gym.lab.train
 import vl_gym.lab.train_config
 from vl_gym import cli
@@ -35,7 +36,7 @@ def no_work(monkeypatch):
     """Fail the test if training, evaluation, a simulation or a benchmark starts."""
     for module, name in (
         (vl_gym.lab.train, "make_envs"),
-        (vl_gym.lab.evaluate, "run_batch"),
+        (vl_gym.lab.rollout, "run_batch"),
         (vl_gym.cli.simulate, "run_scenario"),
         (vl_gym.cli.reproduce, "run_scenario"),
         (vl_gym.lab.bench, "run"),
@@ -124,6 +125,7 @@ def _config(tmp_path, *lines: str) -> str:
         (["--difficulties", "nan"], ["--difficulties"]),
         (["--difficulties", "0,,1"], ["--difficulties: expected numbers separated by commas"]),
         (["--n-galleries", "0"], ["--n-galleries: must be a positive integer"]),
+        (["--adversarial", "-1"], ["--adversarial: must be an integer in [0, 100000]"]),
         (["--model", "missing/model.zip"], ["--model: no such file 'missing/model.zip'"]),
     ],
 )

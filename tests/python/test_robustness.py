@@ -67,7 +67,8 @@ def test_disturbance_scale_draws_each_episode_from_the_env_rng():
 def test_planners_that_follow_their_agents_survive_a_speed_limit(planner):
     # Agents limited to 0.3 m/s behind a 0.4 m/s plan: flying on tears the shape in the bend,
     # slowing while the agents trail their placeholders does not; nominal runs are unchanged.
-    from vl_gym.lab.evaluate import EVAL_SEED, PLANNERS, run_batch
+    from vl_gym.lab.evaluate import EVAL_SEED, PLANNERS
+    from vl_gym.lab.rollout import run_batch
 
     def run(follow, disturbances):
         kw = {"gallery": "suite:curve_45", "disturbances": disturbances}

@@ -131,7 +131,8 @@ def test_evaluation_figures_draw_the_formation(tmp_path):
     from matplotlib.collections import LineCollection, PatchCollection
 
     from vl_gym.config import FAMILIES
-    from vl_gym.lab.evaluate import EVAL_SEED, PLANNERS, run_batch
+    from vl_gym.lab.evaluate import EVAL_SEED, PLANNERS
+    from vl_gym.lab.rollout import run_batch
 
     planners = ["geometric", "paper"]
     trajs = {}
@@ -262,6 +263,8 @@ def test_bad_training_configs(tmp_path):
     [
         ({"imitation": {"batch_size": "big"}}, "imitation.batch_size"),  # a wrong type in [imitation]
         ({"imitation": {"save_dataset": 1}}, "imitation.save_dataset"),
+        ({"imitation": {"teacher": "geometric"}}, "imitation.teacher"),
+        ({"imitation": {"galleries_per_iteration": True}}, "imitation.galleries_per_iteration"),
         ({"normalize": {"gamma": "x"}}, "normalize.gamma"),
         ({"lerning_rate": 1e-4}, "lerning_rate"),  # unknown keys, at the top and in a table
         ({"eval": {"freq": 1}}, "eval.freq"),

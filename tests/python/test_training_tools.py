@@ -48,12 +48,20 @@ def _cfg(tmp_path, **kw):
 
 
 @pytest.mark.slow
-def test_imitation_fits_the_oracle_and_saves_a_loadable_run(tmp_path):
+def test_imitation_fits_the_oracle_and_saves_a_loadable_run(tmp_path, monkeypatch):
+    applied = []
+    original = GallerySB3VecEnv.set_gallery
+    monkeypatch.setattr(GallerySB3VecEnv, "set_gallery", lambda self, g=None: (applied.append(g), original(self, g)))
     # 4 m courses: the oracle's episodes end within the first iteration's 128 steps per env.
     env = {"gallery": {"kind": "random", "length_m": [4.0, 4.0]}}
-    imitation = {"iterations": 2, "steps_per_iteration": 1024, "epochs": 4}
+    imitation = {"iterations": 2, "steps_per_iteration": 1024, "epochs": 4, "galleries_per_iteration": 6}
     cfg = _cfg(tmp_path, total_timesteps=0, env=env, imitation=imitation)
     run = train(cfg, progress=False)
+    # Each iteration flies its own pool of fresh galleries of the env's generator, then the env's own again.
+    pools, restored = applied[:-1], applied[-1]
+    assert [p["kind"] for p in pools] == ["pool", "pool"] and restored is None
+    assert pools[0]["seed"] != pools[1]["seed"] and pools[0]["size"] == 6
+    assert pools[0]["random"]["length_m"] == [4.0, 4.0]
     hist = json.loads((run / "imitation.json").read_text())
     assert [(h["iteration"], h["beta"], h["samples"]) for h in hist] == [(0, 1.0, 1024), (1, 0.5, 2048)]
     assert hist[0]["episodes"] > 0 and hist[0]["success"] >= 0.9, "the oracle drives the first iteration"
@@ -104,7 +112,8 @@ def test_one_batch_of_many_galleries_flies_each_as_alone():
     # The evaluation runs every set in one batch per planner; each env's episode (its own
     # gallery and seed, ending at its own time) must be the one it flies alone.
     from vl_gym.config import suite_galleries
-    from vl_gym.lab.evaluate import EVAL_SEED, PLANNERS, run_batch
+    from vl_gym.lab.evaluate import EVAL_SEED, PLANNERS
+    from vl_gym.lab.rollout import run_batch
 
     suite = f"suite:{next(iter(suite_galleries()))}"
     episodes = [(suite, EVAL_SEED), ({"kind": "random", "difficulty": 0.8}, EVAL_SEED + 3), ("paper", EVAL_SEED)]

@@ -18,6 +18,14 @@ def register(subparsers) -> None:
         "--n-galleries", type=int, default=25, help="held-out random galleries per family and difficulty (default 25)"
     )
     p.add_argument("--difficulties", default="0,0.5,1", help="comma-separated, each in [0, 1] (default 0,0.5,1)")
+    p.add_argument(
+        "--adversarial",
+        type=int,
+        default=0,
+        metavar="N",
+        help="also N certified mutants of the suite's and random galleries, and galleries climbed against the "
+        "policy (default 0: none)",
+    )
     p.add_argument("--out", type=Path, help="output directory, created if missing (default: the model's run directory)")
     p.add_argument(
         "--json", type=Path, help="also write the headline figures to this JSON file (its folder created if missing)"
@@ -32,8 +40,13 @@ def run(args) -> int:
         difficulties = tuple(float(x) for x in args.difficulties.split(","))
     except ValueError:
         raise ValueError(f"--difficulties: expected numbers separated by commas, got {args.difficulties!r}") from None
-    check_settings(args.n_galleries, difficulties, name=lambda setting: "--" + setting.replace("_", "-"))
+    check_settings(
+        args.n_galleries,
+        difficulties,
+        adversarial=args.adversarial,
+        name=lambda setting: "--" + setting.replace("_", "-"),
+    )
     output_dir("--out", args.out)
     output_file("--json", args.json)
-    evaluate(args.model, args.n_galleries, difficulties, args.out, json_path=args.json)
+    evaluate(args.model, args.n_galleries, difficulties, args.out, json_path=args.json, adversarial=args.adversarial)
     return 0

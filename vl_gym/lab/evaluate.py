@@ -30,7 +30,7 @@ import numpy as np
 
 from ..baselines import CentreLinePlanner, GeometricPlanner, OraclePlanner, PaperSchedule
 from ..config import FAMILIES, QUERY_REACH_M, config_error, suite_galleries
-from ..envs import gallery_json
+from .rollout import run_batch
 from .seeds import describe
 from .train import load_model
 from .train_config import load_train_config
@@ -86,105 +86,6 @@ class LearnedPolicy:
         return self.model.predict(obs, deterministic=deterministic)
 
 
-def run_batch(
-    make_policy,
-    env_kwargs: dict[str, Any],
-    first_seed: int,
-    n: int,
-    record: int = 0,
-    galleries: list[tuple[Any, int]] | None = None,
-) -> tuple[list[dict], list[dict]]:
-    """One episode on each of the galleries seeded ``first_seed .. first_seed + n - 1``, all in
-    one native batch driven by ``make_policy(env)``; or, with ``galleries``, env i's episode on
-    gallery ``galleries[i][0]`` seeded ``galleries[i][1]`` (e.g. the whole suite in one batch).
-    Returns per-episode metric rows and, for the first ``record`` galleries, their trajectories
-    (positions and joint angles at every step, the course, the formation's disc radius, links
-    and least joint angle, and the outcome)."""
-    from ..sb3 import GallerySB3VecEnv
-
-    env = GallerySB3VecEnv(n, fixed_seed=None if galleries else first_seed, **env_kwargs)
-    policy = make_policy(env)
-    obs = env.reset()
-    seeds = list(range(first_seed, first_seed + n))
-    if galleries:
-        if len(galleries) != n:
-            raise ValueError(f"galleries has {len(galleries)} entries, expected n={n}")
-        for i, (gallery, seed) in enumerate(galleries):
-            env.batch.reset(
-                [seed if j == i else None for j in range(n)], np.arange(n) == i, gallery_json({"gallery": gallery})
-            )
-        obs, seeds = env.batch.obs.copy(), [seed for _, seed in galleries]
-    done = np.zeros(n, bool)
-    # Coverage is weighted by progress: the mean width per metre travelled (swept area / distance).
-    cov_sum, dist, track_max, steps = np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n)
-    progress = env.last_info["progress"].copy()
-    clear_min = env.last_info["min_clearance"].copy()
-    collided = np.zeros(n, bool)
-    change = np.zeros(n)
-    prev = np.zeros((n, env.action_space.shape[0]), np.float32)
-    rows: list[dict] = [{} for _ in range(n)]
-    # No planner reaches the exit sooner than start-to-exit length over the top speed.
-    v_max = env.config["limits"]["max_speed_mps"]
-    bound = [(c["exit_s"] - c["start_s"]) / v_max for c in map(env.course, range(n))]
-    cfg = env.config  # what a figure needs to draw the formation: disc radius, links, joint range
-    shape = {
-        "radius_m": cfg["agents"]["radius_m"],
-        "links": [link["agents"] for link in cfg["linkage"]["links"]],
-        "theta_min_deg": cfg["limits"]["theta_min_deg"],
-    }
-    traj = [{"positions": [], "theta": [], "course": env.course(i), **shape} for i in range(min(record, n))]
-    for i, t in enumerate(traj):
-        st = env.state(i)
-        t["positions"].append(st["positions"])
-        t["theta"].append(st["theta"])
-    while not done.all():
-        act, _ = policy.predict(obs, deterministic=True)
-        act = np.clip(np.asarray(act, np.float32), -1, 1)
-        obs, _, dones, infos = env.step(act)
-        live = ~done
-        last = env.last_info
-        # For envs that just ended, the final step's values are in infos; last_info is the reset.
-        now = {}
-        for key in ("coverage", "tracking_error", "min_clearance", "progress", "collisions"):
-            now[key] = last[key].copy()
-            for i in np.flatnonzero(dones & live):
-                now[key][i] = infos[i][key]
-        ds = np.maximum(now["progress"] - progress, 0.0)
-        progress = np.where(dones, last["progress"], now["progress"])
-        cov_sum[live] += (now["coverage"] * ds)[live]
-        dist[live] += ds[live]
-        track_max[live] = np.maximum(track_max[live], now["tracking_error"][live])
-        clear_min[live] = np.minimum(clear_min[live], now["min_clearance"][live])
-        collided[live] |= now["collisions"][live] > 0
-        change[live] += ((act - prev) ** 2).mean(axis=1)[live]
-        prev = act
-        steps[live] += 1
-        for i, t in enumerate(traj):
-            if live[i] and not dones[i]:  # an ended env already shows its next episode
-                st = env.state(i)
-                t["positions"].append(st["positions"])
-                t["theta"].append(st["theta"])
-        for i in np.flatnonzero(dones & live):
-            inf = infos[i]
-            rows[i] = {
-                "seed": seeds[i],
-                "success": float(inf["success"]),
-                "time_to_exit_s": inf["time"] if inf["success"] else math.nan,
-                "bound_s": bound[i],
-                "coverage_m": cov_sum[i] / max(dist[i], 1e-12),
-                "min_clearance_m": clear_min[i],
-                "collisions": float(collided[i]),
-                "tracking_error_m": track_max[i],
-                "bits_broadcast": inf["bits_broadcast"],
-                "action_change": change[i] / steps[i],
-            }
-        done |= dones
-    for t, r in zip(traj, rows):
-        t["positions"], t["theta"] = np.array(t["positions"]), np.array(t["theta"])
-        t.update(success=r["success"], collided=r["collisions"], time_to_exit_s=r["time_to_exit_s"])
-    return rows, traj
-
-
 def wilson(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
     """The Wilson score interval of a success rate (95 % for z = 1.96)."""
     if n == 0:
@@ -216,7 +117,7 @@ def _stats(rows: list[dict]) -> dict[str, tuple[float, float]]:
     return out
 
 
-def check_settings(n_galleries, difficulties, suite=None, name=lambda setting: setting) -> None:
+def check_settings(n_galleries, difficulties, suite=None, adversarial=0, name=lambda setting: setting) -> None:
     """``ConfigError`` naming the setting (as ``name`` spells it) unless ``n_galleries`` is a positive
     integer, ``difficulties`` a non-empty list of numbers in [0, 1] and ``suite`` ``None`` or a list
     of suite gallery names."""
@@ -232,6 +133,8 @@ def check_settings(n_galleries, difficulties, suite=None, name=lambda setting: s
         known = suite_galleries()
         if not (isinstance(suite, (list, tuple)) and all(g in known for g in map(str, suite))):
             raise config_error(name("suite"), f"must be a list of suite gallery names {sorted(known)}, got {suite!r}")
+    if isinstance(adversarial, bool) or not isinstance(adversarial, int) or not 0 <= adversarial <= 100_000:
+        raise config_error(name("adversarial"), f"must be an integer in [0, 100000], got {adversarial!r}")
 
 
 def _sets(n_galleries: int, difficulties, suite) -> list[tuple[str, str, dict, int, int]]:
@@ -265,12 +168,14 @@ def evaluate(
     env_overrides: dict | None = None,
     suite: list[str] | None = None,
     json_path: Path | None = None,
+    adversarial: int = 0,
 ) -> Path:
     """Evaluate (see the module docstring); return the path of ``report.md``. ``suite`` limits
-    the suite galleries (default: all)."""
+    the suite galleries (default: all); ``adversarial`` adds that many certified mutants and the
+    galleries climbed against the policy (:mod:`vl_gym.lab.adversarial`)."""
     from . import plots
 
-    check_settings(n_galleries, difficulties, suite)
+    check_settings(n_galleries, difficulties, suite, adversarial)
     makers: dict[str, Any] = {}
     env_kwargs: dict[str, Any] = {}
     if model:
@@ -353,10 +258,25 @@ def evaluate(
         "n_random": by_set["random"][planners[0]]["n"],
         "env": env_kwargs,
     }
+    adv = None
+    if adversarial:
+        from .adversarial import evaluate_adversarial
+
+        adv, _, adv_figs = evaluate_adversarial(makers, env_kwargs, names, adversarial, out, episode_seed=EVAL_SEED)
+        for set_name, by_planner in adv["rows"].items():
+            summaries = {p: _summary(rs) for p, rs in by_planner.items()}
+            result[set_name] = {p: b["success"] for p, b in summaries.items()}
+            result["ci95"][set_name] = {p: b["ci95"] for p, b in summaries.items()}
+            by_set[set_name] = summaries
+            for p, rs in by_planner.items():
+                all_rows += [
+                    {**r, "planner": p, "set": set_name, "gallery": f"{set_name} {i}"} for i, r in enumerate(rs)
+                ]
+        result["adversarial_tried"], result["adversarial_target"] = adv["tried"], adv["target"]
     for path in {out / "evaluation.json", *([Path(json_path)] if json_path else [])}:
         Path(path).write_text(json.dumps(result, indent=2))
     _write_tables(out, all_rows, rows_by, planners)
-    figs = plots.save_evaluation_figures(trajs, by_family, names, planners, out)
+    figs = plots.save_evaluation_figures(trajs, by_family, names, planners, out) + (adv_figs if adv else [])
     report = out / "report.md"
     report.write_text(_report(model, result, by_set, by_stratum, rows_by, names, planners, n_galleries, figs))
     print(f"wrote {report}")
@@ -405,7 +325,16 @@ def _report(model, result, by_set, by_stratum, rows_by, names, planners, n_galle
         "| collisions |",
         "|---|---|---|---|---|---|---|",
     ]
-    for s in ("suite", "random", "paper"):
+    if "adversarial" in by_set:
+        lines += [
+            f"Adversarial: {by_set['adversarial'][planners[0]]['n']} mutants of the suite's and random galleries "
+            f"(seeds of the 'adversarial' streams, disjoint from training's) that the certificate passes with at least "
+            f"2 cm ({result['adversarial_tried']} tried); climbed: {by_set['climbed'][planners[0]]['n']} of them "
+            f"mutated further against {result['adversarial_target']} ({len(planners)} planners fly them; "
+            "the galleries are in `adversarial_galleries.json`).",
+            "",
+        ]
+    for s in by_set:
         for p in planners:
             b = by_set[s][p]
             lo, hi = b["ci95"]

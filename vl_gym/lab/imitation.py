@@ -1,15 +1,19 @@
 """Imitation (DAgger): a policy that reads only the observation, taught by a planner that sees
-the whole gallery: CentreLinePlanner for now. The search-based OraclePlanner plans each course
-for about a second before it flies it, which DAgger's thousands of fresh galleries cannot
-afford yet.
+the whole gallery: the search-based OraclePlanner (``teacher = "oracle"``), or the
+CentreLinePlanner heuristic (``"centreline"``).
 
 Each iteration rolls out a mixture — the expert's action with probability ``beta``, else the
-student's (plus Gaussian exploration noise) — on fresh random galleries of the training
-generator, labels every visited observation with the expert's action, adds them to the
-dataset, and fits the student's mean action to the labels over the whole dataset (squared
-error, each action entry in units of its labels' spread). ``beta`` starts at 1 (the expert
-drives) and decays geometrically, so later iterations collect the states the student itself
-reaches (Ross et al., 2011).
+student's (plus Gaussian exploration noise) — on random galleries of the training generator,
+labels every visited observation with the expert's action, adds them to the dataset, and fits
+the student's mean action to the labels over the whole dataset (squared error, each action
+entry in units of its labels' spread). ``beta`` starts at 1 (the expert drives) and decays
+geometrically, so later iterations collect the states the student itself reaches (Ross et al.,
+2011).
+
+The oracle searches each course before it flies it (about a second of CPU), so each iteration
+draws ``galleries_per_iteration`` fresh galleries of the env's generator (a ``pool``, seeded
+from the run's ``"imitation"`` streams) and flies each several times, under fresh
+disturbances; the oracle searches each once. 0 flies a fresh gallery every episode.
 
 The student is the SB3 policy of the run (``model.policy``), trained on the observations as
 the run's ``VecNormalize`` normalises them, so the result loads, evaluates and fine-tunes like
@@ -25,6 +29,10 @@ from pathlib import Path
 import numpy as np
 
 from ..config import config_error
+from .seeds import stream_seeds
+
+TEACHERS = ("oracle", "centreline")
+MAX_POOL = 65_536  # the core's largest gallery pool
 
 
 @dataclass
@@ -36,7 +44,9 @@ class ImitationConfig:
     ``batch_size`` drawn from the whole aggregated dataset, at ``learning_rate`` (so each
     iteration costs the same); ``beta_decay`` multiplies the expert's share each iteration;
     ``noise_std`` is added to the student's actions while collecting (action units, [-1, 1]);
-    ``margin_m`` is the expert oracle's clearance margin; ``log_std`` the policy's log standard
+    ``teacher`` is the expert (one of ``TEACHERS``) and ``margin_m`` its clearance margin;
+    ``galleries_per_iteration`` the fresh galleries each iteration flies (0: a fresh one every
+    episode); ``log_std`` the policy's log standard
     deviation afterwards (the exploration RL fine-tuning starts from); ``save_dataset`` writes
     the aggregated observations (raw) and labels to ``imitation_data.npz`` in the run."""
 
@@ -47,16 +57,22 @@ class ImitationConfig:
     learning_rate: float = 1e-3
     beta_decay: float = 0.5
     noise_std: float = 0.1
-    margin_m: float = 0.025
+    teacher: str = "oracle"
+    margin_m: float = 0.04
+    galleries_per_iteration: int = 64
     log_std: float = -1.6
     save_dataset: bool = False
 
     def validate(self) -> None:
         """A ``ConfigError`` naming ``imitation.<key>`` if a value is of the wrong kind or out of range."""
-        for key in ("iterations", "steps_per_iteration", "epochs", "batch_size"):
-            v, least = getattr(self, key), 0 if key == "iterations" else 1
-            if not isinstance(v, int) or v < least:
+        for key in ("iterations", "steps_per_iteration", "epochs", "batch_size", "galleries_per_iteration"):
+            v, least = getattr(self, key), 0 if key in ("iterations", "galleries_per_iteration") else 1
+            if isinstance(v, bool) or not isinstance(v, int) or v < least:
                 raise config_error(f"imitation.{key}", f"must be an integer >= {least}, got {v!r}")
+        if self.galleries_per_iteration > MAX_POOL:
+            raise config_error("imitation.galleries_per_iteration", f"must be at most {MAX_POOL}")
+        if self.teacher not in TEACHERS:
+            raise config_error("imitation.teacher", f"must be one of {TEACHERS}, got {self.teacher!r}")
         ranges = {"learning_rate": (1e-6, 1.0), "beta_decay": (0, 1), "noise_std": (0, 2), "margin_m": (0, 0.5)}
         for key, (lo, hi) in ranges.items():
             v = getattr(self, key)
@@ -91,6 +107,19 @@ def _fit(policy, opt, obs: np.ndarray, target: np.ndarray, updates: int, batch: 
     return before, after
 
 
+def _pools(gallery: dict, cfg: ImitationConfig, seed: int, log) -> list[dict]:
+    """Each iteration's pool of fresh galleries of ``gallery``'s generator; none if
+    ``galleries_per_iteration`` is 0 or the env's galleries are not random (then said)."""
+    if not cfg.galleries_per_iteration or not cfg.iterations:
+        return []
+    if gallery.get("kind") != "random":
+        log(f"imitation: the env's galleries are {gallery.get('kind')!r}, not random: flown as they are")
+        return []
+    random = {k: v for k, v in gallery.items() if k != "kind"}
+    seeds = stream_seeds(seed, cfg.iterations, "imitation")
+    return [{"kind": "pool", "size": cfg.galleries_per_iteration, "seed": s, "random": random} for s in seeds]
+
+
 def imitate(model, env, cfg: ImitationConfig, seed: int, out=None, log=print) -> list[dict]:
     """Run DAgger on ``model.policy`` in ``env`` (the run's ``VecNormalize``'d training env,
     updated in place: its observation statistics move as it steps). Returns one record per
@@ -98,9 +127,11 @@ def imitate(model, env, cfg: ImitationConfig, seed: int, out=None, log=print) ->
     the dataset before and after fitting, seconds."""
     import torch as th
 
-    from ..baselines import CentreLinePlanner
+    from ..baselines import CentreLinePlanner, OraclePlanner
 
-    expert = CentreLinePlanner(env, margin_m=cfg.margin_m)
+    teacher = {"oracle": OraclePlanner, "centreline": CentreLinePlanner}[cfg.teacher]
+    expert = teacher(env, margin_m=cfg.margin_m)
+    pools = _pools(env.unwrapped.config["gallery"], cfg, seed, log)
     policy = model.policy
     rng = np.random.default_rng(seed)
     n = env.num_envs
@@ -114,6 +145,8 @@ def imitate(model, env, cfg: ImitationConfig, seed: int, out=None, log=print) ->
     for it in range(cfg.iterations):
         t0 = time.perf_counter()
         beta = cfg.beta_decay**it
+        if pools:
+            env.unwrapped.set_gallery(pools[it])
         episodes, successes = 0, 0
         for _ in range(per_iter):
             raw = env.get_original_obs()
@@ -146,6 +179,8 @@ def imitate(model, env, cfg: ImitationConfig, seed: int, out=None, log=print) ->
             f"success {rec['success']:.2f}, {rec['samples']} samples, loss {before:.4f} -> {loss:.4f}, "
             f"{rec['seconds']:.0f} s"
         )
+    if pools:
+        env.unwrapped.set_gallery(None)
     if cfg.save_dataset and out is not None:
         np.savez_compressed(
             Path(out) / "imitation_data.npz", obs=np.concatenate(data_obs), actions=np.concatenate(data_act)

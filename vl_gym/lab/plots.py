@@ -205,7 +205,7 @@ def draw_footprints(
     radius) and each link a line through its agents, all coloured by the joint angle theta_1 in
     degrees (``cmap``, ``norm``; default ``theta_norm([traj])``); the centroid's path in grey
     if ``path``; a red cross where the run ended if it failed (``success`` 0). ``traj`` is a
-    trajectory dict of ``evaluate.run_batch``: ``positions`` [T, N, 2], ``theta`` [T, joints]
+    trajectory dict of ``rollout.run_batch``: ``positions`` [T, N, 2], ``theta`` [T, joints]
     (rad), ``radius_m`` and ``links`` (each link's agents; if missing, one chain in agent
     order, which is right for the arrow linkages). Returns the steps drawn."""
     import matplotlib
@@ -371,7 +371,7 @@ def save_evaluation_figures(
     (``suite.png``) and its formation's footprints (``suite_footprints*.png``, a gallery a block
     and a planner a panel, a footprint every ``every_m`` metres), success per family, and the
     planners through the paper's gallery with their joint-angle schedules. ``trajs`` maps
-    (gallery, planner) to a trajectory dict of ``evaluate.run_batch``. Returns their paths."""
+    (gallery, planner) to a trajectory dict of ``rollout.run_batch``. Returns their paths."""
     plt = pyplot()
     out = Path(out)
     paths = []

@@ -28,7 +28,8 @@ import numpy as np
 
 from ..config import config_error, suite_galleries
 from ..scenarios import load_scenario, run_scenario
-from .evaluate import EVAL_SEED, PLANNERS, LearnedPolicy, run_batch, t_interval, wilson
+from .evaluate import EVAL_SEED, PLANNERS, LearnedPolicy, t_interval, wilson
+from .rollout import run_batch
 
 SEVERITIES = ("low", "mid", "high")
 FAULTS: dict[str, list[dict[str, Any]]] = {

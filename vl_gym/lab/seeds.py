@@ -2,7 +2,7 @@
 
 ``stream_seeds(seed, n, purpose)[i]`` seeds env i. It is drawn from
 ``numpy.random.SeedSequence(seed, spawn_key=(p,)).spawn(n)[i]``, where ``p`` is the purpose's
-index in ``PURPOSES`` ("train" 0, "eval" 1, "adversarial" 2): distinct run seeds and purposes
+index in ``PURPOSES`` ("train" 0, "eval" 1, "adversarial" 2, "imitation" 3): distinct run seeds and purposes
 give statistically independent streams (with ``seed + i``, runs seeded 0 and 1 would share all
 but one of their envs' streams).
 
@@ -25,7 +25,7 @@ import numpy as np
 
 from ..config import config_error
 
-PURPOSES = ("train", "eval", "adversarial")  # at most four: two bits tag them
+PURPOSES = ("train", "eval", "adversarial", "imitation")  # at most four: two bits tag them
 STREAM_BASE = 2**62  # every stream seed is at least this; seeds below it are free for fixed galleries
 _RANDOM_BITS = 60
 

@@ -1,0 +1,204 @@
+"""Mutations of a gallery: the moves ``vl-gym evaluate --adversarial`` makes to the suite's and
+the generator's galleries to find the ones nobody tuned for.
+
+A gallery here is a ``walls`` config (``{"kind": "walls", "walls": [{"solid", "points"}],
+"centerline", "start_s", "exit_s"}``, what :func:`walls_gallery` makes of an env's
+``course()``). Most moves displace wall vertices in the frame of the centre line: each vertex
+has an arc length ``s`` and an offset ``l`` (+ left) on its nearest centre-line segment, and a
+move ``(ds, dl)`` shifts it along and across that segment. A mutant may be invalid (walls that
+cross themselves) or impassable; building and certifying it decide, not this module. Moves
+that bend or lengthen the course carry everything beyond a point rigidly, centre line included.
+"""
+
+from __future__ import annotations
+
+import copy
+from typing import Any
+
+import numpy as np
+
+MUTATIONS = (
+    "move_vertex",
+    "shorten_ramp",
+    "shift_neck",
+    "narrow_neck",
+    "thin_wall",
+    "widen_hall",
+    "bend",
+    "lengthen",
+)
+
+
+def walls_gallery(course: dict[str, Any]) -> dict[str, Any]:
+    """An env's ``course()`` (walls, their solid sides, centre line, start, exit) as a gallery config."""
+    walls = [
+        {"solid": side, "points": [list(map(float, p)) for p in pts]}
+        for pts, side in zip(course["walls"], course["solid"])
+    ]
+    return {
+        "kind": "walls",
+        "walls": walls,
+        "centerline": [list(map(float, p)) for p in course["centerline"]],
+        "start_s": float(course["start_s"]),
+        "exit_s": float(course["exit_s"]),
+    }
+
+
+class Frame:
+    """The centre line as a frame: arc length and offset of points, and each point's segment
+    direction and normal."""
+
+    def __init__(self, centerline):
+        c = np.asarray(centerline, float)
+        self.a, d = c[:-1], np.diff(c, axis=0)
+        self.length = np.linalg.norm(d, axis=1)
+        self.dir = d / self.length[:, None]
+        self.s0 = np.concatenate([[0.0], np.cumsum(self.length)[:-1]])
+
+    def locate(self, p):
+        """For points [N, 2]: (s, l, segment), each point on its nearest segment."""
+        p = np.asarray(p, float)
+        rel = p[:, None, :] - self.a[None]
+        t = np.clip(np.einsum("nsk,sk->ns", rel, self.dir), 0.0, self.length)
+        foot = self.a[None] + t[..., None] * self.dir[None]
+        seg = np.argmin(np.linalg.norm(p[:, None, :] - foot, axis=2), axis=1)
+        r = rel[np.arange(len(p)), seg]
+        d = self.dir[seg]
+        return self.s0[seg] + t[np.arange(len(p)), seg], d[:, 0] * r[:, 1] - d[:, 1] * r[:, 0], seg
+
+    def point(self, s: float):
+        """The centre line's point and unit direction at arc length ``s`` (clamped)."""
+        i = int(np.clip(np.searchsorted(self.s0, s, side="right") - 1, 0, len(self.s0) - 1))
+        return self.a[i] + (s - self.s0[i]) * self.dir[i], self.dir[i]
+
+
+def _bump(s, centre: float, half: float, ramp: float):
+    """1 within ``half`` of ``centre``, falling to 0 over ``ramp`` beyond it (cosine)."""
+    x = np.clip((np.abs(s - centre) - half) / max(ramp, 1e-9), 0.0, 1.0)
+    return 0.5 * (1.0 + np.cos(np.pi * x))
+
+
+def _dense(points, step: float = 0.1) -> np.ndarray:
+    """The same polyline with a vertex at least every ``step`` (m), so that moves bend it smoothly."""
+    p = np.asarray(points, float)
+    out = [p[:1]]
+    for a, b in zip(p[:-1], p[1:]):
+        k = max(1, int(np.ceil(np.linalg.norm(b - a) / step)))
+        out.append(a + np.outer(np.arange(1, k + 1) / k, b - a))
+    return np.concatenate(out)
+
+
+def _displace(g: dict, frame: Frame, move, walls=None) -> None:
+    """Shift every vertex of ``walls`` (default all) by ``move(s, l) -> (ds, dl)`` in its
+    segment's frame (walls resampled first, see ``_dense``)."""
+    for w in g["walls"] if walls is None else walls:
+        p = _dense(w["points"])
+        s, off, seg = frame.locate(p)
+        ds, dl = move(s, off)
+        d = frame.dir[seg]
+        n = np.stack([-d[:, 1], d[:, 0]], axis=1)
+        w["points"] = (p + np.asarray(ds)[..., None] * d + np.asarray(dl)[..., None] * n).round(4).tolist()
+
+
+def _rigid_after(g: dict, frame: Frame, s_cut: float, transform) -> None:
+    """Apply ``transform`` (points [N, 2] -> [N, 2]) to every vertex, walls' and centre line's,
+    beyond arc length ``s_cut`` (lines resampled first, so that only a short segment spans the cut)."""
+    for key_pts in [g["centerline"], *(w["points"] for w in g["walls"])]:
+        p = _dense(key_pts)
+        beyond = frame.locate(p)[0] > s_cut
+        p[beyond] = transform(p[beyond])
+        key_pts[:] = p.round(4).tolist()
+
+
+def _keep_exit(g: dict, before: Frame) -> None:
+    """The exit as far from the centre line's end as it was before the line changed."""
+    g["exit_s"] = round(float(Frame(g["centerline"]).length.sum() - (before.length.sum() - g["exit_s"])), 4)
+
+
+def walls_cross(g: dict) -> bool:
+    """Whether two of ``g``'s walls cross each other (the env checks each wall alone)."""
+
+    def side(p, q, r):
+        return np.sign(
+            (q[..., 0] - p[..., 0]) * (r[..., 1] - p[..., 1]) - (q[..., 1] - p[..., 1]) * (r[..., 0] - p[..., 0])
+        )
+
+    walls = [np.asarray(w["points"], float) for w in g["walls"]]
+    for i, a in enumerate(walls):
+        for b in walls[i + 1 :]:
+            a0, a1 = a[:-1, None], a[1:, None]
+            b0, b1 = b[None, :-1], b[None, 1:]
+            if ((side(a0, a1, b0) * side(a0, a1, b1) < 0) & (side(b0, b1, a0) * side(b0, b1, a1) < 0)).any():
+                return True
+    return False
+
+
+def mutate(
+    gallery: dict[str, Any], rng: np.random.Generator, kind: str | None = None
+) -> tuple[dict[str, Any] | None, str]:
+    """A mutant of ``gallery`` by one move (``kind``, one of ``MUTATIONS``; default a random
+    one) drawn with ``rng``, and a short description; ``None`` if the move found nothing to
+    change. The original is unchanged."""
+    g = copy.deepcopy(gallery)
+    kind = kind or MUTATIONS[rng.integers(len(MUTATIONS))]
+    frame = Frame(g["centerline"])
+    lo, hi = g["start_s"] + 0.6, g["exit_s"]
+    if hi <= lo:
+        lo, hi = g["start_s"], g["exit_s"]
+    centre = float(rng.uniform(lo, hi))
+    half, ramp = float(rng.uniform(0.2, 1.5)), float(rng.uniform(0.05, 0.6))
+    if kind == "move_vertex":
+        walls = [w for w in g["walls"] if len(w["points"]) > 2] or g["walls"]
+        w = walls[rng.integers(len(walls))]
+        i = int(rng.integers(len(w["points"])))
+        s, off, seg = frame.locate(np.asarray([w["points"][i]]))
+        ds, dl = rng.normal(0.0, 0.1), rng.normal(0.0, 0.05)
+        d = frame.dir[seg[0]]
+        p = np.asarray(w["points"][i]) + ds * d + dl * np.array([-d[1], d[0]])
+        w["points"][i] = p.round(4).tolist()
+        return g, f"move_vertex ({ds:+.2f}, {dl:+.2f}) m at s={s[0]:.2f}"
+    if kind == "shorten_ramp":
+        # Vertices about a place where a wall turns across the line are drawn towards it.
+        pts = np.concatenate([np.asarray(w["points"], float) for w in g["walls"]])
+        s, off, _ = frame.locate(pts)
+        steep = np.flatnonzero(np.abs(np.diff(off)) > 0.02)
+        if len(steep):
+            centre = float(s[steep[rng.integers(len(steep))]])
+        keep = float(rng.uniform(0.2, 0.7))
+        _displace(g, frame, lambda s, off: (-(1 - keep) * (s - centre) * _bump(s, centre, half, ramp), 0 * off))
+        return g, f"shorten_ramp x{keep:.2f} about s={centre:.2f}"
+    if kind in ("shift_neck", "narrow_neck", "widen_hall"):
+        if kind == "shift_neck":
+            by = float(rng.choice([-1, 1]) * rng.uniform(0.05, 0.25))
+            _displace(g, frame, lambda s, off: (0 * s, by * _bump(s, centre, half, ramp)))
+        else:
+            by = float(rng.uniform(0.01, 0.08) if kind == "narrow_neck" else rng.uniform(0.1, 0.8))
+            sign = -1.0 if kind == "narrow_neck" else 1.0
+            _displace(g, frame, lambda s, off: (0 * s, sign * np.sign(off) * by * _bump(s, centre, half, ramp)))
+        return g, f"{kind} {by:+.2f} m over s={centre - half:.2f}..{centre + half:.2f}"
+    if kind == "thin_wall":
+        # One wall's part nearest the centre line squeezed along it: a thin blade or spike.
+        w = g["walls"][rng.integers(len(g["walls"]))]
+        s, off, _ = frame.locate(_dense(w["points"]))
+        inside = (s > lo) & (s < hi)
+        if not inside.any():
+            return None, "thin_wall: no part of the wall along the course"
+        centre = float(s[inside][np.argmin(np.abs(off[inside]))])
+        keep = float(rng.uniform(0.1, 0.4))
+        _displace(g, frame, lambda s, off: (-(1 - keep) * (s - centre) * _bump(s, centre, half, ramp), 0 * off), [w])
+        return g, f"thin_wall x{keep:.2f} about s={centre:.2f}"
+    if kind == "bend":
+        angle = float(rng.choice([-1, 1]) * np.radians(rng.uniform(10, 35)))
+        pivot, _ = frame.point(centre)
+        c, sn = np.cos(angle), np.sin(angle)
+        rot = np.array([[c, -sn], [sn, c]])
+        _rigid_after(g, frame, centre, lambda p: (p - pivot) @ rot.T + pivot)
+        _keep_exit(g, frame)
+        return g, f"bend {np.degrees(angle):+.0f} deg at s={centre:.2f}"
+    if kind == "lengthen":
+        by = float(rng.uniform(0.5, 3.0))
+        _, d = frame.point(centre)
+        _rigid_after(g, frame, centre, lambda p: p + by * d)
+        _keep_exit(g, frame)
+        return g, f"lengthen +{by:.2f} m at s={centre:.2f}"
+    raise ValueError(f"unknown mutation {kind!r}; one of {MUTATIONS}")
