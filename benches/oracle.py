@@ -2,10 +2,11 @@
 default training run's env config: success on the suite and on random galleries of every
 family at difficulties 0, 0.5 and 1 (seeds from 3,000,000 up, disjoint from training's and the
 evaluation's), time to exit against the top-speed bound, coverage across the corridor, and
-the oracle's planning time per gallery. For every gallery the oracle fails, the certificate's
-verdict and margin there.
+the oracle's planning time per gallery; with ``--adversarial N``, also N certified mutants of
+the suite's and random galleries (``vl_gym.lab.adversarial``). For every gallery the oracle
+fails, the certificate's verdict and margin there.
 
-    .venv/bin/python benches/oracle.py [--per-stratum 10] [--json FILE]
+    .venv/bin/python benches/oracle.py [--per-stratum 10] [--adversarial 0] [--json FILE]
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ import vl_gym
 import vl_gym.config
 from vl_gym.baselines import CentreLinePlanner, GeometricPlanner, OraclePlanner
 from vl_gym.config import read_config_file
+from vl_gym.lab.adversarial import certified_mutants
 from vl_gym.lab.rollout import run_batch
 
 SEED = 3_000_000
@@ -40,13 +42,22 @@ def galleries(per_stratum: int) -> dict[str, list]:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--per-stratum", type=int, default=10)
+    ap.add_argument("--adversarial", type=int, default=0)
     ap.add_argument("--json")
     args = ap.parse_args()
     env = read_config_file("configs/train/ppo_gallery.toml")["env"]
     for key in ("disturbances", "randomize", "gallery"):
         env.pop(key, None)
     out: dict = {}
-    for set_name, gal in galleries(args.per_stratum).items():
+    sets = galleries(args.per_stratum)
+    margins = {}
+    if args.adversarial:
+        t = time.perf_counter()
+        mutants, tried = certified_mutants(args.adversarial, env, list(vl_gym.suite_galleries()), log=lambda *_: None)
+        sets["adversarial"] = [(m["gallery"], SEED) for m in mutants]
+        margins = {i: m["margin_m"] for i, m in enumerate(mutants)}
+        print(f"adversarial: {len(mutants)} certified of {tried} mutants ({time.perf_counter() - t:.0f} s)", flush=True)
+    for set_name, gal in sets.items():
         for name, planner in PLANNERS.items():
             t = time.perf_counter()
             rows, _ = run_batch(planner, env, 0, len(gal), galleries=gal)
@@ -63,6 +74,9 @@ def main() -> None:
                 failed = []
                 for i in np.flatnonzero(ok < 1):
                     g, seed = gal[i]
+                    if set_name == "adversarial":  # certified when kept
+                        failed.append({"gallery": g, "passable": True, "margin_m": margins[i]})
+                        continue
                     cert = vl_gym.check_gallery(g, seed=seed, sensing=env["sensing"])
                     failed.append(
                         {"gallery": g, "seed": seed, "passable": cert["passable"], "margin_m": cert["margin_m"]}

@@ -1,6 +1,7 @@
 """Evaluate a learned policy against the analytic planners (``vl-gym evaluate``, ``training/evaluate.py``).
 
-    vl-gym evaluate --model runs/<name>/model.zip [--n-galleries 25] [--difficulties 0,0.5,1] [--json FILE]
+    vl-gym evaluate --model runs/<name>/model.zip [--n-galleries 25] [--difficulties 0,0.5,1]
+                    [--adversarial N] [--json FILE]
 
 Five planners -- ``learned`` (the model), ``paper`` (PaperSchedule, Eqs. 13-15), ``geometric``
 (GeometricPlanner), ``centreline`` (CentreLinePlanner, a heuristic that sees the whole gallery)
@@ -8,13 +9,18 @@ and ``oracle`` (OraclePlanner, the search over the formation's configurations) -
 (a) the 30 hand-designed galleries of the suite (``configs/galleries/``, never trained on),
 (b) held-out random galleries stratified by family and difficulty (``--n-galleries`` per
 family and difficulty, 4 x 3 x 25 = 300 by default; seeds from 2,000,000 up, disjoint from
-training and from its periodic evaluation) and (c) the paper's gallery. Writes, next to the
+training and from its periodic evaluation), (c) the paper's gallery and, with
+``--adversarial N``, (d) N certified mutants of the suite's and random galleries and the
+galleries climbed against the policy (:mod:`vl_gym.lab.adversarial`). Writes, next to the
 model unless ``--out``: ``report.md`` (success with a 95 % Wilson interval, time to exit,
 coverage across the corridor, clearance; a table per suite gallery and per stratum),
 ``episodes.csv`` (one row per episode), ``summary.csv`` (mean and standard deviation per
 planner and gallery set), ``evaluation.json`` (also ``--json FILE``) and plots:
-``suite.png`` (every planner through every suite gallery), ``success_by_family.png``,
-``trajectories.png`` and ``theta.png`` (the paper's gallery, as its Fig. 14).
+``suite.png`` (every planner's path through every suite gallery), ``suite_footprints*.png``
+(each planner's formation every 0.75 m, coloured by joint angle), ``success_by_family.png``,
+``trajectories.png`` and ``theta.png`` (the paper's gallery, as its Fig. 14) and, with
+``--adversarial``, ``adversarial_*.png`` (the worst mutants, every planner's footprints) and
+``adversarial_galleries.json``.
 """
 
 from __future__ import annotations
