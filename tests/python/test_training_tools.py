@@ -54,7 +54,13 @@ def test_imitation_fits_the_oracle_and_saves_a_loadable_run(tmp_path, monkeypatc
     monkeypatch.setattr(GallerySB3VecEnv, "set_gallery", lambda self, g=None: (applied.append(g), original(self, g)))
     # 4 m courses: the oracle's episodes end within the first iteration's 128 steps per env.
     env = {"gallery": {"kind": "random", "length_m": [4.0, 4.0]}}
-    imitation = {"iterations": 2, "steps_per_iteration": 1024, "epochs": 4, "galleries_per_iteration": 6}
+    imitation = {
+        "iterations": 2,
+        "steps_per_iteration": 1024,
+        "epochs": 4,
+        "teacher": "oracle",
+        "galleries_per_iteration": 6,
+    }
     cfg = _cfg(tmp_path, total_timesteps=0, env=env, imitation=imitation)
     run = train(cfg, progress=False)
     # Each iteration flies its own pool of fresh galleries of the env's generator, then the env's own again.

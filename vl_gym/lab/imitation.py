@@ -1,6 +1,11 @@
 """Imitation (DAgger): a policy that reads only the observation, taught by a planner that sees
-the whole gallery: the search-based OraclePlanner (``teacher = "oracle"``), or the
-CentreLinePlanner heuristic (``"centreline"``).
+the whole gallery: the CentreLinePlanner heuristic (``teacher = "centreline"``, the default),
+or the search-based OraclePlanner (``"oracle"``). Taught by the oracle, the default run's
+student is far worse so far than taught by the heuristic (seed 0: 0.65 on held-out random
+galleries, where the heuristic's students score about 0.99; 0 on the paper's gallery), and its
+fit stalls (loss 0.6 of the labels' spread): the oracle's plan is global (its heading and
+offset and where it stops to fold depend on the whole course), which the student does not
+recover from its observation.
 
 Each iteration rolls out a mixture — the expert's action with probability ``beta``, else the
 student's (plus Gaussian exploration noise) — on random galleries of the training generator,
@@ -10,10 +15,11 @@ entry in units of its labels' spread). ``beta`` starts at 1 (the expert drives) 
 geometrically, so later iterations collect the states the student itself reaches (Ross et al.,
 2011).
 
-The oracle searches each course before it flies it (about a second of CPU), so each iteration
-draws ``galleries_per_iteration`` fresh galleries of the env's generator (a ``pool``, seeded
-from the run's ``"imitation"`` streams) and flies each several times, under fresh
-disturbances; the oracle searches each once. 0 flies a fresh gallery every episode.
+The oracle searches each course before it flies it (one to several seconds of CPU), so with
+``galleries_per_iteration`` > 0 each iteration draws that many fresh galleries of the env's
+generator (a ``pool``, seeded from the run's ``"imitation"`` streams) and flies each several
+times, under fresh disturbances; the oracle searches each once. 0 (the default) flies a fresh
+gallery every episode.
 
 The student is the SB3 policy of the run (``model.policy``), trained on the observations as
 the run's ``VecNormalize`` normalises them, so the result loads, evaluates and fine-tunes like
@@ -57,9 +63,9 @@ class ImitationConfig:
     learning_rate: float = 1e-3
     beta_decay: float = 0.5
     noise_std: float = 0.1
-    teacher: str = "oracle"
-    margin_m: float = 0.04
-    galleries_per_iteration: int = 64
+    teacher: str = "centreline"
+    margin_m: float = 0.025
+    galleries_per_iteration: int = 0
     log_std: float = -1.6
     save_dataset: bool = False
 
