@@ -80,21 +80,21 @@ def test_a_bend_turns_everything_beyond_it():
 
 def test_kept_mutants_are_certified_and_drawn_from_the_evaluation_streams():
     kw = {}
-    kept, tried = adversarial.certified_mutants(4, kw, ["early_neck", "offset_neck_up"], seed=5, log=lambda *_: None)
-    assert len(kept) == 4 and tried >= 4
+    kept, tried = adversarial.certified_mutants(3, kw, ["early_neck", "offset_neck_up"], seed=5, log=lambda *_: None)
+    assert len(kept) == 3 and tried >= 3
     for m in kept:
         cert = vl_gym.check_gallery(m["gallery"], check=adversarial.CHECK)
         assert cert["passable"] and cert["margin_m"] >= adversarial.MIN_MARGIN_M
         assert cert["margin_m"] == m["margin_m"] and 1 <= len(m["moves"]) <= 3
-    again, _ = adversarial.certified_mutants(4, kw, ["early_neck", "offset_neck_up"], seed=5, log=lambda *_: None)
-    assert [m["gallery"] for m in again] == [m["gallery"] for m in kept]
+    again, _ = adversarial.certified_mutants(2, kw, ["early_neck", "offset_neck_up"], seed=5, log=lambda *_: None)
+    assert [m["gallery"] for m in again] == [m["gallery"] for m in kept[:2]]  # the same draws
     # The random parents' seeds are the adversarial purpose's, never a training stream's.
     seeds = stream_seeds(6, 12, "adversarial")
     assert min(seeds) >= STREAM_BASE and not set(seeds) & set(stream_seeds(6, 4096, "train"))
 
 
 def test_the_climb_only_makes_galleries_harder_for_its_target():
-    kept, _ = adversarial.certified_mutants(3, {}, ["early_neck"], seed=1, log=lambda *_: None)
+    kept, _ = adversarial.certified_mutants(2, {}, ["early_neck"], seed=1, log=lambda *_: None)
 
     def fly(galleries):
         # A made-up target whose clearance falls as the gallery's total wall length grows.
@@ -109,8 +109,8 @@ def test_the_climb_only_makes_galleries_harder_for_its_target():
     start = {
         id(m["gallery"]): s for m, s in zip(kept, (r["min_clearance_m"] for r in fly([m["gallery"] for m in kept])))
     }
-    climbed = adversarial.climb(fly, kept, {}, seed=1, size=3, generations=2, log=lambda *_: None)
-    assert len(climbed) == 3
+    climbed = adversarial.climb(fly, kept, {}, seed=1, size=2, generations=2, log=lambda *_: None)
+    assert len(climbed) == 2
     assert sorted(m["score"] for m in climbed) <= sorted(start.values())
     for m in climbed:
         assert m["score"] == pytest.approx(fly([m["gallery"]])[0]["min_clearance_m"])

@@ -142,7 +142,7 @@ def test_evaluate_model_that_is_no_model(tmp_path, capsys, no_work):
 def test_evaluate_creates_its_output_folders_first(tmp_path, capsys, monkeypatch):
     out, js = tmp_path / "a" / "out", tmp_path / "b" / "c" / "e.json"
 
-    def evaluate(model, n_galleries, difficulties, out_dir, json_path):
+    def evaluate(model, n_galleries, difficulties, out_dir, json_path, adversarial):
         assert out_dir.is_dir() and json_path.parent.is_dir()
 
     monkeypatch.setattr(vl_gym.lab.evaluate, "evaluate", evaluate)
