@@ -13,7 +13,7 @@ use crate::task::config::EnvConfig;
 use crate::task::env::{GalleryEnv, StepError, Task};
 use crate::task::spec::{Dtype, INFO, INFO_KEYS, Value};
 use crate::task::vec_env::{AutoresetMode, StepBuffers, VecEnv};
-use crate::world::config::{CourseConfig, FAMILY_NAMES};
+use crate::world::config::{CourseConfig, FAMILY_NAMES, MAX_POOL};
 use crate::world::course::Course;
 use crate::world::gallery::QUERY_REACH;
 use crate::world::suite::{SUITE, suite_gallery};
@@ -223,13 +223,14 @@ fn check_gallery(py: Python<'_>, config_json: &str, check_json: &str, seed: u64)
     Ok(serde_json::to_string(&cert.map_err(config_error)?).expect("certificates serialise"))
 }
 
-/// The core's constants that Python reports: the generator's family names and the reach of
-/// the clearance queries (m).
+/// The core's constants that Python reports: the generator's family names, the reach of the
+/// clearance queries (m) and the largest gallery pool.
 #[pyfunction]
 fn constants(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
     let d = PyDict::new(py);
     d.set_item("families", FAMILY_NAMES.to_vec())?;
     d.set_item("query_reach_m", QUERY_REACH)?;
+    d.set_item("max_pool", MAX_POOL)?;
     Ok(d)
 }
 

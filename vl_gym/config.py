@@ -46,6 +46,9 @@ FAMILIES: tuple[str, ...] = tuple(_CONSTANTS["families"])
 QUERY_REACH_M: float = _CONSTANTS["query_reach_m"]
 """How far the clearance queries read (m): clearances are reported up to this minus the radius."""
 
+MAX_POOL: int = _CONSTANTS["max_pool"]
+"""The most galleries a ``pool`` gallery holds."""
+
 
 def config_error(key: str, reason: str) -> ConfigError:
     """A ``ConfigError`` (a ``ValueError``) for ``key``, as the core raises them."""

@@ -106,12 +106,10 @@ def test_the_climb_only_makes_galleries_harder_for_its_target():
             for g in galleries
         ]
 
-    start = {
-        id(m["gallery"]): s for m, s in zip(kept, (r["min_clearance_m"] for r in fly([m["gallery"] for m in kept])))
-    }
+    start = sorted(r["min_clearance_m"] for r in fly([m["gallery"] for m in kept]))
     climbed = adversarial.climb(fly, kept, {}, seed=1, size=2, generations=2, log=lambda *_: None)
-    assert len(climbed) == 2
-    assert sorted(m["score"] for m in climbed) <= sorted(start.values())
+    # Slot by slot (the least clear first): a child replaces its parent only when it scores less.
+    assert len(climbed) == 2 and all(m["score"] <= s for m, s in zip(climbed, start))
     for m in climbed:
         assert m["score"] == pytest.approx(fly([m["gallery"]])[0]["min_clearance_m"])
         assert adversarial.certified(vl_gym.check_gallery(m["gallery"], check=adversarial.CHECK))

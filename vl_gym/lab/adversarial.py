@@ -78,19 +78,12 @@ def _mutant(parent: tuple[str, dict], rng: np.random.Generator) -> dict | None:
     return None if mutants.walls_cross(g) else {"gallery": g, "parent": label, "moves": moves}
 
 
-class Certifier:
-    """Certifies galleries on every core (the certificate releases the GIL)."""
-
-    def __init__(self, env_kwargs: dict, threads: int | None = None):
-        self.env_kwargs = env_kwargs
-        self.pool = ThreadPoolExecutor(max_workers=threads or os.cpu_count() or 1)
-        self.tried = 0
-
-    def margins(self, galleries: list[dict]) -> list[float | None]:
-        """Each gallery's certified margin (m), or None where it is not certified with ``MIN_MARGIN_M``."""
-        self.tried += len(galleries)
-        certs = self.pool.map(lambda g: certificate(g, self.env_kwargs), galleries)
-        return [c["margin_m"] if certified(c) else None for c in certs]
+def margins(galleries: list[dict], env_kwargs: dict) -> list[float | None]:
+    """Each gallery's certified margin (m), or None where it is not certified with
+    ``MIN_MARGIN_M``; on every core (the certificate releases the GIL)."""
+    with ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
+        certs = list(pool.map(lambda g: certificate(g, env_kwargs), galleries))
+    return [c["margin_m"] if certified(c) else None for c in certs]
 
 
 def certified_mutants(
@@ -100,17 +93,17 @@ def certified_mutants(
     candidates were tried. Raises if ``max_tries`` (default 20 n) pass without ``n`` kept."""
     rng = np.random.default_rng(stream_seeds(seed, 1, "adversarial")[0])
     pool = parents(env_kwargs, suite, max(n // 4, 12), seed + 1)
-    cert = Certifier(env_kwargs)
     kept: list[dict] = []
-    t0, batch, max_tries = time.perf_counter(), 4 * (os.cpu_count() or 1), max_tries or 20 * n
+    t0, tried, batch, max_tries = time.perf_counter(), 0, 4 * (os.cpu_count() or 1), max_tries or 20 * n
     while len(kept) < n:
-        if cert.tried >= max_tries:
-            raise RuntimeError(f"only {len(kept)} of {cert.tried} mutants certified; wanted {n}")
+        if tried >= max_tries:
+            raise RuntimeError(f"only {len(kept)} of {tried} mutants certified; wanted {n}")
         candidates = [m for m in (_mutant(pool[rng.integers(len(pool))], rng) for _ in range(batch)) if m]
-        margins = cert.margins([c["gallery"] for c in candidates])
-        kept += [{**c, "margin_m": m} for c, m in zip(candidates, margins) if m is not None]
-        log(f"adversarial: {min(len(kept), n)}/{n} certified of {cert.tried} tried, {time.perf_counter() - t0:.0f} s")
-    return kept[:n], cert.tried
+        tried += len(candidates)
+        found = margins([c["gallery"] for c in candidates], env_kwargs)
+        kept += [{**c, "margin_m": m} for c, m in zip(candidates, found) if m is not None]
+        log(f"adversarial: {min(len(kept), n)}/{n} certified of {tried} tried, {time.perf_counter() - t0:.0f} s")
+    return kept[:n], tried
 
 
 def _scores(rows: list[dict]) -> np.ndarray:
@@ -128,20 +121,17 @@ def climb(
     scores = _scores(fly([m["gallery"] for m in pool]))
     order = np.argsort(np.where(scores < 0, np.inf, scores))[:size]
     population = [{**pool[i], "score": float(scores[i])} for i in order if scores[i] >= 0]
-    cert = Certifier(env_kwargs)
     for gen in range(generations):
-        live = [i for i, m in enumerate(population) if m["score"] >= 0]
         children = {}
-        for i in live:
-            child = _mutant((population[i]["parent"], population[i]["gallery"]), rng)
+        for i, m in enumerate(population):
+            child = _mutant((m["parent"], m["gallery"]), rng) if m["score"] >= 0 else None
             if child:
-                children[i] = {**child, "moves": population[i]["moves"] + child["moves"]}
-        idx = list(children)
-        margins = cert.margins([children[i]["gallery"] for i in idx])
-        ok = [i for i, m in zip(idx, margins) if m is not None]
-        for i, sc in zip(ok, _scores(fly([children[i]["gallery"] for i in ok])) if ok else []):
+                children[i] = {**child, "moves": m["moves"] + child["moves"]}
+        found = margins([c["gallery"] for c in children.values()], env_kwargs)
+        ok = {i: mg for i, mg in zip(children, found) if mg is not None}
+        for (i, mg), sc in zip(ok.items(), _scores(fly([children[i]["gallery"] for i in ok])) if ok else []):
             if sc < population[i]["score"]:
-                population[i] = {**children[i], "margin_m": margins[idx.index(i)], "score": float(sc)}
+                population[i] = {**children[i], "margin_m": mg, "score": float(sc)}
         failed = sum(m["score"] < 0 for m in population)
         log(f"adversarial climb {gen + 1}/{generations}: {failed}/{len(population)} failed by the target")
     return population

@@ -34,11 +34,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ..config import config_error
+from ..config import MAX_POOL, config_error
 from .seeds import stream_seeds
 
 TEACHERS = ("oracle", "centreline")
-MAX_POOL = 65_536  # the core's largest gallery pool
 
 
 @dataclass
