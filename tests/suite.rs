@@ -6,6 +6,7 @@ use vl_gym::task::env::Task;
 use vl_gym::world::build::build_course;
 use vl_gym::world::config::CourseConfig;
 use vl_gym::world::course::Course;
+use vl_gym::world::generator::Footprint;
 use vl_gym::world::suite::{SUITE, suite_gallery};
 
 /// Room kept beyond the formation's half-span at θ_min plus the agent radius, each side (m).
@@ -13,7 +14,8 @@ const MARGIN: f64 = 0.01;
 
 fn course(name: &str, half_width: f64) -> Course {
     let cfg = CourseConfig::Suite { name: name.into() };
-    build_course(&cfg, half_width, &mut rand::rngs::StdRng::seed_from_u64(0)).unwrap()
+    let foot = Footprint { half_width_m: half_width, length_m: 0.41 };
+    build_course(&cfg, &foot, &mut rand::rngs::StdRng::seed_from_u64(0)).unwrap()
 }
 
 /// The widest free run across the centre line's normal at arc length `s` (m), to 5 mm.

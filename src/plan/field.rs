@@ -1,7 +1,8 @@
 //! A grid of exact wall distances, each measured when first read, for cheap bounds: the
 //! signed distance is 1-Lipschitz, so at a point δ from a node it lies within δ of the node's.
 //! Beyond a wall's open end it is not (the side there is that of the end segment, so the sign
-//! flips across the segment's extension): nodes beyond an end, or nearly, give no bounds. The searches test only
+//! flips across the segment's extension): nodes beyond an end, or nearly, give no bounds (a
+//! closed wall, an obstacle's outline, has no end). The searches test only
 //! the agents whose bounds could make them the nearest to a wall.
 
 use crate::sim::geometry::Vec2;
@@ -36,6 +37,7 @@ impl<'a> DistanceField<'a> {
         let ends = gallery
             .walls()
             .iter()
+            .filter(|w| !w.is_closed())
             .flat_map(|w| {
                 let (p, n) = (w.points(), w.points().len());
                 [(p[0], (p[0] - p[1]).normalize()), (p[n - 1], (p[n - 1] - p[n - 2]).normalize())]

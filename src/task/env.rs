@@ -26,6 +26,7 @@ use crate::world::build::CourseSource;
 use crate::world::config::CourseConfig;
 use crate::world::course::Course;
 use crate::world::gallery::{agent_collisions, first_overlap};
+use crate::world::generator::Footprint;
 use rand::{RngExt, SeedableRng, rngs::StdRng};
 use rand_distr::{Distribution, StandardNormal};
 use std::f64::consts::PI;
@@ -124,6 +125,8 @@ pub struct Task {
     pub theta_min: f64,
     /// Half-span at θ_min plus the agent radius: the narrowest half-corridor it fits (m).
     pub passable_half_width: f64,
+    /// The formation folded at θ_min, as the random galleries leave room for it.
+    pub footprint: Footprint,
     /// Single integrators, nothing disturbed or randomised: the simulator steps keep the
     /// agents in their lanes through an env step (see [`crate::task::lanes`]).
     pub undisturbed: bool,
@@ -135,6 +138,10 @@ impl Task {
         let linkage = cfg.validate()?;
         let theta_min = cfg.limits.theta_min_deg.to_radians();
         let passable_half_width = half_span(&linkage, theta_min) + cfg.agents.radius_m;
+        let footprint = Footprint {
+            half_width_m: passable_half_width,
+            length_m: length_along(&linkage, theta_min) + 2.0 * cfg.agents.radius_m,
+        };
         let start = placeholders(&linkage, &Reference::straight(Vec2::zeros(), 0.0, linkage.n_joints()));
         if let Some((i, j)) = first_overlap(&start, cfg.agents.radius_m) {
             return Err(ConfigError::new(
@@ -146,19 +153,19 @@ impl Task {
                 ),
             ));
         }
-        let courses = CourseSource::new(&cfg.gallery, passable_half_width)?;
+        let courses = CourseSource::new(&cfg.gallery, &footprint)?;
         let spec = EnvSpec::new(&cfg, linkage.n_joints());
         let undisturbed = cfg.agents.robot_model() == RobotModel::SingleIntegrator
             && cfg.disturbances.is_off()
             && cfg.randomize == RandomizeConfig::default();
-        let task = Self { cfg, linkage, spec, courses, theta_min, passable_half_width, undisturbed };
+        let task = Self { cfg, linkage, spec, courses, theta_min, passable_half_width, footprint, undisturbed };
         task.check_start(&task.courses)?;
         Ok(task)
     }
 
     /// A course config for single episodes, validated (fixed ones built) for this formation.
     pub fn course_source(&self, cfg: &CourseConfig) -> Result<CourseSource> {
-        let source = CourseSource::new(cfg, self.passable_half_width)?;
+        let source = CourseSource::new(cfg, &self.footprint)?;
         self.check_start(&source)?;
         Ok(source)
     }
@@ -587,6 +594,18 @@ fn placeholders_into(linkage: &Linkage, reference: &Reference, out: &mut [Vec2])
 /// Half-span across the heading of the formation at joint angle θ₁ = `theta`, other joints
 /// straight (m): the larger of the two sides of the symmetric arrow.
 fn half_span(linkage: &Linkage, theta: f64) -> f64 {
+    shape(linkage, theta).iter().map(|q| q.y.abs()).fold(0.0, f64::max)
+}
+
+/// The extent along the heading of the formation at first joint angle `theta`, the other
+/// joints straight (m, agents' centres).
+fn length_along(linkage: &Linkage, theta: f64) -> f64 {
+    let p = shape(linkage, theta);
+    p.iter().map(|q| q.x).fold(f64::NEG_INFINITY, f64::max) - p.iter().map(|q| q.x).fold(f64::INFINITY, f64::min)
+}
+
+/// The agents at first joint angle `theta`, the other joints straight, heading +x from the origin.
+fn shape(linkage: &Linkage, theta: f64) -> Vec<Vec2> {
     let nj = linkage.n_joints();
     let mut th = vec![PI; nj];
     if nj > 0 {
@@ -596,7 +615,7 @@ fn half_span(linkage: &Linkage, theta: f64) -> f64 {
     let mut p = vec![Vec2::zeros(); linkage.n_agents()];
     linkage.link_frames(&Pose2::new(0.0, 0.0, attitude_from_heading(0.0, &th)), &th, &mut frames);
     linkage.placeholders_from_frames(&frames, &mut p);
-    p.iter().map(|q| q.y.abs()).fold(0.0, f64::max)
+    p
 }
 
 #[cfg(test)]

@@ -6,7 +6,7 @@ use crate::sim::geometry::Vec2;
 use crate::world::config::{CourseConfig, GalleryConfig, RandomGalleryConfig, WallConfig};
 use crate::world::course::Course;
 use crate::world::gallery::{Gallery, Wall};
-use crate::world::generator::{random_course, random_course_into};
+use crate::world::generator::{Footprint, random_course, random_course_into};
 use crate::world::suite::suite_gallery;
 use rand::{Rng, RngExt, SeedableRng};
 use std::sync::{Arc, OnceLock};
@@ -20,16 +20,14 @@ pub fn build_gallery(cfg: &GalleryConfig) -> Result<Gallery> {
     }
 }
 
-/// Builds the course a config names; random courses draw from `rng`. `passable_half_width`
-/// is the formation's half-span at θ_min plus the agent radius (m).
-pub fn build_course(cfg: &CourseConfig, passable_half_width: f64, rng: &mut impl Rng) -> Result<Course> {
+/// Builds the course a config names; random courses draw from `rng`, for a formation of
+/// footprint `foot` (folded at θ_min).
+pub fn build_course(cfg: &CourseConfig, foot: &Footprint, rng: &mut impl Rng) -> Result<Course> {
     match cfg {
         CourseConfig::Paper {} => Ok(Course::paper()),
-        CourseConfig::Random(r) => Ok(random_course(r, passable_half_width, rng)),
-        CourseConfig::Pool { size, seed, random } => {
-            Ok(pool_member(random, passable_half_width, *seed, rng.random_range(0..*size)))
-        }
-        CourseConfig::Suite { name } => build_course(&suite_gallery(name)?.course_config(), passable_half_width, rng),
+        CourseConfig::Random(r) => Ok(random_course(r, foot, rng)),
+        CourseConfig::Pool { size, seed, random } => Ok(pool_member(random, foot, *seed, rng.random_range(0..*size))),
+        CourseConfig::Suite { name } => build_course(&suite_gallery(name)?.course_config(), foot, rng),
         CourseConfig::Walls { walls, centerline, start_s, exit_s } => {
             let cl: Vec<Vec2> = centerline.iter().map(|p| Vec2::new(p[0], p[1])).collect();
             let length: f64 = cl.windows(2).map(|w| (w[1] - w[0]).norm()).sum();
@@ -63,11 +61,11 @@ fn walls_of(cfg: &[WallConfig]) -> Result<Vec<Wall>> {
 }
 
 /// Member `i` of the pool `seed`: a random course from its own stream.
-fn pool_member(cfg: &RandomGalleryConfig, passable_half_width: f64, seed: u64, i: usize) -> Course {
+fn pool_member(cfg: &RandomGalleryConfig, foot: &Footprint, seed: u64, i: usize) -> Course {
     let mut key = [0u8; 32];
     key[..8].copy_from_slice(&seed.to_le_bytes());
     key[8..16].copy_from_slice(&(i as u64).to_le_bytes());
-    random_course(cfg, passable_half_width, &mut rand::rngs::StdRng::from_seed(key))
+    random_course(cfg, foot, &mut rand::rngs::StdRng::from_seed(key))
 }
 
 /// Random courses built once, when an episode first draws from them (so validating a config
@@ -77,7 +75,7 @@ pub struct Pool {
     random: RandomGalleryConfig,
     size: usize,
     seed: u64,
-    passable_half_width: f64,
+    foot: Footprint,
     members: OnceLock<Arc<[Arc<Course>]>>,
 }
 
@@ -85,9 +83,7 @@ impl Pool {
     /// The members, built on the first call.
     pub fn members(&self) -> &[Arc<Course>] {
         self.members.get_or_init(|| {
-            (0..self.size)
-                .map(|i| Arc::new(pool_member(&self.random, self.passable_half_width, self.seed, i)))
-                .collect()
+            (0..self.size).map(|i| Arc::new(pool_member(&self.random, &self.foot, self.seed, i))).collect()
         })
     }
 
@@ -104,28 +100,27 @@ pub enum CourseSource {
     Fixed(Arc<Course>),
     /// Courses built once; each episode draws one.
     Pool(Arc<Pool>),
-    /// A fresh random course every episode, for a formation of this passable half-width (m).
-    Random(RandomGalleryConfig, f64),
+    /// A fresh random course every episode, for a formation of this footprint.
+    Random(Box<RandomGalleryConfig>, Footprint),
 }
 
 impl CourseSource {
-    /// Validates `cfg` and builds a fixed course once (a pool is built when first drawn from);
-    /// `passable_half_width` is the formation's half-span at θ_min plus the agent radius (m).
-    /// Errors name keys under `gallery`.
-    pub fn new(cfg: &CourseConfig, passable_half_width: f64) -> Result<Self> {
+    /// Validates `cfg` and builds a fixed course once (a pool is built when first drawn from),
+    /// for a formation of footprint `foot`. Errors name keys under `gallery`.
+    pub fn new(cfg: &CourseConfig, foot: &Footprint) -> Result<Self> {
         cfg.validate()?;
         match cfg {
-            CourseConfig::Random(rc) => Ok(Self::Random(rc.clone(), passable_half_width)),
+            CourseConfig::Random(rc) => Ok(Self::Random(Box::new(rc.clone()), *foot)),
             CourseConfig::Pool { size, seed, random } => Ok(Self::Pool(Arc::new(Pool {
                 random: random.clone(),
                 size: *size,
                 seed: *seed,
-                passable_half_width,
+                foot: *foot,
                 members: OnceLock::new(),
             }))),
             fixed => {
                 let mut unused = rand::rngs::StdRng::seed_from_u64(0);
-                Ok(Self::Fixed(Arc::new(build_course(fixed, passable_half_width, &mut unused)?)))
+                Ok(Self::Fixed(Arc::new(build_course(fixed, foot, &mut unused)?)))
             }
         }
     }
@@ -139,8 +134,8 @@ impl CourseSource {
                 let members = p.members();
                 *course = members[rng.random_range(0..members.len())].clone();
             }
-            (Self::Random(rc, half_width), Some(c)) => random_course_into(rc, *half_width, rng, c),
-            (Self::Random(rc, half_width), None) => *course = Arc::new(random_course(rc, *half_width, rng)),
+            (Self::Random(rc, foot), Some(c)) => random_course_into(rc, foot, rng, c),
+            (Self::Random(rc, foot), None) => *course = Arc::new(random_course(rc, foot, rng)),
         }
     }
 }

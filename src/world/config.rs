@@ -1,7 +1,7 @@
 //! The world's configs, validated: walls, the scenarios' gallery, the RL task's course
 //! and the random-gallery generator's settings.
 
-use crate::error::{ConfigError, Result, require_at_most, require_non_negative, require_positive};
+use crate::error::{ConfigError, Result, require_at_most, require_non_negative, require_positive, require_up_to};
 use crate::world::gallery::Side;
 use serde::{Deserialize, Serialize};
 
@@ -62,7 +62,9 @@ impl Default for FamilyWeights {
 
 /// Random-gallery generator settings: a mixture of families of galleries. `difficulty` in
 /// [0, 1] scales every "hard" knob: how narrow and how many the necks are, how far they are
-/// offset, how often a constriction is one-sided and how much the corridor turns.
+/// offset, how often a constriction is one-sided and how much the corridor turns, and of the
+/// coverage knobs (off by default) how often ramps are short and thin walls stand, how many
+/// sections a gallery has and how tight its bends are.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct RandomGalleryConfig {
@@ -89,13 +91,40 @@ pub struct RandomGalleryConfig {
     pub max_offset_m: f64,
     /// Chance that a neck is one-sided (one wall stays), scaled by difficulty. Default 0.3.
     pub one_sided_prob: f64,
-    /// Largest total turn of the centre line, scaled by difficulty (deg). Default 90.
+    /// Largest total turn of the centre line, scaled by difficulty (deg), at most 360: beyond
+    /// 180° a bend is always an S-bend (two opposite arcs, each at most 180°). Default 90.
     pub max_turn_deg: f64,
     /// Chance that a gallery's walls have sharp corners (else smooth). Default 0.5.
     pub sharp_prob: f64,
     /// Free half-width kept beyond the formation's half-span at θ_min plus the agent radius
     /// at the narrowest (m). Default 0.02.
     pub margin_m: f64,
+    /// Chance that a neck's ramps are short (each 0.02 to 0.1 m long: its offset is a near
+    /// step), scaled by difficulty. Default 0 (off).
+    pub short_ramp_prob: f64,
+    /// Chance, scaled by difficulty, of each thin wall on an open straight stretch: a blade
+    /// (0.02 m thick, free-standing across the centre line) or a tooth (a 0.02 m wall sticking
+    /// out of one side across the centre line), passed on one side; up to 3 a stretch. Default 0 (off).
+    pub blade_prob: f64,
+    /// Chance that a gallery is a wide hall, its open half-width drawn from
+    /// `wide_hall_half_width_m` instead (not scaled by difficulty: a wide hall is no harder by
+    /// itself, what stands in it is). Default 0 (off).
+    pub wide_hall_prob: f64,
+    /// Half-width range of a wide hall (m). Default [1.5, 4].
+    pub wide_hall_half_width_m: [f64; 2],
+    /// Most sections, each a family's gallery of `length_m` joined end to end; at difficulty d a
+    /// gallery has up to 1 + round(d·(max − 1)). Default 1 (one section, as the generator had).
+    pub max_sections: usize,
+    /// Inner wall radius of bends at difficulty 1 (m): at difficulty d it is 0.8 + d·(this − 0.8),
+    /// and never below what the folded formation needs (see the generator's docs). Default 0.8
+    /// (every bend's inner wall 0.8 m or more, as the generator had).
+    pub min_inner_radius_m: f64,
+    /// If set, the way past every constriction (a band of the passable width plus the margin)
+    /// has its middle within this of the centre line (m): offsets and one-sided necks are pulled
+    /// in, blades and teeth reach no further. The certificate searches within its
+    /// `max_lateral_m` of the centre line (0.6 m by default), so 0.45 keeps every way in its
+    /// reach. Default unset: no bound (a one-sided neck may lie as far out as the hall allows).
+    pub reach_m: Option<f64>,
 }
 
 impl Default for RandomGalleryConfig {
@@ -114,6 +143,13 @@ impl Default for RandomGalleryConfig {
             max_turn_deg: 90.0,
             sharp_prob: 0.5,
             margin_m: 0.02,
+            short_ramp_prob: 0.0,
+            blade_prob: 0.0,
+            wide_hall_prob: 0.0,
+            wide_hall_half_width_m: [1.5, 4.0],
+            max_sections: 1,
+            min_inner_radius_m: 0.8,
+            reach_m: None,
         }
     }
 }
@@ -169,12 +205,35 @@ impl RandomGalleryConfig {
         }
         check_fraction(&format!("{key}.one_sided_prob"), self.one_sided_prob)?;
         check_fraction(&format!("{key}.sharp_prob"), self.sharp_prob)?;
-        if !(0.0..=180.0).contains(&self.max_turn_deg) {
-            return Err(ConfigError::new(format!("{key}.max_turn_deg"), "must lie in [0, 180]"));
+        if !(0.0..=360.0).contains(&self.max_turn_deg) {
+            return Err(ConfigError::new(format!("{key}.max_turn_deg"), "must lie in [0, 360]"));
         }
         require_non_negative(&format!("{key}.margin_m"), self.margin_m)?;
         if self.margin_m > 10.0 {
             return Err(ConfigError::new(format!("{key}.margin_m"), "must be at most 10 m"));
+        }
+        check_fraction(&format!("{key}.short_ramp_prob"), self.short_ramp_prob)?;
+        check_fraction(&format!("{key}.blade_prob"), self.blade_prob)?;
+        check_fraction(&format!("{key}.wide_hall_prob"), self.wide_hall_prob)?;
+        check_range(&format!("{key}.wide_hall_half_width_m"), self.wide_hall_half_width_m, 100.0)?;
+        if !(1..=20).contains(&self.max_sections) {
+            return Err(ConfigError::new(format!("{key}.max_sections"), "must lie in 1..=20"));
+        }
+        let longest = self.max_sections as f64 * self.length_m[1];
+        if longest > 1000.0 {
+            return Err(ConfigError::new(
+                format!("{key}.max_sections"),
+                format!("max_sections × length_m[1] must be at most 1000 m, got {longest} m"),
+            ));
+        }
+        if !(0.1..=10.0).contains(&self.min_inner_radius_m) {
+            return Err(ConfigError::new(
+                format!("{key}.min_inner_radius_m"),
+                format!("must lie in [0.1, 10] m, got {}", self.min_inner_radius_m),
+            ));
+        }
+        if let Some(r) = self.reach_m {
+            require_up_to(&format!("{key}.reach_m"), r, 100.0, "m")?;
         }
         Ok(())
     }
@@ -248,5 +307,42 @@ impl CourseConfig {
 impl Default for CourseConfig {
     fn default() -> Self {
         CourseConfig::Random(RandomGalleryConfig::default())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_coverage_knobs_are_checked_by_their_dotted_names() {
+        let with = |f: fn(&mut RandomGalleryConfig)| {
+            let mut c = RandomGalleryConfig::default();
+            f(&mut c);
+            c.validate("gallery.random").map_err(|e| e.key)
+        };
+        assert_eq!(with(|_| {}), Ok(()));
+        let turned_up = |c: &mut RandomGalleryConfig| {
+            (c.short_ramp_prob, c.blade_prob, c.wide_hall_prob, c.max_sections) = (1.0, 1.0, 1.0, 3);
+            (c.min_inner_radius_m, c.max_turn_deg, c.reach_m) = (0.1, 360.0, Some(0.45));
+        };
+        assert_eq!(with(turned_up), Ok(()));
+        type Edit = fn(&mut RandomGalleryConfig);
+        let bad: [(Edit, &str); 9] = [
+            (|c| c.short_ramp_prob = 1.5, "short_ramp_prob"),
+            (|c| c.blade_prob = -0.1, "blade_prob"),
+            (|c| c.wide_hall_prob = f64::NAN, "wide_hall_prob"),
+            (|c| c.wide_hall_half_width_m = [3.0, 2.0], "wide_hall_half_width_m"),
+            (|c| c.max_sections = 0, "max_sections"),
+            (|c| (c.max_sections, c.length_m) = (20, [4.0, 100.0]), "max_sections"),
+            (|c| c.min_inner_radius_m = 0.05, "min_inner_radius_m"),
+            (|c| c.max_turn_deg = 400.0, "max_turn_deg"),
+            (|c| c.reach_m = Some(0.0), "reach_m"),
+        ];
+        for (f, key) in bad {
+            assert_eq!(with(f), Err(format!("gallery.random.{key}")));
+        }
+        let unknown = serde_json::from_str::<RandomGalleryConfig>(r#"{"blades": 1.0}"#).unwrap_err();
+        assert!(unknown.to_string().contains("unknown field `blades`"), "{unknown}");
     }
 }

@@ -116,6 +116,12 @@ impl Wall {
         &self.points
     }
 
+    /// Whether the wall closes on itself (its last vertex is its first): an obstacle's outline,
+    /// with no open end.
+    pub fn is_closed(&self) -> bool {
+        self.points.len() > 2 && self.points.first() == self.points.last()
+    }
+
     /// Distance along the unit ray `origin + t·dir` to its first crossing of the wall, or
     /// `max` if it crosses none within `max` (m).
     pub fn ray(&self, origin: Vec2, dir: Vec2, max: f64) -> f64 {
@@ -233,10 +239,12 @@ impl Gallery {
         end_normals.reserve(count);
         for w in &walls {
             let m = w.free_normals.len();
+            // A closed wall's first and last segments meet at an interior vertex.
+            let closed = w.is_closed();
             for (s, pts) in w.points.windows(2).enumerate() {
                 let n = w.free_normals[s];
-                let n_a = if s > 0 { w.free_normals[s - 1] + n } else { n };
-                let n_b = if s + 1 < m { n + w.free_normals[s + 1] } else { n };
+                let n_a = if s > 0 || closed { w.free_normals[(s + m - 1) % m] + n } else { n };
+                let n_b = if s + 1 < m || closed { n + w.free_normals[(s + 1) % m] } else { n };
                 if left_of(pts[1] - pts[0]).dot(&n) > 0.0 {
                     segments.push(Segment::new(pts[0], pts[1]));
                     end_normals.push([to_f32(n_a), to_f32(n_b)]);
@@ -586,7 +594,8 @@ mod tests {
                 ..Default::default()
             };
             let mut rng = <rand::rngs::StdRng as rand::SeedableRng>::seed_from_u64(seed + 5);
-            crate::world::generator::random_course(&cfg, 0.23, &mut rng).gallery
+            let foot = crate::world::generator::Footprint { half_width_m: 0.23, length_m: 0.41 };
+            crate::world::generator::random_course(&cfg, &foot, &mut rng).gallery
         });
         for g in std::iter::once(Gallery::paper()).chain(random) {
             // Within the walls' extent: beyond their open ends the side is a convention.
@@ -623,6 +632,30 @@ mod tests {
                 }
                 p.x += 0.047;
             }
+        }
+    }
+
+    #[test]
+    fn a_closed_wall_is_an_obstacle_with_no_open_end() {
+        // An L closing at its reflex corner, counter-clockwise: solid inside.
+        let l = [[1.0, 1.0], [1.0, 2.0], [0.0, 2.0], [0.0, 0.0], [2.0, 0.0], [2.0, 1.0], [1.0, 1.0]];
+        let wall = Wall::new(&l, Side::Left, "l").unwrap();
+        assert!(wall.is_closed() && !Wall::new(&l[..4], Side::Left, "l").unwrap().is_closed());
+        let g = Gallery::from_walls(vec![wall]);
+        for (p, inside) in [
+            ([0.9, 0.9], true),
+            ([0.99, 1.5], true),
+            ([1.5, 0.99], true),
+            ([1.05, 1.05], false),
+            ([1.01, 1.5], false),
+            ([1.5, 1.01], false),
+            ([-0.05, 1.0], false),
+            ([2.5, 2.5], false),
+        ] {
+            let p = Vec2::new(p[0], p[1]);
+            let d = g.signed_distance(p);
+            assert_eq!(d < 0.0, inside, "at {p:?}: {d}");
+            assert!((g.signed_distance_capped(p) - d.clamp(-QUERY_REACH, QUERY_REACH)).abs() < 1e-12, "at {p:?}");
         }
     }
 

@@ -2,9 +2,12 @@
 //! and courses (a gallery with a centre line, start and exit), fixed or generated.
 
 pub mod build;
+pub(crate) mod centreline;
 pub mod config;
+pub(crate) mod corridor;
 pub mod course;
 pub mod gallery;
 pub mod generator;
 pub(crate) mod grid;
 pub mod suite;
+pub(crate) mod thin;

@@ -1,0 +1,105 @@
+//! The generator's coverage knobs turned up: every gallery drawn is one the passability
+//! certificate certifies for the default env's formation.
+
+use rand::SeedableRng;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
+use vl_gym::plan::certificate::{CheckConfig, Formation, certify};
+use vl_gym::task::config::EnvConfig;
+use vl_gym::task::env::Task;
+use vl_gym::world::config::{CourseConfig, FamilyWeights, RandomGalleryConfig};
+use vl_gym::world::course::Course;
+
+/// Every coverage knob turned up, at difficulty `d`, with family weights `families`.
+fn turned_up(d: f64, families: FamilyWeights) -> RandomGalleryConfig {
+    RandomGalleryConfig {
+        difficulty: d,
+        families,
+        short_ramp_prob: 1.0,
+        blade_prob: 1.0,
+        wide_hall_prob: 0.5,
+        max_sections: 3,
+        min_inner_radius_m: 0.1,
+        max_turn_deg: 360.0,
+        reach_m: Some(0.45),
+        ..Default::default()
+    }
+}
+
+/// The configs drawn from: difficulties 0, 0.5 and 1, for the default mixture and each of
+/// the necks, bends and open families alone.
+fn configs() -> Vec<RandomGalleryConfig> {
+    let only = |w: [f64; 4]| FamilyWeights { necks: w[0], funnel: w[1], bends: w[2], open: w[3] };
+    let families =
+        [FamilyWeights::default(), only([1.0, 0.0, 0.0, 0.0]), only([0.0, 0.0, 1.0, 0.0]), only([0.0, 0.0, 0.0, 1.0])];
+    [0.0, 0.5, 1.0].iter().flat_map(|&d| families.iter().map(move |f| turned_up(d, f.clone()))).collect()
+}
+
+/// Certifies `draws` galleries, draw `i` from config `i mod configs` and seed `i`, on all
+/// cores; panics naming every one not certified passable.
+fn certify_draws(draws: usize, check: &CheckConfig) {
+    let tasks: Vec<Task> = configs()
+        .into_iter()
+        .map(|r| Task::new(EnvConfig { gallery: CourseConfig::Random(r), ..Default::default() }).unwrap())
+        .collect();
+    let (next, failed) = (AtomicUsize::new(0), Mutex::new(Vec::new()));
+    let started = std::time::Instant::now();
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    std::thread::scope(|scope| {
+        for _ in 0..threads {
+            scope.spawn(|| {
+                let mut course = Arc::new(Course::paper());
+                loop {
+                    let i = next.fetch_add(1, Ordering::Relaxed);
+                    if i >= draws {
+                        break;
+                    }
+                    let task = &tasks[i % tasks.len()];
+                    task.courses.draw_into(&mut rand::rngs::StdRng::seed_from_u64(i as u64), &mut course);
+                    let cert = certify(&course, &Formation::of(task), check).unwrap();
+                    if !cert.passable {
+                        let CourseConfig::Random(r) = &task.cfg.gallery else { unreachable!() };
+                        let line = format!(
+                            "draw {i} (difficulty {}, families {:?}): margin {:.4} m at {:?}",
+                            r.difficulty, r.families, cert.margin_m, cert.bottleneck
+                        );
+                        failed.lock().unwrap().push(line);
+                    }
+                }
+            });
+        }
+    });
+    let failed = failed.into_inner().unwrap();
+    println!(
+        "{} of {draws} draws certified passable in {:.1} s",
+        draws - failed.len(),
+        started.elapsed().as_secs_f64()
+    );
+    assert!(failed.is_empty(), "not certified:\n{}", failed.join("\n"));
+}
+
+/// The coarse lattice: a quarter of the default's steps in each of four dimensions.
+fn coarse() -> CheckConfig {
+    CheckConfig {
+        step_s_m: 0.1,
+        step_lateral_m: 0.04,
+        step_heading_deg: 10.0,
+        step_theta_deg: 10.0,
+        ..Default::default()
+    }
+}
+
+#[test]
+fn twenty_turned_up_draws_are_certified_on_the_coarse_lattice() {
+    certify_draws(20, &coarse());
+}
+
+/// `VL_COVERAGE_DRAWS` draws (default 240: some 15 minutes on two cores) on the coarse
+/// lattice; with `VL_COVERAGE_FINE=1` on the default one (about a minute of CPU a draw).
+#[test]
+#[ignore = "minutes: run with --ignored in release mode"]
+fn many_turned_up_draws_are_certified() {
+    let draws = std::env::var("VL_COVERAGE_DRAWS").ok().and_then(|v| v.parse().ok()).unwrap_or(240);
+    let check = if std::env::var("VL_COVERAGE_FINE").is_ok() { CheckConfig::default() } else { coarse() };
+    certify_draws(draws, &check);
+}
