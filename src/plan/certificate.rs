@@ -256,16 +256,6 @@ impl Lattice<'_> {
         self.field.borrow_mut().0.bounds(p).0
     }
 
-    /// The least clearance of the agents at `pts` (m) and its agent, each measured exactly as
-    /// the env measures it (no bounds: where walls end in the open, the capped distance the
-    /// env reads is not 1-Lipschitz, so the field's bounds may not hold).
-    fn exact_clearance(&self, pts: &[Vec2]) -> (f64, usize) {
-        let gallery = &self.course.gallery;
-        let least = pts.iter().map(|p| gallery.signed_distance_capped(*p)).enumerate();
-        let (at, d) = least.min_by(|a, b| a.1.total_cmp(&b.1)).expect("a formation has agents");
-        (d - self.form.radius, at)
-    }
-
     /// The least clearance of the agents at `pts` (m), each capped as the gallery's indexed
     /// queries are; stops at the first below `floor` (then an upper bound below `floor`).
     /// Only the agents whose distance bounds could make them the least are measured exactly.
@@ -744,14 +734,15 @@ fn search(lat: &Lattice, check_m: f64, goal: Goal) -> Certificate {
         cells_on_path.push((k, c));
     }
     cells_on_path.reverse();
-    let (margin, at, agent, point) = check_path(lat, &cells_on_path, check_m);
+    let path: Vec<Configuration> = cells_on_path.iter().map(|&(k, c)| lat.configuration(k, c)).collect();
+    let closest = check_configurations(lat.course, &lat.form, &path, check_m);
     Certificate {
-        passable: margin >= floor,
-        margin_m: margin,
-        bottleneck: at,
-        bottleneck_agent: agent,
-        bottleneck_point: point,
-        path: cells_on_path.iter().map(|&(k, c)| lat.configuration(k, c)).collect(),
+        passable: closest.clearance_m >= floor,
+        margin_m: closest.clearance_m,
+        bottleneck: closest.at,
+        bottleneck_agent: closest.agent,
+        bottleneck_point: closest.point,
+        path,
         measured,
     }
 }
@@ -762,22 +753,40 @@ pub fn tip_pose(course: &Course, q: &Configuration) -> (Vec2, f64) {
     (p + q.lateral_m * Vec2::new(-h.sin(), h.cos()), h + q.heading_offset)
 }
 
-/// Flies the lattice path again in the world (each move from one lattice configuration to the
-/// next as a straight move of the tip, a turn and a fold, continuous where the centre line
-/// bends), cut until no agent moves more than `check_m` between two tests, each agent measured
-/// as the env measures it: its least clearance (m), where, which agent and at what point.
-fn check_path(lat: &Lattice, path: &[(usize, usize)], check_m: f64) -> (f64, Configuration, usize, [f64; 2]) {
-    let n = lat.shapes[0].len();
-    let mut shaper = Shaper::new(lat.form.linkage);
+/// Where a checked path comes closest to the walls.
+#[derive(Clone, Copy, Debug)]
+pub struct Closest {
+    /// The least clearance (m).
+    pub clearance_m: f64,
+    /// The configuration there.
+    pub at: Configuration,
+    /// The agent, and where it is (m).
+    pub agent: usize,
+    pub point: [f64; 2],
+}
+
+/// Flies `path` in the world (each move from one configuration to the next as a straight move
+/// of the tip, a turn and a fold, continuous where the centre line bends), cut until no agent
+/// moves more than `check_m` between two tests, each agent measured as the env measures it.
+pub fn check_configurations(course: &Course, form: &Formation, path: &[Configuration], check_m: f64) -> Closest {
+    let n = form.linkage.n_agents();
+    let mut shaper = Shaper::new(form.linkage);
     let (mut shape, mut last, mut prev, mut pts) =
         (vec![Vec2::zeros(); n], vec![Vec2::zeros(); n], vec![Vec2::zeros(); n], vec![Vec2::zeros(); n]);
-    let first = lat.configuration(path[0].0, path[0].1);
-    lat.place_cell(path[0].0, path[0].1, &mut last);
-    let (c, agent) = lat.exact_clearance(&last);
-    let mut worst = (c, first, agent, [last[agent].x, last[agent].y]);
+    let place = |shaper: &mut Shaper, shape: &mut [Vec2], q: &Configuration, out: &mut [Vec2]| {
+        let (tip, heading) = tip_pose(course, q);
+        shaper.shape(q.theta, shape);
+        pose_world(tip, heading.sin_cos(), shape, out);
+    };
+    let measure = |pts: &[Vec2], q: Configuration| {
+        let (clearance_m, agent) = exact_clearance(course, form.radius, pts);
+        Closest { clearance_m, at: q, agent, point: [pts[agent].x, pts[agent].y] }
+    };
+    place(&mut shaper, &mut shape, &path[0], &mut last);
+    let mut worst = measure(&last, path[0]);
     for w in path.windows(2) {
-        let (qa, qb) = (lat.configuration(w[0].0, w[0].1), lat.configuration(w[1].0, w[1].1));
-        let ((ta, ha), (tb, hb)) = (tip_pose(lat.course, &qa), tip_pose(lat.course, &qb));
+        let (qa, qb) = (w[0], w[1]);
+        let ((ta, ha), (tb, hb)) = (tip_pose(course, &qa), tip_pose(course, &qb));
         let turn = wrap_angle(hb - ha);
         let mut cuts = 1usize;
         // More cuts of this move until successive tests are at most `check_m` apart.
@@ -801,9 +810,9 @@ fn check_path(lat: &Lattice, path: &[(usize, usize)], check_m: f64) -> (f64, Con
                     need = Some((cuts * 2).max((cuts as f64 * moved / check_m).ceil() as usize));
                     break;
                 }
-                let (c, agent) = lat.exact_clearance(&pts);
-                if c < found.0 {
-                    found = (c, q, agent, [pts[agent].x, pts[agent].y]);
+                let here = measure(&pts, q);
+                if here.clearance_m < found.clearance_m {
+                    found = here;
                 }
                 prev.copy_from_slice(&pts);
             }
@@ -815,6 +824,15 @@ fn check_path(lat: &Lattice, path: &[(usize, usize)], check_m: f64) -> (f64, Con
         std::mem::swap(&mut last, &mut prev);
     }
     worst
+}
+
+/// The least clearance of agents of `radius` at `pts` (m) and its agent, each measured exactly
+/// as the env measures it (no bounds: where walls end in the open, the capped distance the env
+/// reads is not 1-Lipschitz, so the field's bounds may not hold).
+fn exact_clearance(course: &Course, radius: f64, pts: &[Vec2]) -> (f64, usize) {
+    let least = pts.iter().map(|p| course.gallery.signed_distance_capped(*p)).enumerate();
+    let (at, d) = least.min_by(|a, b| a.1.total_cmp(&b.1)).expect("a formation has agents");
+    (d - radius, at)
 }
 
 #[cfg(test)]

@@ -4,15 +4,20 @@
 //! `margin_m` from the walls where the course allows it (else as much as it allows), the widest
 //! formation across the corridor, and then the fewest moves. A coarse lattice is tried first,
 //! then the certificate's own, then the certificate itself (the widest path), so every course
-//! the certificate passes has a checked path. It flies the path by commanding, each env step,
+//! the certificate passes has a checked path, smoothed where the smoothing keeps its clearance
+//! (the lattice's steps would make every command a jolt). It flies the path by commanding, each env step,
 //! the farthest point of it the reference can reach within the action limits (the reference
 //! integrates an action in closed form, so the command is exact); that is the fastest way along
-//! the path, slowed while the agents trail their placeholders. Without a path (a course the
+//! the path, slowed while the agents trail their placeholders. Where another hand moved the
+//! reference (a student it teaches, action noise), it goes on from the path's nearest point, so
+//! its action is one of the state, not of its own history. Without a path (a course the
 //! certificate does not pass) it flies as [`super::centreline`] does.
 
 use crate::error::{ConfigError, Result, require_at_most, require_non_negative};
 use crate::plan::centreline::{self, CentreLine};
-use crate::plan::certificate::{CheckConfig, Configuration, Formation, Goal, Rates, certify, search_path, tip_pose};
+use crate::plan::certificate::{
+    CheckConfig, Configuration, Formation, Goal, Rates, certify, check_configurations, search_path, tip_pose,
+};
 use crate::plan::layout::Layout;
 use crate::sim::geometry::{Vec2, wrap_angle};
 use crate::task::env::GalleryEnv;
@@ -27,6 +32,17 @@ const CARROT_STEPS: usize = 8;
 const BISECTIONS: usize = 6;
 /// Slack on the action limits when testing a carrot (relative).
 const SLACK: f64 = 1e-6;
+/// Half-widths of the moving averages tried on a searched path (m of arc length), widest
+/// first: the lattice's steps of offset, heading and joint angle made gradual, so the commands
+/// that fly it are too (a student can learn them). A smoothed path is kept if its clearance is
+/// at least `KEEP` of the searched path's (or of the margin, if less); else the path as searched.
+const SMOOTHING_M: [f64; 3] = [0.3, 0.15, 0.05];
+const KEEP: f64 = 0.9;
+/// How far off its path (m) the reference is still on it, and the moves behind and ahead of
+/// the route's progress searched for the nearest point when it is not.
+const ON_PATH_M: f64 = 1e-6;
+const ANCHOR_BACK: f64 = 2.0;
+const ANCHOR_AHEAD: f64 = 8.0;
 
 /// OraclePlanner's settings.
 #[derive(Clone, Debug, Deserialize, Serialize)]
@@ -155,8 +171,14 @@ impl Oracle {
             };
             // The lattices were validated with the settings, so a search fails only on size.
             let found = found.ok().filter(|c| c.passable)?;
-            let tips = found.path.iter().map(|q| tip_pose(course, q)).collect();
-            Some(Arc::new(Path { configurations: found.path, tips }))
+            let keep = KEEP * found.margin_m.min(c.margin_m);
+            let configurations = SMOOTHING_M
+                .iter()
+                .map(|&half| smoothed(&found.path, (half / lattice.step_s_m).round() as usize))
+                .find(|path| check_configurations(course, &form, path, lattice.check_m).clearance_m >= keep)
+                .unwrap_or(found.path);
+            let tips = configurations.iter().map(|q| tip_pose(course, q)).collect();
+            Some(Arc::new(Path { configurations, tips }))
         })
     }
 
@@ -175,6 +197,10 @@ impl Oracle {
         let share = if self.cfg.follow { lay.follow(o, 1.0) } else { 1.0 };
         let now = (position, heading, theta);
         let (last, step) = ((path.configurations.len() - 1) as f64, 1.0 / CARROT_STEPS as f64);
+        // Another hand may have moved the reference since (a student, action noise): the
+        // route goes on from the nearest point of the path to where the reference is.
+        let arm = lay.spans.iter().copied().fold(0.0, f64::max);
+        *progress = path.nearest(now, *progress, arm);
         if *progress >= last {
             // Past the path's end (beyond the exit): straight on at the top speed.
             let cmd = Command { speed: share * lay.speed_range.1, lateral: 0.0, turn: 0.0, joint_rate: 0.0 };
@@ -209,6 +235,25 @@ impl Oracle {
     }
 }
 
+/// `path` averaged over `k` configurations either side of each (fewer near the ends, so the
+/// start and the end stay where they are).
+fn smoothed(path: &[Configuration], k: usize) -> Vec<Configuration> {
+    let n = path.len();
+    (0..n)
+        .map(|i| {
+            let k = k.min(i).min(n - 1 - i);
+            let window = &path[i - k..=i + k];
+            let mean = |f: fn(&Configuration) -> f64| window.iter().map(f).sum::<f64>() / window.len() as f64;
+            Configuration {
+                s: mean(|q| q.s),
+                lateral_m: mean(|q| q.lateral_m),
+                heading_offset: mean(|q| q.heading_offset),
+                theta: mean(|q| q.theta),
+            }
+        })
+        .collect()
+}
+
 /// Writes `cmd` as actions (each clipped to [−1, 1]), the other joints straightened.
 fn write(lay: &Layout, o: &[f64], cmd: &Command, out: &mut [f32]) {
     out[lay.speed] = lay.speed_action(cmd.speed) as f32;
@@ -221,6 +266,26 @@ fn write(lay: &Layout, o: &[f64], cmd: &Command, out: &mut [f32]) {
 }
 
 impl Path {
+    /// The point of the path nearest `now` (tip position, heading and joint angle, the angles
+    /// weighed by `arm` m), within `ANCHOR_BACK` moves behind and `ANCHOR_AHEAD` ahead of
+    /// `from`, in steps of a carrot; `from` itself while `now` is on it.
+    fn nearest(&self, now: (Vec2, f64, f64), from: f64, arm: f64) -> f64 {
+        let off = |u: f64| {
+            let (p, h, t) = self.at(u);
+            (p - now.0).norm_squared() + arm * arm * (wrap_angle(h - now.1).powi(2) + (t - now.2).powi(2))
+        };
+        if off(from) < ON_PATH_M * ON_PATH_M {
+            return from;
+        }
+        let last = (self.configurations.len() - 1) as f64;
+        let (lo, hi) = ((from - ANCHOR_BACK).max(0.0), (from + ANCHOR_AHEAD).min(last));
+        let steps = ((hi - lo) * CARROT_STEPS as f64).ceil() as usize;
+        (0..=steps)
+            .map(|k| (lo + k as f64 / CARROT_STEPS as f64).min(hi))
+            .min_by(|&a, &b| off(a).total_cmp(&off(b)))
+            .unwrap_or(from)
+    }
+
     /// The tip's position, world heading and joint angle at `u` moves along the path (each
     /// move flown as the certificate's check flies it: straight, turning and folding evenly).
     fn at(&self, u: f64) -> (Vec2, f64, f64) {
@@ -273,4 +338,20 @@ fn command(lay: &Layout, now: (Vec2, f64, f64), target: (Vec2, f64, f64)) -> Com
     let norm = zx * zx + zy * zy;
     let (speed, lateral) = ((d.x * zx + d.y * zy) / norm, (d.y * zx - d.x * zy) / norm);
     Command { speed, lateral, turn, joint_rate: (target.2 - now.2) / t_env }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn smoothing_ramps_a_step_and_keeps_the_ends() {
+        let q = |s: f64, lateral_m: f64| Configuration { s, lateral_m, heading_offset: 0.0, theta: PI };
+        let path: Vec<_> = (0..9).map(|i| q(0.1 * i as f64, if i < 4 { 0.0 } else { 0.04 })).collect();
+        let smooth = smoothed(&path, 2);
+        assert_eq!((smooth[0].lateral_m, smooth[8].lateral_m), (0.0, 0.04));
+        let lateral: Vec<f64> = smooth.iter().map(|q| q.lateral_m).collect();
+        assert!(lateral.windows(2).all(|w| w[1] >= w[0] && w[1] - w[0] <= 0.04 / 3.0 + 1e-12), "{lateral:?}");
+        assert!(smooth.iter().zip(&path).all(|(a, b)| (a.s - b.s).abs() < 1e-12));
+    }
 }

@@ -52,3 +52,24 @@ def test_bad_settings_name_their_key():
         with pytest.raises(vl_gym.ConfigError) as e:
             OraclePlanner(env, **settings)
         assert e.value.key == key
+
+
+def test_the_oracle_answers_for_the_state_the_reference_is_in():
+    # Another hand (a student, action noise) moves the reference: the oracle's action follows
+    # from where the reference is, however often it is asked, and it still passes.
+    env = vl_gym.GalleryEnv(gallery=offset_neck())
+    oracle = OraclePlanner(env)
+    entry = {a["name"]: i for i, a in enumerate(env.interface["action"])}
+    obs, _ = env.reset(seed=0)
+    for step in range(400):
+        action, _ = oracle.predict(obs)
+        if 20 <= step < 30:  # held back, then pushed sideways
+            action = action.copy()
+            action[entry["speed"]], action[entry["lateral"]] = -1.0, 0.8 if step < 25 else -0.8
+        if step in (10, 30):
+            again = [oracle.predict(obs)[0] for _ in range(3)]
+            assert all(abs(a - again[0]).max() < 1e-3 for a in again), again
+        obs, _, terminated, truncated, info = env.step(action)
+        if terminated or truncated:
+            break
+    assert info["success"] and info["collisions"] == 0, info
