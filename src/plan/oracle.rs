@@ -5,10 +5,10 @@
 //! formation across the corridor, and then the fewest moves. A coarse lattice is tried first,
 //! then the certificate's own, then the certificate itself (the widest path), so every course
 //! the certificate passes has a checked path, smoothed where the smoothing keeps its clearance
-//! (the lattice's steps would make every command a jolt). It flies the path by commanding, each env step,
-//! the farthest point of it the reference can reach within the action limits (the reference
-//! integrates an action in closed form, so the command is exact); that is the fastest way along
-//! the path, slowed while the agents trail their placeholders. Where another hand moved the
+//! (the lattice's steps would make every command a jolt). It flies the path by commanding,
+//! each env step, the farthest point of it the reference can reach within the action limits
+//! (the reference integrates an action in closed form, so the command is exact); that is the
+//! fastest way along the path, slowed while the agents trail their placeholders. Where another hand moved the
 //! reference (a student it teaches, action noise), it goes on from the path's nearest point, so
 //! its action is one of the state, not of its own history. Without a path (a course the
 //! certificate does not pass) it flies as [`super::centreline`] does.
