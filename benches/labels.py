@@ -3,9 +3,10 @@ planner flies the same pool of random galleries of the default training generato
 the default run's env config), and per action entry the bench prints the mean change from one
 env step to the next and the actions' spread (action units, [-1, 1]), with the success rate.
 Jolting labels (a large change per step against the spread) are ones a student fitting its
-observation cannot follow.
+observation cannot follow. ``--disturbed`` keeps the training run's disturbances (as DAgger
+sees them); ``--margin`` is the oracle's clearance margin (m).
 
-    .venv/bin/python benches/labels.py [--galleries 16] [--steps 300]
+    .venv/bin/python benches/labels.py [--galleries 16] [--steps 300] [--disturbed] [--margin M]
 """
 
 from __future__ import annotations
@@ -25,16 +26,18 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--galleries", type=int, default=16)
     ap.add_argument("--steps", type=int, default=300)
+    ap.add_argument("--disturbed", action="store_true")
+    ap.add_argument("--margin", type=float)
     args = ap.parse_args()
     env_cfg = read_config_file("configs/train/ppo_gallery.toml")["env"]
-    for key in ("disturbances", "randomize"):
+    for key in () if args.disturbed else ("disturbances", "randomize"):
         env_cfg.pop(key, None)
     random = {k: v for k, v in env_cfg["gallery"].items() if k != "kind"}
     env_cfg["gallery"] = {"kind": "pool", "size": args.galleries, "seed": 7, "random": random}
     for name, planner in PLANNERS.items():
         env = GalleryVectorEnv(num_envs=args.galleries, config=env_cfg)
         names = [a["name"] for a in env.interface["action"]]
-        policy = planner(env)
+        policy = planner(env, **({"margin_m": args.margin} if name == "oracle" and args.margin else {}))
         obs, _ = env.reset(seed=3)
         acts, done, ok = [], 0, 0
         for _ in range(args.steps):
