@@ -4,9 +4,9 @@ the default run's env config), and per action entry the bench prints the mean ch
 env step to the next and the actions' spread (action units, [-1, 1]), with the success rate.
 Jolting labels (a large change per step against the spread) are ones a student fitting its
 observation cannot follow. ``--disturbed`` keeps the training run's disturbances (as DAgger
-sees them); ``--margin`` is the oracle's clearance margin (m).
+sees them); ``--margin`` and ``--centring`` set the oracle's ``margin_m`` and ``centring_weight``.
 
-    .venv/bin/python benches/labels.py [--galleries 16] [--steps 300] [--disturbed] [--margin M]
+    .venv/bin/python benches/labels.py [--galleries 16] [--steps 300] [--disturbed] [--margin M] [--centring W]
 """
 
 from __future__ import annotations
@@ -28,6 +28,7 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=300)
     ap.add_argument("--disturbed", action="store_true")
     ap.add_argument("--margin", type=float)
+    ap.add_argument("--centring", type=float)
     args = ap.parse_args()
     env_cfg = read_config_file("configs/train/ppo_gallery.toml")["env"]
     for key in () if args.disturbed else ("disturbances", "randomize"):
@@ -37,7 +38,8 @@ def main() -> None:
     for name, planner in PLANNERS.items():
         env = GalleryVectorEnv(num_envs=args.galleries, config=env_cfg)
         names = [a["name"] for a in env.interface["action"]]
-        policy = planner(env, **({"margin_m": args.margin} if name == "oracle" and args.margin else {}))
+        settings = {"margin_m": args.margin, "centring_weight": args.centring} if name == "oracle" else {}
+        policy = planner(env, **{k: v for k, v in settings.items() if v is not None})
         obs, _ = env.reset(seed=3)
         acts, done, ok = [], 0, 0
         for _ in range(args.steps):

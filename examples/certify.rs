@@ -25,7 +25,7 @@ fn main() {
             task.courses.draw_into(&mut rand::rngs::StdRng::seed_from_u64(seed), &mut course);
         }
         let t = std::time::Instant::now();
-        let goal = Goal { cap_m: cap, coverage_weight: weight, stop_weight: 0.1, rates: None };
+        let goal = Goal { cap_m: cap, coverage_weight: weight, centring_weight: 0.0, stop_weight: 0.1, rates: None };
         let c = search_path(&course, &Formation::of(&task), &check, goal).unwrap();
         println!(
             "seed {seed}: {:.2} s, passable {}, margin {:.4} m, {} measured",

@@ -23,8 +23,9 @@ core (``src/plan/``), batched and with the GIL released; keyword arguments are t
   :func:`vl_gym.check_gallery`) for the path that keeps ``margin_m`` from the walls where it can,
   with the widest formation across the corridor, then flies it as fast as the action limits
   allow. Every gallery the certificate passes has a path. Settings: ``margin_m``,
-  ``coverage_weight``, ``coarse`` and ``fine`` (lattices, keys of the certificate's ``check``),
-  ``follow``.
+  ``coverage_weight``, ``centring_weight`` (what keeping off the centre line costs; 0 by
+  default), ``stop_weight``, ``coarse`` and ``fine`` (lattices, keys of the certificate's
+  ``check``), ``follow``.
 
 CentreLinePlanner and OraclePlanner read their env's courses and agents, so they drive only the
 env they were built from. GeometricPlanner, CentreLinePlanner and OraclePlanner slow down while

@@ -65,6 +65,10 @@ impl Default for CheckConfig {
     }
 }
 
+/// The lever (m) that turns a heading's offset into a distance off the centre line, for a
+/// goal's centring: about the formation's half-length.
+pub const CENTRING_ARM_M: f64 = 0.2;
+
 /// Most lattice configurations one certificate may hold (about 4 bytes each kept).
 pub const MAX_LATTICE: f64 = 5e7;
 
@@ -227,6 +231,13 @@ impl Lattice<'_> {
             None => travel + folds as f64,
             Some(r) => travel.max(folds as f64 * self.dt / r.fold),
         }
+    }
+
+    /// How far cell `c` is from the centre line: the tip's offset plus [`CENTRING_ARM_M`] times
+    /// the heading's (m).
+    fn off_centre(&self, c: usize) -> f64 {
+        let (i, h, _) = self.coords(c);
+        self.across[i].abs() + CENTRING_ARM_M * ((h as f64 - self.nh as f64) * self.dh).abs()
     }
 
     /// The formation's width across the centre line at cell `c` (m).
@@ -436,6 +447,9 @@ pub struct Goal {
     /// What a metre of coverage in one slice is worth, in the moves' cost (steps, or seconds
     /// with `rates`).
     pub coverage_weight: f64,
+    /// What a metre of the tip's offset from the centre line (its heading's offset counted
+    /// as [`CENTRING_ARM_M`] times it) costs over one slice, in the moves' cost.
+    pub centring_weight: f64,
     /// What stopping for a move costs on top of it, in the moves' cost.
     pub stop_weight: f64,
     /// The rates that make a move's cost its time.
@@ -445,7 +459,7 @@ pub struct Goal {
 impl Goal {
     /// The certificate's: the widest path (as the gallery's queries reach), then the fewest moves.
     pub fn widest(radius: f64) -> Self {
-        Self { cap_m: QUERY_REACH - radius, coverage_weight: 0.0, stop_weight: 0.0, rates: None }
+        Self { cap_m: QUERY_REACH - radius, coverage_weight: 0.0, centring_weight: 0.0, stop_weight: 0.0, rates: None }
     }
 }
 
@@ -528,7 +542,7 @@ fn search(lat: &Lattice, check_m: f64, goal: Goal) -> Certificate {
     // and joint angle (a path that needs no move makes none, so it grazes no corner making
     // one), less its coverage as the goal weighs it.
     let (mut costs_prev, mut costs) = (vec![0.0; cells], vec![0.0; cells]);
-    let cover = |c: usize| goal.coverage_weight * lat.coverage(c);
+    let cover = |c: usize| goal.coverage_weight * lat.coverage(c) - goal.centring_weight * lat.off_centre(c);
     let (mut clear, mut clear_prev) = (vec![f64::NAN; cells], vec![f64::NAN; cells]);
     // `from[k * cells + c]`: the cell of slice k − 1 (< cells) or of slice k (cells + cell) it came from.
     let mut from = vec![START; lat.slices * cells];

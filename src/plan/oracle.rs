@@ -53,6 +53,10 @@ pub struct OracleConfig {
     /// What a metre of width across the corridor, kept over one slice of the lattice, is worth
     /// in seconds of flight. Default 0.5.
     pub coverage_weight: f64,
+    /// What a metre off the centre line, kept over one slice of the lattice, costs in seconds
+    /// of flight (the heading's offset counted at a 0.2 m lever): the path keeps to the centre
+    /// line where the clearance allows. Default 0.
+    pub centring_weight: f64,
     /// What stopping to fold, turn or shift costs on top of the move's time (s). Default 0.1.
     pub stop_weight: f64,
     /// The lattice tried first (keys as the certificate's `check` table). Default: steps of
@@ -77,6 +81,7 @@ impl Default for OracleConfig {
         Self {
             margin_m: 0.04,
             coverage_weight: 0.5,
+            centring_weight: 0.0,
             stop_weight: 0.1,
             coarse,
             fine: CheckConfig::default(),
@@ -119,6 +124,7 @@ impl Oracle {
     pub fn new(cfg: OracleConfig, lay: &Layout) -> Result<Self> {
         require_at_most("planner.margin_m", cfg.margin_m, 0.5, "m")?;
         require_non_negative("planner.coverage_weight", cfg.coverage_weight)?;
+        require_non_negative("planner.centring_weight", cfg.centring_weight)?;
         require_non_negative("planner.stop_weight", cfg.stop_weight)?;
         for (key, lattice) in [("planner.coarse", &cfg.coarse), ("planner.fine", &cfg.fine)] {
             lattice.validate().map_err(|e| ConfigError::new(e.key.replacen("check", key, 1), e.reason))?;
@@ -160,6 +166,7 @@ impl Oracle {
         let goal = Goal {
             cap_m: c.margin_m,
             coverage_weight: c.coverage_weight,
+            centring_weight: c.centring_weight,
             stop_weight: c.stop_weight,
             rates: Some(rates),
         };

@@ -73,3 +73,23 @@ def test_the_oracle_answers_for_the_state_the_reference_is_in():
         if terminated or truncated:
             break
     assert info["success"] and info["collisions"] == 0, info
+
+
+def test_centring_keeps_the_path_on_the_centre_line_where_it_can():
+    # In a straight hall wider than the formation nothing asks the tip off the centre line:
+    # with centring the oracle flies it there (without, it strays by 4.6 cm); the offset neck
+    # still gets its offset.
+    hall = {
+        **offset_neck(),
+        "walls": [
+            {"points": [[-1.0, 0.6], [7.0, 0.6]], "solid": "left"},
+            {"points": [[-1.0, -0.6], [7.0, -0.6]], "solid": "right"},
+        ],
+        "centerline": [[-0.5, 0.0], [6.5, 0.0]],
+    }
+    for gallery, off_centre in [(hall, False), (offset_neck(), True)]:
+        env = vl_gym.GalleryEnv(gallery=gallery)
+        flown = rollout(env, OraclePlanner(env, centring_weight=0.5), seed=0)
+        # The arrow is symmetric about its axis: its agents' mean is on the axis.
+        axis_y = abs(flown["positions"][:, :, 1].mean(axis=1)).max()
+        assert flown["success"] and (axis_y > 0.15 if off_centre else axis_y < 0.01), axis_y
