@@ -264,6 +264,7 @@ def test_bad_training_configs(tmp_path):
         ({"imitation": {"batch_size": "big"}}, "imitation.batch_size"),  # a wrong type in [imitation]
         ({"imitation": {"save_dataset": 1}}, "imitation.save_dataset"),
         ({"imitation": {"teacher": "geometric"}}, "imitation.teacher"),
+        ({"imitation": {"centring_weight": -1.0}}, "imitation.centring_weight"),
         ({"imitation": {"galleries_per_iteration": True}}, "imitation.galleries_per_iteration"),
         ({"normalize": {"gamma": "x"}}, "normalize.gamma"),
         ({"lerning_rate": 1e-4}, "lerning_rate"),  # unknown keys, at the top and in a table

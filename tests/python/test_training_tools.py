@@ -59,6 +59,7 @@ def test_imitation_fits_the_oracle_and_saves_a_loadable_run(tmp_path, monkeypatc
         "steps_per_iteration": 1024,
         "epochs": 4,
         "teacher": "oracle",
+        "centring_weight": 0.5,
         "galleries_per_iteration": 6,
     }
     cfg = _cfg(tmp_path, total_timesteps=0, env=env, imitation=imitation)

@@ -50,6 +50,7 @@ class ImitationConfig:
     iteration costs the same); ``beta_decay`` multiplies the expert's share each iteration;
     ``noise_std`` is added to the student's actions while collecting (action units, [-1, 1]);
     ``teacher`` is the expert (one of ``TEACHERS``) and ``margin_m`` its clearance margin;
+    ``centring_weight`` the oracle's (what keeping off the centre line costs; 0: none);
     ``galleries_per_iteration`` the fresh galleries each iteration flies (0: a fresh one every
     episode); ``log_std`` the policy's log standard
     deviation afterwards (the exploration RL fine-tuning starts from); ``save_dataset`` writes
@@ -64,6 +65,7 @@ class ImitationConfig:
     noise_std: float = 0.1
     teacher: str = "centreline"
     margin_m: float = 0.025
+    centring_weight: float = 0.0
     galleries_per_iteration: int = 0
     log_std: float = -1.6
     save_dataset: bool = False
@@ -79,6 +81,7 @@ class ImitationConfig:
         if self.teacher not in TEACHERS:
             raise config_error("imitation.teacher", f"must be one of {TEACHERS}, got {self.teacher!r}")
         ranges = {"learning_rate": (1e-6, 1.0), "beta_decay": (0, 1), "noise_std": (0, 2), "margin_m": (0, 0.5)}
+        ranges["centring_weight"] = (0, 100)
         for key, (lo, hi) in ranges.items():
             v = getattr(self, key)
             if not isinstance(v, (int, float)) or not lo <= v <= hi:
@@ -135,7 +138,8 @@ def imitate(model, env, cfg: ImitationConfig, seed: int, out=None, log=print) ->
     from ..baselines import CentreLinePlanner, OraclePlanner
 
     teacher = {"oracle": OraclePlanner, "centreline": CentreLinePlanner}[cfg.teacher]
-    expert = teacher(env, margin_m=cfg.margin_m)
+    oracle = {"centring_weight": cfg.centring_weight} if cfg.teacher == "oracle" else {}
+    expert = teacher(env, margin_m=cfg.margin_m, **oracle)
     pools = _pools(env.unwrapped.config["gallery"], cfg, seed, log)
     policy = model.policy
     rng = np.random.default_rng(seed)
