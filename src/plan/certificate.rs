@@ -437,7 +437,8 @@ pub struct Rates {
 
 /// What the search maximises: the least clearance along the path, capped at `cap_m` (m), then
 /// `coverage_weight` times the formation's width across the centre line summed over the
-/// slices (m) less the cost of the moves: with `rates`, the least time each takes (s), else
+/// slices (m), less `centring_weight` times its distance off the line summed likewise, less
+/// the cost of the moves: with `rates`, the least time each takes (s), else
 /// its steps of offset, heading and joint angle; `stop_weight` more where the formation stops
 /// to make it.
 #[derive(Clone, Copy, Debug)]
