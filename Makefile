@@ -60,11 +60,11 @@ rust-test:
 
 # Tests share the cores (pytest-xdist): one worker per core.
 py-test: install
-	$(PY) -m pytest -q -n auto
+	$(PY) -m pytest -q -n auto --dist loadgroup
 
 # The Python suite without the slow tests (PPO, Ray, rl-zoo3), for a quick check.
 py-test-fast: install
-	$(PY) -m pytest -q -n auto -m "not slow"
+	$(PY) -m pytest -q -n auto --dist loadgroup -m "not slow"
 
 # Property tests for longer: fresh cases of tests/properties.rs for FUZZ_SECONDS (the case
 # counts are printed), then tests/python/test_properties.py with FUZZ_EXAMPLES examples each.

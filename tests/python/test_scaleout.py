@@ -110,13 +110,17 @@ suite = ["paper", "early_neck"]
     return rows
 
 
+# The Ray tests share one worker (`--dist loadgroup`): `ray stop --force` ends every Ray
+# session on the machine, the other test's too.
 @pytest.mark.slow
+@pytest.mark.xdist_group("ray")
 def test_two_trial_local_sweep(tmp_path):
     pytest.importorskip("ray")
     _tiny_sweep(tmp_path)
 
 
 @pytest.mark.slow
+@pytest.mark.xdist_group("ray")
 def test_sweep_on_a_running_cluster(tmp_path):
     pytest.importorskip("ray")
     import socket
