@@ -788,16 +788,13 @@ pub fn check_configurations(course: &Course, form: &Formation, path: &[Configura
     let mut shaper = Shaper::new(form.linkage);
     let (mut shape, mut last, mut prev, mut pts) =
         (vec![Vec2::zeros(); n], vec![Vec2::zeros(); n], vec![Vec2::zeros(); n], vec![Vec2::zeros(); n]);
-    let place = |shaper: &mut Shaper, shape: &mut [Vec2], q: &Configuration, out: &mut [Vec2]| {
-        let (tip, heading) = tip_pose(course, q);
-        shaper.shape(q.theta, shape);
-        pose_world(tip, heading.sin_cos(), shape, out);
-    };
     let measure = |pts: &[Vec2], q: Configuration| {
         let (clearance_m, agent) = exact_clearance(course, form.radius, pts);
         Closest { clearance_m, at: q, agent, point: [pts[agent].x, pts[agent].y] }
     };
-    place(&mut shaper, &mut shape, &path[0], &mut last);
+    let (tip, heading) = tip_pose(course, &path[0]);
+    shaper.shape(path[0].theta, &mut shape);
+    pose_world(tip, heading.sin_cos(), &shape, &mut last);
     let mut worst = measure(&last, path[0]);
     for w in path.windows(2) {
         let (qa, qb) = (w[0], w[1]);

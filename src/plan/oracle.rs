@@ -114,6 +114,9 @@ const CACHED_PATHS: usize = 1024;
 pub struct Oracle {
     cfg: OracleConfig,
     fallback: CentreLine,
+    /// The formation's widest half-span (m): the lever that weighs an angle against a distance
+    /// when finding the point of a path nearest the reference.
+    arm: f64,
     /// The paths of the courses planned so far, by fingerprint (`None`: none found), shared
     /// by the envs and the threads: an episode on a course already planned starts at once.
     paths: Arc<Mutex<HashMap<u64, Option<Arc<Path>>>>>,
@@ -130,7 +133,8 @@ impl Oracle {
             lattice.validate().map_err(|e| ConfigError::new(e.key.replacen("check", key, 1), e.reason))?;
         }
         let fallback = CentreLine::new(centreline::CentreLineConfig { follow: cfg.follow, ..Default::default() }, lay)?;
-        Ok(Self { cfg, fallback, paths: Arc::default() })
+        let arm = lay.spans.iter().copied().fold(0.0, f64::max);
+        Ok(Self { cfg, fallback, arm, paths: Arc::default() })
     }
 
     /// Its settings.
@@ -206,8 +210,7 @@ impl Oracle {
         let (last, step) = ((path.configurations.len() - 1) as f64, 1.0 / CARROT_STEPS as f64);
         // Another hand may have moved the reference since (a student, action noise): the
         // route goes on from the nearest point of the path to where the reference is.
-        let arm = lay.spans.iter().copied().fold(0.0, f64::max);
-        *progress = path.nearest(now, *progress, arm);
+        *progress = path.nearest(now, *progress, self.arm);
         if *progress >= last {
             // Past the path's end (beyond the exit): straight on at the top speed.
             let cmd = Command { speed: share * lay.speed_range.1, lateral: 0.0, turn: 0.0, joint_rate: 0.0 };
