@@ -10,29 +10,20 @@ use vl_gym::task::env::Task;
 use vl_gym::world::config::{CourseConfig, FamilyWeights, RandomGalleryConfig};
 use vl_gym::world::course::Course;
 
-/// Every coverage knob turned up, at difficulty `d`, with family weights `families`.
-fn turned_up(d: f64, families: FamilyWeights) -> RandomGalleryConfig {
-    RandomGalleryConfig {
-        difficulty: d,
-        families,
-        short_ramp_prob: 1.0,
-        blade_prob: 1.0,
-        wide_hall_prob: 0.5,
-        max_sections: 3,
-        min_inner_radius_m: 0.1,
-        max_turn_deg: 360.0,
-        reach_m: Some(0.45),
-        ..Default::default()
-    }
-}
-
 /// The configs drawn from: difficulties 0, 0.5 and 1, for the default mixture and each of
 /// the necks, bends and open families alone.
 fn configs() -> Vec<RandomGalleryConfig> {
     let only = |w: [f64; 4]| FamilyWeights { necks: w[0], funnel: w[1], bends: w[2], open: w[3] };
     let families =
         [FamilyWeights::default(), only([1.0, 0.0, 0.0, 0.0]), only([0.0, 0.0, 1.0, 0.0]), only([0.0, 0.0, 0.0, 1.0])];
-    [0.0, 0.5, 1.0].iter().flat_map(|&d| families.iter().map(move |f| turned_up(d, f.clone()))).collect()
+    [0.0, 0.5, 1.0]
+        .iter()
+        .flat_map(|&d| {
+            families
+                .iter()
+                .map(move |f| RandomGalleryConfig { families: f.clone(), ..RandomGalleryConfig::knobs_up(d) })
+        })
+        .collect()
 }
 
 /// Certifies `draws` galleries, draw `i` from config `i mod configs` and seed `i`, on all

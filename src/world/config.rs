@@ -154,6 +154,25 @@ impl Default for RandomGalleryConfig {
     }
 }
 
+impl RandomGalleryConfig {
+    /// Every coverage knob turned up, at difficulty `difficulty`: short ramps and thin walls
+    /// wherever they may go, wide halls half the time, up to three sections, inner radii down
+    /// to 0.1 m, turns up to 360° and ways within 0.45 m of the centre line.
+    pub fn knobs_up(difficulty: f64) -> Self {
+        Self {
+            difficulty,
+            short_ramp_prob: 1.0,
+            blade_prob: 1.0,
+            wide_hall_prob: 0.5,
+            max_sections: 3,
+            min_inner_radius_m: 0.1,
+            max_turn_deg: 360.0,
+            reach_m: Some(0.45),
+            ..Default::default()
+        }
+    }
+}
+
 fn check_range(key: &str, r: [f64; 2], max: f64) -> Result<()> {
     require_positive(&format!("{key}[0]"), r[0])?;
     if !(r[1] >= r[0] && r[1] <= max) {
@@ -322,11 +341,10 @@ mod tests {
             c.validate("gallery.random").map_err(|e| e.key)
         };
         assert_eq!(with(|_| {}), Ok(()));
-        let turned_up = |c: &mut RandomGalleryConfig| {
-            (c.short_ramp_prob, c.blade_prob, c.wide_hall_prob, c.max_sections) = (1.0, 1.0, 1.0, 3);
-            (c.min_inner_radius_m, c.max_turn_deg, c.reach_m) = (0.1, 360.0, Some(0.45));
-        };
-        assert_eq!(with(turned_up), Ok(()));
+        assert_eq!(
+            with(|c| *c = RandomGalleryConfig { wide_hall_prob: 1.0, ..RandomGalleryConfig::knobs_up(1.0) }),
+            Ok(())
+        );
         type Edit = fn(&mut RandomGalleryConfig);
         let bad: [(Edit, &str); 9] = [
             (|c| c.short_ramp_prob = 1.5, "short_ramp_prob"),

@@ -428,28 +428,13 @@ mod tests {
         }
     }
 
-    /// Every coverage knob turned up, at difficulty `d`.
-    fn turned_up(d: f64) -> RandomGalleryConfig {
-        RandomGalleryConfig {
-            difficulty: d,
-            short_ramp_prob: 1.0,
-            blade_prob: 1.0,
-            wide_hall_prob: 0.5,
-            max_sections: 3,
-            min_inner_radius_m: 0.1,
-            max_turn_deg: 360.0,
-            reach_m: Some(0.45),
-            ..Default::default()
-        }
-    }
-
     #[test]
     fn the_coverage_knobs_draw_what_they_say() {
         let h = FOOT.half_width_m + 0.02;
         let (mut short, mut teeth, mut blades, mut wide, mut sections, mut tight, mut long_turns) =
             (0, 0, 0, 0, 0, 0, 0);
         for seed in 0..80 {
-            let cfg = turned_up(if seed % 2 == 0 { 1.0 } else { 0.6 });
+            let cfg = RandomGalleryConfig::knobs_up(if seed % 2 == 0 { 1.0 } else { 0.6 });
             let p = plan(&cfg, &FOOT, &mut StdRng::seed_from_u64(seed));
             let open = p.keys[0].half;
             wide += usize::from(open >= 1.5);
@@ -489,7 +474,7 @@ mod tests {
         // Across the centre line, the free run within reach of it holds the folded formation.
         let need = 2.0 * (FOOT.half_width_m + 0.02);
         for seed in 0..40 {
-            let cfg = turned_up([0.0, 0.5, 1.0][seed as usize % 3]);
+            let cfg = RandomGalleryConfig::knobs_up([0.0, 0.5, 1.0][seed as usize % 3]);
             let c = random_course(&cfg, &FOOT, &mut StdRng::seed_from_u64(seed));
             let mut s = 0.1;
             while s < c.length() - 0.1 {
