@@ -73,14 +73,41 @@ pub fn require_non_negative(key: &str, value: f64) -> Result<()> {
 /// (e.g. `gallery`) when given.
 pub fn from_value<T: serde::de::DeserializeOwned>(value: serde_json::Value, prefix: &str) -> Result<T> {
     serde_path_to_error::deserialize(value).map_err(|e| {
-        let path = e.path().to_string();
-        let key = match (prefix, path.as_str()) {
-            (p, ".") => p.to_string(),
-            ("", k) => k.to_string(),
-            (p, k) => format!("{p}.{k}"),
-        };
-        ConfigError::new(key, e.into_inner().to_string())
+        let message = e.inner().to_string();
+        let (key, reason) = key_and_reason(e.path(), false, message);
+        ConfigError::new(join(prefix, &key), reason)
     })
+}
+
+/// The dotted key of an error at `path` (less its first segment if that is an enum variant
+/// and `skip_variant`) and its reason, where a reason carrying a path from an inner
+/// deserialisation ([`crate::tagged`]) extends the key.
+pub(crate) fn key_and_reason(
+    path: &serde_path_to_error::Path,
+    skip_variant: bool,
+    message: String,
+) -> (String, String) {
+    use serde_path_to_error::Segment;
+    let mut key = String::new();
+    for (i, segment) in path.iter().enumerate() {
+        match segment {
+            Segment::Enum { .. } if i == 0 && skip_variant => {}
+            s => key = join(&key, &s.to_string()),
+        }
+    }
+    match crate::tagged::decode(&message) {
+        Some((inner, reason)) => (join(&key, inner), reason.to_string()),
+        None => (key, message),
+    }
+}
+
+/// `outer.inner` (`outer[i]` for an index), or whichever is not empty.
+fn join(outer: &str, inner: &str) -> String {
+    match (outer, inner) {
+        ("", k) | (k, "") => k.to_string(),
+        (o, i) if i.starts_with('[') => format!("{o}{i}"),
+        (o, i) => format!("{o}.{i}"),
+    }
 }
 
 /// Parses JSON text into a config; errors name the key, under `prefix` when given.

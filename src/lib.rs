@@ -23,6 +23,7 @@ pub mod error;
 pub mod plan;
 pub mod scenario;
 pub mod sim;
+pub mod tagged;
 pub mod task;
 pub mod world;
 

@@ -28,7 +28,7 @@ fn default_size() -> [f64; 2] {
 
 /// Where the agents start.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+#[serde(remote = "Self", rename_all = "snake_case", deny_unknown_fields)]
 pub enum StartConfig {
     /// Exactly on their placeholders at t = 0 (default).
     Formation {},
@@ -42,6 +42,7 @@ pub enum StartConfig {
         size_m: [f64; 2],
     },
 }
+crate::tagged::kind_tagged!(StartConfig);
 
 impl Default for StartConfig {
     fn default() -> Self {

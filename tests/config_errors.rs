@@ -29,7 +29,6 @@ fn good_config_is_accepted() {
 #[test]
 fn unknown_key() {
     check(&GOOD.replace("dt = 0.01", "dt = 0.01\nspeed = 3"), "speed", "unknown field `speed`");
-    check(&GOOD.replace("kind = \"paper\"", "kind = \"paper\"\ncolour = 1"), "gallery", "unknown field `colour`");
 }
 
 #[test]
@@ -186,5 +185,31 @@ fn a_scenario_records_a_bounded_number_of_agent_steps() {
         &many.replace("dt = 0.01", "dt = 1.0").replace("duration_s = 20.0", "duration_s = 1e5"),
         "duration_s",
         "agent-steps",
+    );
+}
+
+#[test]
+fn errors_inside_a_kind_tagged_table_name_the_field() {
+    use vl_gym::task::config::EnvConfig;
+    let key_of = |json: &str| EnvConfig::from_json(json).unwrap_err().key;
+    assert_eq!(key_of(r#"{"gallery": {"kind": "random", "max_necks": "many"}}"#), "gallery.max_necks");
+    assert_eq!(
+        key_of(r#"{"gallery": {"kind": "pool", "size": 2, "random": {"difficulty": "hard"}}}"#),
+        "gallery.random.difficulty"
+    );
+    assert_eq!(key_of(r#"{"gallery": {"kind": "pool", "size": -2}}"#), "gallery.size");
+    assert_eq!(
+        key_of(
+            r#"{"gallery": {"kind": "walls", "walls": [{"points": [[0, 0], [1, "y"]], "solid": "left"}], "centerline": []}}"#
+        ),
+        "gallery.walls[0].points[1][1]"
+    );
+    assert_eq!(key_of(r#"{"gallery": {"kind": 3}}"#), "gallery.kind");
+    assert_eq!(key_of(r#"{"gallery": {"difficulty": 0.5}}"#), "gallery");
+    assert_eq!(key_of(r#"{"gallery": {"kind": "maze"}}"#), "gallery");
+    check(
+        &GOOD.replace("kind = \"paper\"", "kind = \"paper\"\ncolour = 1"),
+        "gallery.colour",
+        "unknown field `colour`",
     );
 }

@@ -81,7 +81,7 @@ fn default_start_angle() -> f64 {
 
 /// A schedule in a config.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+#[serde(remote = "Self", rename_all = "snake_case", deny_unknown_fields)]
 pub enum ScheduleConfig {
     /// Counter-clockwise around a circle at constant speed (§4.1).
     Circle {
@@ -117,6 +117,7 @@ pub enum ScheduleConfig {
         theta_keyframes: Vec<Keyframes>,
     },
 }
+crate::tagged::kind_tagged!(ScheduleConfig);
 
 /// A validated schedule for a linkage with `n_joints` joints.
 #[derive(Clone, Debug)]

@@ -17,7 +17,7 @@ pub struct WallConfig {
 
 /// Gallery choice in a config.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+#[serde(remote = "Self", rename_all = "snake_case", deny_unknown_fields)]
 pub enum GalleryConfig {
     /// Open plane: no walls.
     None {},
@@ -29,6 +29,7 @@ pub enum GalleryConfig {
         walls: Vec<WallConfig>,
     },
 }
+crate::tagged::kind_tagged!(GalleryConfig);
 
 impl Default for GalleryConfig {
     fn default() -> Self {
@@ -260,7 +261,7 @@ impl RandomGalleryConfig {
 
 /// Which course an environment drives through.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+#[serde(remote = "Self", rename_all = "snake_case", deny_unknown_fields)]
 pub enum CourseConfig {
     /// The paper's gallery (§4.2), start at (0, 0), exit at x = 3.9 (end of the constriction).
     Paper {},
@@ -298,6 +299,7 @@ pub enum CourseConfig {
         exit_s: Option<f64>,
     },
 }
+crate::tagged::kind_tagged!(CourseConfig);
 
 /// The largest gallery pool (a generated course takes about 14 KB).
 pub const MAX_POOL: usize = 65_536;
