@@ -206,6 +206,12 @@ fn env_config(config_json: &str) -> PyResult<String> {
     Ok(serde_json::to_string(&task.cfg).expect("configs serialise"))
 }
 
+/// The bytes a batch of `num_envs` envs of a config allocates, as the memory budget estimates.
+#[pyfunction]
+fn memory_estimate(config_json: &str, num_envs: usize) -> PyResult<f64> {
+    Ok(parse_env_config(config_json)?.estimate().bytes(num_envs))
+}
+
 /// The passability certificate of the env config's gallery (a random one drawn with `seed`)
 /// for its formation, on the lattice `check_json` (see `plan::certificate`), as JSON.
 #[pyfunction]
@@ -627,6 +633,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(default_env_config, m)?)?;
     m.add_function(wrap_pyfunction!(env_config, m)?)?;
     m.add_function(wrap_pyfunction!(env_spec, m)?)?;
+    m.add_function(wrap_pyfunction!(memory_estimate, m)?)?;
     m.add_function(wrap_pyfunction!(constants, m)?)?;
     m.add_function(wrap_pyfunction!(check_gallery, m)?)?;
     m.add_function(wrap_pyfunction!(named_linkages, m)?)?;

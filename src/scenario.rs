@@ -10,6 +10,7 @@ use crate::sim::disturbances::{DisturbanceConfig, Disturbances};
 use crate::sim::geometry::{Pose2, Vec2, rigid_fit_by, wrap_angle};
 use crate::sim::linkage::{Linkage, LinkageConfig};
 use crate::sim::schedules::{Reference, Schedule, ScheduleConfig};
+use crate::task::budget;
 use crate::world::build::build_gallery;
 use crate::world::config::GalleryConfig;
 use crate::world::gallery::{Gallery, agent_collisions};
@@ -169,6 +170,8 @@ impl Scenario {
         cfg.controller.validate(cfg.dt)?;
         cfg.agents.validate()?;
         cfg.disturbances.validate(linkage.n_agents(), "disturbances")?;
+        let ring = budget::delay_ring_bytes(cfg.disturbances.broadcast_delay_s, cfg.dt, linkage.n_joints());
+        budget::check_bytes("disturbances.broadcast_delay_s", ring, budget::DEFAULT_MEMORY_BUDGET_MB)?;
         if let StartConfig::Random { center, size_m } = &cfg.start {
             require_non_negative("start.size_m[0]", size_m[0])?;
             require_non_negative("start.size_m[1]", size_m[1])?;

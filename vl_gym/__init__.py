@@ -11,7 +11,7 @@ import gymnasium
 
 from ._core import __version__
 from .certificate import check_gallery
-from .config import ConfigError, build_env_config, suite_galleries
+from .config import ConfigError, build_env_config, memory_estimate, suite_galleries
 from .envs import INFO_KEYS, GalleryEnv, GalleryVectorEnv, env_spec
 from .scenarios import Trajectory, builtin_scenarios, load_scenario, run_scenario
 
@@ -36,6 +36,7 @@ __all__ = [
     "env_spec",
     "builtin_scenarios",
     "load_scenario",
+    "memory_estimate",
     "run_scenario",
     "suite_galleries",
 ]

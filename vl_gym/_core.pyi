@@ -13,6 +13,7 @@ __all__ = [
     "default_env_config",
     "env_config",
     "env_spec",
+    "memory_estimate",
     "constants",
     "check_gallery",
     "named_linkages",
@@ -45,6 +46,9 @@ def env_config(config_json: str) -> str:
     """Validate an env config (no env built); return it as JSON with every default filled.
 
     Raises ConfigError naming the offending key."""
+
+def memory_estimate(config_json: str, num_envs: int) -> float:
+    """The bytes a batch of ``num_envs`` envs of a config allocates, as the memory budget estimates."""
 
 def env_spec(config_json: str) -> dict[str, Any]:
     """The env's interface for a config, without building an env: ``observation`` and

@@ -128,6 +128,8 @@ def _merge(base: dict[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
 def build_env_config(config: str | os.PathLike | Mapping[str, Any] | None = None, **kwargs: Any) -> dict[str, Any]:
     """The full env config (defaults filled) from a file or dict plus keyword overrides."""
     cfg: dict[str, Any] = {}
+    if config is not None and not isinstance(config, (str, os.PathLike, Mapping)):
+        raise config_error("config", f"must be a .toml/.json path, a dict or None, got {type(config).__name__}")
     if config is not None:
         cfg = read_config_file(config) if isinstance(config, (str, os.PathLike)) else copy.deepcopy(dict(config))
     kwargs = dict(kwargs)
@@ -155,6 +157,12 @@ def build_env_config(config: str | os.PathLike | Mapping[str, Any] | None = None
         g["difficulty"] = difficulty
     # The core fills defaults and rejects unknown keys and bad values (naming the key).
     return json.loads(_core.env_config(to_json(cfg)))
+
+
+def memory_estimate(config: Mapping[str, Any], num_envs: int = 1) -> float:
+    """The bytes a batch of ``num_envs`` envs of ``config`` allocates, as the memory budget
+    (``memory_budget_mb``) estimates it before building anything."""
+    return _core.memory_estimate(to_json(config), num_envs)
 
 
 def suite_galleries() -> dict[str, str]:

@@ -36,6 +36,7 @@ import functools
 import json
 import math
 import threading
+from collections.abc import Mapping
 from typing import Any
 
 import gymnasium as gym
@@ -45,7 +46,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from . import _core
-from .config import build_env_config, gallery_config, to_json
+from .config import build_env_config, config_error, gallery_config, to_json
 
 INFO_KEYS: list[str] = list(_core.INFO_KEYS)
 RENDER_SIZE = (480, 288)
@@ -55,7 +56,7 @@ RENDER_SPAN_M = 4.0
 def env_spec(config: dict[str, Any]) -> dict[str, Any]:
     """The env's interface for a full config (see ``_core.env_spec``): observation, action
     and info entries with names, units, bounds and dtypes, and the task's constants."""
-    return _core.env_spec(json.dumps(config))
+    return _core.env_spec(to_json(config))
 
 
 def spec_spaces(spec: dict[str, Any]) -> tuple[spaces.Box, spaces.Box]:
@@ -94,10 +95,13 @@ def check_action(action: Any, shape: tuple[int, ...]) -> np.ndarray:
 
 
 def check_options(options: dict[str, Any] | None, allowed: tuple[str, ...]) -> None:
-    """ValueError naming any reset option not in ``allowed``."""
-    unknown = sorted(set(options or {}) - set(allowed))
+    """``ConfigError`` naming ``options`` unless it is None or a dict of keys in ``allowed``."""
+    if options is not None and not isinstance(options, Mapping):
+        raise config_error("options", f"must be a dict or None, got {type(options).__name__}")
+    unknown = sorted(map(str, set(options or {}) - set(allowed)))
     if unknown:
-        raise ValueError(f"unknown reset options {unknown}; expected {' and/or '.join(map(repr, allowed))}")
+        expected = " and/or ".join(map(repr, allowed))
+        raise config_error("options", f"unknown reset options {unknown}; expected {expected}")
 
 
 def serialised(method):
@@ -121,27 +125,35 @@ def gallery_json(options: dict[str, Any] | None) -> str | None:
 
 
 def whole(x: Any, where: str) -> int:
-    """A seed as the core takes it, or ValueError naming ``where``."""
+    """A seed as the core takes it, or ``ConfigError`` naming ``where``."""
     if isinstance(x, bool) or not isinstance(x, (int, np.integer)) or not 0 <= int(x) < 2**64:
-        raise ValueError(f"{where} must be an integer in [0, 2**64 - 1] or None, got {x!r}")
+        raise config_error(where, f"must be an integer in [0, 2**64 - 1] or None, got {x!r}")
     return int(x)
 
 
-def seed_list(seed: Any, n: int) -> list[int | None]:
+def count(x: Any, where: str, least: int) -> int:
+    """A count (``num_envs``, ``num_threads``) of at least ``least``, or ``ConfigError`` naming
+    ``where``; how many the memory budget allows, the core says."""
+    if isinstance(x, bool) or not isinstance(x, (int, np.integer)) or not least <= int(x) < 2**63:
+        raise config_error(where, f"must be an integer in [{least}, 2**63 - 1], got {x!r}")
+    return int(x)
+
+
+def seed_list(seed: Any, n: int, where: str = "seed") -> list[int | None]:
     """Per-sub-env seeds as SyncVectorEnv takes them: None, one int (then ``seed + i``) or one
-    entry per sub-env (int or None); anything else is an error naming ``seed``."""
+    entry per sub-env (int or None); anything else is a ``ConfigError`` naming ``where``."""
 
     if seed is None:
         return [None] * n
     if isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
-        first = whole(seed, "seed")
-        whole(first + n - 1, f"seed + {n - 1} (the last sub-env's)")
+        first = whole(seed, where)
+        whole(first + n - 1, f"{where} + {n - 1} (the last sub-env's)")
         return [first + i for i in range(n)]
     if not isinstance(seed, (list, tuple, np.ndarray)):
-        raise ValueError(f"seed must be None, an integer or a list of {n} (int or None), got {seed!r}")
+        raise config_error(where, f"must be None, an integer or a list of {n} (int or None), got {seed!r}")
     if len(seed) != n:
-        raise ValueError(f"seed list has {len(seed)} entries, expected num_envs={n}")
-    return [None if x is None else whole(x, f"seed[{i}]") for i, x in enumerate(seed)]
+        raise config_error(where, f"list has {len(seed)} entries, expected num_envs={n}")
+    return [None if x is None else whole(x, f"{where}[{i}]") for i, x in enumerate(seed)]
 
 
 class NativeBatch:
@@ -149,10 +161,9 @@ class NativeBatch:
     vector facades): the core writes into these numpy arrays in place."""
 
     def __init__(self, config: dict[str, Any], num_envs: int, num_threads: int, mode: str):
-        if isinstance(num_threads, bool) or not isinstance(num_threads, (int, np.integer)) or num_threads < 0:
-            raise ValueError(f"num_threads must be an integer >= 0 (0: one per core), got {num_threads!r}")
-        self.core = _core.VecEnv(json.dumps(config), int(num_envs), int(num_threads), mode)
-        b, od, ni = int(num_envs), self.core.observation_dim, len(INFO_KEYS)
+        b = count(num_envs, "num_envs", 1)
+        self.core = _core.VecEnv(json.dumps(config), b, count(num_threads, "num_threads", 0), mode)
+        od, ni = self.core.observation_dim, len(INFO_KEYS)
         self.obs = np.zeros((b, od), np.float32)
         self.rewards = np.zeros(b, np.float64)
         self.terminated = np.zeros(b, np.bool_)
@@ -218,7 +229,7 @@ class GalleryEnv(gym.Env):
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
         self.config = build_env_config(config, **kwargs)
         self._lock = threading.RLock()
-        self._core = _core.GalleryEnv(json.dumps(self.config), seed)
+        self._core = _core.GalleryEnv(json.dumps(self.config), None if seed is None else whole(seed, "seed"))
         self.interface = env_spec(self.config)
         self.observation_space, self.action_space = spec_spaces(self.interface)
         self.observation_names: list[str] = list(self.interface["observation_names"])
@@ -323,8 +334,7 @@ class GalleryVectorEnv(VectorEnv):
         config=None,
         **kwargs,
     ):
-        if not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
-            raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
+        num_envs = count(num_envs, "num_envs", 1)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be 'rgb_array' or None, got {render_mode!r}")
         aliases = {m.name.lower(): m for m in AutoresetMode}
@@ -389,6 +399,7 @@ class GalleryVectorEnv(VectorEnv):
         """Reset all sub-envs, or those in ``options["reset_mask"]``; seeds as SyncVectorEnv."""
         seeds = seed_list(seed, self.num_envs)
         mask = None
+        check_options(options, ("reset_mask", "gallery"))
         options = dict(options or {})
         if "reset_mask" in options:
             mask = options.pop("reset_mask")
@@ -405,7 +416,6 @@ class GalleryVectorEnv(VectorEnv):
                     f"got reset_mask={mask}"
                 )
             mask = np.ascontiguousarray(mask)
-        check_options(options, ("reset_mask", "gallery"))
         bt = self._batch
         bt.reset(seeds, mask, gallery_json(options))
         infos = self._infos(bt.info, self._all if mask is None else mask)
@@ -436,7 +446,7 @@ class GalleryVectorEnv(VectorEnv):
 
     def course(self, index: int = 0) -> dict[str, Any]:
         """Sub-env ``index``'s current walls, centre line, start and exit."""
-        return self._core.course(index)
+        return self._core.course(self._index(index))
 
     def set_gallery(self, gallery: Any = None) -> None:
         """From now on, resets without a gallery option (autoresets included) draw from
@@ -446,4 +456,9 @@ class GalleryVectorEnv(VectorEnv):
 
     def state(self, index: int = 0) -> dict[str, Any]:
         """Sub-env ``index``'s agent positions, placeholders and joint angles."""
-        return self._core.state(index)
+        return self._core.state(self._index(index))
+
+    def _index(self, index: Any) -> int:
+        if isinstance(index, bool) or not isinstance(index, (int, np.integer)) or not 0 <= index < self.num_envs:
+            raise config_error("index", f"must be an integer in [0, {self.num_envs - 1}], got {index!r}")
+        return int(index)

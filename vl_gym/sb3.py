@@ -25,6 +25,7 @@ from .envs import (
     NativeBatch,
     check_action,
     check_options,
+    count,
     env_spec,
     gallery_json,
     seed_list,
@@ -64,8 +65,7 @@ class GallerySB3VecEnv(VecEnv):
         fixed_seed: int | Sequence[int] | None = None,
         **kwargs,
     ):
-        if not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
-            raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
+        num_envs = count(num_envs, "num_envs", 1)
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be 'rgb_array' or None, got {render_mode!r}")
         self._lock = threading.RLock()
@@ -80,7 +80,7 @@ class GallerySB3VecEnv(VecEnv):
         self._actions: np.ndarray | None = None
         self._key = {k: j for j, k in enumerate(INFO_KEYS)}
         if fixed_seed is not None:
-            seed_list(fixed_seed, int(num_envs))  # a bad one fails here, not at the first reset
+            seed_list(fixed_seed, num_envs, "fixed_seed")  # a bad one fails here, not at the first reset
         self.fixed_seed = fixed_seed
         super().__init__(int(num_envs), obs_space, act_space)
         self.metadata["render_fps"] = GalleryEnv.metadata["render_fps"]  # VecVideoRecorder's frame rate
@@ -108,7 +108,7 @@ class GallerySB3VecEnv(VecEnv):
 
     def _reset(self) -> np.ndarray:
         if self.fixed_seed is not None:
-            self._seeds = seed_list(self.fixed_seed, self.num_envs)
+            self._seeds = seed_list(self.fixed_seed, self.num_envs, "fixed_seed")
         seeds = seed_list(self._seeds, self.num_envs)
         gallery = {gallery_json(o) for o in self._options}
         if len(gallery) > 1:

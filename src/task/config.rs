@@ -1,6 +1,7 @@
 //! The gallery environment's config: every key with its default and unit, validated once.
 
 use crate::error::{ConfigError, Result, from_json, require_at_most, require_non_negative, require_up_to};
+use crate::task::budget::{DEFAULT_MEMORY_BUDGET_MB, Estimate};
 
 use crate::sim::agents::AgentConfig;
 use crate::sim::communication::CommunicationConfig;
@@ -183,6 +184,14 @@ pub struct EnvConfig {
     /// Domain randomisation of the agents' dynamics, drawn per episode.
     #[serde(default)]
     pub randomize: RandomizeConfig,
+    /// The most memory an env or a batch may allocate (MB), estimated before it is (see
+    /// `task::budget`). Default 4096.
+    #[serde(default = "default_memory_budget")]
+    pub memory_budget_mb: f64,
+}
+
+fn default_memory_budget() -> f64 {
+    DEFAULT_MEMORY_BUDGET_MB
 }
 
 /// Domain randomisation: the agents' dynamics drawn per episode from the env's RNG (to train
@@ -228,6 +237,11 @@ impl EnvConfig {
         from_json(text, "")
     }
 
+    /// What one env of this config allocates (see [`Estimate`]).
+    pub fn estimate(&self) -> Estimate {
+        Estimate::env(self, self.linkage.n_agents, self.linkage.links.len().saturating_sub(1))
+    }
+
     /// Checks every key (except explicit walls, checked when the course is built); returns
     /// the validated linkage.
     pub fn validate(&self) -> Result<Linkage> {
@@ -243,10 +257,13 @@ impl EnvConfig {
             return Err(ConfigError::new("max_episode_steps", "must lie in 1..=100000000"));
         }
         require_up_to("time_per_metre_s", cfg.time_per_metre_s, 3600.0, "s")?;
+        require_up_to("memory_budget_mb", cfg.memory_budget_mb, 1e9, "MB")?;
+        cfg.disturbances.validate(cfg.linkage.n_agents, "disturbances")?;
+        cfg.gallery.validate()?;
+        self.estimate().check(1, cfg.memory_budget_mb)?;
         let linkage = Linkage::new(&cfg.linkage)?;
         cfg.controller.validate(cfg.dt)?;
         cfg.agents.validate()?;
-        cfg.disturbances.validate(linkage.n_agents(), "disturbances")?;
         let l = &cfg.limits;
         require_up_to("limits.max_speed_mps", l.max_speed_mps, MAX_SPEED_MPS, "m/s")?;
         require_non_negative("limits.min_speed_mps", l.min_speed_mps)?;
@@ -309,7 +326,6 @@ impl EnvConfig {
         require_at_most("start_noise_m", cfg.start_noise_m, 1.0, "m")?;
         cfg.communication.validate()?;
         cfg.randomize.validate()?;
-        cfg.gallery.validate()?;
         Ok(linkage)
     }
 }

@@ -2,6 +2,7 @@
 //! episode ([`env`]), many at once ([`vec_env`]), the simulator steps of both ([`lanes`]) and
 //! its frames ([`render`]).
 
+pub mod budget;
 pub mod config;
 pub mod env;
 pub(crate) mod lanes;

@@ -159,6 +159,7 @@ impl VecEnv {
         if num_envs == 0 {
             return Err(ConfigError::new("num_envs", "must be >= 1"));
         }
+        cfg.estimate().check(num_envs, cfg.memory_budget_mb)?;
         let task = Arc::new(Task::new(cfg.clone())?);
         let envs: Vec<GalleryEnv> = (0..num_envs).map(|_| GalleryEnv::with_task(task.clone(), None)).collect();
         let threads = if threads == 0 { std::thread::available_parallelism().map_or(1, |n| n.get()) } else { threads };

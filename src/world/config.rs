@@ -156,6 +156,11 @@ impl Default for RandomGalleryConfig {
 }
 
 impl RandomGalleryConfig {
+    /// The longest course it draws (m): `max_sections` × `length_m[1]`.
+    pub fn longest_m(&self) -> f64 {
+        self.max_sections as f64 * self.length_m[1]
+    }
+
     /// Every coverage knob turned up, at difficulty `difficulty`: short ramps and thin walls
     /// wherever they may go, wide halls half the time, up to three sections, inner radii down
     /// to 0.1 m, turns up to 360° and ways within 0.45 m of the centre line.
@@ -239,7 +244,7 @@ impl RandomGalleryConfig {
         if !(1..=20).contains(&self.max_sections) {
             return Err(ConfigError::new(format!("{key}.max_sections"), "must lie in 1..=20"));
         }
-        let longest = self.max_sections as f64 * self.length_m[1];
+        let longest = self.longest_m();
         if longest > 1000.0 {
             return Err(ConfigError::new(
                 format!("{key}.max_sections"),
