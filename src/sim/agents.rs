@@ -86,7 +86,12 @@ impl AgentConfig {
             return Err(ConfigError::new(format!("agents.{old}"), format!("has moved: use {new}")));
         }
         require_up_to("agents.radius_m", self.radius_m, MAX_RADIUS_M, "m")?;
-        self.robot_model().validate("agents")
+        // Every model's keys are checked, selected or not, so that a stored value is a valid
+        // one whichever model a later config selects.
+        for model in [ModelKind::DoubleIntegrator, ModelKind::Unicycle] {
+            Self { model, ..self.clone() }.robot_model().validate("agents")?;
+        }
+        Ok(())
     }
 
     /// The robot model with its parameters.
@@ -413,6 +418,11 @@ mod tests {
         let bad = cfg(r#"{"model": "unicycle", "lookahead_m": 2}"#).unwrap();
         assert_eq!(bad.validate().unwrap_err().key, "agents.lookahead_m");
         assert!(unicycle(1.0, f64::NAN, 0.02).validate("m").is_err());
+        // The keys of a model that is not selected are checked as well.
+        let bad = cfg(r#"{"model": "single_integrator", "max_accel_mps2": -5}"#).unwrap();
+        assert_eq!(bad.validate().unwrap_err().key, "agents.max_accel_mps2");
+        let bad = cfg(r#"{"model": "double_integrator", "max_turn_rate_deg": 0}"#).unwrap();
+        assert_eq!(bad.validate().unwrap_err().key, "agents.max_turn_rate_deg");
         // The keys that moved to `disturbances` say where.
         let e = cfg(r#"{"noise_std": 0.01}"#).unwrap().validate().unwrap_err();
         assert_eq!(

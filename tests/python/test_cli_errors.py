@@ -86,8 +86,22 @@ def test_train_argument_errors(tmp_path, capsys, no_work):
     _fails(capsys, ["train", "--config", str(tmp_path / "missing.toml")], "config: file", "missing.toml")
     _fails(capsys, ["train", "--seed", "-1", *runs], "seed")
     _fails(capsys, ["train", "--resume", str(tmp_path / "nope.zip"), *runs], "--resume: no such file", "nope.zip")
+    (tmp_path / "notes.zip").write_text("not a checkpoint")
+    _fails(capsys, ["train", "--resume", str(tmp_path / "notes.zip"), *runs], "--resume: cannot load", "notes.zip")
+    assert not (tmp_path / "runs").exists()
     (tmp_path / "file").write_text("")
     _fails(capsys, ["train", "--runs-dir", str(tmp_path / "file")], "runs_dir: cannot create folder")
+
+
+def test_resuming_a_model_of_another_env_is_refused_before_writing(tmp_path, capsys, no_work):
+    from stable_baselines3 import PPO
+
+    from vl_gym.sb3 import GallerySB3VecEnv
+
+    PPO("MlpPolicy", GallerySB3VecEnv(1, linkage="3link"), n_steps=8).save(tmp_path / "three_links.zip")
+    runs = ["--runs-dir", str(tmp_path / "runs")]
+    _fails(capsys, ["train", "--resume", str(tmp_path / "three_links.zip"), *runs], "--resume:", "acts (5,)")
+    assert not (tmp_path / "runs").exists()
 
 
 def test_train_refuses_a_device_this_machine_lacks(tmp_path, capsys, no_work):

@@ -31,6 +31,7 @@ from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
 import vl_gym
+from vl_gym.baselines import CentreLinePlanner, GeometricPlanner, OraclePlanner, PaperSchedule
 
 # ---------------------------------------------------------------------------------------------
 # Settings
@@ -974,3 +975,40 @@ def test_vector_rows_are_single_envs(n, mode, threads, cfg, difficulty, seed, n_
             rows.check_reset(obs, info, mseeds, mask)
             event(f"{mode.value}: masked reset")
         rows.check_step(a, v.step(a), t)
+
+
+ONE_LINK = {"n_agents": 5, "links": [{"agents": [0, 1, 2, 3, 4], "spacing_m": 0.1}]}
+
+
+def _longest_course_m(gallery: dict) -> float:
+    g = gallery.get("random", gallery)
+    return g.get("max_sections", 1) * g.get("length_m", [0, 0])[1]
+
+
+@_settings(40)
+@given(
+    base=st.sampled_from(sorted(BASES)),
+    perturbations=PERTURBATIONS,
+    one_link=st.booleans(),
+    seed=st.integers(0, 2**16),
+    n_steps=st.integers(1, 3),
+)
+def test_every_planner_flies_every_accepted_config_with_finite_actions(base, perturbations, one_link, seed, n_steps):
+    cfg, _, values = _perturbed(base, perturbations)
+    if one_link:
+        cfg["linkage"] = ONE_LINK
+    note(f"changed: {values}, one link: {one_link}")
+    try:
+        env = vl_gym.GalleryVectorEnv(2, config=cfg)
+    except vl_gym.ConfigError:
+        assume(False)  # refusals are the test above's
+    # The oracle plans the whole course at its first step; keep that to seconds.
+    assume(_longest_course_m(env.config["gallery"]) <= 40)
+    for planner_class in (PaperSchedule, GeometricPlanner, CentreLinePlanner, OraclePlanner):
+        planner = planner_class(env)
+        obs, _ = env.reset(seed=seed)
+        for _ in range(n_steps):
+            with _no_panics(f"{planner_class.__name__}.predict"):
+                action, _ = planner.predict(obs, deterministic=True)
+            assert action.shape == env.action_space.shape and np.isfinite(action).all(), (planner_class, action)
+            obs, *_ = env.step(action)

@@ -24,12 +24,14 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    from ..lab.train import train
+    from ..lab.train import check_checkpoint, train
     from ..lab.train_config import load_train_config
 
     cfg = load_train_config(
         args.config, name=args.name, total_timesteps=args.total_timesteps, seed=args.seed, runs_dir=args.runs_dir
     )
+    if args.resume:  # before the run folder is made
+        check_checkpoint(cfg, args.resume)
     output_dir("runs_dir", Path(cfg.runs_dir) / cfg.name)
     train(cfg, resume=args.resume, progress=not args.no_progress)
     return 0

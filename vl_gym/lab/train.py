@@ -22,7 +22,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..config import config_error
+from ..config import build_env_config, config_error
+from ..envs import env_spec, spec_spaces
 from .curriculum import make_callback
 from .imitation import imitate
 from .plots import plot_learning_curve
@@ -37,6 +38,22 @@ def load_model(algo: str, path: str | os.PathLike, option: str, **kwargs):
         return algo_class(algo).load(str(path), **kwargs)
     except (ValueError, KeyError, AssertionError) as e:
         raise config_error(option, f"cannot load {str(path)!r} as a {algo.upper()} model: {e}") from None
+
+
+def check_checkpoint(cfg: TrainConfig, path: str) -> None:
+    """``ConfigError`` naming ``--resume`` unless ``path`` is a ``cfg.algo`` model whose spaces are
+    the run's env's: checked before the run writes anything."""
+    if not Path(path).is_file():
+        raise config_error("--resume", f"no such file {path!r}")
+    model = load_model(cfg.algo, path, "--resume", device=cfg.device)
+    obs, act = spec_spaces(env_spec(build_env_config(None, **cfg.env)))
+    got = (model.observation_space.shape, model.action_space.shape)
+    if got != (obs.shape, act.shape):
+        raise config_error(
+            "--resume",
+            f"{path!r} observes {got[0]} and acts {got[1]}, "
+            f"but this run's env observes {obs.shape} and acts {act.shape}",
+        )
 
 
 def build_model(cfg: TrainConfig, env, run_dir: Path | None):
@@ -78,8 +95,8 @@ def train(cfg: TrainConfig, resume: str | None = None, progress: bool = True) ->
     from stable_baselines3.common.vec_env import VecNormalize
 
     check_device(cfg.device, here=True)
-    if resume and not Path(resume).is_file():
-        raise config_error("--resume", f"no such file {resume!r}")
+    if resume:
+        check_checkpoint(cfg, resume)
     run_dir = Path(cfg.runs_dir) / cfg.name
     run_dir.mkdir(parents=True, exist_ok=True)
     (run_dir / "config.json").write_text(json.dumps(asdict(cfg), indent=2))
