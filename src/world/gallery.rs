@@ -523,25 +523,36 @@ pub fn first_overlap(positions: &[Vec2], radius: f64) -> Option<(usize, usize)> 
 }
 
 /// Calls `visit(i, j)` for each pair closer than two radii until it returns false: every pair
-/// for a few agents, a sweep over x (O(N log N) plus the pairs near in x) for many.
+/// for a few agents; for many, a grid of cells two radii wide, sorted, each agent against its
+/// own cell and the next four (O(N log N) plus the pairs found, wherever the agents stand).
 fn overlapping_pairs(p: &[Vec2], radius: f64, mut visit: impl FnMut(usize, usize) -> bool) {
     let reach = 2.0 * radius;
     let limit = reach * reach;
+    let close = |i: usize, j: usize| (p[i] - p[j]).norm_squared() < limit;
     if p.len() <= 64 {
         for i in 0..p.len() {
             for j in i + 1..p.len() {
-                if (p[i] - p[j]).norm_squared() < limit && !visit(i, j) {
+                if close(i, j) && !visit(i, j) {
                     return;
                 }
             }
         }
         return;
     }
-    let mut order: Vec<usize> = (0..p.len()).collect();
-    order.sort_unstable_by(|&i, &j| p[i].x.total_cmp(&p[j].x));
-    for (k, &i) in order.iter().enumerate() {
-        for &j in order[k + 1..].iter().take_while(|&&j| p[j].x - p[i].x < reach) {
-            if (p[i] - p[j]).norm_squared() < limit && !visit(i, j) {
+    // Non-finite positions fall in some cell; their distances are never below the limit.
+    let cell = |v: Vec2| ((v.x / reach).floor() as i64, (v.y / reach).floor() as i64);
+    let mut order: Vec<((i64, i64), usize)> = p.iter().enumerate().map(|(i, &v)| (cell(v), i)).collect();
+    order.sort_unstable();
+    let members = |c: (i64, i64)| {
+        let start = order.partition_point(|e| e.0 < c);
+        order[start..].iter().take_while(move |e| e.0 == c).map(|e| e.1)
+    };
+    for (k, &((cx, cy), i)) in order.iter().enumerate() {
+        let same = order[k + 1..].iter().take_while(|e| e.0 == (cx, cy)).map(|e| e.1);
+        let (x1, y0, y1) = (cx.saturating_add(1), cy.saturating_sub(1), cy.saturating_add(1));
+        let next = [(cx, y1), (x1, y0), (x1, cy), (x1, y1)];
+        for j in same.chain(next.into_iter().flat_map(members)) {
+            if close(i, j) && !visit(i, j) {
                 return;
             }
         }
@@ -689,6 +700,10 @@ mod tests {
             assert!(every_pair(r) > 0);
             assert_eq!(agent_collisions(&many, r), every_pair(r));
         }
+        // A line across x (the start line of a formation heading along x), below zero in y.
+        let line: Vec<Vec2> = (0..3000).map(|i| Vec2::new(1.0, -100.0 + 0.05 * i as f64)).collect();
+        assert_eq!(agent_collisions(&line, 0.03), 2999);
+        assert_eq!(agent_collisions(&line, 0.02), 0);
         assert_eq!(first_overlap(&p, 0.03), Some((0, 1)));
     }
 
