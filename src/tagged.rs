@@ -63,6 +63,8 @@ pub fn deserialize<'de, D: serde::Deserializer<'de>, T: External>(d: D) -> Resul
     let mut track = serde_path_to_error::Track::new();
     T::from_external(serde_path_to_error::Deserializer::new(external, &mut track)).map_err(|e| {
         let (key, reason) = key_and_reason(&track.path(), true, e.to_string());
+        // The externally tagged form reads `kind` as the table's one key.
+        let key = if key.is_empty() && reason.starts_with("unknown variant") { "kind".into() } else { key };
         fail(&key, &reason)
     })
 }

@@ -206,7 +206,7 @@ fn errors_inside_a_kind_tagged_table_name_the_field() {
     );
     assert_eq!(key_of(r#"{"gallery": {"kind": 3}}"#), "gallery.kind");
     assert_eq!(key_of(r#"{"gallery": {"difficulty": 0.5}}"#), "gallery");
-    assert_eq!(key_of(r#"{"gallery": {"kind": "maze"}}"#), "gallery");
+    assert_eq!(key_of(r#"{"gallery": {"kind": "maze"}}"#), "gallery.kind");
     check(
         &GOOD.replace("kind = \"paper\"", "kind = \"paper\"\ncolour = 1"),
         "gallery.colour",
