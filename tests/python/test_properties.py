@@ -985,7 +985,7 @@ def _longest_course_m(gallery: dict) -> float:
     return g.get("max_sections", 1) * g.get("length_m", [0, 0])[1]
 
 
-@_settings(40)
+@_settings(20)  # the oracle plans each course: about a second an example
 @given(
     base=st.sampled_from(sorted(BASES)),
     perturbations=PERTURBATIONS,
