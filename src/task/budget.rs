@@ -35,7 +35,7 @@ impl Estimate {
     /// What one env of `cfg` allocates, for a linkage of `n_agents` and `n_joints`.
     pub fn env(cfg: &EnvConfig, n_agents: usize, n_joints: usize) -> Self {
         let mut per_env = vec![
-            ("dt", ENV_BYTES),
+            ("num_envs", ENV_BYTES),
             ("linkage", AGENT_BYTES * n_agents as f64),
             ("disturbances.broadcast_delay_s", delay_ring_bytes(cfg.disturbances.broadcast_delay_s, cfg.dt, n_joints)),
         ];
