@@ -146,14 +146,14 @@ fn explicit_courses_that_make_no_sense_are_refused() {
     );
     let swapped = CORRIDOR.replace("left", "tmp").replace("right", "left").replace("tmp", "right");
     check_env(&walls(&swapped, ""), "gallery", "solid side reversed");
-    // Walls of contradictory solid sides crossing: the start check reads the clearance the
-    // episode's collision query reads (the exact distance said free, the reset collided).
+    // Walls that cross each other are refused (walls of contradictory solid sides crossing
+    // once made the start check and the collision query disagree).
     let crossing = r#"{"gallery": {"kind": "walls", "start_s": 0.0,
         "centerline": [[0, 0], [0.8988, 0.4384], [1.7976, 0.8767], [5.3928, 2.6302]],
         "walls": [{"points": [[-1.3151, 2.6964], [-0.4163, 3.1348], [0.4825, 3.5731], [4.0777, 5.3266]], "solid": "left"},
                   {"points": [[0.4384, -0.8988], [1.3372, -0.4604], [2.236, -0.0221], [5.8311, 1.7314]], "solid": "right"},
                   {"points": [[3.8585, 5.776], [0.6576, -1.3482]], "solid": "right"}]}}"#;
-    check_env(crossing, "gallery", "does not fit at the start");
+    check_env(crossing, "gallery.walls[2]", "crosses gallery.walls[1]");
     // Family weights each finite but summing to infinity panicked in the generator at reset.
     check_env(
         r#"{"gallery": {"kind": "random", "families": {"necks": 1e308, "funnel": 1e308}}}"#,

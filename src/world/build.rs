@@ -5,7 +5,7 @@ use crate::error::{ConfigError, Result};
 use crate::sim::geometry::Vec2;
 use crate::world::config::{CourseConfig, GalleryConfig, RandomGalleryConfig, WallConfig};
 use crate::world::course::Course;
-use crate::world::gallery::{Gallery, Wall};
+use crate::world::gallery::{Gallery, Wall, walls_crossing};
 use crate::world::generator::{Footprint, random_course, random_course_into};
 use crate::world::suite::suite_gallery;
 use rand::{Rng, RngExt, SeedableRng};
@@ -54,6 +54,14 @@ fn walls_of(cfg: &[WallConfig]) -> Result<Vec<Wall>> {
             "gallery.walls",
             format!(
                 "at most {MAX_WALL_POINTS} points and {MAX_WALL_LENGTH_M} m of wall in all, got {points} points and {length:.0} m"
+            ),
+        ));
+    }
+    if let Some(((i, a), (j, b))) = walls_crossing(&walls) {
+        return Err(ConfigError::new(
+            format!("gallery.walls[{j}]"),
+            format!(
+                "crosses gallery.walls[{i}]: its segment {b} and their segment {a} cross (walls may touch, not cross)"
             ),
         ));
     }

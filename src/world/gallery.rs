@@ -77,6 +77,27 @@ fn self_intersection(points: &[Vec2]) -> Option<(usize, usize)> {
     None
 }
 
+/// The first two segments of different walls that cross (each as (wall, segment), the first
+/// wall the lower), by a sweep over x; walls that only touch do not cross.
+pub fn walls_crossing(walls: &[Wall]) -> Option<((usize, usize), (usize, usize))> {
+    let ends = |(w, s): (usize, usize)| (walls[w].points[s], walls[w].points[s + 1]);
+    let min_x = |seg: (usize, usize)| ends(seg).0.x.min(ends(seg).1.x);
+    let mut order: Vec<(usize, usize)> =
+        walls.iter().enumerate().flat_map(|(w, wall)| (0..wall.points.len() - 1).map(move |s| (w, s))).collect();
+    order.sort_by(|&p, &q| min_x(p).total_cmp(&min_x(q)));
+    for (k, &p) in order.iter().enumerate() {
+        let (a, b) = ends(p);
+        for &q in order[k + 1..].iter().take_while(|&&q| min_x(q) <= a.x.max(b.x)) {
+            let (c, d) = ends(q);
+            let strict = orient(a, b, c) * orient(a, b, d) < 0.0 && orient(c, d, a) * orient(c, d, b) < 0.0;
+            if p.0 != q.0 && strict {
+                return Some(if p.0 < q.0 { (p, q) } else { (q, p) });
+            }
+        }
+    }
+    None
+}
+
 /// A validated wall: vertices (to f32 precision: ~1e-7 relative) and the unit normals of
 /// its segments pointing into free space.
 #[derive(Clone, Debug)]
@@ -705,6 +726,17 @@ mod tests {
         assert_eq!(agent_collisions(&line, 0.03), 2999);
         assert_eq!(agent_collisions(&line, 0.02), 0);
         assert_eq!(first_overlap(&p, 0.03), Some((0, 1)));
+    }
+
+    #[test]
+    fn walls_that_cross_each_other_are_found_and_walls_that_touch_are_not() {
+        let wall = |p: &[[f64; 2]]| Wall::new(p, Side::Left, "w").unwrap();
+        let base = wall(&[[0.0, 0.0], [1.0, 0.0], [2.0, 0.0]]);
+        let crossing = wall(&[[5.0, 5.0], [1.5, 1.0], [1.5, -1.0]]);
+        assert_eq!(walls_crossing(&[base.clone(), crossing]), Some(((0, 1), (1, 1))));
+        let touching = wall(&[[1.5, 1.0], [1.5, 0.0]]);
+        let apart = wall(&[[0.0, 1.0], [2.0, 1.0]]);
+        assert_eq!(walls_crossing(&[base, touching, apart]), None);
     }
 
     #[test]
