@@ -60,12 +60,14 @@ def test_each_move_changes_the_course_as_it_says():
     assert straight == _gallery("long_neck")  # the original is unchanged
 
 
-def test_walls_that_cross_each_other_are_found():
+def test_walls_that_cross_each_other_are_refused_by_the_core():
     g = _gallery("long_neck")
-    assert not mutants.walls_cross(g)
+    assert vl_gym.check_gallery(g)["passable"]
     end = g["walls"][1]["points"][-1]
     g["walls"][0]["points"].append([end[0] - 1.0, end[1] - 1.0])  # back down through the other wall
-    assert mutants.walls_cross(g)
+    with pytest.raises(vl_gym.ConfigError) as e:
+        vl_gym.check_gallery(g)
+    assert e.value.key == "gallery.walls[1]" and "crosses gallery.walls[0]" in str(e.value)
 
 
 def test_a_bend_turns_everything_beyond_it():

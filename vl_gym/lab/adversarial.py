@@ -67,7 +67,7 @@ def certified(cert: dict | None) -> bool:
 
 def _mutant(parent: tuple[str, dict], rng: np.random.Generator) -> dict | None:
     """One to three moves of ``parent``: {"gallery", "parent", "moves"}; None if a move found
-    nothing to change or the walls cross each other."""
+    nothing to change. (Walls that cross each other the core refuses, so they are not certified.)"""
     label, g = parent
     moves = []
     for _ in range(int(rng.integers(1, 4))):
@@ -75,7 +75,7 @@ def _mutant(parent: tuple[str, dict], rng: np.random.Generator) -> dict | None:
         if g is None:
             return None
         moves.append(what)
-    return None if mutants.walls_cross(g) else {"gallery": g, "parent": label, "moves": moves}
+    return {"gallery": g, "parent": label, "moves": moves}
 
 
 def margins(galleries: list[dict], env_kwargs: dict) -> list[float | None]:

@@ -115,24 +115,6 @@ def _keep_exit(g: dict, before: Frame) -> None:
     g["exit_s"] = round(float(Frame(g["centerline"]).length.sum() - (before.length.sum() - g["exit_s"])), 4)
 
 
-def walls_cross(g: dict) -> bool:
-    """Whether two of ``g``'s walls cross each other (the env checks each wall alone)."""
-
-    def side(p, q, r):
-        return np.sign(
-            (q[..., 0] - p[..., 0]) * (r[..., 1] - p[..., 1]) - (q[..., 1] - p[..., 1]) * (r[..., 0] - p[..., 0])
-        )
-
-    walls = [np.asarray(w["points"], float) for w in g["walls"]]
-    for i, a in enumerate(walls):
-        for b in walls[i + 1 :]:
-            a0, a1 = a[:-1, None], a[1:, None]
-            b0, b1 = b[None, :-1], b[None, 1:]
-            if ((side(a0, a1, b0) * side(a0, a1, b1) < 0) & (side(b0, b1, a0) * side(b0, b1, a1) < 0)).any():
-                return True
-    return False
-
-
 def mutate(
     gallery: dict[str, Any], rng: np.random.Generator, kind: str | None = None
 ) -> tuple[dict[str, Any] | None, str]:
