@@ -22,7 +22,9 @@ try:
     v = vl_gym.GalleryVectorEnv(num_envs, **kwargs)
     v.reset(seed=0)
     v.step(v.action_space.sample())
-    print(json.dumps({{"peak": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024}}))
+    # VmHWM, not ru_maxrss: the latter keeps the forking parent's peak across exec.
+    hwm = next(l for l in open("/proc/self/status") if l.startswith("VmHWM:"))
+    print(json.dumps({{"peak": int(hwm.split()[1]) * 1024}}))
 except vl_gym.ConfigError as e:
     print(json.dumps({{"key": e.key, "reason": str(e)}}))
 """
