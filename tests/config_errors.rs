@@ -154,6 +154,17 @@ fn explicit_courses_that_make_no_sense_are_refused() {
                   {"points": [[0.4384, -0.8988], [1.3372, -0.4604], [2.236, -0.0221], [5.8311, 1.7314]], "solid": "right"},
                   {"points": [[3.8585, 5.776], [0.6576, -1.3482]], "solid": "right"}]}}"#;
     check_env(crossing, "gallery.walls[2]", "crosses gallery.walls[1]");
+    // A wall ending in the open inside the course: its solid side would run on along its end
+    // segment, across the way, with nothing drawn there. Closed into an outline it is accepted.
+    let upper_lower = CORRIDOR.trim_end_matches(']');
+    let baffle = format!(r#"{upper_lower}, {{"points": [[2, 0.6], [2, 0.1]], "solid": "left"}}]"#);
+    check_env(&walls(&baffle, ""), "gallery.walls[2]", "last point (2.000, 0.100) ends the wall in the open at s = 2");
+    let closed =
+        format!(r#"{upper_lower}, {{"points": [[2, 0.4], [2.2, 0.4], [2.1, 0.1], [2, 0.4]], "solid": "right"}}]"#);
+    env_ok(&walls(&closed, ""));
+    let late =
+        r#"[{"points": [[1, 0.6], [5, 0.6]], "solid": "left"}, {"points": [[0, -0.6], [5, -0.6]], "solid": "right"}]"#;
+    check_env(&walls(late, ""), "gallery.walls[0]", "first point (1.000, 0.600)");
     // Family weights each finite but summing to infinity panicked in the generator at reset.
     check_env(
         r#"{"gallery": {"kind": "random", "families": {"necks": 1e308, "funnel": 1e308}}}"#,

@@ -95,3 +95,17 @@ fn many_turned_up_draws_are_certified() {
     let check = if std::env::var("VL_COVERAGE_FINE").is_ok() { CheckConfig::default() } else { coarse() };
     certify_draws(draws, &check);
 }
+
+/// No drawn course ends a wall in the open between its start and exit (where the wall's solid
+/// side would run on across the way; explicit courses are refused for it).
+#[test]
+fn no_draw_ends_a_wall_in_the_open_inside_the_course() {
+    let mut all = configs();
+    all.extend([0.0, 0.5, 1.0].map(|d| RandomGalleryConfig { difficulty: d, ..Default::default() }));
+    let mut course = Arc::new(Course::paper());
+    for (i, r) in all.into_iter().cycle().take(600).enumerate() {
+        let task = Task::new(EnvConfig { gallery: CourseConfig::Random(r), ..Default::default() }).unwrap();
+        task.courses.draw_into(&mut rand::rngs::StdRng::seed_from_u64(i as u64), &mut course);
+        assert_eq!(course.open_end_inside(), None, "draw {i}");
+    }
+}

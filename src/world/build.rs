@@ -31,7 +31,29 @@ pub fn build_course(cfg: &CourseConfig, foot: &Footprint, rng: &mut impl Rng) ->
         CourseConfig::Walls { walls, centerline, start_s, exit_s } => {
             let cl: Vec<Vec2> = centerline.iter().map(|p| Vec2::new(p[0], p[1])).collect();
             let length: f64 = cl.windows(2).map(|w| (w[1] - w[0]).norm()).sum();
-            Course::new(Gallery::from_walls(walls_of(walls)?), cl, *start_s, exit_s.unwrap_or(length - 0.5), "gallery")
+            let course = Course::new(
+                Gallery::from_walls(walls_of(walls)?),
+                cl,
+                *start_s,
+                exit_s.unwrap_or(length - 0.5),
+                "gallery",
+            )?;
+            if let Some((i, end, p, s)) = course.open_end_inside() {
+                return Err(ConfigError::new(
+                    format!("gallery.walls[{i}]"),
+                    format!(
+                        "its {} point ({:.3}, {:.3}) ends the wall in the open at s = {s:.3} m, between start_s = {} \
+                         and exit_s = {}: beyond an open end the solid side runs on along the end segment, an obstacle \
+                         nobody drew; run the wall back past the start or on past the exit, or close it (last point = first)",
+                        ["first", "last"][end],
+                        p.x,
+                        p.y,
+                        course.start_s,
+                        course.exit_s
+                    ),
+                ));
+            }
+            Ok(course)
         }
     }
 }

@@ -151,6 +151,15 @@ impl Course {
         h.finish()
     }
 
+    /// The first of the walls' open ends ([`Gallery::open_ends`]) that projects strictly
+    /// between the start and the exit, with its arc length. Beyond an open end the wall's solid
+    /// side runs on along its end segment ([`Gallery::signed_distance`]), so such an end puts an
+    /// obstacle nobody drew in the course's way.
+    pub fn open_end_inside(&self) -> Option<(usize, usize, Vec2, f64)> {
+        let inside = |s: f64| self.start_s < s && s < self.exit_s;
+        self.gallery.open_ends().into_iter().map(|(i, k, p)| (i, k, p, self.project(p).s)).find(|e| inside(e.3))
+    }
+
     /// Centre-line vertices (m).
     pub fn centerline(&self) -> &[Vec2] {
         &self.centerline

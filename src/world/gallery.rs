@@ -318,6 +318,39 @@ impl Gallery {
         &self.walls
     }
 
+    /// The walls' open ends, as (wall, 0 for its first point or 1 for its last, the point): the
+    /// ends of the walls that are not closed, unless they touch another wall.
+    pub fn open_ends(&self) -> Vec<(usize, usize, Vec2)> {
+        // Wall i's segments are `first[i]..first[i + 1]`.
+        let first: Vec<usize> = std::iter::once(0)
+            .chain(self.walls.iter().scan(0, |n, w| {
+                *n += w.free_normals.len();
+                Some(*n)
+            }))
+            .collect();
+        let touches_another = |i: usize, p: Vec2| {
+            let tolerance = 1e-6 * (1.0 + p.norm());
+            let touches = |j: usize| {
+                let sg = &self.segments[j];
+                !(first[i]..first[i + 1]).contains(&j) && segments_apart(p, p, sg.a(), sg.b()) <= tolerance
+            };
+            // The grid lists every segment that near; outside it, every segment is a candidate.
+            match self.index.as_ref().and_then(|x| x.near.cell_of(p).map(|c| x.near.in_cell(c))) {
+                Some(listed) => listed.iter().any(|&j| touches(j as usize)),
+                None => (0..self.segments.len()).any(touches),
+            }
+        };
+        let mut ends = Vec::new();
+        for (i, w) in self.walls.iter().enumerate().filter(|(_, w)| !w.is_closed()) {
+            for (k, p) in [(0, w.points[0]), (1, w.points[w.points.len() - 1])] {
+                if !touches_another(i, p) {
+                    ends.push((i, k, p));
+                }
+            }
+        }
+        ends
+    }
+
     /// Signed distance from `p` to the nearest of the `candidates` segments (+∞ if none).
     fn nearest(&self, p: Vec2, candidates: impl Iterator<Item = usize>) -> f64 {
         let (mut best, mut at) = (f64::INFINITY, None);
@@ -356,15 +389,21 @@ impl Gallery {
             return self.signed_distance(p).clamp(-QUERY_REACH, QUERY_REACH);
         };
         let d = self.nearest(p, grid.in_cell(c).iter().map(|&i| i as usize));
-        // Within reach the nearest candidate is the nearest wall. Beyond it, no wall crosses
-        // the way to the cell's centre, so the point is on the centre's side.
+        // Within reach the nearest candidate is the nearest wall.
         if d.abs() < QUERY_REACH {
-            d
-        } else if inside[c / 64] >> (c % 64) & 1 == 1 {
-            -QUERY_REACH
-        } else {
-            QUERY_REACH
+            return d;
         }
+        // Beyond it, in cells of the size asked for, no wall crosses the way to the cell's
+        // centre (half a diagonal is within reach), so the point is on the centre's side.
+        if grid.cell() <= CELL {
+            return if inside[c / 64] >> (c % 64) & 1 == 1 { -QUERY_REACH } else { QUERY_REACH };
+        }
+        // In the larger cells of a huge gallery the centre may be across a wall: the nearest
+        // candidate gives the side when nothing unlisted can be nearer, else every segment.
+        let unlisted_beyond =
+            QUERY_REACH + grid.cell() * std::f64::consts::FRAC_1_SQRT_2 - (p - grid.cell_center(c)).norm();
+        let d = if d.abs() < unlisted_beyond { d } else { self.signed_distance(p) };
+        d.clamp(-QUERY_REACH, QUERY_REACH)
     }
 
     /// What a point moving straight from `a` to `b` keeps from the walls (m), capped at
@@ -671,6 +710,29 @@ mod tests {
                 p.x += 0.047;
             }
         }
+    }
+
+    #[test]
+    fn capped_queries_agree_with_full_scans_in_a_huge_gallery() {
+        // 10 km of extent coarsens the grid to 5 m cells, wider than the query's reach: a point
+        // beyond reach may lie across a wall from its cell's centre. A wall with a zigzag of
+        // 0.3 m steps along a diagonal, closed so that the sides are no convention anywhere.
+        let mut pts: Vec<[f64; 2]> = (0..40).map(|k| [k as f64 * 0.3, if k % 2 == 0 { 0.0 } else { 0.3 }]).collect();
+        pts.extend([[1e4, 1e4], [1e4, -1.0], [0.0, 0.0]]);
+        let g = Gallery::from_walls(vec![Wall::new(&pts, Side::Left, "w").unwrap()]);
+        assert!(g.index.as_ref().unwrap().near.cell() > 1.0);
+        let mut rng = <rand::rngs::StdRng as rand::SeedableRng>::seed_from_u64(3);
+        let mut beyond = 0;
+        for _ in 0..20_000 {
+            let p = Vec2::new(
+                rand::RngExt::random_range(&mut rng, -1.0..13.0),
+                rand::RngExt::random_range(&mut rng, -1.0..2.0),
+            );
+            let exact = g.signed_distance(p).clamp(-QUERY_REACH, QUERY_REACH);
+            beyond += usize::from(exact.abs() == QUERY_REACH);
+            assert_eq!(g.signed_distance_capped(p), exact, "at {p:?}");
+        }
+        assert!(beyond > 5_000, "{beyond} points beyond reach");
     }
 
     #[test]

@@ -223,6 +223,11 @@ impl SegmentGrid {
         self.cell_of(p).map(|c| self.in_cell(c))
     }
 
+    /// A cell's side (m): the one asked for, or larger where the extent was huge.
+    pub fn cell(&self) -> f64 {
+        self.layout.cell
+    }
+
     /// Cells per row.
     pub fn nx(&self) -> usize {
         self.layout.nx

@@ -314,7 +314,7 @@ def test_edge_inputs_are_errors_not_crashes():
         env.core.render(64, 64, 1e-9)
     # Geometry is bounded (the grids behind the queries grow with it) with an error naming the
     # key and the limit; within the bound a 10 km diagonal builds (the index coarsens).
-    far = {"walls": [{"points": [[0, 1], [1e4, 1e4]], "solid": "left"}], "centerline": [[0, 0], [1e4, 1e4 - 1]]}
+    far = {"walls": [{"points": [[-1, 0], [1e4, 1e4]], "solid": "left"}], "centerline": [[0, 0], [1e4, 1e4 - 1]]}
     vl_gym.GalleryEnv(gallery=far).reset(seed=0)
     with pytest.raises(ValueError, match=r"gallery.centerline: coordinates must lie within ±10000 m"):
         vl_gym.GalleryEnv(gallery={"kind": "walls", "walls": [], "centerline": [[-1, 0], [1e12, 0]]})
