@@ -3,6 +3,7 @@
 
 use crate::error::{ConfigError, Result};
 use crate::sim::geometry::{Vec2, from_f32, round_f32, to_f32};
+use std::f64::consts::FRAC_1_SQRT_2;
 use crate::world::grid::{BoxGrid, SegmentGrid, prefetch};
 use serde::{Deserialize, Serialize};
 
@@ -393,15 +394,22 @@ impl Gallery {
         if d.abs() < QUERY_REACH {
             return d;
         }
-        // Beyond it, in cells of the size asked for, no wall crosses the way to the cell's
-        // centre (half a diagonal is within reach), so the point is on the centre's side.
-        if grid.cell() <= CELL {
+        // Beyond it the point is on its cell centre's side, which the inside bit holds, when no
+        // wall can cross the way there: in a listed cell when half a diagonal is within reach
+        // (cells of the size asked for), in an unlisted one when the bits were spread from
+        // cell to cell without crossing a wall (cells up to reach / (1 − 1/√2)).
+        let cell = grid.cell();
+        let bit_holds = if grid.in_cell(c).is_empty() {
+            cell * (1.0 - FRAC_1_SQRT_2) <= QUERY_REACH
+        } else {
+            cell * FRAC_1_SQRT_2 < QUERY_REACH
+        };
+        if bit_holds {
             return if inside[c / 64] >> (c % 64) & 1 == 1 { -QUERY_REACH } else { QUERY_REACH };
         }
-        // In the larger cells of a huge gallery the centre may be across a wall: the nearest
-        // candidate gives the side when nothing unlisted can be nearer, else every segment.
-        let unlisted_beyond =
-            QUERY_REACH + grid.cell() * std::f64::consts::FRAC_1_SQRT_2 - (p - grid.cell_center(c)).norm();
+        // In the larger cells of a huge gallery: the nearest candidate's side when nothing
+        // unlisted can be nearer, else that of the nearest of every segment.
+        let unlisted_beyond = QUERY_REACH + cell * FRAC_1_SQRT_2 - (p - grid.cell_center(c)).norm();
         let d = if d.abs() < unlisted_beyond { d } else { self.signed_distance(p) };
         d.clamp(-QUERY_REACH, QUERY_REACH)
     }
@@ -524,8 +532,9 @@ impl Gallery {
 
 /// The side (±1) of every cell's centre. A cell listing segments lists every segment within
 /// reach + half its diagonal of its centre, so the nearest of them is the nearest wall and
-/// gives the side exactly. A cell listing none has no wall that near, so no wall crosses the
-/// way to a neighbour's centre: it takes the side of the nearest listing cell, found breadth
+/// gives the side exactly. A cell listing none has no wall that near, so (in cells up to
+/// reach / (1 − 1/√2)) no wall crosses the way to a neighbour's centre: it takes the side of
+/// the nearest listing cell, found breadth
 /// first (nearest, so that the side does not come round a wall's open end, where the sign
 /// convention flips with no wall in between).
 fn cell_sides(grid: &SegmentGrid, listed_side: impl Fn(usize) -> i8) -> Vec<i8> {

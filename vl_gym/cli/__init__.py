@@ -4,8 +4,9 @@
 - ``vl-gym simulate CONFIG [--plot FILE]``: one scenario's metrics as JSON.
 - ``vl-gym check GALLERY``: whether a gallery can be flown, its margin and its bottleneck
   (see ``vl_gym.certificate``).
-- ``vl-gym train``, ``evaluate``, ``robustness``, ``sweep`` and ``bench``: see ``vl_gym.lab.train``,
-  ``vl_gym.lab.evaluate``, ``vl_gym.lab.robustness``, ``vl_gym.lab.sweep`` and ``vl_gym.lab.bench``
+- ``vl-gym train``, ``evaluate``, ``export``, ``robustness``, ``sweep`` and ``bench``: see
+  ``vl_gym.lab.train``, ``vl_gym.lab.evaluate``, ``vl_gym.lab.export``, ``vl_gym.lab.robustness``,
+  ``vl_gym.lab.sweep`` and ``vl_gym.lab.bench``
   (``vl-gym train --help``).
 
 The sub-commands import torch, stable-baselines3 and Ray only when they run. They check their
@@ -19,10 +20,10 @@ from __future__ import annotations
 import argparse
 import sys
 
-from . import bench, check, evaluate, reproduce, robustness, simulate, sweep, train
+from . import bench, check, evaluate, export, reproduce, robustness, simulate, sweep, train
 
 DESCRIPTION = "Virtual-linkage formation control: the paper's simulations, and policies for the gallery envs."
-COMMANDS = (reproduce, simulate, check, train, evaluate, robustness, sweep, bench)
+COMMANDS = (reproduce, simulate, check, train, evaluate, export, robustness, sweep, bench)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -1,0 +1,195 @@
+"""A trained policy's deterministic action as an ONNX graph (``vl-gym export``), and a runner for it.
+
+    vl-gym export --model runs/<name>/model.zip --out policy.onnx
+
+The graph maps raw observations ``obs`` (float32, ``[batch, n_obs]``) to the action SB3's
+``predict(obs, deterministic=True)`` takes after the run's ``VecNormalize``: the observation
+normalisation (``(obs - mean) * scale``, clipped), the policy network's layers and the action's
+bounds (PPO's clip; SAC's tanh and rescale) are its nodes, built here from the weights. The env
+config the policy was trained with (every key, as ``vl_gym.build_env_config`` resolves it) is in
+the graph's metadata, so the file alone is enough to fly it: :class:`OnnxPolicy` runs it with ONNX
+Runtime and no torch. An export checks itself: the graph's actions against SB3's on observations
+of the policy's own episodes.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .. import __version__, build_env_config
+from ..config import config_error
+from .evaluate import LearnedPolicy
+
+OPSET = 17
+ENV_CONFIG_KEY = "vl_gym.env_config"
+
+
+def _layers(modules, out: list[tuple[str, Any]]) -> None:
+    """The torch ``modules`` (a Sequential or a layer) as ``(op, params)`` rows into ``out``."""
+    import torch.nn as nn
+
+    for m in modules if isinstance(modules, nn.Sequential) else [modules]:
+        if isinstance(m, nn.Sequential):
+            _layers(m, out)
+        elif isinstance(m, nn.Linear):
+            bias = m.bias.detach().numpy() if m.bias is not None else np.zeros(m.out_features, np.float32)
+            out.append(("Gemm", (m.weight.detach().numpy(), bias)))
+        elif isinstance(m, (nn.Tanh, nn.ReLU, nn.Sigmoid)):
+            out.append(({nn.Tanh: "Tanh", nn.ReLU: "Relu", nn.Sigmoid: "Sigmoid"}[type(m)], None))
+        elif isinstance(m, nn.LeakyReLU):
+            out.append(("LeakyRelu", m.negative_slope))
+        elif isinstance(m, nn.ELU):
+            out.append(("Elu", m.alpha))
+        elif not isinstance(m, nn.Identity):
+            raise config_error("--model", f"cannot export a {type(m).__name__} layer (Linear and activations only)")
+
+
+def _network(policy: LearnedPolicy) -> tuple[list[tuple[str, Any]], str]:
+    """The layers from normalised observation to the network's output, and how that output
+    becomes the action: ``"clip"`` (PPO: SB3 clips to the bounds) or ``"squash"`` (SAC: tanh,
+    then rescaled to the bounds)."""
+    from stable_baselines3.common.torch_layers import FlattenExtractor
+
+    algo, p = policy.train_config.algo, policy.model.policy
+    extractor = p.actor.features_extractor if algo == "sac" else p.pi_features_extractor
+    if not isinstance(extractor, FlattenExtractor):
+        raise config_error("--model", f"cannot export a {type(extractor).__name__} features extractor")
+    layers: list[tuple[str, Any]] = []
+    if algo == "sac":
+        if p.actor.use_sde:
+            raise config_error("--model", "cannot export a SAC actor with gSDE")
+        _layers(p.actor.latent_pi, layers)
+        _layers(p.actor.mu, layers)
+        return layers, "squash"
+    if algo != "ppo":
+        raise config_error("--model", f"cannot export a {algo.upper()} model (PPO and SAC)")
+    _layers(p.mlp_extractor.policy_net, layers)
+    _layers(p.action_net, layers)
+    return layers, "clip"
+
+
+def onnx_graph(policy: LearnedPolicy):
+    """The ONNX model of ``policy``'s deterministic action (see the module's docstring)."""
+    import onnx
+    from onnx import TensorProto, helper, numpy_helper
+
+    n_obs = policy.model.observation_space.shape[0]
+    space = policy.model.action_space
+    nodes, inits = [], []
+
+    def const(name: str, value) -> str:
+        inits.append(numpy_helper.from_array(np.asarray(value, np.float32), name))
+        return name
+
+    def node(op: str, inputs: list[str], **attrs) -> str:
+        out = f"{op.lower()}_{len(nodes)}"
+        nodes.append(helper.make_node(op, inputs, [out], **attrs))
+        return out
+
+    x = "obs"
+    vn = policy.vec_normalize
+    if vn is not None and vn.norm_obs:
+        rms = vn.obs_rms
+        scale = 1.0 / np.sqrt(rms.var + vn.epsilon)
+        x = node("Sub", [x, const("obs_mean", rms.mean)])
+        x = node("Mul", [x, const("obs_scale", scale)])
+        x = node("Clip", [x, const("obs_low", -vn.clip_obs), const("obs_high", vn.clip_obs)])
+    layers, tail = _network(policy)
+    for i, (op, params) in enumerate(layers):
+        if op == "Gemm":
+            x = node("Gemm", [x, const(f"w{i}", params[0]), const(f"b{i}", params[1])], transB=1)
+        elif op in ("LeakyRelu", "Elu"):
+            x = node(op, [x], alpha=float(params))
+        else:
+            x = node(op, [x])
+    low, high = space.low.astype(np.float32), space.high.astype(np.float32)
+    if tail == "clip":
+        x = node("Max", [node("Min", [x, const("act_high", high)]), const("act_low", low)])
+    else:  # SB3's unscale_action of the tanh-squashed mean: low + 0.5 (a + 1) (high - low)
+        x = node("Add", [node("Tanh", [x]), const("one", 1.0)])
+        x = node("Mul", [node("Mul", [x, const("half", 0.5)]), const("act_range", high - low)])
+        x = node("Add", [x, const("act_low", low)])
+    nodes[-1].output[0] = "action"
+    graph = helper.make_graph(
+        nodes,
+        "vl_gym_policy",
+        [helper.make_tensor_value_info("obs", TensorProto.FLOAT, ["batch", n_obs])],
+        [helper.make_tensor_value_info("action", TensorProto.FLOAT, ["batch", space.shape[0]])],
+        inits,
+    )
+    model = helper.make_model(graph, opset_imports=[helper.make_opsetid("", OPSET)], producer_name="vl-gym")
+    model.ir_version = 8  # readable by ONNX Runtime releases of the last years
+    env = build_env_config(None, **policy.train_config.env)
+    for key, value in {
+        ENV_CONFIG_KEY: json.dumps(env),
+        "vl_gym.algo": policy.train_config.algo,
+        "vl_gym.version": __version__,
+    }.items():
+        model.metadata_props.append(onnx.StringStringEntryProto(key=key, value=value))
+    onnx.checker.check_model(model)
+    return model
+
+
+class OnnxPolicy:
+    """An exported policy run by ONNX Runtime: ``predict(obs, deterministic=True)`` like SB3's and
+    the planners', and ``env_config``, the env it was trained for (no torch needed)."""
+
+    def __init__(self, path: str | Path):
+        import onnxruntime as ort
+
+        if not Path(path).is_file():
+            raise config_error("--onnx", f"no such file {str(path)!r}")
+        try:
+            self.session = ort.InferenceSession(str(path), providers=["CPUExecutionProvider"])
+        except Exception as e:  # ONNX Runtime raises its own exception types
+            raise config_error("--onnx", f"cannot load {str(path)!r} as an ONNX model: {e}") from None
+        meta = self.session.get_modelmeta().custom_metadata_map
+        if ENV_CONFIG_KEY not in meta:
+            raise config_error("--onnx", f"{str(path)!r} was not written by vl-gym export (no {ENV_CONFIG_KEY})")
+        self.env_config: dict[str, Any] = json.loads(meta[ENV_CONFIG_KEY])
+
+    def predict(self, obs, state=None, episode_start=None, deterministic: bool = True):
+        obs = np.asarray(obs, np.float32)
+        batch = obs.reshape(1, -1) if obs.ndim == 1 else obs
+        (action,) = self.session.run(["action"], {"obs": batch})
+        return (action[0] if obs.ndim == 1 else action), state
+
+
+def episode_observations(policy, env_config: dict[str, Any], n: int, num_envs: int = 8, seed: int = 0) -> np.ndarray:
+    """``n`` raw observations of ``policy`` flying ``num_envs`` envs of ``env_config`` (episodes that
+    end restart on new galleries)."""
+    from .. import GalleryVectorEnv
+
+    vec = GalleryVectorEnv(num_envs, config=env_config)
+    obs, _ = vec.reset(seed=seed)
+    rows = []
+    while sum(len(r) for r in rows) < n:
+        rows.append(obs.copy())
+        obs, *_ = vec.step(policy.predict(obs, deterministic=True)[0])
+    vec.close()
+    return np.concatenate(rows)[:n]
+
+
+def export(model_path: str | Path, out: str | Path, check_observations: int = 1024) -> dict[str, Any]:
+    """Write ``model_path``'s deterministic action to ``out`` as ONNX; check the graph's actions
+    against SB3's on ``check_observations`` observations of the policy's own episodes and return
+    what was written and the largest difference."""
+    import onnx
+
+    policy = LearnedPolicy(model_path)
+    onnx.save(onnx_graph(policy), str(out))
+    runner = OnnxPolicy(out)
+    obs = episode_observations(policy, runner.env_config, check_observations)
+    diff = float(np.abs(runner.predict(obs)[0] - policy.predict(obs)[0]).max())
+    return {
+        "out": str(out),
+        "bytes": Path(out).stat().st_size,
+        "observations": int(obs.shape[1]),
+        "actions": int(policy.model.action_space.shape[0]),
+        "checked": int(obs.shape[0]),
+        "max_abs_difference": diff,
+    }
