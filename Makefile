@@ -6,7 +6,7 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 OUT    ?= reproduce
 
-.PHONY: main study test install lint rust-test py-test py-test-fast fuzz reproduce bench clean
+.PHONY: main study test install lint rust-test py-test py-test-fast fuzz wheel-smoke reproduce bench clean
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -74,8 +74,21 @@ fuzz: install
 	VL_GYM_FUZZ_SECONDS=$(FUZZ_SECONDS) cargo test --test properties -- --ignored --nocapture
 	VL_GYM_FUZZ_EXAMPLES=$(FUZZ_EXAMPLES) $(PY) -m pytest -q -n auto -p no:cacheprovider tests/python/test_properties.py
 
-# The whole test suite: checks, Rust (no Python needed), Python, then a bounded fuzz run.
-test: lint rust-test py-test fuzz
+# The package as a user installs it: the abi3 wheel (maturin build --release) into a clean venv
+# with the training extra, then tests/wheel_smoke.py from outside the source tree, against the
+# seeded episode of the source build.
+WHEELS     := target/wheels
+WHEEL_VENV := .venv-wheel
+wheel-smoke: install
+	rm -rf $(WHEELS) $(WHEEL_VENV)
+	$(VENV)/bin/maturin build --release --out $(WHEELS)
+	$(PYTHON) -m venv $(WHEEL_VENV)
+	$(WHEEL_VENV)/bin/python -m pip install -q "$$(ls $(WHEELS)/vl_gym-*.whl)[train]"
+	$(PY) tests/wheel_smoke.py --record $(WHEELS)/episode.npz
+	cd $(WHEELS) && $(CURDIR)/$(WHEEL_VENV)/bin/python $(CURDIR)/tests/wheel_smoke.py --compare episode.npz
+
+# The whole test suite: checks, Rust (no Python needed), Python, a bounded fuzz run, then the wheel.
+test: lint rust-test py-test fuzz wheel-smoke
 
 # Throughput: Rust core rows, then the native vector env against SyncVectorEnv.
 bench: install
@@ -83,4 +96,4 @@ bench: install
 	$(PY) benches/compare.py
 
 clean:
-	rm -rf $(VENV) target $(OUT)
+	rm -rf $(VENV) $(WHEEL_VENV) target $(OUT)

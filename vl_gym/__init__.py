@@ -13,6 +13,7 @@ from ._core import __version__
 from .certificate import check_gallery
 from .config import ConfigError, build_env_config, memory_estimate, suite_galleries
 from .envs import INFO_KEYS, GalleryEnv, GalleryVectorEnv, env_spec
+from .policy import OnnxPolicy, load_pretrained
 from .scenarios import Trajectory, builtin_scenarios, load_scenario, run_scenario
 
 for _id, _kwargs in (("vl_gym/Gallery-v0", {}), ("vl_gym/Gallery3Link-v0", {"linkage": "3link"})):
@@ -29,11 +30,13 @@ __all__ = [
     "ConfigError",
     "GalleryEnv",
     "GalleryVectorEnv",
+    "OnnxPolicy",
     "Trajectory",
     "__version__",
     "build_env_config",
     "check_gallery",
     "env_spec",
+    "load_pretrained",
     "builtin_scenarios",
     "load_scenario",
     "memory_estimate",

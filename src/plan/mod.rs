@@ -11,7 +11,8 @@
 //!   configurations for the whole course and flies the path it finds (reads the env);
 //! - [`certificate`]: whether a course can be flown at all, by a search of the formation's
 //!   configurations (a course and a linkage, no env), and the search the oracle plans with;
-//! - [`field`]: the distance bounds behind the search.
+//! - [`field`]: the distance bounds behind the search;
+//! - `policy` (cargo feature `onnx`): the learned planner, an exported policy run by tract.
 //!
 //! Every planner reads the observation's columns and writes the action's entries by name
 //! ([`layout`]), so neither a position in the observation nor one in the action is written
@@ -24,6 +25,8 @@ pub mod geometric;
 pub mod layout;
 pub mod oracle;
 pub mod paper;
+#[cfg(feature = "onnx")]
+pub mod policy;
 
 use crate::error::{ConfigError, Result, from_json};
 use crate::task::env::{GalleryEnv, Task};

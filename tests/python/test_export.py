@@ -8,12 +8,10 @@ import numpy as np
 import pytest
 
 import vl_gym
-from vl_gym import ConfigError, cli
+from vl_gym import ConfigError, OnnxPolicy, cli
 from vl_gym.lab.evaluate import LearnedPolicy
-from vl_gym.lab.export import OnnxPolicy, episode_observations, export
+from vl_gym.lab.export import episode_observations, export
 from vl_gym.lab.train_config import load_train_config
-
-pytest.importorskip("onnxruntime")
 
 
 def saved_run(tmp_path, algo: str, **env) -> tuple:

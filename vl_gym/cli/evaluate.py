@@ -13,7 +13,11 @@ def register(subparsers) -> None:
         description="Evaluate a policy against the analytic planners.",
         help="evaluate a policy against the analytic planners (vl-gym evaluate --help)",
     )
-    p.add_argument("--model", help="runs/<name>/model.zip (omit to evaluate the baselines only)")
+    p.add_argument(
+        "--model",
+        help="runs/<name>/model.zip, or pretrained (the shipped default policy; report in runs/pretrained/); "
+        "omit to evaluate the baselines only",
+    )
     p.add_argument(
         "--n-galleries", type=int, default=25, help="held-out random galleries per family and difficulty (default 25)"
     )

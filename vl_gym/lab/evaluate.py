@@ -36,6 +36,7 @@ import numpy as np
 
 from ..baselines import CentreLinePlanner, GeometricPlanner, OraclePlanner, PaperSchedule
 from ..config import FAMILIES, QUERY_REACH_M, config_error, suite_galleries
+from ..policy import pretrained_dir
 from .rollout import run_batch
 from .seeds import describe
 from .train import load_model
@@ -62,17 +63,25 @@ METRICS = [
 ]
 
 
+def model_file(model: str | Path) -> Path:
+    """``model`` as a path: ``pretrained`` (or ``pretrained:NAME``) is a shipped policy's ``model.zip``."""
+    if str(model) == "pretrained" or str(model).startswith("pretrained:"):
+        return pretrained_dir(str(model).partition(":")[2] or "ppo_gallery") / "model.zip"
+    return Path(model)
+
+
 class LearnedPolicy:
     """A saved SB3 model with its observation normalisation: ``predict(raw_obs)``.
 
-    ``config.json`` and ``vecnormalize.pkl`` are read from the model's directory, if there."""
+    ``config.json`` and ``vecnormalize.pkl`` are read from the model's directory, if there;
+    ``pretrained`` names the shipped policy (:func:`model_file`)."""
 
     def __init__(self, model_path: str | Path, device: str = "cpu"):
         from stable_baselines3.common.vec_env import VecNormalize
 
         from ..sb3 import GallerySB3VecEnv
 
-        path = Path(model_path)
+        path = model_file(model_path)
         if not path.is_file():
             raise config_error("--model", f"no such file {str(path)!r}")
         cfg_path = path.parent / "config.json"
@@ -90,6 +99,16 @@ class LearnedPolicy:
         if self.vec_normalize is not None:
             obs = self.vec_normalize.normalize_obs(obs)
         return self.model.predict(obs, deterministic=deterministic)
+
+
+def suite_successes(policy, env_config: dict[str, Any]) -> dict[str, bool]:
+    """Whether ``policy`` passes each suite gallery flying ``env_config`` nominally (its gallery,
+    disturbances and randomisation left out), each episode as :func:`evaluate` flies it."""
+    env = {k: v for k, v in env_config.items() if k not in ("difficulty", "gallery", "disturbances", "randomize")}
+    names = list(suite_galleries())
+    galleries = [(f"suite:{n}", EVAL_SEED) for n in names]
+    rows, _ = run_batch(lambda _env: policy, {"config": env}, EVAL_SEED, len(names), galleries=galleries)
+    return {n: bool(r["success"]) for n, r in zip(names, rows)}
 
 
 def wilson(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
@@ -188,7 +207,10 @@ def evaluate(
         learned = LearnedPolicy(model)
         makers["learned"] = lambda env: learned
         env_kwargs = dict(learned.train_config.env)
-        out = out or Path(model).parent
+        # A shipped policy's report goes to runs/, not into the installed package.
+        out = out or (
+            Path("runs") / str(model).replace(":", "_") if model_file(model) != Path(model) else Path(model).parent
+        )
     out = Path(out or "evaluation")
     out.mkdir(parents=True, exist_ok=True)
     # Nominal: the galleries are the evaluation's, and training-time disturbances and their

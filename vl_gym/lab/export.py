@@ -7,8 +7,8 @@ The graph maps raw observations ``obs`` (float32, ``[batch, n_obs]``) to the act
 normalisation (``(obs - mean) * scale``, clipped), the policy network's layers and the action's
 bounds (PPO's clip; SAC's tanh and rescale) are its nodes, built here from the weights. The env
 config the policy was trained with (every key, as ``vl_gym.build_env_config`` resolves it) is in
-the graph's metadata, so the file alone is enough to fly it: :class:`OnnxPolicy` runs it with ONNX
-Runtime and no torch. An export checks itself: the graph's actions against SB3's on observations
+the graph's metadata, so the file alone is enough to fly it: :class:`vl_gym.policy.OnnxPolicy` runs
+it with ONNX Runtime and no torch. An export checks itself: the graph's actions against SB3's on observations
 of the policy's own episodes.
 """
 
@@ -22,10 +22,10 @@ import numpy as np
 
 from .. import __version__, build_env_config
 from ..config import config_error
+from ..policy import ENV_CONFIG_KEY, OnnxPolicy
 from .evaluate import LearnedPolicy
 
 OPSET = 17
-ENV_CONFIG_KEY = "vl_gym.env_config"
 
 
 def _layers(modules, out: list[tuple[str, Any]]) -> None:
@@ -132,31 +132,6 @@ def onnx_graph(policy: LearnedPolicy):
         model.metadata_props.append(onnx.StringStringEntryProto(key=key, value=value))
     onnx.checker.check_model(model)
     return model
-
-
-class OnnxPolicy:
-    """An exported policy run by ONNX Runtime: ``predict(obs, deterministic=True)`` like SB3's and
-    the planners', and ``env_config``, the env it was trained for (no torch needed)."""
-
-    def __init__(self, path: str | Path):
-        import onnxruntime as ort
-
-        if not Path(path).is_file():
-            raise config_error("--onnx", f"no such file {str(path)!r}")
-        try:
-            self.session = ort.InferenceSession(str(path), providers=["CPUExecutionProvider"])
-        except Exception as e:  # ONNX Runtime raises its own exception types
-            raise config_error("--onnx", f"cannot load {str(path)!r} as an ONNX model: {e}") from None
-        meta = self.session.get_modelmeta().custom_metadata_map
-        if ENV_CONFIG_KEY not in meta:
-            raise config_error("--onnx", f"{str(path)!r} was not written by vl-gym export (no {ENV_CONFIG_KEY})")
-        self.env_config: dict[str, Any] = json.loads(meta[ENV_CONFIG_KEY])
-
-    def predict(self, obs, state=None, episode_start=None, deterministic: bool = True):
-        obs = np.asarray(obs, np.float32)
-        batch = obs.reshape(1, -1) if obs.ndim == 1 else obs
-        (action,) = self.session.run(["action"], {"obs": batch})
-        return (action[0] if obs.ndim == 1 else action), state
 
 
 def episode_observations(policy, env_config: dict[str, Any], n: int, num_envs: int = 8, seed: int = 0) -> np.ndarray:

@@ -1,0 +1,65 @@
+//! The learned planner: a policy exported by `vl-gym export` (an ONNX graph from raw observation
+//! rows to action rows, the env config it was trained with in its metadata), run by tract, a
+//! pure-Rust ONNX runtime (cargo feature `onnx`), on the env's observations.
+
+use crate::error::{ConfigError, Result};
+use tract_onnx::prelude::*;
+
+/// The metadata key of an exported graph's env config (JSON, every key).
+pub const ENV_CONFIG_KEY: &str = "vl_gym.env_config";
+
+/// An exported policy, optimised for one observation row at a time.
+#[derive(Debug)]
+pub struct OnnxPolicy {
+    plan: TypedRunnableModel,
+    n_obs: usize,
+    n_act: usize,
+    env_config: String,
+}
+
+impl OnnxPolicy {
+    /// Loads `path`; errors name `key`.
+    pub fn load(path: &str, key: &str) -> Result<Self> {
+        let fail = |what: &str, e: TractError| ConfigError::new(key, format!("{what} {path:?}: {e:#}"));
+        let model = tract_onnx::onnx().model_for_path(path).map_err(|e| fail("cannot read the ONNX graph", e))?;
+        let meta = |k: &str| model.properties.get(&format!("onnx.metadata_props.{k}"));
+        let env_config = meta(ENV_CONFIG_KEY)
+            .and_then(|t| t.to_scalar::<String>().ok().cloned())
+            .ok_or_else(|| ConfigError::new(key, format!("{path:?} was not written by vl-gym export (no {ENV_CONFIG_KEY})")))?;
+        let input = model.input_fact(0).map_err(|e| fail("no input in", e))?;
+        let n_obs = input
+            .shape
+            .dims()
+            .nth(1)
+            .and_then(|d| d.concretize())
+            .and_then(|d| d.to_usize().ok())
+            .ok_or_else(|| ConfigError::new(key, format!("{path:?}: the input is not [batch, observations]")))?;
+        let typed = model
+            .with_input_fact(0, f32::fact([1, n_obs]).into())
+            .and_then(|m| m.into_optimized())
+            .map_err(|e| fail("cannot optimise", e))?;
+        let n_act = typed.output_fact(0).ok().and_then(|f| f.shape.as_concrete().map(|s| s[1])).unwrap_or(0);
+        let plan = typed.into_runnable().map_err(|e| fail("cannot plan", e))?;
+        Ok(Self { plan, n_obs, n_act, env_config })
+    }
+
+    /// The env config it was trained with (JSON).
+    pub fn env_config(&self) -> &str {
+        &self.env_config
+    }
+
+    /// Observation and action sizes.
+    pub fn sizes(&self) -> (usize, usize) {
+        (self.n_obs, self.n_act)
+    }
+
+    /// The action for one observation row into `action`.
+    pub fn act(&self, obs: &[f32], action: &mut [f32]) -> Result<()> {
+        let input = tract_ndarray::Array2::from_shape_vec((1, self.n_obs), obs.to_vec())
+            .map_err(|e| ConfigError::new("obs", format!("expected {} observations: {e}", self.n_obs)))?;
+        let out = self.plan.run(tvec!(input.into_tensor().into())).map_err(|e| ConfigError::new("obs", format!("{e:#}")))?;
+        let view = out[0].to_array_view::<f32>().map_err(|e| ConfigError::new("obs", format!("{e:#}")))?;
+        action.iter_mut().zip(view.iter()).for_each(|(a, v)| *a = *v);
+        Ok(())
+    }
+}

@@ -1,0 +1,33 @@
+"""The shipped pretrained policy: it loads without training, is the run its provenance names, and
+still scores its recorded suite figure on today's env (a change of the env that breaks it fails)."""
+
+import numpy as np
+import pytest
+
+import vl_gym
+from vl_gym import ConfigError
+from vl_gym.lab.evaluate import LearnedPolicy, model_file, suite_successes
+
+
+def test_the_pretrained_policy_still_passes_its_recorded_suite():
+    policy = vl_gym.load_pretrained()
+    passed = suite_successes(policy, policy.env_config)
+    failed = [n for n, ok in passed.items() if not ok]
+    assert sum(passed.values()) >= policy.provenance["onnx_suite_successes"], failed
+
+
+def test_the_pretrained_graph_is_the_shipped_model():
+    policy = vl_gym.load_pretrained()
+    train = policy.provenance["train_config"]
+    assert policy.env_config == vl_gym.build_env_config(None, **train["env"])
+    sb3 = LearnedPolicy("pretrained")
+    assert sb3.train_config.seed == train["seed"] == policy.provenance["seed"]
+    obs = np.random.default_rng(0).normal(size=(256, sb3.model.observation_space.shape[0])).astype(np.float32)
+    np.testing.assert_allclose(policy.predict(obs)[0], sb3.predict(obs)[0], rtol=0, atol=1e-5)
+
+
+def test_an_unknown_pretrained_name_lists_the_shipped_ones():
+    assert model_file("pretrained") == model_file("pretrained:ppo_gallery")
+    assert model_file("pretrained").is_file()
+    with pytest.raises(ConfigError, match="no pretrained policy 'nope'; shipped: ppo_gallery"):
+        vl_gym.load_pretrained("nope")

@@ -1,0 +1,68 @@
+"""Exported policies (``vl-gym export``) flown by ONNX Runtime, and the pretrained one shipped with the package.
+
+``OnnxPolicy(path).predict(obs)`` acts as SB3's ``predict(obs, deterministic=True)`` on the run's
+normalised observations did, from raw observations; ``.env_config`` is the env it was trained for.
+``load_pretrained()`` is the default training run's policy, trained and evaluated as its
+``.provenance`` records (``vl_gym/pretrained/<name>/provenance.json``). No torch is needed.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .config import config_error
+
+ENV_CONFIG_KEY = "vl_gym.env_config"
+"""The metadata key of an exported graph's env config (JSON, every key)."""
+
+PRETRAINED = Path(__file__).parent / "pretrained"
+"""The shipped policies, one folder each: ``model.zip``, ``vecnormalize.pkl`` and ``config.json`` as
+``vl-gym train`` wrote them, ``policy.onnx`` and ``provenance.json``."""
+
+
+class OnnxPolicy:
+    """An exported policy run by ONNX Runtime: ``predict(obs, deterministic=True)`` like SB3's and
+    the planners', and ``env_config``, the env it was trained for."""
+
+    def __init__(self, path: str | Path):
+        import onnxruntime as ort
+
+        if not Path(path).is_file():
+            raise config_error("--onnx", f"no such file {str(path)!r}")
+        try:
+            self.session = ort.InferenceSession(str(path), providers=["CPUExecutionProvider"])
+        except Exception as e:  # ONNX Runtime raises its own exception types
+            raise config_error("--onnx", f"cannot load {str(path)!r} as an ONNX model: {e}") from None
+        meta = self.session.get_modelmeta().custom_metadata_map
+        if ENV_CONFIG_KEY not in meta:
+            raise config_error("--onnx", f"{str(path)!r} was not written by vl-gym export (no {ENV_CONFIG_KEY})")
+        self.env_config: dict[str, Any] = json.loads(meta[ENV_CONFIG_KEY])
+
+    def predict(self, obs, state=None, episode_start=None, deterministic: bool = True):
+        obs = np.asarray(obs, np.float32)
+        batch = obs.reshape(1, -1) if obs.ndim == 1 else obs
+        (action,) = self.session.run(["action"], {"obs": batch})
+        return (action[0] if obs.ndim == 1 else action), state
+
+
+def pretrained_dir(name: str = "ppo_gallery") -> Path:
+    """The folder of the shipped policy ``name``; ``ConfigError`` listing the shipped ones if none."""
+    names = (
+        sorted(p.name for p in PRETRAINED.iterdir() if (p / "provenance.json").is_file()) if PRETRAINED.is_dir() else []
+    )
+    if name not in names:
+        raise config_error("pretrained", f"no pretrained policy {name!r}; shipped: {', '.join(names) or 'none'}")
+    return PRETRAINED / name
+
+
+def load_pretrained(name: str = "ppo_gallery") -> OnnxPolicy:
+    """The shipped policy ``name`` as an :class:`OnnxPolicy`, with its ``.provenance`` (config, seed,
+    commit and the evaluation it scored)."""
+    folder = pretrained_dir(name)
+    policy = OnnxPolicy(folder / "policy.onnx")
+    policy.provenance = json.loads((folder / "provenance.json").read_text())
+    return policy
