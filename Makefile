@@ -45,7 +45,7 @@ reproduce: install
 # the extension's type stub against the built module.
 lint: install
 	cargo fmt --check
-	cargo clippy --all-targets --features python -- -D warnings
+	cargo clippy --all-targets --features python,onnx -- -D warnings
 	$(VENV)/bin/ruff check .
 	$(VENV)/bin/ruff format --check .
 	$(PY) tools/check_private_names.py

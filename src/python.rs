@@ -597,6 +597,28 @@ fn run_scenario<'py>(py: Python<'py>, text: &str, format: &str) -> PyResult<Boun
     Ok(out)
 }
 
+/// The actions of the exported policy at `path` (`vl-gym export`) for each row of `obs`, run by
+/// the Rust runtime (tract, cargo feature `onnx`), the GIL released.
+#[cfg(feature = "onnx")]
+#[pyfunction]
+fn onnx_actions<'py>(
+    py: Python<'py>,
+    path: &str,
+    obs: PyReadonlyArray2<'py, f32>,
+) -> PyResult<Bound<'py, PyArray2<f32>>> {
+    let policy = crate::plan::policy::OnnxPolicy::load(path, "model").map_err(config_error)?;
+    let (n_obs, n_act) = policy.sizes();
+    let obs = obs.as_array();
+    if obs.ncols() != n_obs {
+        return Err(PyValueError::new_err(format!("obs: expected rows of {n_obs} observations, got {}", obs.ncols())));
+    }
+    let rows: Vec<f32> = obs.iter().copied().collect();
+    let mut out = vec![0f32; obs.nrows() * n_act];
+    py.detach(|| rows.chunks(n_obs).zip(out.chunks_mut(n_act)).try_for_each(|(o, a)| policy.act(o, a)))
+        .map_err(config_error)?;
+    out.into_pyarray(py).reshape([obs.nrows(), n_act])
+}
+
 /// The built-in scenarios as `{name: toml_text}`, in the paper's order.
 #[pyfunction]
 fn builtin_scenarios(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
@@ -639,6 +661,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(named_linkages, m)?)?;
     m.add_function(wrap_pyfunction!(paper_schedule, m)?)?;
     m.add_function(wrap_pyfunction!(suite_galleries, m)?)?;
+    #[cfg(feature = "onnx")]
+    m.add_function(wrap_pyfunction!(onnx_actions, m)?)?;
     m.add("INFO_KEYS", INFO_KEYS.to_vec())?;
     m.add_class::<PyGalleryEnv>()?;
     m.add_class::<PyVecEnv>()?;

@@ -27,7 +27,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 CORE = "vl_gym._core"
 ENV_PACKAGE = {
-    f"vl_gym/{name}.py" for name in ("__init__", "config", "envs", "sb3", "baselines", "scenarios", "certificate")
+    f"vl_gym/{name}.py"
+    for name in ("__init__", "config", "envs", "sb3", "baselines", "scenarios", "certificate", "policy")
 }
 SKIP_DIRS = {"target", "node_modules", "__pycache__"}
 

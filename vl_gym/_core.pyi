@@ -19,6 +19,7 @@ __all__ = [
     "named_linkages",
     "paper_schedule",
     "suite_galleries",
+    "onnx_actions",
     "INFO_KEYS",
     "GalleryEnv",
     "VecEnv",
@@ -69,6 +70,10 @@ def named_linkages() -> dict[str, str]:
 
 def paper_schedule() -> dict[str, Any]:
     """The paper's gallery schedule: ``speed_mps`` and ``theta_keyframes_deg`` ([t_s, deg] pairs)."""
+
+def onnx_actions(path: str, obs: np.ndarray) -> np.ndarray:
+    """The actions of an exported policy (``vl-gym export``) for each observation row, run by the
+    Rust runtime (tract)."""
 
 def suite_galleries() -> dict[str, str]:
     """The hand-designed benchmark galleries as ``{name: description}``."""

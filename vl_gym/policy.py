@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from . import _core
 from .config import config_error
 
 ENV_CONFIG_KEY = "vl_gym.env_config"
@@ -47,6 +48,12 @@ class OnnxPolicy:
         batch = obs.reshape(1, -1) if obs.ndim == 1 else obs
         (action,) = self.session.run(["action"], {"obs": batch})
         return (action[0] if obs.ndim == 1 else action), state
+
+
+def rust_actions(path: str | Path, obs) -> np.ndarray:
+    """The actions of the exported policy at ``path`` for each row of ``obs``, run by the simulator's
+    own ONNX runtime (tract, in Rust), as a scenario flown by a policy runs it."""
+    return _core.onnx_actions(str(path), np.ascontiguousarray(obs, np.float32).reshape(-1, np.shape(obs)[-1]))
 
 
 def pretrained_dir(name: str = "ppo_gallery") -> Path:

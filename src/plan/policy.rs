@@ -3,7 +3,10 @@
 //! pure-Rust ONNX runtime (cargo feature `onnx`), on the env's observations.
 
 use crate::error::{ConfigError, Result};
+use std::sync::Arc;
 use tract_onnx::prelude::*;
+use tract_onnx::tract_hir::infer::Factoid;
+use tract_onnx::tract_hir::internal::DimLike;
 
 /// The metadata key of an exported graph's env config (JSON, every key).
 pub const ENV_CONFIG_KEY: &str = "vl_gym.env_config";
@@ -11,7 +14,7 @@ pub const ENV_CONFIG_KEY: &str = "vl_gym.env_config";
 /// An exported policy, optimised for one observation row at a time.
 #[derive(Debug)]
 pub struct OnnxPolicy {
-    plan: TypedRunnableModel,
+    plan: Arc<TypedRunnableModel>,
     n_obs: usize,
     n_act: usize,
     env_config: String,
@@ -24,8 +27,10 @@ impl OnnxPolicy {
         let model = tract_onnx::onnx().model_for_path(path).map_err(|e| fail("cannot read the ONNX graph", e))?;
         let meta = |k: &str| model.properties.get(&format!("onnx.metadata_props.{k}"));
         let env_config = meta(ENV_CONFIG_KEY)
-            .and_then(|t| t.to_scalar::<String>().ok().cloned())
-            .ok_or_else(|| ConfigError::new(key, format!("{path:?} was not written by vl-gym export (no {ENV_CONFIG_KEY})")))?;
+            .and_then(|t| t.try_as_plain_ram().ok().and_then(|v| v.to_scalar::<String>().ok().cloned()))
+            .ok_or_else(|| {
+                ConfigError::new(key, format!("{path:?} was not written by vl-gym export (no {ENV_CONFIG_KEY})"))
+            })?;
         let input = model.input_fact(0).map_err(|e| fail("no input in", e))?;
         let n_obs = input
             .shape
@@ -57,8 +62,9 @@ impl OnnxPolicy {
     pub fn act(&self, obs: &[f32], action: &mut [f32]) -> Result<()> {
         let input = tract_ndarray::Array2::from_shape_vec((1, self.n_obs), obs.to_vec())
             .map_err(|e| ConfigError::new("obs", format!("expected {} observations: {e}", self.n_obs)))?;
-        let out = self.plan.run(tvec!(input.into_tensor().into())).map_err(|e| ConfigError::new("obs", format!("{e:#}")))?;
-        let view = out[0].to_array_view::<f32>().map_err(|e| ConfigError::new("obs", format!("{e:#}")))?;
+        let out =
+            self.plan.run(tvec!(input.into_tensor().into())).map_err(|e| ConfigError::new("obs", format!("{e:#}")))?;
+        let view = out[0].to_plain_array_view::<f32>().map_err(|e| ConfigError::new("obs", format!("{e:#}")))?;
         action.iter_mut().zip(view.iter()).for_each(|(a, v)| *a = *v);
         Ok(())
     }

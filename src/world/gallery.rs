@@ -3,9 +3,9 @@
 
 use crate::error::{ConfigError, Result};
 use crate::sim::geometry::{Vec2, from_f32, round_f32, to_f32};
-use std::f64::consts::FRAC_1_SQRT_2;
 use crate::world::grid::{BoxGrid, SegmentGrid, prefetch};
 use serde::{Deserialize, Serialize};
+use std::f64::consts::FRAC_1_SQRT_2;
 
 /// Which side of a wall polyline, walking from its first point to its last, is solid.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]

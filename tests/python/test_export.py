@@ -12,6 +12,7 @@ from vl_gym import ConfigError, OnnxPolicy, cli
 from vl_gym.lab.evaluate import LearnedPolicy
 from vl_gym.lab.export import episode_observations, export
 from vl_gym.lab.train_config import load_train_config
+from vl_gym.policy import rust_actions
 
 
 def saved_run(tmp_path, algo: str, **env) -> tuple:
@@ -53,6 +54,9 @@ def test_the_graph_acts_as_sb3_predicts_on_real_episodes(tmp_path, algo, env):
     ours, theirs = runner.predict(obs)[0], policy.predict(obs)[0]
     np.testing.assert_allclose(ours, theirs, rtol=0, atol=1e-5)
     assert np.array_equal(runner.predict(obs[7])[0], ours[7])
+    # The Rust runtime (tract) that flies it in the simulator agrees with ONNX Runtime.
+    rust = rust_actions(tmp_path / "policy.onnx", obs)
+    np.testing.assert_allclose(rust, ours, rtol=0, atol=1e-5)
     space = policy.model.action_space
     assert (np.isclose(ours, space.low) | np.isclose(ours, space.high)).any()  # the bounds are part of it
     assert not (np.isclose(ours, space.low) | np.isclose(ours, space.high)).all()
@@ -75,6 +79,8 @@ def test_export_cli_writes_a_checked_graph(tmp_path, capsys):
 
 def test_a_file_that_is_not_an_export_is_refused(tmp_path):
     (tmp_path / "junk.onnx").write_bytes(b"not a graph")
+    with pytest.raises(ConfigError, match="model: cannot read the ONNX graph"):
+        rust_actions(tmp_path / "junk.onnx", np.zeros((1, 4), np.float32))
     with pytest.raises(ConfigError, match="cannot load"):
         OnnxPolicy(tmp_path / "junk.onnx")
     with pytest.raises(ConfigError, match="no such file"):
