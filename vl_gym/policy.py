@@ -29,18 +29,21 @@ class OnnxPolicy:
     """An exported policy run by ONNX Runtime: ``predict(obs, deterministic=True)`` like SB3's and
     the planners', and ``env_config``, the env it was trained for."""
 
+    provenance: dict[str, Any] | None = None
+    """How a shipped policy was made (:func:`load_pretrained`); ``None`` for any other file."""
+
     def __init__(self, path: str | Path):
         import onnxruntime as ort
 
         if not Path(path).is_file():
-            raise config_error("--onnx", f"no such file {str(path)!r}")
+            raise config_error("path", f"no such file {str(path)!r}")
         try:
             self.session = ort.InferenceSession(str(path), providers=["CPUExecutionProvider"])
         except Exception as e:  # ONNX Runtime raises its own exception types
-            raise config_error("--onnx", f"cannot load {str(path)!r} as an ONNX model: {e}") from None
+            raise config_error("path", f"cannot load {str(path)!r} as an ONNX model: {e}") from None
         meta = self.session.get_modelmeta().custom_metadata_map
         if ENV_CONFIG_KEY not in meta:
-            raise config_error("--onnx", f"{str(path)!r} was not written by vl-gym export (no {ENV_CONFIG_KEY})")
+            raise config_error("path", f"{str(path)!r} was not written by vl-gym export (no {ENV_CONFIG_KEY})")
         self.env_config: dict[str, Any] = json.loads(meta[ENV_CONFIG_KEY])
 
     def predict(self, obs, state=None, episode_start=None, deterministic: bool = True):
@@ -52,15 +55,13 @@ class OnnxPolicy:
 
 def rust_actions(path: str | Path, obs) -> np.ndarray:
     """The actions of the exported policy at ``path`` for each row of ``obs``, run by the simulator's
-    own ONNX runtime (tract, in Rust), as a scenario flown by a policy runs it."""
+    own ONNX runtime (tract, in Rust)."""
     return _core.onnx_actions(str(path), np.ascontiguousarray(obs, np.float32).reshape(-1, np.shape(obs)[-1]))
 
 
 def pretrained_dir(name: str = "ppo_gallery") -> Path:
     """The folder of the shipped policy ``name``; ``ConfigError`` listing the shipped ones if none."""
-    names = (
-        sorted(p.name for p in PRETRAINED.iterdir() if (p / "provenance.json").is_file()) if PRETRAINED.is_dir() else []
-    )
+    names = sorted(p.parent.name for p in PRETRAINED.glob("*/provenance.json"))
     if name not in names:
         raise config_error("pretrained", f"no pretrained policy {name!r}; shipped: {', '.join(names) or 'none'}")
     return PRETRAINED / name

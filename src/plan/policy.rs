@@ -1,6 +1,6 @@
-//! The learned planner: a policy exported by `vl-gym export` (an ONNX graph from raw observation
-//! rows to action rows, the env config it was trained with in its metadata), run by tract, a
-//! pure-Rust ONNX runtime (cargo feature `onnx`), on the env's observations.
+//! A learned policy in the simulator: a graph written by `vl-gym export` (raw observation rows to
+//! action rows, the env config it was trained with in its metadata), run by tract, a pure-Rust
+//! ONNX runtime (cargo feature `onnx`).
 
 use crate::error::{ConfigError, Result};
 use std::sync::Arc;

@@ -208,9 +208,8 @@ def evaluate(
         makers["learned"] = lambda env: learned
         env_kwargs = dict(learned.train_config.env)
         # A shipped policy's report goes to runs/, not into the installed package.
-        out = out or (
-            Path("runs") / str(model).replace(":", "_") if model_file(model) != Path(model) else Path(model).parent
-        )
+        shipped = model_file(model) != Path(model)
+        out = out or (Path("runs") / str(model).replace(":", "_") if shipped else Path(model).parent)
     out = Path(out or "evaluation")
     out.mkdir(parents=True, exist_ok=True)
     # Nominal: the galleries are the evaluation's, and training-time disturbances and their
