@@ -1,11 +1,13 @@
 """The shipped pretrained policy: it loads without training, is the run its provenance names, and
 still scores its recorded suite figure on today's env (a change of the env that breaks it fails)."""
 
+import json
+
 import numpy as np
 import pytest
 
 import vl_gym
-from vl_gym import ConfigError
+from vl_gym import ConfigError, cli
 from vl_gym.lab.evaluate import LearnedPolicy, model_file, suite_successes
 
 
@@ -31,3 +33,10 @@ def test_an_unknown_pretrained_name_lists_the_shipped_ones():
     assert model_file("pretrained").is_file()
     with pytest.raises(ConfigError, match="no pretrained policy 'nope'; shipped: ppo_gallery"):
         vl_gym.load_pretrained("nope")
+
+
+def test_vl_gym_evaluate_takes_the_pretrained_policy(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # its report goes to ./runs/pretrained/, not into the package
+    assert cli.main(["evaluate", "--model", "pretrained", "--n-galleries", "1", "--difficulties", "0"]) == 0
+    result = json.loads((tmp_path / "runs" / "pretrained" / "evaluation.json").read_text())
+    assert result["suite"]["learned"] == vl_gym.load_pretrained().provenance["evaluation"]["suite"]["learned"]
