@@ -619,6 +619,23 @@ fn onnx_actions<'py>(
     out.into_pyarray(py).reshape([obs.nrows(), n_act])
 }
 
+/// One episode of the env `config_json` from `seed` flown by the exported policy at `path`, in
+/// Rust (env and runtime), the GIL released: `{"obs": rows, "actions": rows, "terminated"}`.
+#[cfg(feature = "onnx")]
+#[pyfunction]
+fn onnx_flight<'py>(py: Python<'py>, path: &str, config_json: &str, seed: u64) -> PyResult<Bound<'py, PyDict>> {
+    let policy = crate::plan::policy::OnnxPolicy::load(path, "model").map_err(config_error)?;
+    let mut env = GalleryEnv::new(parse_env_config(config_json)?, None).map_err(config_error)?;
+    let flight = py.detach(|| guarded("flight", || policy.fly(&mut env, Some(seed))))?.map_err(config_error)?;
+    let (n_obs, n_act) = policy.sizes();
+    let steps = flight.actions.len() / n_act;
+    let d = PyDict::new(py);
+    d.set_item("obs", flight.obs.into_pyarray(py).reshape([steps + 1, n_obs])?)?;
+    d.set_item("actions", flight.actions.into_pyarray(py).reshape([steps, n_act])?)?;
+    d.set_item("terminated", flight.terminated)?;
+    Ok(d)
+}
+
 /// The built-in scenarios as `{name: toml_text}`, in the paper's order.
 #[pyfunction]
 fn builtin_scenarios(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
@@ -663,6 +680,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(suite_galleries, m)?)?;
     #[cfg(feature = "onnx")]
     m.add_function(wrap_pyfunction!(onnx_actions, m)?)?;
+    #[cfg(feature = "onnx")]
+    m.add_function(wrap_pyfunction!(onnx_flight, m)?)?;
     m.add("INFO_KEYS", INFO_KEYS.to_vec())?;
     m.add_class::<PyGalleryEnv>()?;
     m.add_class::<PyVecEnv>()?;

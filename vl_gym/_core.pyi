@@ -20,6 +20,7 @@ __all__ = [
     "paper_schedule",
     "suite_galleries",
     "onnx_actions",
+    "onnx_flight",
     "INFO_KEYS",
     "GalleryEnv",
     "VecEnv",
@@ -74,6 +75,10 @@ def paper_schedule() -> dict[str, Any]:
 def onnx_actions(path: str, obs: np.ndarray) -> np.ndarray:
     """The actions of an exported policy (``vl-gym export``) for each observation row, run by the
     Rust runtime (tract)."""
+
+def onnx_flight(path: str, config_json: str, seed: int) -> dict[str, Any]:
+    """One episode of the env config from ``seed`` flown by an exported policy, in Rust:
+    ``{"obs": rows, "actions": rows, "terminated": bool}``."""
 
 def suite_galleries() -> dict[str, str]:
     """The hand-designed benchmark galleries as ``{name: description}``."""

@@ -59,6 +59,13 @@ def rust_actions(path: str | Path, obs) -> np.ndarray:
     return _core.onnx_actions(str(path), np.ascontiguousarray(obs, np.float32).reshape(-1, np.shape(obs)[-1]))
 
 
+def rust_flight(path: str | Path, config: dict[str, Any], seed: int) -> dict[str, Any]:
+    """One episode of the env ``config`` (every key, e.g. an ``OnnxPolicy``'s ``env_config``) from
+    ``seed``, flown by the exported policy at ``path`` entirely in Rust (env and runtime): its
+    ``obs`` rows (the reset's first), ``actions`` rows and whether it ``terminated``."""
+    return _core.onnx_flight(str(path), json.dumps(config), seed)
+
+
 def pretrained_dir(name: str = "ppo_gallery") -> Path:
     """The folder of the shipped policy ``name``; ``ConfigError`` listing the shipped ones if none."""
     names = sorted(p.parent.name for p in PRETRAINED.glob("*/provenance.json"))

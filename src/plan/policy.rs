@@ -3,6 +3,8 @@
 //! ONNX runtime (cargo feature `onnx`).
 
 use crate::error::{ConfigError, Result};
+use crate::task::env::GalleryEnv;
+use crate::task::spec::INFO;
 use std::sync::Arc;
 use tract_onnx::prelude::*;
 use tract_onnx::tract_hir::infer::Factoid;
@@ -10,6 +12,17 @@ use tract_onnx::tract_hir::internal::DimLike;
 
 /// The metadata key of an exported graph's env config (JSON, every key).
 pub const ENV_CONFIG_KEY: &str = "vl_gym.env_config";
+
+/// One episode flown by a policy, env step by env step.
+#[derive(Clone, Debug, Default)]
+pub struct Flight {
+    /// Observation rows: the reset's, then one after each step.
+    pub obs: Vec<f32>,
+    /// Action rows, one per step.
+    pub actions: Vec<f32>,
+    /// Whether the episode ended with a success (not a collision or the time limit).
+    pub terminated: bool,
+}
 
 /// An exported policy, optimised for one observation row at a time.
 #[derive(Debug)]
@@ -67,5 +80,33 @@ impl OnnxPolicy {
         let view = out[0].to_plain_array_view::<f32>().map_err(|e| ConfigError::new("obs", format!("{e:#}")))?;
         action.iter_mut().zip(view.iter()).for_each(|(a, v)| *a = *v);
         Ok(())
+    }
+
+    /// Flies one episode of `env` from `seed` (its own courses) to its end; an env whose
+    /// observations or actions are not the graph's is an error naming `model`.
+    pub fn fly(&self, env: &mut GalleryEnv, seed: Option<u64>) -> Result<Flight> {
+        let (n_obs, n_act) = (env.observation_dim(), env.action_dim());
+        if (n_obs, n_act) != (self.n_obs, self.n_act) {
+            return Err(ConfigError::new(
+                "model",
+                format!(
+                    "the graph maps {} observations to {} actions, the env {n_obs} to {n_act}",
+                    self.n_obs, self.n_act
+                ),
+            ));
+        }
+        let (mut obs, mut info, mut action) = (vec![0f32; n_obs], vec![0f64; INFO.len()], vec![0f32; n_act]);
+        env.reset(seed, None, &mut obs, &mut info);
+        let mut flight = Flight { obs: obs.clone(), ..Flight::default() };
+        loop {
+            self.act(&obs, &mut action)?;
+            flight.actions.extend_from_slice(&action);
+            let out = env.step(&action, &mut obs, &mut info).map_err(|e| ConfigError::new("model", e.to_string()))?;
+            flight.obs.extend_from_slice(&obs);
+            if out.terminated || out.truncated {
+                flight.terminated = out.terminated;
+                return Ok(flight);
+            }
+        }
     }
 }

@@ -9,6 +9,7 @@ import pytest
 import vl_gym
 from vl_gym import ConfigError, cli
 from vl_gym.lab.evaluate import LearnedPolicy, model_file, suite_successes
+from vl_gym.policy import pretrained_dir, rust_flight
 
 
 def test_the_pretrained_policy_still_passes_its_recorded_suite():
@@ -40,3 +41,22 @@ def test_vl_gym_evaluate_takes_the_pretrained_policy(tmp_path, monkeypatch):
     assert cli.main(["evaluate", "--model", "pretrained", "--n-galleries", "1", "--difficulties", "0"]) == 0
     result = json.loads((tmp_path / "runs" / "pretrained" / "evaluation.json").read_text())
     assert result["suite"]["learned"] == vl_gym.load_pretrained().provenance["evaluation"]["suite"]["learned"]
+
+
+@pytest.mark.parametrize("gallery", ["paper", "suite:offset_neck_up_far"])
+def test_an_episode_flown_in_rust_is_the_env_flown_by_the_same_policy(gallery):
+    """The Rust runtime flying the Rust env, against the Python env stepped with its actions
+    and ONNX Runtime asked in every state it visits."""
+    policy = vl_gym.load_pretrained()
+    cfg = vl_gym.build_env_config(policy.env_config, gallery=gallery)
+    flight = rust_flight(pretrained_dir() / "policy.onnx", cfg, seed=3)
+    env = vl_gym.GalleryEnv(config=cfg)
+    obs, _ = env.reset(seed=3)
+    ended = False
+    for t, action in enumerate(flight["actions"]):
+        assert not ended and np.array_equal(obs, flight["obs"][t]), t
+        np.testing.assert_allclose(policy.predict(obs)[0], action, rtol=0, atol=1e-5)
+        obs, _, terminated, truncated, _ = env.step(action)
+        ended = terminated or truncated
+    assert ended and terminated == flight["terminated"] and np.array_equal(obs, flight["obs"][-1])
+    assert len(flight["actions"]) > 50
