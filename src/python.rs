@@ -6,7 +6,7 @@
 use crate::error::{ConfigError, from_json};
 use crate::plan::Planner;
 use crate::plan::certificate::{CheckConfig, Formation, certify};
-use crate::scenario::{BUILTIN_SCENARIOS, Scenario, ScenarioConfig};
+use crate::scenario::{BUILTIN_SCENARIOS, Scenario, ScenarioConfig, Trajectory};
 use crate::sim::linkage::{LINKAGE_NAMES, named_linkage};
 use crate::sim::schedules::{PAPER_SPEED_MPS, paper_theta_keyframes};
 use crate::task::config::EnvConfig;
@@ -563,9 +563,16 @@ fn load_scenario(text: &str, format: &str) -> PyResult<String> {
 #[pyfunction]
 fn run_scenario<'py>(py: Python<'py>, text: &str, format: &str) -> PyResult<Bound<'py, PyDict>> {
     let sc = scenario(text, format)?;
-    let tr = py.detach(|| guarded("run_scenario", || sc.run()))?;
-    let (t, n, k) = (tr.t.len(), tr.n, tr.k);
     let out = PyDict::new(py);
+    let tr = match sc.policy_model() {
+        None => py.detach(|| guarded("run_scenario", || sc.run()))?,
+        Some(path) => {
+            let (tr, env) = fly_policy_scenario(py, &sc, path)?;
+            out.set_item("env_config_json", serde_json::to_string(&env).expect("configs serialise"))?;
+            tr
+        }
+    };
+    let (t, n, k) = (tr.t.len(), tr.n, tr.k);
     let put = |name: &str, v: Vec<f64>, shape: &[usize]| -> PyResult<()> {
         out.set_item(name, v.into_pyarray(py).reshape(shape)?)
     };
@@ -587,6 +594,8 @@ fn run_scenario<'py>(py: Python<'py>, text: &str, format: &str) -> PyResult<Boun
     out.set_item("wall_collisions", tr.wall_collisions.into_pyarray(py))?;
     out.set_item("agent_collisions", tr.agent_collisions.into_pyarray(py))?;
     out.set_item("lead_limited", tr.lead_limited.into_pyarray(py))?;
+    out.set_item("coverage", tr.coverage.into_pyarray(py))?;
+    out.set_item("past_exit", tr.past_exit.into_pyarray(py))?;
     let links: Vec<Vec<usize>> = sc.linkage().links().iter().map(|l| l.agents.clone()).collect();
     out.set_item("links", links)?;
     let walls: Vec<Vec<[f64; 2]>> =
@@ -595,6 +604,19 @@ fn run_scenario<'py>(py: Python<'py>, text: &str, format: &str) -> PyResult<Boun
     out.set_item("metrics_json", serde_json::to_string(&tr.metrics).expect("metrics serialise"))?;
     out.set_item("config_json", serde_json::to_string(sc.config()).expect("configs serialise"))?;
     Ok(out)
+}
+
+/// A policy's scenario flown by the exported policy at `path`, the GIL released: the run and
+/// the env config it flew.
+#[cfg(feature = "onnx")]
+fn fly_policy_scenario(py: Python<'_>, sc: &Scenario, path: &str) -> PyResult<(Trajectory, EnvConfig)> {
+    let policy = crate::plan::policy::OnnxPolicy::load(path, "schedule.model").map_err(config_error)?;
+    py.detach(|| guarded("run_scenario", || policy.fly_scenario(sc)))?.map_err(config_error)
+}
+
+#[cfg(not(feature = "onnx"))]
+fn fly_policy_scenario(_: Python<'_>, _: &Scenario, _: &str) -> PyResult<(Trajectory, EnvConfig)> {
+    Err(config_error(ConfigError::new("schedule.kind", "this build has no ONNX runtime (cargo feature `onnx`)")))
 }
 
 /// The actions of the exported policy at `path` (`vl-gym export`) for each row of `obs`, run by

@@ -13,6 +13,7 @@ use crate::sim::schedules::{Reference, Schedule, ScheduleConfig};
 use crate::task::budget;
 use crate::world::build::build_gallery;
 use crate::world::config::GalleryConfig;
+use crate::world::course::Course;
 use crate::world::gallery::{Gallery, agent_collisions};
 use rand::{RngExt, SeedableRng, rngs::StdRng};
 use serde::{Deserialize, Serialize};
@@ -141,8 +142,11 @@ const MAX_AGENT_SAMPLES: f64 = 5e7;
 pub struct Scenario {
     cfg: ScenarioConfig,
     linkage: Linkage,
-    schedule: Schedule,
+    /// `None` for a policy, which has no reference of time.
+    schedule: Option<Schedule>,
     gallery: Gallery,
+    /// The paper's course on its gallery (for coverage and the exit), else none.
+    course: Option<Course>,
 }
 
 impl Scenario {
@@ -179,17 +183,33 @@ impl Scenario {
                 return Err(ConfigError::new("start.center", "must be finite"));
             }
         }
-        let schedule = Schedule::new(&cfg.schedule, linkage.n_joints())?;
+        let schedule = match &cfg.schedule {
+            ScheduleConfig::Policy { model } => {
+                check_policy(&cfg, model)?;
+                None
+            }
+            other => Some(Schedule::new(other, linkage.n_joints())?),
+        };
         let gallery = build_gallery(&cfg.gallery)?;
+        let course = matches!(cfg.gallery, GalleryConfig::Paper {}).then(Course::paper);
         cfg.communication.validate()?;
         require_positive("metrics.formation_tolerance_m", cfg.metrics.formation_tolerance_m)?;
         require_non_negative("metrics.settle_s", cfg.metrics.settle_s)?;
-        Ok(Self { cfg, linkage, schedule, gallery })
+        Ok(Self { cfg, linkage, schedule, gallery, course })
     }
 
     /// The config.
     pub fn config(&self) -> &ScenarioConfig {
         &self.cfg
+    }
+
+    /// The path of the policy that flies this scenario, if a policy does (see
+    /// [`ScheduleConfig::Policy`]).
+    pub fn policy_model(&self) -> Option<&str> {
+        match &self.cfg.schedule {
+            ScheduleConfig::Policy { model } => Some(model),
+            _ => None,
+        }
     }
 
     /// The linkage.
@@ -208,11 +228,18 @@ impl Scenario {
         Communication::new(l.k(), l.n_agents(), l.max_link_size(), &self.cfg.communication)
     }
 
+    fn schedule(&self) -> &Schedule {
+        self.schedule.as_ref().expect("a policy's scenario is flown by plan::policy::OnnxPolicy::fly_scenario")
+    }
+
     /// Initial positions: on the t = 0 placeholders, or drawn from the start rectangle.
+    ///
+    /// # Panics
+    /// For a policy's scenario (see [`policy_model`](Self::policy_model)).
     pub fn initial_positions(&self, rng: &mut StdRng) -> Vec<Vec2> {
         let l = &self.linkage;
         let mut reference = Reference::straight(l.n_joints());
-        self.schedule.reference(0.0, &mut reference);
+        self.schedule().reference(0.0, &mut reference);
         let mut frames = vec![Default::default(); l.k()];
         let mut p = vec![Vec2::zeros(); l.n_agents()];
         l.link_frames(&reference.pose(), &reference.theta, &mut frames);
@@ -228,6 +255,9 @@ impl Scenario {
     }
 
     /// Runs the whole scenario.
+    ///
+    /// # Panics
+    /// For a policy's scenario, which `plan::policy::OnnxPolicy::fly_scenario` flies.
     pub fn run(&self) -> Trajectory {
         let cfg = &self.cfg;
         let l = &self.linkage;
@@ -244,16 +274,17 @@ impl Scenario {
         let mut reconfigurations = 0usize;
         let mut dist = Disturbances::new(cfg.disturbances.clone(), n, k, nj, cfg.dt);
         let mut robots = Robots::new(cfg.agents.robot_model(), n);
-        self.schedule.reference(0.0, &mut now);
-        self.schedule.reference(cfg.dt, &mut next);
+        let schedule = self.schedule();
+        schedule.reference(0.0, &mut now);
+        schedule.reference(cfg.dt, &mut next);
         dist.reset(&now.theta);
         // Unicycles start facing the reference's direction of travel.
         let heading = (next.position - now.position).y.atan2((next.position - now.position).x);
         robots.reset(&positions, heading);
         for i in 0..samples {
             let t = i as f64 * cfg.dt;
-            self.schedule.reference(t, &mut now);
-            self.schedule.reference(t + cfg.dt, &mut next);
+            schedule.reference(t, &mut now);
+            schedule.reference(t + cfg.dt, &mut next);
             if i > 0 && tr.theta_desired[(i - 1) * nj..].iter().zip(&now.theta).any(|(a, b)| a != b) {
                 reconfigurations += 1;
             }
@@ -262,6 +293,7 @@ impl Scenario {
             ctrl.step(&sensed, &desired, &now.theta, &next.pose(), &next.theta, cfg.dt, &mut u);
             let min_clear = self.gallery.clearances(&positions, cfg.agents.radius_m, &mut clear);
             tr.record(t, &positions, &ctrl, &desired, &now.theta, &clear, min_clear, cfg.agents.radius_m);
+            tr.record_course(self.course.as_ref(), &positions);
             if i < steps {
                 dist.apply(t, &mut u, &mut rng);
                 robots.advance(&mut positions, &mut u, cfg.dt);
@@ -271,7 +303,9 @@ impl Scenario {
         tr
     }
 
-    fn metrics(&self, tr: &Trajectory, reconfigurations: usize) -> Metrics {
+    /// The summary of a run recorded as `tr`, in which the commanded shape changed
+    /// `reconfigurations` times.
+    pub(crate) fn metrics(&self, tr: &Trajectory, reconfigurations: usize) -> Metrics {
         let cfg = &self.cfg;
         let tol = cfg.metrics.formation_tolerance_m;
         let settled = |t: f64| t >= cfg.metrics.settle_s - 1e-9;
@@ -397,12 +431,17 @@ pub struct Trajectory {
     pub agent_collisions: Vec<u32>,
     /// Formation feedback active `[T]`.
     pub lead_limited: Vec<bool>,
+    /// The formation's width across the course's centre line, the spread of the agents'
+    /// lateral offsets (m) `[T]`; NaN without a course (a scenario has one on the paper's gallery).
+    pub coverage: Vec<f64>,
+    /// Agents past the course's exit `[T]`; 0 without a course.
+    pub past_exit: Vec<u32>,
     /// Run summary.
     pub metrics: Option<Metrics>,
 }
 
 impl Trajectory {
-    fn with_capacity(n: usize, k: usize, samples: usize) -> Self {
+    pub(crate) fn with_capacity(n: usize, k: usize, samples: usize) -> Self {
         let v = |per: usize| Vec::with_capacity(samples * per);
         Self {
             n,
@@ -425,12 +464,14 @@ impl Trajectory {
             wall_collisions: Vec::with_capacity(samples),
             agent_collisions: Vec::with_capacity(samples),
             lead_limited: Vec::with_capacity(samples),
+            coverage: v(1),
+            past_exit: Vec::with_capacity(samples),
             metrics: None,
         }
     }
 
     #[allow(clippy::too_many_arguments)]
-    fn record(
+    pub(crate) fn record(
         &mut self,
         t: f64,
         positions: &[Vec2],
@@ -469,15 +510,34 @@ impl Trajectory {
         self.agent_collisions.push(agent_collisions(positions, radius) as u32);
         self.lead_limited.push(ctrl.lead_limited());
     }
+
+    /// Records where `positions` are on `course`, if there is one.
+    pub(crate) fn record_course(&mut self, course: Option<&Course>, positions: &[Vec2]) {
+        let Some(c) = course else {
+            self.coverage.push(f64::NAN);
+            self.past_exit.push(0);
+            return;
+        };
+        let (mut lo, mut hi, mut past) = (f64::INFINITY, f64::NEG_INFINITY, 0);
+        for p in positions {
+            let q = c.project(*p);
+            (lo, hi) = (lo.min(q.lateral), hi.max(q.lateral));
+            past += u32::from(q.s >= c.exit_s);
+        }
+        self.coverage.push(hi - lo);
+        self.past_exit.push(past);
+    }
 }
 
-/// The paper's scenarios, shipped with the crate: `(name, TOML text)`.
-pub const BUILTIN_SCENARIOS: [(&str, &str); 5] = [
+/// The paper's scenarios, shipped with the crate, then its gallery flown by the shipped learned
+/// planner: `(name, TOML text)`.
+pub const BUILTIN_SCENARIOS: [(&str, &str); 6] = [
     ("circle_9", include_str!("../configs/scenarios/circle_9.toml")),
     ("gallery_2link", include_str!("../configs/scenarios/gallery_2link.toml")),
     ("circle_5", include_str!("../configs/scenarios/circle_5.toml")),
     ("gallery_3link", include_str!("../configs/scenarios/gallery_3link.toml")),
     ("gallery_virtual_structure", include_str!("../configs/scenarios/gallery_virtual_structure.toml")),
+    ("gallery_learned", include_str!("../configs/scenarios/gallery_learned.toml")),
 ];
 
 /// Loads a built-in scenario by name.
@@ -487,6 +547,24 @@ pub fn builtin(name: &str) -> Result<ScenarioConfig> {
         ConfigError::new("scenario", format!("no built-in scenario '{name}'; choose one of {names:?}"))
     })?;
     ScenarioConfig::from_toml(text)
+}
+
+/// What a policy's scenario must leave to the env: a course with a centre line (the paper's)
+/// and the env's start.
+fn check_policy(cfg: &ScenarioConfig, model: &str) -> Result<()> {
+    if model.is_empty() {
+        return Err(ConfigError::new("schedule.model", "needs the path of a graph written by `vl-gym export`"));
+    }
+    if !matches!(cfg.gallery, GalleryConfig::Paper {}) {
+        return Err(ConfigError::new(
+            "gallery",
+            "a policy flies a course with a centre line: set kind = \"paper\" (for a course of your own, fly the env: vl_gym.policy.rust_flight)",
+        ));
+    }
+    if !matches!(cfg.start, StartConfig::Formation {}) {
+        return Err(ConfigError::new("start", "a policy starts where its env does: leave kind = \"formation\""));
+    }
+    Ok(())
 }
 
 /// The largest residual of the shape `theta` (the linkage's placeholders for it) fitted rigidly

@@ -185,7 +185,8 @@ fn record() -> BTreeMap<String, String> {
         m.insert(format!("{name}_single"), single_env(cfg.clone(), &[0, 1, 2], None));
         m.insert(format!("vec_{name}_b9_t2"), batch(&cfg, 9, 2, AutoresetMode::SameStep, 120));
     }
-    for (name, text) in BUILTIN_SCENARIOS {
+    // The paper's scenarios (the learned planner's depends on its graph, tested on its own).
+    for (name, text) in BUILTIN_SCENARIOS.iter().filter(|(_, t)| !t.contains("kind = \"policy\"")) {
         m.insert(format!("scenario_{name}"), scenario(text));
     }
     m

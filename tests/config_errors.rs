@@ -224,3 +224,18 @@ fn errors_inside_a_kind_tagged_table_name_the_field() {
         "unknown field `colour`",
     );
 }
+
+#[test]
+fn a_policy_scenario_leaves_the_course_and_the_start_to_the_env() {
+    let learned = include_str!("../configs/scenarios/gallery_learned.toml");
+    let sc = Scenario::new(ScenarioConfig::from_toml(learned).unwrap()).unwrap();
+    assert_eq!(sc.policy_model(), Some("pretrained"));
+    check(&learned.replace("model = \"pretrained\"", "model = \"\""), "schedule.model", "vl-gym export");
+    check(&learned.replace("kind = \"paper\"", "kind = \"none\""), "gallery", "centre line");
+    check(&learned.replace("kind = \"formation\"", "kind = \"random\""), "start", "where its env does");
+    check(&learned.replace("model = \"pretrained\"", "model = 3"), "schedule.model", "invalid type");
+    // A schedule scenario has no policy; a policy gives no reference of time to a schedule.
+    assert_eq!(Scenario::new(ScenarioConfig::from_toml(GOOD).unwrap()).unwrap().policy_model(), None);
+    let policy = vl_gym::sim::schedules::ScheduleConfig::Policy { model: "p.onnx".into() };
+    assert_eq!(vl_gym::sim::schedules::Schedule::new(&policy, 1).unwrap_err().key, "schedule.kind");
+}

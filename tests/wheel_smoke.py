@@ -5,8 +5,8 @@
     python tests/wheel_smoke.py --compare EPISODE.npz  # with the wheel: the same episode, and the rest
 
 Checks ``gym.make`` and ``make_vec``, a seeded episode equal to the source build's, the SB3 vector
-env training PPO for a few thousand steps, the pretrained policy on the paper's gallery, and the
-command's ``--help``.
+env training PPO for a few thousand steps, the pretrained policy on the paper's gallery (in Python
+and as the Rust scenario ``gallery_learned``), and the command's ``--help``.
 """
 
 from __future__ import annotations
@@ -88,6 +88,8 @@ def main() -> int:
         collisions += int(info["collisions"])
         done = terminated or truncated
     check(bool(info["success"]) and collisions == 0, "the pretrained policy passes the paper's gallery, no collision")
+    tr = vl_gym.run_scenario("gallery_learned")
+    check(tr.exit_time_s is not None and tr.metrics["wall_collisions"] == 0, "the learned planner's scenario, in Rust")
     command = shutil.which("vl-gym", path=str(Path(sys.executable).parent))
     help_text = subprocess.run([command, "--help"], capture_output=True, text=True, check=True).stdout
     check("evaluate" in help_text and "export" in help_text, "vl-gym --help")

@@ -2,9 +2,12 @@
 //! action rows, the env config it was trained with in its metadata), run by tract, a pure-Rust
 //! ONNX runtime (cargo feature `onnx`).
 
-use crate::error::{ConfigError, Result};
+use crate::error::{ConfigError, Result, from_value};
+use crate::scenario::{Scenario, ScenarioConfig, Trajectory};
+use crate::task::config::EnvConfig;
 use crate::task::env::GalleryEnv;
 use crate::task::spec::INFO;
+use serde_json::{Value, json};
 use std::sync::Arc;
 use tract_onnx::prelude::*;
 use tract_onnx::tract_hir::infer::Factoid;
@@ -85,6 +88,75 @@ impl OnnxPolicy {
     /// Flies one episode of `env` from `seed` (its own courses) to its end; an env whose
     /// observations or actions are not the graph's is an error naming `model`.
     pub fn fly(&self, env: &mut GalleryEnv, seed: Option<u64>) -> Result<Flight> {
+        let (mut obs_rows, mut actions) = (Vec::new(), Vec::new());
+        let terminated = self.fly_visiting(env, seed, |_, obs, action| {
+            actions.extend_from_slice(action.unwrap_or_default());
+            obs_rows.extend_from_slice(obs);
+        })?;
+        Ok(Flight { obs: obs_rows, actions, terminated })
+    }
+
+    /// The env a policy's scenario flies: the graph's env config with the scenario's world
+    /// (`dt`, linkage, controller, agents, disturbances) on the paper's course, nothing
+    /// randomised, no start noise, collisions not ending the episode (as a schedule's run does
+    /// not stop at one) and a time limit of `duration_s`.
+    pub fn scenario_env_config(&self, sc: &ScenarioConfig) -> Result<EnvConfig> {
+        let bad = |e: serde_json::Error| ConfigError::new("schedule.model", format!("its env config: {e}"));
+        let mut cfg: Value = serde_json::from_str(&self.env_config).map_err(bad)?;
+        let table =
+            cfg.as_object_mut().ok_or_else(|| ConfigError::new("schedule.model", "its env config is not a table"))?;
+        let frame_skip = table.get("frame_skip").and_then(Value::as_u64).unwrap_or(10).max(1) as f64;
+        let world = |v: serde_json::Result<Value>| v.expect("configs serialise");
+        for (key, value) in [
+            ("dt", json!(sc.dt)),
+            ("linkage", world(serde_json::to_value(&sc.linkage))),
+            ("controller", world(serde_json::to_value(&sc.controller))),
+            ("agents", world(serde_json::to_value(&sc.agents))),
+            ("disturbances", world(serde_json::to_value(&sc.disturbances))),
+            ("gallery", json!({"kind": "paper"})),
+            ("randomize", json!({})),
+            ("start_noise_m", json!(0.0)),
+            ("terminate_on_collision", json!(false)),
+            ("max_episode_steps", json!((sc.duration_s / (sc.dt * frame_skip)).ceil().max(1.0) as u64)),
+        ] {
+            table.insert(key.into(), value);
+        }
+        from_value(cfg, "")
+    }
+
+    /// Flies `sc` (a scenario whose schedule is this policy): the env of
+    /// [`scenario_env_config`](Self::scenario_env_config) from the scenario's seed, recorded
+    /// after its reset and after every env step (every `frame_skip · dt` s) until every agent is
+    /// past the exit or `duration_s` is up. Returns the run and the env config it flew.
+    pub fn fly_scenario(&self, sc: &Scenario) -> Result<(Trajectory, EnvConfig)> {
+        let cfg = self.scenario_env_config(sc.config())?;
+        let mut env = GalleryEnv::new(cfg.clone(), None)?;
+        let (n, k) = (env.linkage().n_agents(), env.linkage().k());
+        let (radius, period) = (cfg.agents.radius_m, cfg.dt * cfg.frame_skip as f64);
+        let mut tr = Trajectory::with_capacity(n, k, env.max_steps() + 1);
+        let (mut clear, mut reconfigurations) = (vec![0.0; n], 0);
+        let mut last_theta: Vec<f64> = Vec::new();
+        self.fly_visiting(&mut env, Some(sc.config().seed), |env, _, _| {
+            let theta = env.theta();
+            reconfigurations += usize::from(!last_theta.is_empty() && last_theta != theta);
+            last_theta = theta.to_vec();
+            let min_clear = env.course().gallery.clearances(env.positions(), radius, &mut clear);
+            let t = env.elapsed_steps() as f64 * period;
+            tr.record(t, env.positions(), env.controller(), &env.reference_pose(), theta, &clear, min_clear, radius);
+            tr.record_course(Some(env.course()), env.positions());
+        })?;
+        tr.metrics = Some(sc.metrics(&tr, reconfigurations));
+        Ok((tr, cfg))
+    }
+
+    /// Flies one episode of `env` from `seed`, calling `visit(env, obs, action)` after the reset
+    /// (no action) and after every step; returns whether it ended with a success.
+    fn fly_visiting(
+        &self,
+        env: &mut GalleryEnv,
+        seed: Option<u64>,
+        mut visit: impl FnMut(&GalleryEnv, &[f32], Option<&[f32]>),
+    ) -> Result<bool> {
         let (n_obs, n_act) = (env.observation_dim(), env.action_dim());
         if (n_obs, n_act) != (self.n_obs, self.n_act) {
             return Err(ConfigError::new(
@@ -97,15 +169,13 @@ impl OnnxPolicy {
         }
         let (mut obs, mut info, mut action) = (vec![0f32; n_obs], vec![0f64; INFO.len()], vec![0f32; n_act]);
         env.reset(seed, None, &mut obs, &mut info);
-        let mut flight = Flight { obs: obs.clone(), ..Flight::default() };
+        visit(env, &obs, None);
         loop {
             self.act(&obs, &mut action)?;
-            flight.actions.extend_from_slice(&action);
             let out = env.step(&action, &mut obs, &mut info).map_err(|e| ConfigError::new("model", e.to_string()))?;
-            flight.obs.extend_from_slice(&obs);
+            visit(env, &obs, Some(&action));
             if out.terminated || out.truncated {
-                flight.terminated = out.terminated;
-                return Ok(flight);
+                return Ok(out.terminated);
             }
         }
     }

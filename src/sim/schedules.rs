@@ -116,6 +116,13 @@ pub enum ScheduleConfig {
         #[serde(default = "default_keyframes")]
         theta_keyframes: Vec<Keyframes>,
     },
+    /// A learned planner in place of a schedule: the graph `vl-gym export` wrote, flown
+    /// through the env it was trained with, one action per env step (`plan::policy`, cargo
+    /// feature `onnx`). It has no reference of time, so [`Schedule::new`] refuses it.
+    Policy {
+        /// The graph's path (from Python also `pretrained` or `pretrained:NAME`).
+        model: String,
+    },
 }
 crate::tagged::kind_tagged!(ScheduleConfig);
 
@@ -182,6 +189,9 @@ impl Schedule {
                     }
                 }
             }
+            ScheduleConfig::Policy { .. } => {
+                return Err(ConfigError::new("schedule.kind", "a policy gives no reference of time; fly its scenario"));
+            }
         }
         Ok(Self { cfg: cfg.clone(), n_joints })
     }
@@ -210,6 +220,7 @@ impl Schedule {
                     *th = theta_keyframes.get(j).map_or(PI, |kf| interpolate(kf, t).to_radians());
                 }
             }
+            ScheduleConfig::Policy { .. } => unreachable!("Schedule::new refuses a policy"),
         }
     }
 }

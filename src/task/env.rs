@@ -320,6 +320,16 @@ impl GalleryEnv {
         self.ctrl.placeholders()
     }
 
+    /// The formation controller (its fitted and commanded poses, link frames, θ_r).
+    pub fn controller(&self) -> &Controller {
+        &self.ctrl
+    }
+
+    /// The reference pose the controller tracks: the tip, its attitude by Eq. (14).
+    pub fn reference_pose(&self) -> Pose2 {
+        self.reference.pose()
+    }
+
     /// The reference's tip position (m) and heading (rad).
     pub fn reference(&self) -> (Vec2, f64) {
         (self.reference.position, self.reference.heading)

@@ -60,3 +60,44 @@ def test_an_episode_flown_in_rust_is_the_env_flown_by_the_same_policy(gallery):
         ended = terminated or truncated
     assert ended and terminated == flight["terminated"] and np.array_equal(obs, flight["obs"][-1])
     assert len(flight["actions"]) > 50
+
+
+def test_the_learned_scenario_is_the_env_flown_by_the_same_policy():
+    """`[schedule] kind = "policy"`: the scenario runner's run of the shipped policy on the paper's
+    gallery, sample by sample, against the Python env of the config it flew, stepped with the
+    actions the same graph takes in Rust."""
+    tr = vl_gym.run_scenario("gallery_learned")
+    cfg = tr.env_config
+    assert (
+        cfg["gallery"] == {"kind": "paper"}
+        and cfg["disturbances"] == vl_gym.load_scenario("gallery_2link")["disturbances"]
+    )
+    flight = rust_flight(pretrained_dir() / "policy.onnx", cfg, seed=tr.config["seed"])
+    assert len(tr.t) == len(flight["actions"]) + 1
+    env = vl_gym.GalleryEnv(config=cfg)
+    env.reset(seed=tr.config["seed"])
+    for t, action in enumerate(flight["actions"]):
+        env.step(action)
+        state = env.state
+        assert np.array_equal(state["positions"], tr.positions[t + 1]), t
+        assert np.array_equal(state["theta"], tr.theta_desired[t + 1]), t
+    # The run ends where every agent is past the exit, without a collision.
+    assert flight["terminated"] and tr.exit_time_s == pytest.approx(tr.t[-1])
+    assert tr.past_exit[-1] == 9 and tr.past_exit[-2] < 9 and tr.metrics["wall_collisions"] == 0
+
+
+def test_a_policy_scenario_resolves_its_model_and_names_it_when_missing(tmp_path):
+    text = vl_gym.builtin_scenarios()["gallery_learned"]
+    (tmp_path / "pol").mkdir()
+    (tmp_path / "pol" / "p.onnx").write_bytes((pretrained_dir() / "policy.onnx").read_bytes())
+    (tmp_path / "s.toml").write_text(text.replace('model = "pretrained"', 'model = "pol/p.onnx"'))
+    tr = vl_gym.run_scenario(tmp_path / "s.toml")  # relative to the config's folder
+    assert tr.exit_time_s == vl_gym.run_scenario("gallery_learned").exit_time_s
+    (tmp_path / "m.toml").write_text(text.replace('model = "pretrained"', 'model = "missing.onnx"'))
+    with pytest.raises(ConfigError, match="missing.onnx") as e:
+        vl_gym.run_scenario(tmp_path / "m.toml")
+    assert e.value.key == "schedule.model"
+    (tmp_path / "j.toml").write_text(text.replace('model = "pretrained"', 'model = "s.toml"'))
+    with pytest.raises(ConfigError, match="cannot read the ONNX graph") as e:
+        vl_gym.run_scenario(tmp_path / "j.toml")
+    assert e.value.key == "schedule.model"

@@ -23,7 +23,8 @@ def test_builtins_are_the_shipped_configs():
 
     root = Path(__file__).resolve().parents[2] / "configs" / "scenarios"
     builtins = vl_gym.builtin_scenarios()
-    assert list(builtins) == PAPER  # in the paper's order, which `vl-gym reproduce` follows
+    # In the paper's order, which `vl-gym reproduce` follows, then its gallery flown by the learned planner.
+    assert list(builtins) == [*PAPER, "gallery_learned"]
     for name, text in builtins.items():
         assert (root / f"{name}.toml").read_text() == text
 
@@ -162,3 +163,8 @@ def test_cli_reproduce(tmp_path):
     assert (tmp_path / "communication.png").exists()
     assert [text.index(f"## {name}") for name in PAPER] == sorted(text.index(f"## {name}") for name in PAPER)
     assert "0.0741" in text
+    # The learned planner beside Eqs. 13-15: one figure, one table with a row each.
+    assert (tmp_path / "gallery_learned_vs_eqs.png").stat().st_size > 50_000
+    table = text[text.index("## The paper's gallery: the learned planner") :]
+    rows = [line for line in table.splitlines() if line.startswith("| Eqs. 13-15") or line.startswith("| learned")]
+    assert len(rows) == 2 and all(line.count("|") == 10 for line in rows), rows

@@ -1,4 +1,5 @@
-"""``vl-gym reproduce [--out DIR]``: run the paper's five simulations, write PNG figures and ``summary.md``."""
+"""``vl-gym reproduce [--out DIR]``: run the paper's five simulations and its gallery flown by the
+shipped learned planner beside Eqs. 13-15; write PNG figures and ``summary.md``."""
 
 from __future__ import annotations
 
@@ -12,7 +13,10 @@ from .paths import output_dir
 
 
 def register(subparsers) -> None:
-    p = subparsers.add_parser("reproduce", help="run the paper's five simulations, write figures and summary.md")
+    p = subparsers.add_parser(
+        "reproduce",
+        help="run the paper's five simulations and the learned planner beside Eqs. 13-15, write figures and summary.md",
+    )
     p.add_argument(
         "--out", default="reproduce", type=Path, help="output directory, created if missing (default: ./reproduce)"
     )
@@ -25,19 +29,19 @@ def run(args) -> int:
     return 0
 
 
-def _fmt(x) -> str:
+def _fmt(x, unit: str = "") -> str:
     if x is None:
         return "never"
     if isinstance(x, float):
-        return f"{x:.3g}"
-    return str(x)
+        return f"{x:.3g}{unit}"
+    return f"{x}{unit}"
 
 
 def _scenario_rows(tr: Trajectory) -> list[tuple[str, str]]:
     m = tr.metrics
     c = m["communication"]
     return [
-        ("in formation (max error <= tolerance) from", f"{_fmt(m['formation_time_s'])} s"),
+        ("in formation (max error <= tolerance) from", _fmt(m["formation_time_s"], " s")),
         ("max tracking error after settling", f"{_fmt(m['tracking_error_max_after_settle_m'])} m"),
         ("max attitude error after settling", f"{_fmt(m['attitude_error_max_after_settle_deg'])} deg"),
         ("max joint-angle error after settling", f"{_fmt(m['joint_error_max_after_settle_deg'])} deg"),
@@ -71,11 +75,39 @@ def _cross_checks(runs: dict[str, Trajectory]) -> list[tuple[str, str]]:
     ]
 
 
+def _side_by_side(runs: dict[str, Trajectory]) -> list[str]:
+    """The table of one gallery flown by several planners (``{label: run}``)."""
+    lines = [
+        "| planner | all agents past the exit at | agents past it at the end | time in collision | min clearance "
+        "| mean width across the corridor (to the exit) | largest formation error | largest tracking error "
+        "| sampled every |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for label, tr in runs.items():
+        period = float(tr.t[1] - tr.t[0])
+        n = tr.positions.shape[1]
+        before = tr.past_exit < n  # until every agent is past the exit
+        exit_s = tr.exit_time_s
+        row = [
+            label,
+            f"{exit_s:.1f} s" if exit_s is not None else f"not within {tr.t[-1]:.0f} s",
+            f"{tr.past_exit[-1]} of {n}",
+            f"{np.count_nonzero(tr.collisions) * period:.2f} s",
+            f"{tr.metrics['min_clearance_m']:.3f} m",
+            f"{np.mean(tr.coverage[before]):.3f} m",
+            f"{tr.formation_error.max():.2g} m",
+            f"{tr.tracking_max.max():.2g} m",
+            f"{period:g} s",
+        ]
+        lines.append("| " + " | ".join(row) + " |")
+    return lines
+
+
 def reproduce(out: Path) -> Path:
-    """Run the paper's five scenarios into ``out``; return the path of ``summary.md``."""
+    """Run the built-in scenarios into ``out``; return the path of ``summary.md``."""
     from ..lab import plots
 
-    order = list(builtin_scenarios())  # the crate's order, which is the paper's
+    order = list(builtin_scenarios())  # the crate's order: the paper's, then the learned planner
     out.mkdir(parents=True, exist_ok=True)
     runs: dict[str, Trajectory] = {}
     lines = ["# vl-gym: reproduction of the paper's simulations", ""]
@@ -92,8 +124,20 @@ def reproduce(out: Path) -> Path:
         lines += [f"## {name}", "", tr.config.get("description", ""), "", "| figure | value |", "|---|---|"]
         lines += [f"| {k} | {v} |" for k, v in _scenario_rows(tr)]
         lines += [""] + [f"![{p.stem}]({p.name})" for p in figs] + [""]
-    fig = plots.plot_communication([runs[n] for n in order])
+    fig = plots.plot_communication([tr for tr in runs.values() if tr.env_config is None])
     fig.savefig(out / "communication.png", dpi=120)
+    pair = {"Eqs. 13-15": runs["gallery_2link"], "learned (shipped policy)": runs["gallery_learned"]}
+    fig = plots.plot_planners_on_gallery(pair)
+    fig.savefig(out / "gallery_learned_vs_eqs.png", dpi=110)
+    lines += ["## The paper's gallery: the learned planner beside Eqs. 13-15", ""]
+    lines += _side_by_side(pair)
+    lines += [
+        "",
+        "Both simulate at dt = 0.01 s with the same agents and controller; the learned planner acts (and is "
+        "recorded) every env step. The exit is the env's: every agent past the end of the constriction. "
+        "Eqs. 13-15 fly at 0.2 m/s for the paper's 20 s, so the arrow's tail is still short of it at the end.",
+    ]
+    lines += ["", "![gallery_learned_vs_eqs](gallery_learned_vs_eqs.png)", ""]
     lines += ["## Cross-checks", "", "| check | value |", "|---|---|"]
     lines += [f"| {k} | {v} |" for k, v in _cross_checks(runs)]
     lines += ["", "## Communication", "", "![communication](communication.png)", ""]

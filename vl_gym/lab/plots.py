@@ -142,6 +142,50 @@ def plot_communication(trajs: Sequence[Trajectory]):
     return fig
 
 
+def plot_planners_on_gallery(runs: dict[str, Trajectory], every_m: float = 0.4):
+    """Runs of one gallery by different planners (``{label: trajectory}``, e.g. Eqs. 13-15 and
+    the learned planner) side by side: each one's footprints over the walls, coloured by the
+    joint angle; then against time the joint angle (commanded solid, real dashed), the
+    formation and tracking errors, and the formation's width across the corridor."""
+    plt = pyplot()
+    colours = dict(zip(runs, ["tab:red", "tab:green", "tab:blue", "tab:purple"]))
+    trajs = {k: _footprint_dict(tr) for k, tr in runs.items()}
+    norm = theta_norm(trajs.values())
+    fig = plt.figure(figsize=(13, 3.2 * len(runs) + 3.4))
+    grid = fig.add_gridspec(len(runs) + 1, 3, height_ratios=[1.0] * len(runs) + [1.15])
+    for row, (label, tr) in enumerate(runs.items()):
+        ax = fig.add_subplot(grid[row, :])
+        draw_walls(ax, tr.walls)
+        draw_footprints(ax, trajs[label], every_m=every_m, norm=norm)
+        ax.set_aspect("equal")
+        ax.autoscale_view()
+        ax.set_title(f"{label}: the formation every {every_m:g} m", fontsize=9, color=colours[label])
+        ax.set_ylabel("y (m)")
+        theta_colorbar(fig, ax.inset_axes([1.01, 0.0, 0.012, 1.0]), norm)
+    theta_ax, err_ax, cov_ax = (fig.add_subplot(grid[-1, i]) for i in range(3))
+    for label, tr in runs.items():
+        c = colours[label]
+        theta_ax.plot(tr.t, np.degrees(tr.theta_desired[:, 0]), color=c, label=label)
+        theta_ax.plot(tr.t, np.degrees(tr.theta_real[:, 0]), "--", color=c, lw=0.9)
+        err_ax.semilogy(tr.t, np.maximum(tr.formation_error, 1e-16), color=c, label=f"{label}: formation")
+        err_ax.semilogy(tr.t, np.maximum(tr.tracking_max, 1e-16), ":", color=c, label=f"{label}: tracking")
+        cov_ax.plot(tr.t, tr.coverage, color=c, label=label)
+    theta_ax.set(xlabel="t (s)", ylabel="θ₁ (deg)", title="joint angle (commanded, real dashed)")
+    err_ax.set(xlabel="t (s)", ylabel="m", title="formation and tracking error")
+    cov_ax.set(xlabel="t (s)", ylabel="m", title="width across the corridor")
+    for ax in (theta_ax, err_ax, cov_ax):
+        ax.legend(fontsize=7)
+        ax.title.set_fontsize(9)
+    fig.tight_layout()
+    return fig
+
+
+def _footprint_dict(tr: Trajectory) -> dict:
+    """A scenario run as ``draw_footprints`` reads it."""
+    radius = tr.config.get("agents", {}).get("radius_m", 0.03)
+    return {"positions": tr.positions, "theta": tr.theta_desired, "radius_m": radius, "links": tr.links}
+
+
 def save_scenario_figures(tr: Trajectory, out_dir: str | Path) -> list[Path]:
     """Write the trajectory, tracking and angle figures of one run as PNGs; return their paths."""
     plt = pyplot()
