@@ -496,14 +496,18 @@ impl PyPlanner {
     }
 
     /// Actions [B, act_dim] (float32) for observations [B, obs_dim] (float64), row i from sub-env
-    /// i of `env` (a core `GalleryEnv` or `VecEnv`), shared between its threads, GIL released.
-    #[pyo3(signature = (obs, env=None))]
+    /// i of `env` (a core `GalleryEnv` or `VecEnv`), shared between its threads, GIL released;
+    /// with `active` [B] (bool), only its rows (the others: zeros, not planned).
+    #[pyo3(signature = (obs, env=None, active=None))]
     fn act<'py>(
         &mut self,
         py: Python<'py>,
         obs: PyReadonlyArray2<'py, f64>,
         env: Option<&Bound<'py, PyAny>>,
+        active: Option<PyReadonlyArray1<'py, bool>>,
     ) -> PyResult<Bound<'py, PyArray2<f32>>> {
+        let active = active.as_ref().map(|m| m.as_slice()).transpose();
+        let active = active.map_err(|_| PyValueError::new_err("active must be contiguous"))?;
         let (rows, od, ad) = (obs.shape()[0], self.inner.layout().obs_dim, self.inner.layout().act_dim);
         if obs.shape()[1] != od {
             return Err(PyValueError::new_err(format!(
@@ -518,14 +522,14 @@ impl PyPlanner {
             let a = w.as_slice_mut().expect("a new array is contiguous");
             let inner = &mut self.inner;
             let done = match env {
-                None => py.detach(|| guarded("planner", || inner.act(o, None, a)))?,
+                None => py.detach(|| guarded("planner", || inner.act(o, None, active, a)))?,
                 Some(e) => {
                     if let Ok(mut v) = e.extract::<PyRefMut<'_, PyVecEnv>>() {
                         let vec = &mut v.inner;
-                        py.detach(|| guarded("planner", || inner.act_vec(o, vec, a)))?
+                        py.detach(|| guarded("planner", || inner.act_vec(o, vec, active, a)))?
                     } else if let Ok(g) = e.extract::<PyRef<'_, PyGalleryEnv>>() {
                         let envs = std::slice::from_ref(&g.env);
-                        py.detach(|| guarded("planner", || inner.act(o, Some(envs), a)))?
+                        py.detach(|| guarded("planner", || inner.act(o, Some(envs), active, a)))?
                     } else {
                         return Err(PyTypeError::new_err("env must be a vl_gym core GalleryEnv or VecEnv"));
                     }

@@ -162,5 +162,8 @@ class Planner:
     def settings_json(self) -> str: ...
     @property
     def needs_env(self) -> bool: ...
-    def act(self, obs: np.ndarray, env: GalleryEnv | VecEnv | None = None) -> np.ndarray:
-        """Actions [B, act_dim] (float32) for observations [B, obs_dim] (float64), row i from env i."""
+    def act(
+        self, obs: np.ndarray, env: GalleryEnv | VecEnv | None = None, active: np.ndarray | None = None
+    ) -> np.ndarray:
+        """Actions [B, act_dim] (float32) for observations [B, obs_dim] (float64), row i from env i;
+        with ``active`` [B] (bool), only its rows (the others: zeros, not planned)."""

@@ -77,12 +77,15 @@ class _Planner:
         """Every setting with its value (defaults filled)."""
         return json.loads(self._planner.settings_json)
 
-    def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
+    def predict(self, observation, state=None, episode_start=None, deterministic: bool = True, active=None):
         """Actions for a single observation [obs_dim] or a batch [B, obs_dim]; returns
-        ``(actions, None)`` like an SB3 model."""
+        ``(actions, None)`` like an SB3 model. ``active`` [B] (bool), if given, names the rows to
+        act for: the others get zeros and nothing is planned for them (a rollout's finished
+        envs, whose next episodes it does not count), and they plan afresh when next active."""
         obs = np.asarray(observation, dtype=np.float64)
         single = obs.ndim == 1
-        act = self._planner.act(np.ascontiguousarray(np.atleast_2d(obs)), self._env)
+        mask = None if active is None else np.ascontiguousarray(np.atleast_1d(active), dtype=bool)
+        act = self._planner.act(np.ascontiguousarray(np.atleast_2d(obs)), self._env, mask)
         return (act[0] if single else act), None
 
 

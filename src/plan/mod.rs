@@ -108,16 +108,24 @@ impl Planner {
 
     /// Actions [B, act_dim] for observations [B, obs_dim] (row i from `envs[i]`, which a
     /// planner that [needs envs](Self::needs_envs) reads). Every action entry a planner does
-    /// not drive is 0.
-    pub fn act(&mut self, obs: &[f64], envs: Option<&[GalleryEnv]>, out: &mut [f32]) -> Result<()> {
-        self.act_shared(obs, envs, None, out)
+    /// not drive is 0. With `active`, only its rows are acted for: the others get zeros and
+    /// are not planned (e.g. envs whose episode a rollout no longer counts), and plan afresh
+    /// when next active.
+    pub fn act(
+        &mut self,
+        obs: &[f64],
+        envs: Option<&[GalleryEnv]>,
+        active: Option<&[bool]>,
+        out: &mut [f32],
+    ) -> Result<()> {
+        self.act_shared(obs, envs, None, active, out)
     }
 
     /// [`act`](Self::act) for the envs of `vec` (row i from sub-env i), shared between the
     /// threads that step them.
-    pub fn act_vec(&mut self, obs: &[f64], vec: &mut VecEnv, out: &mut [f32]) -> Result<()> {
+    pub fn act_vec(&mut self, obs: &[f64], vec: &mut VecEnv, active: Option<&[bool]>, out: &mut [f32]) -> Result<()> {
         let (envs, workers) = vec.envs_and_workers();
-        self.act_shared(obs, Some(envs), workers, out)
+        self.act_shared(obs, Some(envs), workers, active, out)
     }
 
     fn act_shared(
@@ -125,6 +133,7 @@ impl Planner {
         obs: &[f64],
         envs: Option<&[GalleryEnv]>,
         workers: Option<&mut Workers>,
+        active: Option<&[bool]>,
         out: &mut [f32],
     ) -> Result<()> {
         let (od, ad) = (self.layout.obs_dim, self.layout.act_dim);
@@ -137,6 +146,9 @@ impl Planner {
         let rows = obs.len() / od;
         if out.len() != rows * ad {
             return Err(ConfigError::new("actions", format!("has {} values, expected {rows} x {ad}", out.len())));
+        }
+        if let Some(m) = active.filter(|m| m.len() != rows) {
+            return Err(ConfigError::new("active", format!("has {} entries for {rows} rows", m.len())));
         }
         if let Some(i) = obs.iter().position(|v| !v.is_finite()) {
             return Err(ConfigError::new("observation", format!("value {i} is {} (must be finite)", obs[i])));
@@ -157,8 +169,10 @@ impl Planner {
         self.plans.resize(rows, None);
         out.fill(0.0);
         let (lay, kind) = (&self.layout, &self.kind);
-        let items = obs.chunks(od).zip(out.chunks_mut(ad)).zip(self.plans.iter_mut().zip(envs));
-        for_each_shared(workers, items, |((o, a), (plan, env))| match kind {
+        let on = (0..rows).map(|i| active.is_none_or(|m| m[i]));
+        let items = obs.chunks(od).zip(out.chunks_mut(ad)).zip(self.plans.iter_mut().zip(envs)).zip(on);
+        for_each_shared(workers, items, |(((o, a), (plan, env)), on)| match kind {
+            _ if !on => *plan = None,
             Kind::Paper(p) => p.act(lay, o, a),
             Kind::Geometric(g) => g.act(lay, o, a),
             Kind::CentreLine(cl) => {

@@ -93,3 +93,23 @@ def test_centring_keeps_the_path_on_the_centre_line_where_it_can():
         # The arrow is symmetric about its axis: its agents' mean is on the axis.
         axis_y = abs(flown["positions"][:, :, 1].mean(axis=1)).max()
         assert flown["success"] and (axis_y > 0.15 if off_centre else axis_y < 0.01), axis_y
+
+
+@pytest.mark.parametrize("planner", [OraclePlanner, CentreLinePlanner])
+def test_only_the_active_rows_are_acted_for(planner):
+    """``active``: the rows a rollout still counts get the actions they would get alone; the others
+    zeros, and a row planned afresh when it is active again (as at its episode's start)."""
+    import numpy as np
+
+    vec = vl_gym.GalleryVectorEnv(4, config={"gallery": {"kind": "random", "difficulty": 0.5}})
+    obs, _ = vec.reset(seed=5)
+    everyone = planner(vec).predict(obs)[0]
+    p = planner(vec)
+    some = p.predict(obs, active=np.array([True, False, True, False]))[0]
+    assert np.array_equal(some[[0, 2]], everyone[[0, 2]]) and not some[[1, 3]].any()
+    for _ in range(5):  # rows 1 and 3 join mid-episode: planned then, from where they are
+        obs, *_ = vec.step(everyone)
+    later = planner(vec).predict(obs)[0]
+    assert np.array_equal(p.predict(obs)[0][[1, 3]], later[[1, 3]])
+    with pytest.raises(vl_gym.ConfigError, match="active: has 3 entries for 4 rows"):
+        p.predict(obs, active=np.ones(3, bool))

@@ -3,6 +3,7 @@ the evaluations tabulate and the trajectories their figures draw."""
 
 from __future__ import annotations
 
+import inspect
 import math
 from typing import Any
 
@@ -62,8 +63,10 @@ def run_batch(
         st = env.state(i)
         t["positions"].append(st["positions"])
         t["theta"].append(st["theta"])
+    # A planner need not plan the episodes that follow the counted ones (the oracle's search).
+    rows_only = "active" in inspect.signature(policy.predict).parameters
     while not done.all():
-        act, _ = policy.predict(obs, deterministic=True)
+        act, _ = policy.predict(obs, deterministic=True, **({"active": ~done} if rows_only else {}))
         act = np.clip(np.asarray(act, np.float32), -1, 1)
         obs, _, dones, infos = env.step(act)
         live = ~done
