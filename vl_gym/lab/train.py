@@ -165,8 +165,9 @@ def train(cfg: TrainConfig, resume: str | None = None, progress: bool = True) ->
             summary["last_eval_success"] = float(d["successes"][-1].mean())
     (run_dir / "summary.json").write_text(json.dumps(summary, indent=2))
     plot_learning_curve(run_dir)
+    how = f"{timer.steps:,} env steps ({summary['total_timesteps']:,} of them {cfg.algo.upper()}'s)"
     print(
-        f"trained {summary['total_timesteps']} steps in {wall:.0f} s ({summary['env_steps_per_s']:.0f} env steps/s, "
+        f"trained on {how} in {wall:.0f} s ({summary['env_steps_per_s']:.0f} env steps/s, "
         f"{100 * summary['env_share_of_wall_time']:.1f}% of wall time in the env) -> {run_dir}"
     )
     return run_dir
