@@ -89,7 +89,7 @@ impl OnnxPolicy {
     /// observations or actions are not the graph's is an error naming `model`.
     pub fn fly(&self, env: &mut GalleryEnv, seed: Option<u64>) -> Result<Flight> {
         let (mut obs_rows, mut actions) = (Vec::new(), Vec::new());
-        let terminated = self.fly_visiting(env, seed, |_, obs, action| {
+        let terminated = self.fly_visiting(env, seed, "model", |_, obs, action| {
             actions.extend_from_slice(action.unwrap_or_default());
             obs_rows.extend_from_slice(obs);
         })?;
@@ -136,7 +136,7 @@ impl OnnxPolicy {
         let mut tr = Trajectory::with_capacity(n, k, env.max_steps() + 1);
         let (mut clear, mut reconfigurations) = (vec![0.0; n], 0);
         let mut last_theta: Vec<f64> = Vec::new();
-        self.fly_visiting(&mut env, Some(sc.config().seed), |env, _, _| {
+        self.fly_visiting(&mut env, Some(sc.config().seed), "schedule.model", |env, _, _| {
             let theta = env.theta();
             reconfigurations += usize::from(!last_theta.is_empty() && last_theta != theta);
             last_theta = theta.to_vec();
@@ -150,17 +150,19 @@ impl OnnxPolicy {
     }
 
     /// Flies one episode of `env` from `seed`, calling `visit(env, obs, action)` after the reset
-    /// (no action) and after every step; returns whether it ended with a success.
+    /// (no action) and after every step; returns whether it ended with a success. Errors name
+    /// `key` (the graph's).
     fn fly_visiting(
         &self,
         env: &mut GalleryEnv,
         seed: Option<u64>,
+        key: &str,
         mut visit: impl FnMut(&GalleryEnv, &[f32], Option<&[f32]>),
     ) -> Result<bool> {
         let (n_obs, n_act) = (env.observation_dim(), env.action_dim());
         if (n_obs, n_act) != (self.n_obs, self.n_act) {
             return Err(ConfigError::new(
-                "model",
+                key,
                 format!(
                     "the graph maps {} observations to {} actions, the env {n_obs} to {n_act}",
                     self.n_obs, self.n_act
@@ -172,7 +174,7 @@ impl OnnxPolicy {
         visit(env, &obs, None);
         loop {
             self.act(&obs, &mut action)?;
-            let out = env.step(&action, &mut obs, &mut info).map_err(|e| ConfigError::new("model", e.to_string()))?;
+            let out = env.step(&action, &mut obs, &mut info).map_err(|e| ConfigError::new(key, e.to_string()))?;
             visit(env, &obs, Some(&action));
             if out.terminated || out.truncated {
                 return Ok(out.terminated);

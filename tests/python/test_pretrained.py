@@ -101,3 +101,11 @@ def test_a_policy_scenario_resolves_its_model_and_names_it_when_missing(tmp_path
     with pytest.raises(ConfigError, match="cannot read the ONNX graph") as e:
         vl_gym.run_scenario(tmp_path / "j.toml")
     assert e.value.key == "schedule.model"
+
+
+def test_a_policy_scenario_whose_world_the_graph_cannot_read_names_the_model():
+    cfg = vl_gym.load_scenario("gallery_learned")
+    cfg["linkage"] = vl_gym.load_scenario("gallery_3link")["linkage"]  # one joint more to command
+    with pytest.raises(ConfigError, match="the graph maps .* observations to 4 actions, the env .* to 5") as e:
+        vl_gym.run_scenario(cfg)
+    assert e.value.key == "schedule.model"
