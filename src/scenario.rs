@@ -271,7 +271,6 @@ impl Scenario {
         let (mut now, mut next) = (Reference::straight(nj), Reference::straight(nj));
         let mut u = vec![Vec2::zeros(); n];
         let mut clear = vec![0.0; n];
-        let mut reconfigurations = 0usize;
         let mut dist = Disturbances::new(cfg.disturbances.clone(), n, k, nj, cfg.dt);
         let mut robots = Robots::new(cfg.agents.robot_model(), n);
         let schedule = self.schedule();
@@ -285,9 +284,6 @@ impl Scenario {
             let t = i as f64 * cfg.dt;
             schedule.reference(t, &mut now);
             schedule.reference(t + cfg.dt, &mut next);
-            if i > 0 && tr.theta_desired[(i - 1) * nj..].iter().zip(&now.theta).any(|(a, b)| a != b) {
-                reconfigurations += 1;
-            }
             let desired = now.pose();
             let sensed = dist.sense(t, &positions, &now.theta, &mut rng);
             ctrl.step(&sensed, &desired, &now.theta, &next.pose(), &next.theta, cfg.dt, &mut u);
@@ -299,13 +295,12 @@ impl Scenario {
                 robots.advance(&mut positions, &mut u, cfg.dt);
             }
         }
-        tr.metrics = Some(self.metrics(&tr, reconfigurations));
+        tr.metrics = Some(self.metrics(&tr));
         tr
     }
 
-    /// The summary of a run recorded as `tr`, in which the commanded shape changed
-    /// `reconfigurations` times.
-    pub(crate) fn metrics(&self, tr: &Trajectory, reconfigurations: usize) -> Metrics {
+    /// The summary of a run recorded as `tr`.
+    pub(crate) fn metrics(&self, tr: &Trajectory) -> Metrics {
         let cfg = &self.cfg;
         let tol = cfg.metrics.formation_tolerance_m;
         let settled = |t: f64| t >= cfg.metrics.settle_s - 1e-9;
@@ -314,6 +309,9 @@ impl Scenario {
         };
         let after = |i: usize| settled(tr.t[i]);
         let nj = self.linkage.n_joints().max(1);
+        // Samples whose commanded shape differs from the one before.
+        let shapes = tr.theta_desired.chunks(nj);
+        let reconfigurations = shapes.clone().zip(shapes.skip(1)).filter(|(a, b)| a != b).count();
         let joint_err: Vec<f64> = tr.theta_real.iter().zip(&tr.theta_desired).map(|(r, d)| wrap_angle(r - d)).collect();
         let formation_time_s = match tr.tracking_max.iter().rposition(|&e| e > tol) {
             None => Some(0.0),

@@ -134,18 +134,15 @@ impl OnnxPolicy {
         let (n, k) = (env.linkage().n_agents(), env.linkage().k());
         let (radius, period) = (cfg.agents.radius_m, cfg.dt * cfg.frame_skip as f64);
         let mut tr = Trajectory::with_capacity(n, k, env.max_steps() + 1);
-        let (mut clear, mut reconfigurations) = (vec![0.0; n], 0);
-        let mut last_theta: Vec<f64> = Vec::new();
+        let mut clear = vec![0.0; n];
         self.fly_visiting(&mut env, Some(sc.config().seed), "schedule.model", |env, _, _| {
             let theta = env.theta();
-            reconfigurations += usize::from(!last_theta.is_empty() && last_theta != theta);
-            last_theta = theta.to_vec();
             let min_clear = env.course().gallery.clearances(env.positions(), radius, &mut clear);
             let t = env.elapsed_steps() as f64 * period;
             tr.record(t, env.positions(), env.controller(), &env.reference_pose(), theta, &clear, min_clear, radius);
             tr.record_course(Some(env.course()), env.positions());
         })?;
-        tr.metrics = Some(sc.metrics(&tr, reconfigurations));
+        tr.metrics = Some(sc.metrics(&tr));
         Ok((tr, cfg))
     }
 
