@@ -124,11 +124,14 @@ def reproduce(out: Path) -> Path:
         lines += [f"## {name}", "", tr.config.get("description", ""), "", "| figure | value |", "|---|---|"]
         lines += [f"| {k} | {v} |" for k, v in _scenario_rows(tr)]
         lines += [""] + [f"![{p.stem}]({p.name})" for p in figs] + [""]
+    plt = plots.pyplot()
     fig = plots.plot_communication([tr for tr in runs.values() if tr.env_config is None])
     fig.savefig(out / "communication.png", dpi=120)
+    plt.close(fig)
     pair = {"Eqs. 13-15": runs["gallery_2link"], "learned (shipped policy)": runs["gallery_learned"]}
     fig = plots.plot_planners_on_gallery(pair)
     fig.savefig(out / "gallery_learned_vs_eqs.png", dpi=110)
+    plt.close(fig)
     lines += ["## The paper's gallery: the learned planner beside Eqs. 13-15", ""]
     lines += _side_by_side(pair)
     lines += [
