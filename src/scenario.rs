@@ -516,14 +516,9 @@ impl Trajectory {
             self.past_exit.push(0);
             return;
         };
-        let (mut lo, mut hi, mut past) = (f64::INFINITY, f64::NEG_INFINITY, 0);
-        for p in positions {
-            let q = c.project(*p);
-            (lo, hi) = (lo.min(q.lateral), hi.max(q.lateral));
-            past += u32::from(q.s >= c.exit_s);
-        }
-        self.coverage.push(hi - lo);
-        self.past_exit.push(past);
+        let at = c.place(positions);
+        self.coverage.push(at.width);
+        self.past_exit.push(at.past_exit as u32);
     }
 }
 

@@ -24,7 +24,7 @@ use crate::task::lanes::{self, Kinematics};
 use crate::task::spec::{Command, EnvSpec, Readings, RewardTerms};
 use crate::world::build::CourseSource;
 use crate::world::config::CourseConfig;
-use crate::world::course::Course;
+use crate::world::course::{Course, Placement};
 use crate::world::gallery::{agent_collisions, first_overlap};
 use crate::world::generator::Footprint;
 use rand::{RngExt, SeedableRng, rngs::StdRng};
@@ -99,14 +99,6 @@ struct StepEnd {
     /// Formation width across the centre line (m).
     coverage: f64,
     reward: RewardTerms,
-}
-
-/// The agents on the course: their mean arc length (m), whether all are past the exit, and
-/// the formation's width across the centre line (the spread of their lateral offsets, m).
-struct OnCourse {
-    mean_s: f64,
-    all_past: bool,
-    width: f64,
 }
 
 /// What every env of one config shares, read-only: the validated config, its linkage, its
@@ -401,7 +393,7 @@ impl GalleryEnv {
         self.steps = 0;
         self.max_steps = self.task.time_limit(&self.course);
         self.bits = 0.0;
-        let at = self.on_course();
+        let at = self.course.place(&self.positions);
         self.mean_s = at.mean_s;
         self.needs_reset = false;
         let end = StepEnd {
@@ -475,7 +467,8 @@ impl GalleryEnv {
         }
         let contacts = self.collisions();
         let Contacts { wall, pair, min_clear } = contacts;
-        let OnCourse { mean_s, all_past: success, width: coverage } = self.on_course();
+        let Placement { mean_s, past_exit, width: coverage } = self.course.place(&self.positions);
+        let success = past_exit == self.positions.len();
         let cfg = &self.task.cfg;
         let w = &cfg.reward;
         let smooth: f32 = self.action.iter().zip(&self.prev_action).map(|(a, b)| (a - b) * (a - b)).sum::<f32>()
@@ -509,20 +502,6 @@ impl GalleryEnv {
         let min_clear = self.course.gallery.clearances_capped(&self.positions, r, &mut self.clearance);
         let wall = self.clearance.iter().filter(|&&c| c < 0.0).count();
         Contacts { wall, pair: agent_collisions(&self.positions, r), min_clear }
-    }
-
-    /// Where the agents are along the course.
-    fn on_course(&self) -> OnCourse {
-        let (mut sum, mut all_past) = (0.0, true);
-        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-        for p in &self.positions {
-            let q = self.course.project(*p);
-            sum += q.s;
-            all_past &= q.s >= self.course.exit_s;
-            lo = lo.min(q.lateral);
-            hi = hi.max(q.lateral);
-        }
-        OnCourse { mean_s: sum / self.positions.len() as f64, all_past, width: hi - lo }
     }
 
     /// Unit vector along the reference heading.

@@ -58,6 +58,18 @@ pub struct Projection {
     pub heading: f64,
 }
 
+/// Agents on a course: their mean arc length (m), how many are past the exit, and the
+/// formation's width across the centre line (the spread of their lateral offsets, m).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Placement {
+    /// Mean arc length (m).
+    pub mean_s: f64,
+    /// Agents past the exit.
+    pub past_exit: usize,
+    /// Spread of the lateral offsets (m).
+    pub width: f64,
+}
+
 impl Course {
     /// A course from its parts; `key` names it in errors.
     pub fn new(gallery: Gallery, centerline: Vec<Vec2>, start_s: f64, exit_s: f64, key: &str) -> Result<Self> {
@@ -158,6 +170,20 @@ impl Course {
     pub fn open_end_inside(&self) -> Option<(usize, usize, Vec2, f64)> {
         let inside = |s: f64| self.start_s < s && s < self.exit_s;
         self.gallery.open_ends().into_iter().map(|(i, k, p)| (i, k, p, self.project(p).s)).find(|e| inside(e.3))
+    }
+
+    /// Where agents at `positions` are along the course.
+    pub fn place(&self, positions: &[Vec2]) -> Placement {
+        let (mut sum, mut past) = (0.0, 0);
+        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        for p in positions {
+            let q = self.project(*p);
+            sum += q.s;
+            past += usize::from(q.s >= self.exit_s);
+            lo = lo.min(q.lateral);
+            hi = hi.max(q.lateral);
+        }
+        Placement { mean_s: sum / positions.len() as f64, past_exit: past, width: hi - lo }
     }
 
     /// Centre-line vertices (m).
