@@ -182,7 +182,7 @@ def plot_planners_on_gallery(runs: dict[str, Trajectory], every_m: float = 0.4):
 
 def _footprint_dict(tr: Trajectory) -> dict:
     """A scenario run as ``draw_footprints`` reads it."""
-    radius = tr.config.get("agents", {}).get("radius_m", 0.03)
+    radius = tr.config["agents"]["radius_m"]  # the config as run, every default filled in
     return {"positions": tr.positions, "theta": tr.theta_desired, "radius_m": radius, "links": tr.links}
 
 
