@@ -190,8 +190,11 @@ impl Scenario {
             }
             other => Some(Schedule::new(other, linkage.n_joints())?),
         };
-        let gallery = build_gallery(&cfg.gallery)?;
         let course = matches!(cfg.gallery, GalleryConfig::Paper {}).then(Course::paper);
+        let gallery = match &course {
+            Some(c) => c.gallery.clone(),
+            None => build_gallery(&cfg.gallery)?,
+        };
         cfg.communication.validate()?;
         require_positive("metrics.formation_tolerance_m", cfg.metrics.formation_tolerance_m)?;
         require_non_negative("metrics.settle_s", cfg.metrics.settle_s)?;
