@@ -73,7 +73,7 @@ def test_rl_zoo3_hyperparams_load_and_train(tmp_path):
     assert list(tmp_path.glob("ppo/*/vl_gym-Gallery3Link-v0.zip"))
 
 
-def _tiny_sweep(tmp_path, address=None) -> list[dict]:
+def _tiny_sweep(tmp_path, address=None, adversarial=0) -> list[dict]:
     from vl_gym.lab.sweep import sweep
 
     cfg = tmp_path / "sweep.toml"
@@ -99,6 +99,7 @@ seed = [0, 1]
 n_galleries = 1
 difficulties = [0.5]
 suite = ["paper", "early_neck"]
+adversarial = {adversarial}
 """)
     table = sweep(cfg, address=address, runs_dir=str(tmp_path / "runs"))
     rows = list(csv.DictReader(open(table)))
@@ -107,6 +108,9 @@ suite = ["paper", "early_neck"]
         assert all(0.0 <= float(r[key]) <= 1.0 for r in rows), key
     assert all(r["time/vs_geometric"] != "" and r["paper/collisions"] in ("0.0", "1.0") for r in rows)
     assert "suite/success: " in (table.parent / "results.md").read_text()
+    sets = ("suite", "random") + (("adversarial", "climbed") if adversarial else ())
+    for key in [f"{s}/{p}" for s in sets for p in ("success", "geometric_success", "oracle_success")]:
+        assert all(0.0 <= float(r[key]) <= 1.0 for r in rows), key
     return rows
 
 
@@ -116,7 +120,7 @@ suite = ["paper", "early_neck"]
 @pytest.mark.xdist_group("ray")
 def test_two_trial_local_sweep(tmp_path):
     pytest.importorskip("ray")
-    _tiny_sweep(tmp_path)
+    _tiny_sweep(tmp_path, adversarial=2)
 
 
 @pytest.mark.slow

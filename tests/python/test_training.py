@@ -273,6 +273,7 @@ def test_bad_training_configs(tmp_path):
         ({"eval": {"n_galleries": 0}}, "eval.n_galleries"),
         ({"algo_kwargs": {"not_a_kwarg": 1}}, "algo_kwargs.not_a_kwarg"),  # what SB3's signature lacks
         ({"algo_kwargs": {"policy_kwargs": {"bogus": 1}}}, "algo_kwargs.policy_kwargs.bogus"),
+        ({"algo_kwargs": {"policy_kwargs": {"activation_fn": "swish"}}}, "algo_kwargs.policy_kwargs.activation_fn"),
         ({"algo": "sac", "imitation": {"iterations": 1}}, "imitation"),
     ],
 )

@@ -52,10 +52,13 @@ def load_sweep(path: str | Path) -> dict[str, Any]:
         raise config_error("cpus_per_trial", f"must be a positive integer, got {cpus!r}")
     # The evaluation settings are checked now, not after each trial's training.
     ev = {"n_galleries": 10, "difficulties": [0.5], **raw.get("evaluate", {})}
-    unknown = set(ev) - {"n_galleries", "difficulties", "suite"}
+    unknown = set(ev) - {"n_galleries", "difficulties", "suite", "adversarial"}
     if unknown:
-        raise config_error(f"evaluate.{sorted(unknown)[0]}", "unknown key; expected n_galleries, difficulties or suite")
-    check_settings(ev["n_galleries"], ev["difficulties"], ev.get("suite"), name=lambda setting: f"evaluate.{setting}")
+        expected = "n_galleries, difficulties, suite or adversarial"
+        raise config_error(f"evaluate.{sorted(unknown)[0]}", f"unknown key; expected {expected}")
+    check_settings(
+        ev["n_galleries"], ev["difficulties"], ev.get("suite"), ev.get("adversarial", 0), lambda key: f"evaluate.{key}"
+    )
     base = Path(raw["base"])
     if not base.is_absolute():
         base = (Path(path).parent / base).resolve() if not base.exists() else base.resolve()
@@ -91,13 +94,15 @@ def trial_configs(sweep: dict[str, Any], runs_dir: Path) -> list[dict[str, Any]]
 
 
 def run_trial(spec: dict[str, Any]) -> dict[str, Any]:
-    """Train and evaluate one grid point; return its metrics."""
+    """Train and evaluate one grid point; return its metrics: the learned policy's per set
+    (``<set>/success``, ...) and every other planner's success beside it (``<set>/<planner>_success``)."""
     from .evaluate import evaluate
     from .train import train
 
     run = train(spec["train"], progress=False)
     ev = spec["evaluate"]
-    evaluate(str(run / "model.zip"), ev["n_galleries"], tuple(ev["difficulties"]), out=run, suite=ev.get("suite"))
+    model, adversarial = str(run / "model.zip"), ev.get("adversarial", 0)
+    evaluate(model, ev["n_galleries"], tuple(ev["difficulties"]), out=run, suite=ev.get("suite"), adversarial=adversarial)
     rows = list(csv.DictReader(open(run / "summary.csv")))
     metrics = {**spec["point"], **json.loads((run / "summary.json").read_text())}
     for r in rows:
@@ -109,6 +114,9 @@ def run_trial(spec: dict[str, Any]) -> dict[str, Any]:
                 metrics["paper/time_to_exit_s"] = float(r["time_to_exit_s_mean"])
                 metrics["paper/collisions"] = float(r["collisions_mean"])
     result = json.loads((run / "evaluation.json").read_text())
+    for tag in ("suite", "random", "adversarial", "climbed"):
+        for planner, success in result.get(tag, {}).items():
+            metrics[f"{tag}/success" if planner == "learned" else f"{tag}/{planner}_success"] = success
     metrics["time/vs_geometric"] = result["time_to_exit_vs_geometric"]["learned"]
     metrics["time/vs_bound"] = result["time_to_exit_vs_bound"]["learned"]
     return metrics

@@ -27,7 +27,7 @@ from ..envs import env_spec, spec_spaces
 from .curriculum import make_callback
 from .imitation import imitate
 from .plots import plot_learning_curve
-from .train_config import TrainConfig, algo_class, check_device, run_gallery
+from .train_config import TrainConfig, activation, algo_class, check_device, run_gallery
 from .train_envs import make_envs, streams
 
 
@@ -61,6 +61,9 @@ def build_model(cfg: TrainConfig, env, run_dir: Path | None):
     ``run_dir/tb``); ``ConfigError`` naming ``algo_kwargs`` if SB3 refuses them."""
     cls = algo_class(cfg.algo)
     kwargs = copy.deepcopy(cfg.algo_kwargs)
+    policy_kwargs = kwargs.get("policy_kwargs") or {}
+    if "activation_fn" in policy_kwargs:
+        policy_kwargs["activation_fn"] = activation(policy_kwargs["activation_fn"])
     try:
         return cls(
             "MlpPolicy",

@@ -97,6 +97,17 @@ def algo_class(algo: str):
     return {"ppo": PPO, "sac": SAC}[algo]
 
 
+# ``policy_kwargs.activation_fn`` by name (a TOML file cannot hold a torch class).
+ACTIVATIONS = ("tanh", "relu", "elu", "leaky_relu")
+
+
+def activation(name: str):
+    """The torch module class of an ``ACTIVATIONS`` name."""
+    import torch.nn as nn
+
+    return {"tanh": nn.Tanh, "relu": nn.ReLU, "elu": nn.ELU, "leaky_relu": nn.LeakyReLU}[name]
+
+
 def _check_kwargs(key: str, kwargs: dict[str, Any], fn, set_by_run: dict[str, str]) -> None:
     """``ConfigError`` naming the first of ``kwargs`` that ``fn`` does not take, that the run sets
     itself (``set_by_run``: name to what it is set to) or that is a string for a number."""
@@ -136,6 +147,9 @@ def _check_algo_kwargs(algo: str, kwargs: dict[str, Any]) -> None:
         raise config_error("algo_kwargs.policy_kwargs", f"must be a table, got {policy_kwargs!r}")
     spaces = {"observation_space": "the env's", "action_space": "the env's", "lr_schedule": "from learning_rate"}
     _check_kwargs("algo_kwargs.policy_kwargs", policy_kwargs, cls.policy_aliases["MlpPolicy"], spaces)
+    fn = policy_kwargs.get("activation_fn", "tanh")
+    if fn not in ACTIVATIONS:
+        raise config_error("algo_kwargs.policy_kwargs.activation_fn", f"must be one of {ACTIVATIONS}, got {fn!r}")
 
 
 def check_device(device: str, here: bool = False) -> None:
