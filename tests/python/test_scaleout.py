@@ -108,9 +108,13 @@ adversarial = {adversarial}
         assert all(0.0 <= float(r[key]) <= 1.0 for r in rows), key
     assert all(r["time/vs_geometric"] != "" and r["paper/collisions"] in ("0.0", "1.0") for r in rows)
     assert "suite/success: " in (table.parent / "results.md").read_text()
-    sets = ("suite", "random") + (("adversarial", "climbed") if adversarial else ())
+    # (Climbed galleries only where the policy passes some mutant to start from.)
+    sets = ("suite", "random") + (("adversarial",) if adversarial else ())
     for key in [f"{s}/{p}" for s in sets for p in ("success", "geometric_success", "oracle_success")]:
         assert all(0.0 <= float(r[key]) <= 1.0 for r in rows), key
+    if adversarial:  # said above the table, and its rows in it
+        report = (table.parent / "trials" / "seed=0" / "report.md").read_text()
+        assert report.index("Adversarial: ") < report.index("| galleries |") < report.index("| adversarial | learned")
     return rows
 
 

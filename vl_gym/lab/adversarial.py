@@ -157,6 +157,9 @@ def evaluate_adversarial(
     fly_target = lambda gals: fly_all(makers[target], env_kwargs, gals, episode_seed)[0]  # noqa: E731
     climbed = climb(fly_target, pool, env_kwargs, seed, size=min(32, n), log=log)
     sets = {"adversarial": pool, "climbed": climbed}
+    if not climbed:
+        log(f"adversarial: nothing to climb, {target} fails every certified mutant")
+        del sets["climbed"]
     rows = {}
     for name, gals in sets.items():
         rows[name] = {

@@ -348,19 +348,22 @@ def _report(model, result, by_set, by_stratum, rows_by, names, planners, n_galle
         "coverage is the formation's width across the centre line, weighted by progress; clearances are read up "
         f"to {QUERY_REACH_M:g} m minus the agent radius.",
         "",
-        "| galleries | planner | success [95 % CI] | time to exit (s) | coverage (m) | min clearance (m) "
-        "| collisions |",
-        "|---|---|---|---|---|---|---|",
     ]
     if "adversarial" in by_set:
+        climbed = by_set["climbed"][planners[0]]["n"] if "climbed" in by_set else 0
         lines += [
             f"Adversarial: {by_set['adversarial'][planners[0]]['n']} mutants of the suite's and random galleries "
             f"(seeds of the 'adversarial' streams, disjoint from training's) that the certificate passes with at least "
-            f"2 cm ({result['adversarial_tried']} tried); climbed: {by_set['climbed'][planners[0]]['n']} of them "
+            f"2 cm ({result['adversarial_tried']} tried); climbed: {climbed} of them "
             f"mutated further against {result['adversarial_target']} ({len(planners)} planners fly them; "
             "the galleries are in `adversarial_galleries.json`).",
             "",
         ]
+    lines += [
+        "| galleries | planner | success [95 % CI] | time to exit (s) | coverage (m) | min clearance (m) "
+        "| collisions |",
+        "|---|---|---|---|---|---|---|",
+    ]
     for s in by_set:
         for p in planners:
             b = by_set[s][p]

@@ -101,8 +101,8 @@ def run_trial(spec: dict[str, Any]) -> dict[str, Any]:
 
     run = train(spec["train"], progress=False)
     ev = spec["evaluate"]
-    model, adversarial = str(run / "model.zip"), ev.get("adversarial", 0)
-    evaluate(model, ev["n_galleries"], tuple(ev["difficulties"]), out=run, suite=ev.get("suite"), adversarial=adversarial)
+    sets = {"suite": ev.get("suite"), "adversarial": ev.get("adversarial", 0)}
+    evaluate(str(run / "model.zip"), ev["n_galleries"], tuple(ev["difficulties"]), out=run, **sets)
     rows = list(csv.DictReader(open(run / "summary.csv")))
     metrics = {**spec["point"], **json.loads((run / "summary.json").read_text())}
     for r in rows:
