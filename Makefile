@@ -14,9 +14,13 @@ $(PY):
 
 STAMP  := $(VENV)/.installed
 
+# The first line of each long stage: its name and the clock, so a log shows where the time went.
+STAGE   = @echo "== $@ at $$(date +%T)"
+
 # Builds the Rust extension (release) and installs vl-gym with its test extras, editable;
 # again only when the Rust sources or the package metadata change.
 $(STAMP): $(PY) pyproject.toml Cargo.toml $(shell find src -name '*.rs') $(wildcard configs/scenarios/*.toml)
+	$(STAGE)
 	$(PY) -m pip install -e ".[test]"
 	touch $@
 
@@ -44,6 +48,7 @@ reproduce: install
 # Formatting, lints (no module uses another's private names: tools/check_private_names.py) and
 # the extension's type stub against the built module.
 lint: install
+	$(STAGE)
 	cargo fmt --check
 	cargo clippy --all-targets --features python,onnx -- -D warnings
 	$(VENV)/bin/ruff check .
@@ -54,12 +59,14 @@ lint: install
 # The recording and the lane tests again with the baseline build of the simulator steps (AVX2
 # off), so both builds run here.
 rust-test:
+	$(STAGE)
 	cargo test
 	VL_GYM_NO_AVX2=1 cargo test --lib lanes
 	VL_GYM_NO_AVX2=1 cargo test --test bit_identity
 
 # Tests share the cores (pytest-xdist): one worker per core.
 py-test: install
+	$(STAGE)
 	$(PY) -m pytest -q -n auto --dist loadgroup
 
 # The Python suite without the slow tests (PPO, Ray, rl-zoo3), for a quick check.
@@ -71,6 +78,7 @@ py-test-fast: install
 FUZZ_SECONDS  ?= 60
 FUZZ_EXAMPLES ?= 400
 fuzz: install
+	$(STAGE)
 	VL_GYM_FUZZ_SECONDS=$(FUZZ_SECONDS) cargo test --test properties -- --ignored --nocapture
 	VL_GYM_FUZZ_EXAMPLES=$(FUZZ_EXAMPLES) $(PY) -m pytest -q -n auto -p no:cacheprovider tests/python/test_properties.py
 
@@ -80,6 +88,7 @@ fuzz: install
 WHEELS     := target/wheels
 WHEEL_VENV := .venv-wheel
 wheel-smoke: install
+	$(STAGE)
 	rm -rf $(WHEELS) $(WHEEL_VENV)
 	$(VENV)/bin/maturin build --release --out $(WHEELS)
 	$(PYTHON) -m venv $(WHEEL_VENV)
@@ -89,6 +98,7 @@ wheel-smoke: install
 
 # The whole test suite: checks, Rust (no Python needed), Python, a bounded fuzz run, then the wheel.
 test: lint rust-test py-test fuzz wheel-smoke
+	$(STAGE)
 
 # Throughput: Rust core rows, then the native vector env against SyncVectorEnv.
 bench: install

@@ -1,0 +1,117 @@
+"""The default run's student against its teacher: variants of configs/train/ppo_gallery.toml
+trained with seed 0 and flown nominally on a tuning set — the 30 suite galleries, 60 random
+galleries (seeds 5,000,000 up) and 100 certified mutants of the "adversarial" streams of seed 7
+(the evaluation's mutants are seed 0's, so this set tunes nothing `vl-gym evaluate` reports) —
+with CentreLinePlanner (the teacher) and GeometricPlanner beside them; then, on four suite
+galleries, the student's mean action along its own flight against the teacher's label for the
+same observations.
+
+    .venv/bin/python benches/student_gap.py [--variants default,relu,...] [--runs-dir runs/gap]
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+from pathlib import Path
+
+import numpy as np
+
+from vl_gym.baselines import CentreLinePlanner, GeometricPlanner
+from vl_gym.lab import adversarial
+from vl_gym.lab.evaluate import EVAL_SEED, LearnedPolicy, suite_galleries
+from vl_gym.lab.rollout import run_batch
+from vl_gym.lab.train import train
+from vl_gym.lab.train_config import load_train_config
+from vl_gym.sb3 import GallerySB3VecEnv
+
+BASE = Path(__file__).parent.parent / "configs" / "train" / "ppo_gallery.toml"
+KNOBS = {"short_ramp_prob": 0.5, "blade_prob": 0.3, "wide_hall_prob": 0.2, "max_sections": 2}
+# Each variant: (imitation overrides, env gallery overrides, policy_kwargs overrides, extra stations behind).
+VARIANTS = {
+    "default": ({}, {}, {}, []),
+    "relu": ({}, {}, {"activation_fn": "relu"}, []),
+    "relu_epochs60": ({"epochs": 60}, {}, {"activation_fn": "relu"}, []),
+    "tail_stations": ({}, {}, {}, [-0.8, -0.6]),
+    "coverage_knobs": ({}, KNOBS, {}, []),
+    "noise_0.3": ({"noise_std": 0.3}, {}, {}, []),
+    "noise_0": ({"noise_std": 0.0}, {}, {}, []),
+}
+PROBED = ("long_neck", "slow_funnel", "wide_open", "theta_min_neck_long")
+
+
+def variant_config(name: str, runs_dir: str):
+    imitation, gallery, policy, behind = VARIANTS[name]
+    base = load_train_config(BASE)
+    env = copy.deepcopy(base.env)
+    env["gallery"] = {**env["gallery"], **gallery}
+    env["sensing"]["stations_m"] = behind + env["sensing"]["stations_m"]
+    algo = copy.deepcopy(base.algo_kwargs)
+    algo["policy_kwargs"] = {**algo.get("policy_kwargs", {}), **policy}
+    return load_train_config(BASE, name=name, runs_dir=runs_dir, imitation=imitation, env=env, algo_kwargs=algo)
+
+
+def nominal(env: dict) -> dict:
+    return {k: v for k, v in env.items() if k not in ("difficulty", "gallery", "disturbances", "randomize")}
+
+
+def tuning_set(env: dict) -> list[tuple[object, int]]:
+    names = list(suite_galleries())
+    mutants, _ = adversarial.certified_mutants(100, env, names, seed=7)
+    galleries = [(f"suite:{n}", EVAL_SEED) for n in names]
+    galleries += [({"kind": "random", "difficulty": d}, 5_000_000 + i) for i, d in enumerate(np.tile([0, 0.5, 1], 20))]
+    return galleries + [(m["gallery"], EVAL_SEED) for m in mutants]
+
+
+def score(make, env: dict, galleries) -> str:
+    rows, _ = run_batch(make, {"config": env}, EVAL_SEED, len(galleries), galleries=galleries)
+    parts = {"suite": rows[:30], "random": rows[30:90], "mutants": rows[90:]}
+    cells = [f"{np.mean([r['success'] for r in part]):.3f}" for part in parts.values()]
+    ratio = np.mean([r["time_to_exit_s"] / r["bound_s"] for r in rows[:90] if r["success"]])
+    return " | ".join([*cells, f"{ratio:.3f}"])
+
+
+def labels_along(policy: LearnedPolicy, env: dict, gallery: str) -> tuple[np.ndarray, np.ndarray]:
+    """The student's actions along its own flight of ``gallery`` and the teacher's for the same observations."""
+    venv = GallerySB3VecEnv(1, gallery=f"suite:{gallery}", **env)
+    teacher = CentreLinePlanner(venv)
+    obs, mine, theirs = venv.reset(), [], []
+    for _ in range(1000):
+        act = np.clip(policy.predict(obs)[0], -1, 1).astype(np.float32)
+        mine.append(act[0])
+        theirs.append(teacher.predict(obs)[0][0])
+        obs, _, done, _ = venv.step(act)
+        if done[0]:
+            break
+    return np.mean(mine, axis=0), np.mean(theirs, axis=0)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--variants", default=",".join(VARIANTS), help=f"comma-separated, of {', '.join(VARIANTS)}")
+    ap.add_argument("--runs-dir", default="runs/gap")
+    args = ap.parse_args()
+    names = args.variants.split(",")
+    unknown = [n for n in names if n not in VARIANTS]
+    if unknown:
+        ap.error(f"--variants: unknown {unknown}; expected some of {list(VARIANTS)}")
+    print("| planner | suite (30) | random (60) | mutants (100) | time / bound (suite, random) |")
+    print("|---|---:|---:|---:|---:|")
+    sets: dict[str, list] = {}  # by the env config's stations: the mutants are certified for it
+    for name in names:
+        cfg = variant_config(name, args.runs_dir)
+        env = nominal(cfg.env)
+        key = str(env)
+        if key not in sets:
+            sets[key] = tuning_set(env)
+            for planner, cls in (("CentreLinePlanner", CentreLinePlanner), ("GeometricPlanner", GeometricPlanner)):
+                print(f"| {planner} | {score(cls, env, sets[key])} |", flush=True)
+        policy = LearnedPolicy(train(cfg, progress=False) / "model.zip")
+        print(f"| student, {name} | {score(lambda _env: policy, env, sets[key])} |", flush=True)
+        for gallery in PROBED:
+            mine, theirs = labels_along(policy, env, gallery)
+            print(f"    {gallery}: student {np.round(mine, 2)}, teacher's labels {np.round(theirs, 2)}", flush=True)
+
+
+if __name__ == "__main__":
+    main()
