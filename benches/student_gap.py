@@ -27,23 +27,27 @@ from vl_gym.sb3 import GallerySB3VecEnv
 
 BASE = Path(__file__).parent.parent / "configs" / "train" / "ppo_gallery.toml"
 KNOBS = {"short_ramp_prob": 0.5, "blade_prob": 0.3, "wide_hall_prob": 0.2, "max_sections": 2}
-# Each variant: (imitation overrides, env gallery overrides, policy_kwargs overrides, extra stations behind).
+# Each variant: imitation overrides, gallery overrides, policy_kwargs overrides, stations added
+# behind the tail, and whether to train without the default run's disturbances.
 VARIANTS = {
-    "default": ({}, {}, {}, []),
-    "relu": ({}, {}, {"activation_fn": "relu"}, []),
-    "relu_epochs60": ({"epochs": 60}, {}, {"activation_fn": "relu"}, []),
-    "tail_stations": ({}, {}, {}, [-0.8, -0.6]),
-    "coverage_knobs": ({}, KNOBS, {}, []),
-    "noise_0.3": ({"noise_std": 0.3}, {}, {}, []),
-    "noise_0": ({"noise_std": 0.0}, {}, {}, []),
+    "default": ({}, {}, {}, [], False),
+    "relu": ({}, {}, {"activation_fn": "relu"}, [], False),
+    "relu_epochs60": ({"epochs": 60}, {}, {"activation_fn": "relu"}, [], False),
+    "tail_stations": ({}, {}, {}, [-0.8, -0.6], False),
+    "coverage_knobs": ({}, KNOBS, {}, [], False),
+    "noise_0.3": ({"noise_std": 0.3}, {}, {}, [], False),
+    "noise_0": ({"noise_std": 0.0}, {}, {}, [], False),
+    "no_disturbances": ({}, {}, {}, [], True),
 }
 PROBED = ("long_neck", "slow_funnel", "wide_open", "theta_min_neck_long")
 
 
 def variant_config(name: str, runs_dir: str):
-    imitation, gallery, policy, behind = VARIANTS[name]
+    imitation, gallery, policy, behind, undisturbed = VARIANTS[name]
     base = load_train_config(BASE)
     env = copy.deepcopy(base.env)
+    if undisturbed:
+        env = {k: v for k, v in env.items() if k not in ("disturbances", "randomize")}
     env["gallery"] = {**env["gallery"], **gallery}
     env["sensing"]["stations_m"] = behind + env["sensing"]["stations_m"]
     algo = copy.deepcopy(base.algo_kwargs)
