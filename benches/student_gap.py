@@ -4,7 +4,7 @@ galleries (seeds 5,000,000 up) and 100 certified mutants of the "adversarial" st
 (the evaluation's mutants are seed 0's, so this set tunes nothing `vl-gym evaluate` reports) —
 with CentreLinePlanner (the teacher) and GeometricPlanner beside them; then, on four suite
 galleries, the student's mean action along its own flight against the teacher's label for the
-same observations.
+same observations. For a variant with another generator, first its teacher's success there.
 
     .venv/bin/python benches/student_gap.py [--variants default,relu,...] [--runs-dir runs/gap]
 """
@@ -75,6 +75,16 @@ def score(make, env: dict, galleries) -> str:
     return " | ".join([*cells, f"{ratio:.3f}"])
 
 
+def teacher_on_generator(cfg) -> float:
+    """CentreLinePlanner's success, nominally, on 100 galleries of the variant's training
+    generator (difficulties 0.25 to 1, seeds 6,000,000 up)."""
+    gallery = {k: v for k, v in cfg.env["gallery"].items() if k not in ("difficulty", "difficulty_max")}
+    ds = np.tile([0.25, 0.5, 0.75, 1.0], 25)
+    galleries = [({**gallery, "difficulty": d}, 6_000_000 + i) for i, d in enumerate(ds)]
+    rows, _ = run_batch(CentreLinePlanner, {"config": nominal(cfg.env)}, 0, len(galleries), galleries=galleries)
+    return float(np.mean([r["success"] for r in rows]))
+
+
 def labels_along(policy: LearnedPolicy, env: dict, gallery: str) -> tuple[np.ndarray, np.ndarray]:
     """The student's actions along its own flight of ``gallery`` and the teacher's for the same observations."""
     venv = GallerySB3VecEnv(1, gallery=f"suite:{gallery}", **env)
@@ -110,6 +120,8 @@ def main() -> None:
             sets[key] = tuning_set(env)
             for planner, cls in (("CentreLinePlanner", CentreLinePlanner), ("GeometricPlanner", GeometricPlanner)):
                 print(f"| {planner} | {score(cls, env, sets[key])} |", flush=True)
+        if VARIANTS[name][1]:  # another generator: can the teacher pass its galleries?
+            print(f"    CentreLinePlanner on its training generator: {teacher_on_generator(cfg):.2f}", flush=True)
         policy = LearnedPolicy(train(cfg, progress=False) / "model.zip")
         print(f"| student, {name} | {score(lambda _env: policy, env, sets[key])} |", flush=True)
         for gallery in PROBED:
