@@ -19,7 +19,7 @@ import numpy as np
 
 from vl_gym.baselines import CentreLinePlanner, GeometricPlanner
 from vl_gym.lab import adversarial
-from vl_gym.lab.evaluate import EVAL_SEED, LearnedPolicy, suite_galleries
+from vl_gym.lab.evaluate import EVAL_SEED, LearnedPolicy, nominal, suite_galleries
 from vl_gym.lab.rollout import run_batch
 from vl_gym.lab.train import train
 from vl_gym.lab.train_config import load_train_config
@@ -53,10 +53,6 @@ def variant_config(name: str, runs_dir: str):
     algo = copy.deepcopy(base.algo_kwargs)
     algo["policy_kwargs"] = {**algo.get("policy_kwargs", {}), **policy}
     return load_train_config(BASE, name=name, runs_dir=runs_dir, imitation=imitation, env=env, algo_kwargs=algo)
-
-
-def nominal(env: dict) -> dict:
-    return {k: v for k, v in env.items() if k not in ("difficulty", "gallery", "disturbances", "randomize")}
 
 
 def tuning_set(env: dict) -> list[tuple[object, int]]:

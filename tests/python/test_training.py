@@ -295,6 +295,19 @@ def test_algo_kwargs_sb3_refuses_are_a_config_error_naming_algo_kwargs():
     assert e.value.key == "algo_kwargs"
 
 
+def test_an_activation_named_in_the_config_builds_that_layer():
+    import torch.nn as nn
+
+    from vl_gym.lab.train import build_model
+    from vl_gym.sb3 import make_vec_env
+
+    policy_kwargs = {"net_arch": [8], "activation_fn": "relu"}
+    cfg = load_train_config(None, algo_kwargs={"n_steps": 16, "batch_size": 16, "policy_kwargs": policy_kwargs})
+    net = build_model(cfg, make_vec_env(1, seed=0), None).policy.mlp_extractor.policy_net
+    assert [type(m) for m in net] == [nn.Linear, nn.ReLU]
+    assert cfg.algo_kwargs["policy_kwargs"]["activation_fn"] == "relu"  # the config keeps the name
+
+
 def test_sweep_and_evaluation_setting_errors_name_the_key(tmp_path):
     from vl_gym.lab.evaluate import check_settings
     from vl_gym.lab.sweep import load_sweep

@@ -101,10 +101,16 @@ class LearnedPolicy:
         return self.model.predict(obs, deterministic=deterministic)
 
 
+def nominal(env_config: dict[str, Any]) -> dict[str, Any]:
+    """``env_config`` as the evaluations fly it: without its galleries, disturbances and their
+    randomisation (`vl-gym robustness` measures those)."""
+    return {k: v for k, v in env_config.items() if k not in ("difficulty", "gallery", "disturbances", "randomize")}
+
+
 def suite_successes(policy, env_config: dict[str, Any]) -> dict[str, bool]:
     """Whether ``policy`` passes each suite gallery flying ``env_config`` nominally (its gallery,
     disturbances and randomisation left out), each episode as :func:`evaluate` flies it."""
-    env = {k: v for k, v in env_config.items() if k not in ("difficulty", "gallery", "disturbances", "randomize")}
+    env = nominal(env_config)
     names = list(suite_galleries())
     galleries = [(f"suite:{n}", EVAL_SEED) for n in names]
     rows, _ = run_batch(lambda _env: policy, {"config": env}, EVAL_SEED, len(names), galleries=galleries)
@@ -206,16 +212,14 @@ def evaluate(
     if model:
         learned = LearnedPolicy(model)
         makers["learned"] = lambda env: learned
-        env_kwargs = dict(learned.train_config.env)
+        env_kwargs = learned.train_config.env
         # A shipped policy's report goes to runs/, not into the installed package.
         shipped = model_file(model) != Path(model)
         out = out or (Path("runs") / str(model).replace(":", "_") if shipped else Path(model).parent)
     out = Path(out or "evaluation")
     out.mkdir(parents=True, exist_ok=True)
-    # Nominal: the galleries are the evaluation's, and training-time disturbances and their
-    # randomisation stay out (`vl-gym robustness` measures those).
-    for key in ("difficulty", "gallery", "disturbances", "randomize"):
-        env_kwargs.pop(key, None)
+    # Nominal: the galleries are the evaluation's.
+    env_kwargs = nominal(env_kwargs)
     env_kwargs.update(env_overrides or {})
     makers.update(PLANNERS)
     names = list(suite_galleries()) if suite is None else list(suite)

@@ -116,7 +116,8 @@ def run_trial(spec: dict[str, Any]) -> dict[str, Any]:
     result = json.loads((run / "evaluation.json").read_text())
     for tag in ("suite", "random", "adversarial", "climbed"):
         for planner, success in result.get(tag, {}).items():
-            metrics[f"{tag}/success" if planner == "learned" else f"{tag}/{planner}_success"] = success
+            key = f"{tag}/success" if planner == "learned" else f"{tag}/{planner}_success"
+            metrics.setdefault(key, success)  # (the learned policy's suite and random: from summary.csv)
     metrics["time/vs_geometric"] = result["time_to_exit_vs_geometric"]["learned"]
     metrics["time/vs_bound"] = result["time_to_exit_vs_bound"]["learned"]
     return metrics
