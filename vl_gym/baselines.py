@@ -17,7 +17,9 @@ core (``src/plan/``), batched and with the GIL released; keyword arguments are t
   and where the formation is on it), plans the widest joint angle that fits at every arc length,
   and flies as fast as it can still fold and shift in time, the heading on the centre line. A
   heuristic that sees the map, so a baseline: it fails where a neck is offset behind short ramps.
-  Settings: ``margin_m``, ``horizon_m``, ``k_lateral``, ``k_heading``, ``step_m``, ``follow``.
+  Settings: ``margin_m``, ``horizon_m``, ``k_lateral``, ``k_heading``, ``step_m``, ``follow``,
+  ``fold_slack_deg`` and ``shift_slack`` (the fold, and the share of the margin, that its speed
+  rule lets pass: 3 deg and 0.5; 0 and 0 stop for any).
 - :class:`OraclePlanner`: an upper bound in fact. At each episode's start it searches the
   formation's configurations for the whole course (the certificate's search, see
   :func:`vl_gym.check_gallery`) for the path that keeps ``margin_m`` from the walls where it can,

@@ -10,7 +10,9 @@
 //! largest θ from which θ_fit can still be reached at every station ahead (folding at the top
 //! joint rate) and that fits where the tip line is now; steers into the room it will need 0.3 m
 //! ahead without leaving the room it has; and flies at the top speed unless folding or shifting
-//! in time needs it slower.
+//! in time needs it slower. Folds and shifts below a slack do not slow it: the joint and lateral
+//! actions finish them within a step or two, and without the slack a fold of a degree left at
+//! the station the tip is on would stop the formation.
 
 use crate::error::{ConfigError, Result, require_at_most, require_non_negative};
 use crate::plan::layout::{Layout, THETA_STEPS};
@@ -41,11 +43,26 @@ pub struct CentreLineConfig {
     pub step_m: f64,
     /// Slow down while the agents trail their placeholders. Default true.
     pub follow: bool,
+    /// Fold the speed rule lets pass (deg): the joint action finishes a fold this small
+    /// within a step or two, so it need not stop the formation at the station it is on.
+    /// Default 3.
+    pub fold_slack_deg: f64,
+    /// Shift the speed rule lets pass, as a share of `margin_m`. Default 0.5.
+    pub shift_slack: f64,
 }
 
 impl Default for CentreLineConfig {
     fn default() -> Self {
-        Self { margin_m: 0.02, horizon_m: 3.0, k_lateral: 3.0, k_heading: 2.0, step_m: 0.02, follow: true }
+        Self {
+            margin_m: 0.02,
+            horizon_m: 3.0,
+            k_lateral: 3.0,
+            k_heading: 2.0,
+            step_m: 0.02,
+            follow: true,
+            fold_slack_deg: 3.0,
+            shift_slack: 0.5,
+        }
     }
 }
 
@@ -89,6 +106,8 @@ impl CentreLine {
         for (key, v) in [("k_heading", cfg.k_heading), ("k_lateral", cfg.k_lateral)] {
             require_non_negative(&format!("planner.{key}"), v)?;
         }
+        require_at_most("planner.fold_slack_deg", cfg.fold_slack_deg, 10.0, "deg")?;
+        require_at_most("planner.shift_slack", cfg.shift_slack, 1.0, "")?;
         let tan_half: Vec<f64> = lay.thetas.iter().map(|t| (t / 2.0).tan()).collect();
         // The arrow u metres behind its tip is min(u tan(θ/2), span) wide on either side: it
         // covers stations from its depth behind the tip to AHEAD_M ahead.
@@ -150,15 +169,16 @@ impl CentreLine {
         // Slow enough to fold and to shift before each station ahead; the widest angle from
         // which every station ahead can still be reached at top speed.
         let (mut v, mut goal) = (v_max, PI);
+        let (fold_slack, shift_slack) = (c.fold_slack_deg.to_radians(), c.shift_slack * c.margin_m);
         for (k, &s_k) in s.iter().enumerate().take(end).skip(k0) {
             let dist = (s_k - s_tip).max(1e-3);
             let theta_fit = lay.thetas[plan.fit[k]];
-            let fold = theta - theta_fit;
+            let fold = theta - theta_fit - fold_slack;
             if fold > 1e-3 {
                 v = v.min(lay.rate_max * dist / fold);
             }
             let (low, high) = room(k);
-            let shift = (low - y).max(y - high);
+            let shift = (low - y).max(y - high) - shift_slack;
             if shift > 1e-3 {
                 v = v.min(0.5 * lay.lat_max * dist / shift);
             }

@@ -42,15 +42,37 @@ def test_on_a_gallery_the_certificate_refuses_it_flies_the_fallback():
     assert (ours["positions"] == theirs["positions"]).all()
 
 
+def test_the_centre_line_speed_rule_lets_small_folds_pass_and_keeps_its_clearance():
+    # Its speed rule once stopped the formation for any fold or shift left at the station it
+    # was on; with the slack it flies on (the joint action finishes the fold), eating at most
+    # the slack's share (half) of its 2 cm margin.
+    from functools import partial
+
+    from vl_gym.lab.rollout import run_batch
+
+    galleries = [("suite:curve_90", 0), ("suite:slow_funnel", 0)]
+    now, then = (
+        run_batch(partial(CentreLinePlanner, **rule), {"config": {}}, 0, 2, galleries=galleries)[0]
+        for rule in ({}, {"fold_slack_deg": 0.0, "shift_slack": 0.0})
+    )
+    for a, b in zip(now, then):
+        assert a["success"] and b["success"] and a["collisions"] == 0
+        assert a["time_to_exit_s"] < 0.92 * b["time_to_exit_s"], (a, b)
+        assert a["min_clearance_m"] >= 0.01, a
+
+
 def test_bad_settings_name_their_key():
     env = vl_gym.GalleryEnv(gallery="paper")
     for settings, key in [
         ({"margin_m": 1.0}, "planner.margin_m"),
         ({"coarse": {"step_s_m": 0.0}}, "planner.coarse.step_s_m"),
         ({"stop_weight": -1.0}, "planner.stop_weight"),
+        ({"fold_slack_deg": 20.0}, "planner.fold_slack_deg"),
+        ({"shift_slack": 1.5}, "planner.shift_slack"),
     ]:
+        planner = CentreLinePlanner if "slack" in next(iter(settings)) else OraclePlanner
         with pytest.raises(vl_gym.ConfigError) as e:
-            OraclePlanner(env, **settings)
+            planner(env, **settings)
         assert e.value.key == key
 
 

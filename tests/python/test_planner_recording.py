@@ -7,7 +7,8 @@ PaperSchedule and GeometricPlanner reproduce every action bit for bit. CentreLin
 oracle of then) projects the
 tip onto the centre line with the course's own projection (the Python copy did it in float64
 from the vertices; the course stores segment lengths and directions as float32), so a few of
-its actions differ in the last bits: at most 1e-5 here."""
+its actions differ in the last bits: at most 1e-5 here. Its speed rule has let small folds and
+shifts pass since (``fold_slack_deg``, ``shift_slack``); the replay turns that off (``RULE_THEN``)."""
 
 import sys
 from pathlib import Path
@@ -21,6 +22,7 @@ from record_planners import PLANNERS, RECORDED_AS, env_for  # noqa: E402
 
 RECORDING = np.load(FIXTURES / "planners.npz")
 EPISODES = [e.split("|") for e in RECORDING["episodes"]]
+RULE_THEN = {"centreline": {"fold_slack_deg": 0.0, "shift_slack": 0.0}}
 
 
 def replay(planner: str) -> tuple[int, int, float]:
@@ -29,7 +31,7 @@ def replay(planner: str) -> tuple[int, int, float]:
     worst = 0.0
     for e, (config, gallery, seed) in enumerate(EPISODES):
         env = env_for(config, gallery)
-        policy = PLANNERS[planner](env)
+        policy = PLANNERS[planner](env, **RULE_THEN.get(planner, {}))
         obs, _ = env.reset(seed=int(seed))
         for recorded in RECORDING[f"{RECORDED_AS.get(planner, planner)}/{e}"]:
             action, _ = policy.predict(obs)
