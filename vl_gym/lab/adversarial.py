@@ -38,16 +38,26 @@ MIN_MARGIN_M = 0.02
 DIFFICULTIES = (0.0, 0.5, 1.0)
 
 
-def parents(env_kwargs: dict, suite: list[str], n_random: int, seed: int) -> list[tuple[str, dict]]:
+def parents(
+    env_kwargs: dict,
+    suite: list[str],
+    n_random: int,
+    seed: int,
+    purpose: str = "adversarial",
+    generator: dict | None = None,
+) -> list[tuple[str, dict]]:
     """(label, walls gallery) of the suite's galleries and ``n_random`` random ones (families
-    and difficulties in turn), each as the env builds it."""
+    and difficulties in turn, seeded from ``purpose``'s streams; the other settings of the
+    ``generator`` config, if given), each as the env builds it."""
     out = []
     for name in suite:
         out.append((name, mutants.walls_gallery(GalleryEnv(gallery=f"suite:{name}", **env_kwargs).course)))
     strata = [(f, d) for f in FAMILIES for d in DIFFICULTIES]
-    for i, s in enumerate(stream_seeds(seed, n_random, "adversarial") if n_random else []):
+    for i, s in enumerate(stream_seeds(seed, n_random, purpose) if n_random else []):
         fam, d = strata[i % len(strata)]
-        env = GalleryEnv(gallery={"kind": "random", "difficulty": d, "families": {fam: 1.0}}, **env_kwargs)
+        keep = {k: v for k, v in (generator or {}).items() if k not in ("kind", "difficulty", "difficulty_max")}
+        gallery = {**keep, "kind": "random", "difficulty": d, "families": {fam: 1.0}}
+        env = GalleryEnv(gallery=gallery, **env_kwargs)
         env.reset(seed=s)
         out.append((f"{fam} d={d:g} #{i}", mutants.walls_gallery(env.course)))
     return out
@@ -65,7 +75,7 @@ def certified(cert: dict | None) -> bool:
     return cert is not None and cert["passable"] and cert["margin_m"] >= MIN_MARGIN_M
 
 
-def _mutant(parent: tuple[str, dict], rng: np.random.Generator) -> dict | None:
+def mutant(parent: tuple[str, dict], rng: np.random.Generator) -> dict | None:
     """One to three moves of ``parent``: {"gallery", "parent", "moves"}; None if a move found
     nothing to change. (Walls that cross each other the core refuses, so they are not certified.)"""
     label, g = parent
@@ -98,7 +108,7 @@ def certified_mutants(
     while len(kept) < n:
         if tried >= max_tries:
             raise RuntimeError(f"only {len(kept)} of {tried} mutants certified; wanted {n}")
-        candidates = [m for m in (_mutant(pool[rng.integers(len(pool))], rng) for _ in range(batch)) if m]
+        candidates = [m for m in (mutant(pool[rng.integers(len(pool))], rng) for _ in range(batch)) if m]
         tried += len(candidates)
         found = margins([c["gallery"] for c in candidates], env_kwargs)
         kept += [{**c, "margin_m": m} for c, m in zip(candidates, found) if m is not None]
@@ -124,7 +134,7 @@ def climb(
     for gen in range(generations):
         children = {}
         for i, m in enumerate(population):
-            child = _mutant((m["parent"], m["gallery"]), rng) if m["score"] >= 0 else None
+            child = mutant((m["parent"], m["gallery"]), rng) if m["score"] >= 0 else None
             if child:
                 children[i] = {**child, "moves": m["moves"] + child["moves"]}
         found = margins([c["gallery"] for c in children.values()], env_kwargs)

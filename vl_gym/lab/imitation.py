@@ -52,7 +52,8 @@ class ImitationConfig:
     ``teacher`` is the expert (one of ``TEACHERS``) and ``margin_m`` its clearance margin;
     ``centring_weight`` the oracle's (what keeping off the centre line costs; 0: none);
     ``galleries_per_iteration`` the fresh galleries each iteration flies (0: a fresh one every
-    episode); ``log_std`` the policy's log standard
+    episode); ``mutant_share`` the share of episodes flown on mutants of the generator's
+    galleries (see ``Mutants``); ``log_std`` the policy's log standard
     deviation afterwards (the exploration RL fine-tuning starts from); ``save_dataset`` writes
     the aggregated observations (raw) and labels to ``imitation_data.npz`` in the run."""
 
@@ -67,6 +68,7 @@ class ImitationConfig:
     margin_m: float = 0.025
     centring_weight: float = 0.0
     galleries_per_iteration: int = 0
+    mutant_share: float = 0.0
     log_std: float = -1.6
     save_dataset: bool = False
 
@@ -81,7 +83,7 @@ class ImitationConfig:
         if self.teacher not in TEACHERS:
             raise config_error("imitation.teacher", f"must be one of {TEACHERS}, got {self.teacher!r}")
         ranges = {"learning_rate": (1e-6, 1.0), "beta_decay": (0, 1), "noise_std": (0, 2), "margin_m": (0, 0.5)}
-        ranges["centring_weight"] = (0, 100)
+        ranges["centring_weight"], ranges["mutant_share"] = (0, 100), (0, 1)
         for key, (lo, hi) in ranges.items():
             v = getattr(self, key)
             if not isinstance(v, (int, float)) or not lo <= v <= hi:
@@ -115,6 +117,49 @@ def _fit(policy, opt, obs: np.ndarray, target: np.ndarray, updates: int, batch: 
     return before, after
 
 
+class Mutants:
+    """Episodes on mutants of the training generator's galleries (PLR / ACCEL style): when an
+    env's episode ends, with probability ``share`` its next one flies a mutant (one to three
+    moves of :mod:`vl_gym.lab.mutants`) of one of ``n_parents`` galleries of the generator,
+    drawn from the run's ``"imitation"`` streams, which no evaluation draws from. Mutants are
+    not certified: the teacher labels what it flies, passable or not. One whose walls cross
+    is drawn again. The env's galleries must be ``random`` or a ``pool`` of them."""
+
+    def __init__(self, env, share: float, seed: int, n_parents: int = 48):
+        from . import adversarial
+
+        gallery = env.unwrapped.config["gallery"]
+        generator = gallery.get("random", {}) if gallery.get("kind") == "pool" else gallery
+        cfg = {k: v for k, v in env.unwrapped.config.items() if k not in ("gallery", "randomize")}
+        self.parents = adversarial.parents(cfg, [], n_parents, seed, "imitation", generator)
+        self.env, self.share, self.flown, self.invalid = env, share, 0, 0
+        self.rng = np.random.default_rng(stream_seeds(seed, 1, "imitation")[0])
+
+    def replace(self, obs: np.ndarray, ended: np.ndarray) -> None:
+        """Starts a mutant in a share of the ``ended`` envs; their rows of ``obs`` (normalised)
+        and of the env's raw observation follow."""
+        from ..config import ConfigError
+        from ..envs import gallery_json
+
+        from . import adversarial
+
+        batch, n = self.env.unwrapped.batch, self.env.num_envs
+        for i in ended[self.rng.random(len(ended)) < self.share]:
+            for _ in range(5):
+                m = adversarial.mutant(self.parents[self.rng.integers(len(self.parents))], self.rng)
+                if m is None:
+                    continue
+                try:
+                    batch.reset([None] * n, np.arange(n) == i, gallery_json({"gallery": m["gallery"]}))
+                except ConfigError:
+                    self.invalid += 1
+                    continue
+                self.flown += 1
+                self.env.old_obs[i] = batch.obs[i]
+                obs[i] = self.env.normalize_obs(batch.obs[i])
+                break
+
+
 def _pools(gallery: dict, cfg: ImitationConfig, seed: int, log) -> list[dict]:
     """Each iteration's pool of fresh galleries of ``gallery``'s generator; none if
     ``galleries_per_iteration`` is 0 or the env's galleries are not random (then said)."""
@@ -141,6 +186,7 @@ def imitate(model, env, cfg: ImitationConfig, seed: int, out=None, log=print) ->
     oracle = {"centring_weight": cfg.centring_weight} if cfg.teacher == "oracle" else {}
     expert = teacher(env, margin_m=cfg.margin_m, **oracle)
     pools = _pools(env.unwrapped.config["gallery"], cfg, seed, log)
+    mutants = Mutants(env, cfg.mutant_share, seed) if cfg.mutant_share and cfg.iterations else None
     policy = model.policy
     rng = np.random.default_rng(seed)
     n = env.num_envs
@@ -170,6 +216,8 @@ def imitate(model, env, cfg: ImitationConfig, seed: int, out=None, log=print) ->
             for i in np.flatnonzero(dones):
                 episodes += 1
                 successes += bool(infos[i].get("is_success", False))
+            if mutants:
+                mutants.replace(obs, np.flatnonzero(dones))
         all_obs = env.normalize_obs(np.concatenate(data_obs))
         before, loss = _fit(policy, opt, all_obs, np.concatenate(data_act), updates, cfg.batch_size, rng)
         rec = {
@@ -182,9 +230,12 @@ def imitate(model, env, cfg: ImitationConfig, seed: int, out=None, log=print) ->
             "loss": loss,
             "seconds": time.perf_counter() - t0,
         }
+        if mutants:
+            rec.update(mutant_episodes=mutants.flown, invalid_mutants=mutants.invalid)
         history.append(rec)
+        on_mutants = f" ({mutants.flown} on mutants so far)" if mutants else ""
         log(
-            f"imitation {it + 1}/{cfg.iterations}: expert share {beta:.2f}, {episodes} episodes, "
+            f"imitation {it + 1}/{cfg.iterations}: expert share {beta:.2f}, {episodes} episodes{on_mutants}, "
             f"success {rec['success']:.2f}, {rec['samples']} samples, loss {before:.4f} -> {loss:.4f}, "
             f"{rec['seconds']:.0f} s"
         )

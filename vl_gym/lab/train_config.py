@@ -199,7 +199,11 @@ def load_train_config(path: str | os.PathLike | None, **overrides: Any) -> Train
     if cfg.algo not in ALGOS:
         raise config_error("algo", f"must be one of {ALGOS}, got {cfg.algo!r}")
     cfg.imitation.validate()
-    cfg.curriculum.validate(run_gallery(cfg))
+    gallery = run_gallery(cfg)
+    cfg.curriculum.validate(gallery)
+    if cfg.imitation.mutant_share and gallery["kind"] not in ("random", "pool"):
+        kind = gallery["kind"]
+        raise config_error("imitation.mutant_share", f"mutates the generator's galleries: needs random ones, not {kind!r}")
     if cfg.imitation.iterations and cfg.algo != "ppo":
         raise config_error("imitation", f"needs algo = 'ppo' (a Gaussian policy to fit), got {cfg.algo!r}")
     if not isinstance(cfg.num_envs, int) or cfg.num_envs < 1:
