@@ -80,6 +80,33 @@ def test_imitation_fits_the_oracle_and_saves_a_loadable_run(tmp_path, monkeypatc
     assert pol.model.policy.log_std.detach().mean().item() == pytest.approx(cfg.imitation.log_std)
 
 
+def test_ended_episodes_fly_mutants_of_the_generator_drawn_from_the_imitation_streams():
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from vl_gym.lab import adversarial
+    from vl_gym.lab.imitation import Mutants
+    from vl_gym.lab.mutants import walls_gallery
+
+    env = VecNormalize(GallerySB3VecEnv(3, gallery={"kind": "random", "length_m": [5.0, 5.0]}))
+    obs = env.reset()
+    walls = lambda i: walls_gallery(env.unwrapped.course(i))["walls"]  # noqa: E731
+    before = [walls(i) for i in range(3)]
+    mutants = Mutants(env, share=1.0, seed=4, n_parents=6)
+    # Its parents are the generator's galleries of the "imitation" streams, never the evaluation's.
+    theirs = adversarial.parents({}, [], 6, 4, "imitation", {"length_m": [5.0, 5.0]})
+    assert [g for _, g in mutants.parents] == [g for _, g in theirs]
+    evaluation = adversarial.parents({}, [], 6, 4, generator={"length_m": [5.0, 5.0]})
+    assert all(a["walls"] != b["walls"] for (_, a), (_, b) in zip(mutants.parents, evaluation))
+    mutants.replace(obs, np.array([0, 2]))
+    assert mutants.flown == 2
+    parents = [g["walls"] for _, g in mutants.parents]
+    for i in (0, 2):
+        assert walls(i) != before[i] and walls(i) not in parents, "a mutant, not a parent"
+        np.testing.assert_array_equal(env.get_original_obs()[i], env.unwrapped.batch.obs[i])
+        np.testing.assert_allclose(obs[i], env.normalize_obs(env.unwrapped.batch.obs[i]))
+    assert walls(1) == before[1], "an env whose episode runs keeps its course"
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("promote_at, widths", [(0.0, [0.25, 0.5, 0.75, 1.0]), (1.0, [0.25])])
 def test_curriculum_widens_the_difficulty_as_episodes_succeed(tmp_path, monkeypatch, promote_at, widths):
@@ -108,6 +135,10 @@ def test_training_tool_configs_are_checked():
         load_train_config(None, algo="sac", imitation={"iterations": 1})
     with pytest.raises(ValueError, match="curriculum: needs a random gallery"):
         load_train_config(None, env={"gallery": "paper"}, curriculum={"enabled": True})
+    with pytest.raises(ValueError, match="imitation.mutant_share: mutates the generator's galleries"):
+        load_train_config(None, env={"gallery": "paper"}, imitation={"iterations": 1, "mutant_share": 0.3})
+    with pytest.raises(ValueError, match=r"imitation.mutant_share: must be in \[0, 1\]"):
+        load_train_config(None, imitation={"iterations": 1, "mutant_share": 1.5})
     with pytest.raises(ValueError, match=r"curriculum.rate: unknown key"):
         load_train_config(None, curriculum={"rate": 1})
     with pytest.raises(ValueError, match="total_timesteps: must be an integer >= 1"):

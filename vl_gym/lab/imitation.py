@@ -7,6 +7,10 @@ fit stalls (loss 0.6 of the labels' spread): the oracle's plan is global (its he
 offset and where it stops to fold depend on the whole course), which the student does not
 recover from its observation.
 
+With ``mutant_share`` > 0, that share of the episodes flies mutants of the generator's galleries
+(:class:`Mutants`), so the student also sees the states of galleries the generator does not
+draw, as the adversarial evaluation's are.
+
 Each iteration rolls out a mixture — the expert's action with probability ``beta``, else the
 student's (plus Gaussian exploration noise) — on random galleries of the training generator,
 labels every visited observation with the expert's action, adds them to the dataset, and fits
@@ -140,7 +144,6 @@ class Mutants:
         and of the env's raw observation follow."""
         from ..config import ConfigError
         from ..envs import gallery_json
-
         from . import adversarial
 
         batch, n = self.env.unwrapped.batch, self.env.num_envs

@@ -202,8 +202,8 @@ def load_train_config(path: str | os.PathLike | None, **overrides: Any) -> Train
     gallery = run_gallery(cfg)
     cfg.curriculum.validate(gallery)
     if cfg.imitation.mutant_share and gallery["kind"] not in ("random", "pool"):
-        kind = gallery["kind"]
-        raise config_error("imitation.mutant_share", f"mutates the generator's galleries: needs random ones, not {kind!r}")
+        why = f"mutates the generator's galleries: needs random ones, not {gallery['kind']!r}"
+        raise config_error("imitation.mutant_share", why)
     if cfg.imitation.iterations and cfg.algo != "ppo":
         raise config_error("imitation", f"needs algo = 'ppo' (a Gaussian policy to fit), got {cfg.algo!r}")
     if not isinstance(cfg.num_envs, int) or cfg.num_envs < 1:
