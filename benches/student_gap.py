@@ -38,11 +38,10 @@ VARIANTS = {
     "noise_0.3": ({"noise_std": 0.3}, {}, {}, [], False),
     "noise_0": ({"noise_std": 0.0}, {}, {}, [], False),
     "no_disturbances": ({}, {}, {}, [], True),
-    "mutants_0.3": ({"mutant_share": 0.3}, {}, {}, [], False),
-    "mutants_0.6": ({"mutant_share": 0.6}, {}, {}, [], False),
-    "margin_0.045": ({"margin_m": 0.045}, {}, {}, [], False),
-    "margin_0.055": ({"margin_m": 0.055}, {}, {}, [], False),
-    "margin_0.045_mutants_0.3": ({"margin_m": 0.045, "mutant_share": 0.3}, {}, {}, [], False),
+    "no_mutants": ({"mutant_share": 0.0}, {}, {}, [], False),
+    "margin_0.025": ({"margin_m": 0.025, "mutant_share": 0.0}, {}, {}, [], False),
+    "margin_0.025_mutants_0.6": ({"margin_m": 0.025, "mutant_share": 0.6}, {}, {}, [], False),
+    "margin_0.055": ({"margin_m": 0.055, "mutant_share": 0.0}, {}, {}, [], False),
 }
 PROBED = ("long_neck", "slow_funnel", "wide_open", "theta_min_neck_long")
 
