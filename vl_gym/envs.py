@@ -176,6 +176,13 @@ class NativeBatch:
     def reset(self, seeds: list, mask: np.ndarray | None, gallery_json: str | None) -> None:
         self.core.reset(seeds, self.obs, self.info, mask, gallery_json)
 
+    def reset_one(self, index: int, gallery: Any, seed: int | None = None) -> None:
+        """Env ``index`` alone starts an episode on ``gallery`` (any gallery config), seeded
+        ``seed`` (None: its own stream goes on); a bad gallery is a ``ConfigError`` and changes nothing."""
+        n = len(self.obs)
+        seeds = [seed if j == index else None for j in range(n)]
+        self.reset(seeds, np.arange(n) == index, to_json(gallery_config(gallery), "gallery"))
+
     def set_gallery(self, gallery: Any) -> None:
         self.core.set_courses(None if gallery is None else to_json(gallery_config(gallery), "gallery"))
 

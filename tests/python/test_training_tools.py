@@ -107,6 +107,24 @@ def test_ended_episodes_fly_mutants_of_the_generator_drawn_from_the_imitation_st
     assert walls(1) == before[1], "an env whose episode runs keeps its course"
 
 
+def test_one_env_reset_onto_walls_that_cross_raises_and_changes_nothing():
+    # Mutants relies on it: a mutant the core refuses leaves the env's episode as it was.
+    env = GallerySB3VecEnv(2, gallery="paper")
+    env.reset()
+    env.step(np.zeros((2, 4), np.float32))
+    obs, course = env.batch.obs.copy(), env.course(0)
+    crossing = {
+        "kind": "walls",
+        "walls": [{"solid": "left", "points": [[0, 1], [5, -1]]}, {"solid": "right", "points": [[0, -1], [5, 1]]}],
+        "centerline": [[0, 0], [5, 0]],
+    }
+    with pytest.raises(ConfigError) as e:
+        env.batch.reset_one(0, crossing)
+    assert e.value.key == "gallery.walls[1]"
+    np.testing.assert_array_equal(env.batch.obs, obs)
+    assert env.course(0) == course
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("promote_at, widths", [(0.0, [0.25, 0.5, 0.75, 1.0]), (1.0, [0.25])])
 def test_curriculum_widens_the_difficulty_as_episodes_succeed(tmp_path, monkeypatch, promote_at, widths):

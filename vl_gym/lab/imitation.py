@@ -143,17 +143,16 @@ class Mutants:
         """Starts a mutant in a share of the ``ended`` envs; their rows of ``obs`` (normalised)
         and of the env's raw observation follow."""
         from ..config import ConfigError
-        from ..envs import gallery_json
         from . import adversarial
 
-        batch, n = self.env.unwrapped.batch, self.env.num_envs
+        batch = self.env.unwrapped.batch
         for i in ended[self.rng.random(len(ended)) < self.share]:
             for _ in range(5):
                 m = adversarial.mutant(self.parents[self.rng.integers(len(self.parents))], self.rng)
                 if m is None:
                     continue
                 try:
-                    batch.reset([None] * n, np.arange(n) == i, gallery_json({"gallery": m["gallery"]}))
+                    batch.reset_one(i, m["gallery"])
                 except ConfigError:
                     self.invalid += 1
                     continue

@@ -9,8 +9,6 @@ from typing import Any
 
 import numpy as np
 
-from ..envs import gallery_json
-
 
 def run_batch(
     make_policy,
@@ -36,9 +34,7 @@ def run_batch(
         if len(galleries) != n:
             raise ValueError(f"galleries has {len(galleries)} entries, expected n={n}")
         for i, (gallery, seed) in enumerate(galleries):
-            env.batch.reset(
-                [seed if j == i else None for j in range(n)], np.arange(n) == i, gallery_json({"gallery": gallery})
-            )
+            env.batch.reset_one(i, gallery, seed)
         obs, seeds = env.batch.obs.copy(), [seed for _, seed in galleries]
     done = np.zeros(n, bool)
     # Coverage is weighted by progress: the mean width per metre travelled (swept area / distance).
