@@ -8,9 +8,15 @@ OUT    ?= reproduce
 
 .PHONY: main study test install lint rust-test py-test py-test-fast fuzz wheel-smoke reproduce bench clean
 
+# Packages are installed with uv: its cache is hard-linked into both venvs (.venv and the
+# wheel's), so PyTorch's several GB sit on disk once, and it fetches in parallel.
+UV     := $(VENV)/bin/uv
+
 $(PY):
 	$(PYTHON) -m venv $(VENV)
-	$(PY) -m pip install --upgrade pip
+
+$(UV): | $(PY)
+	$(PY) -m pip install -q --upgrade pip uv
 
 STAMP  := $(VENV)/.installed
 
@@ -19,9 +25,9 @@ STAGE   = @echo "== $@ at $$(date +%T)"
 
 # Builds the Rust extension (release) and installs vl-gym with its test extras, editable;
 # again only when the Rust sources or the package metadata change.
-$(STAMP): $(PY) pyproject.toml Cargo.toml $(shell find src -name '*.rs') $(wildcard configs/scenarios/*.toml)
+$(STAMP): $(UV) pyproject.toml Cargo.toml $(shell find src -name '*.rs') $(wildcard configs/scenarios/*.toml)
 	$(STAGE)
-	$(PY) -m pip install -e ".[test]"
+	$(UV) pip install --python $(PY) -e ".[test]"
 	touch $@
 
 install: $(STAMP)
@@ -92,7 +98,7 @@ wheel-smoke: install
 	rm -rf $(WHEELS) $(WHEEL_VENV)
 	$(VENV)/bin/maturin build --release --out $(WHEELS)
 	$(PYTHON) -m venv $(WHEEL_VENV)
-	$(WHEEL_VENV)/bin/python -m pip install -q "$$(ls $(WHEELS)/vl_gym-*.whl)[train]"
+	$(UV) pip install -q --python $(WHEEL_VENV)/bin/python "$$(ls $(WHEELS)/vl_gym-*.whl)[train]"
 	$(PY) tests/wheel_smoke.py --record $(WHEELS)/episode.npz
 	cd $(WHEELS) && $(CURDIR)/$(WHEEL_VENV)/bin/python $(CURDIR)/tests/wheel_smoke.py --compare episode.npz
 
