@@ -27,7 +27,10 @@ core (``src/plan/``), batched and with the GIL released; keyword arguments are t
   allow. Every gallery the certificate passes has a path. Settings: ``margin_m``,
   ``coverage_weight``, ``centring_weight`` (what keeping off the centre line costs; 0 by
   default), ``stop_weight``, ``coarse`` and ``fine`` (lattices, keys of the certificate's
-  ``check``), ``follow``.
+  ``check``), ``follow``, and ``rule_first`` (CentreLinePlanner's settings, e.g.
+  ``{"margin_m": 0.045}``: fly its rule on every course where it reaches the exit without a
+  collision in a nominal episode, tried before the course's first episode, and search only
+  the others; a teacher that acts like the rule wherever the rule passes).
 
 CentreLinePlanner and OraclePlanner read their env's courses and agents, so they drive only the
 env they were built from. GeometricPlanner, CentreLinePlanner and OraclePlanner slow down while

@@ -8,7 +8,8 @@
 //! - [`centreline`]: CentreLinePlanner, the widest joint angle that fits the corridor along the
 //!   centre line, with the heading on it (reads the env's course: a heuristic that sees the map);
 //! - [`oracle`]: OraclePlanner, an upper bound in fact: it searches the formation's
-//!   configurations for the whole course and flies the path it finds (reads the env);
+//!   configurations for the whole course and flies the path it finds (reads the env; with
+//!   `rule_first`, it flies CentreLinePlanner's rule wherever a nominal episode of it passes);
 //! - [`certificate`]: whether a course can be flown at all, by a search of the formation's
 //!   configurations (a course and a linkage, no env), and the search the oracle plans with;
 //! - [`field`]: the distance bounds behind the search;
@@ -46,7 +47,8 @@ enum Kind {
     Paper(Paper),
     Geometric(Geometric),
     CentreLine(CentreLine),
-    Oracle(Oracle),
+    /// Boxed: its settings and caches are several times the others' size.
+    Oracle(Box<Oracle>),
 }
 
 /// What a planner that reads the course keeps of each env's episode.
@@ -74,7 +76,7 @@ impl Planner {
             "paper" => Kind::Paper(Paper::new(from_json(settings_json, "planner")?)?),
             "geometric" => Kind::Geometric(Geometric::new(from_json(settings_json, "planner")?, &layout)?),
             "centreline" => Kind::CentreLine(CentreLine::new(from_json(settings_json, "planner")?, &layout)?),
-            "oracle" => Kind::Oracle(Oracle::new(from_json(settings_json, "planner")?, &layout)?),
+            "oracle" => Kind::Oracle(Box::new(Oracle::new(from_json(settings_json, "planner")?, &layout, task)?)),
             other => {
                 return Err(ConfigError::new(
                     "planner",

@@ -12,6 +12,12 @@
 //! reference (a student it teaches, action noise), it goes on from the path's nearest point, so
 //! its action is one of the state, not of its own history. Without a path (a course the
 //! certificate does not pass) it flies as [`super::centreline`] does.
+//!
+//! With `rule_first`, it flies [`super::centreline`]'s rule on every course where that rule
+//! reaches the exit without a collision in a nominal episode (flown in a copy of the env's
+//! task, undisturbed, before the course's first episode), and searches only the others: a
+//! teacher that acts like the rule wherever the rule passes, and passes the rest as the
+//! search does.
 
 use crate::error::{ConfigError, Result, require_at_most, require_non_negative};
 use crate::plan::centreline::{self, CentreLine};
@@ -20,7 +26,12 @@ use crate::plan::certificate::{
 };
 use crate::plan::layout::Layout;
 use crate::sim::geometry::{Vec2, wrap_angle};
-use crate::task::env::GalleryEnv;
+use crate::task::config::RandomizeConfig;
+use crate::task::env::{GalleryEnv, Task};
+use crate::task::spec::INFO_KEYS;
+use crate::world::build::CourseSource;
+use crate::world::config::CourseConfig;
+use crate::world::course::Course;
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
 use std::f64::consts::PI;
@@ -67,6 +78,9 @@ pub struct OracleConfig {
     pub fine: CheckConfig,
     /// Slow down while the agents trail their placeholders. Default true.
     pub follow: bool,
+    /// CentreLinePlanner's settings, to fly its rule on the courses it passes nominally and
+    /// search only the others (see the module's docs). Default none: every course searched.
+    pub rule_first: Option<centreline::CentreLineConfig>,
 }
 
 impl Default for OracleConfig {
@@ -86,6 +100,7 @@ impl Default for OracleConfig {
             coarse,
             fine: CheckConfig::default(),
             follow: true,
+            rule_first: None,
         }
     }
 }
@@ -117,14 +132,17 @@ pub struct Oracle {
     /// The formation's widest half-span (m): the lever that weighs an angle against a distance
     /// when finding the point of a path nearest the reference.
     arm: f64,
-    /// The paths of the courses planned so far, by fingerprint (`None`: none found), shared
-    /// by the envs and the threads: an episode on a course already planned starts at once.
+    /// The paths of the courses planned so far, by fingerprint (`None`: the fallback flies
+    /// it), shared by the envs and the threads: an episode on a course already planned starts
+    /// at once.
     paths: Arc<Mutex<HashMap<u64, Option<Arc<Path>>>>>,
+    /// With `rule_first`: the env's task, undisturbed, that the rule is tried in.
+    nominal: Option<Arc<Task>>,
 }
 
 impl Oracle {
-    /// Validates `cfg` for `lay`.
-    pub fn new(cfg: OracleConfig, lay: &Layout) -> Result<Self> {
+    /// Validates `cfg` for `lay`, the layout of `task`.
+    pub fn new(cfg: OracleConfig, lay: &Layout, task: &Task) -> Result<Self> {
         require_at_most("planner.margin_m", cfg.margin_m, 0.5, "m")?;
         require_non_negative("planner.coverage_weight", cfg.coverage_weight)?;
         require_non_negative("planner.centring_weight", cfg.centring_weight)?;
@@ -132,9 +150,18 @@ impl Oracle {
         for (key, lattice) in [("planner.coarse", &cfg.coarse), ("planner.fine", &cfg.fine)] {
             lattice.validate().map_err(|e| ConfigError::new(e.key.replacen("check", key, 1), e.reason))?;
         }
-        let fallback = CentreLine::new(centreline::CentreLineConfig { follow: cfg.follow, ..Default::default() }, lay)?;
+        let (fallback, nominal) = match &cfg.rule_first {
+            Some(rule) => {
+                let rule = CentreLine::new(rule.clone(), lay)
+                    .map_err(|e| ConfigError::new(e.key.replacen("planner", "planner.rule_first", 1), e.reason))?;
+                (rule, Some(Arc::new(nominal_task(task)?)))
+            }
+            None => {
+                (CentreLine::new(centreline::CentreLineConfig { follow: cfg.follow, ..Default::default() }, lay)?, None)
+            }
+        };
         let arm = lay.spans.iter().copied().fold(0.0, f64::max);
-        Ok(Self { cfg, fallback, arm, paths: Arc::default() })
+        Ok(Self { cfg, fallback, arm, paths: Arc::default(), nominal })
     }
 
     /// Its settings.
@@ -162,9 +189,15 @@ impl Oracle {
     }
 
     /// The path of `env`'s course: the first found by the coarse lattice, the fine one, then
-    /// the certificate; `None` if the certificate does not pass the course.
+    /// the certificate; `None` if the certificate does not pass the course, or if the rule
+    /// passes it and flies first.
     fn search(&self, lay: &Layout, env: &GalleryEnv) -> Option<Arc<Path>> {
         let (course, form) = (env.course(), Formation::of(env.task()));
+        if let Some(nominal) = &self.nominal
+            && self.rule_passes(lay, nominal, course)
+        {
+            return None;
+        }
         let c = &self.cfg;
         let rates = Rates { speed: lay.speed_range.1, lateral: lay.lat_max, turn: lay.turn_max, fold: lay.rate_max };
         let goal = Goal {
@@ -191,6 +224,30 @@ impl Oracle {
             let tips = configurations.iter().map(|q| tip_pose(course, q)).collect();
             Some(Arc::new(Path { configurations, tips }))
         })
+    }
+
+    /// Whether the fallback's rule flies `course` in `nominal` to the exit without a collision.
+    fn rule_passes(&self, lay: &Layout, nominal: &Arc<Task>, course: &Course) -> bool {
+        let mut sim = GalleryEnv::with_task(nominal.clone(), Some(0));
+        let (mut obs, mut info) = (vec![0f32; sim.observation_dim()], vec![0f64; INFO_KEYS.len()]);
+        let (mut o, mut action) = (vec![0f64; obs.len()], vec![0f32; sim.action_dim()]);
+        let at = |key: &str| INFO_KEYS.iter().position(|k| *k == key).expect("an info key");
+        let (success, collisions) = (at("success"), at("collisions"));
+        sim.reset(Some(0), Some(&CourseSource::Fixed(Arc::new(course.clone()))), &mut obs, &mut info);
+        let plan = self.fallback.plan(lay, sim.course());
+        loop {
+            o.iter_mut().zip(&obs).for_each(|(o, &v)| *o = v as f64);
+            let s_tip = sim.course().project(sim.positions()[lay.tip_agent]).s;
+            action.fill(0.0);
+            self.fallback.act(lay, &o, &plan, s_tip, &mut action);
+            let Ok(end) = sim.step(&action, &mut obs, &mut info) else { return false };
+            if info[collisions] > 0.0 {
+                return false;
+            }
+            if end.terminated || end.truncated {
+                return info[success] > 0.0;
+            }
+        }
     }
 
     /// The action for one observation row of `env`, along `route`.
@@ -243,6 +300,19 @@ impl Oracle {
         *progress = u;
         write(lay, o, &cmd, out);
     }
+}
+
+/// `task` undisturbed, with nothing randomised and no start noise; its courses are given
+/// episode by episode (a pool's generator stands in for the pool, which is not built again).
+fn nominal_task(task: &Task) -> Result<Task> {
+    let mut cfg = task.cfg.clone();
+    cfg.disturbances = Default::default();
+    cfg.randomize = RandomizeConfig::default();
+    cfg.start_noise_m = 0.0;
+    if let CourseConfig::Pool { random, .. } = &cfg.gallery {
+        cfg.gallery = CourseConfig::Random(random.clone());
+    }
+    Task::new(cfg)
 }
 
 /// `path` averaged over `k` configurations either side of each (fewer near the ends, so the

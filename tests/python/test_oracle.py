@@ -42,6 +42,23 @@ def test_on_a_gallery_the_certificate_refuses_it_flies_the_fallback():
     assert (ours["positions"] == theirs["positions"]).all()
 
 
+def test_rule_first_flies_the_rule_where_it_passes_and_searches_where_it_does_not():
+    # Where CentreLinePlanner passes nominally, the oracle with rule_first flies it exactly; on
+    # the offset neck, which the rule fails, it searches and passes.
+    rule = {"margin_m": 0.03}
+    env = vl_gym.GalleryEnv(gallery="paper")
+    ours = rollout(env, OraclePlanner(env, rule_first=rule), seed=0)
+    theirs = rollout(env, CentreLinePlanner(env, **rule), seed=0)
+    assert ours["success"] and ours["steps"] == theirs["steps"] and (ours["positions"] == theirs["positions"]).all()
+    env = vl_gym.GalleryEnv(gallery=offset_neck())
+    assert not rollout(env, CentreLinePlanner(env, **rule), seed=0)["success"]
+    flown = rollout(env, OraclePlanner(env, rule_first=rule), seed=0)
+    assert flown["success"] and flown["collisions"] == 0, flown
+    # Disturbed, the rule is still tried nominally: the offset neck is searched all the same.
+    env = vl_gym.GalleryEnv(gallery=offset_neck(), disturbances={"velocity_noise_mps": 0.02})
+    assert rollout(env, OraclePlanner(env, rule_first=rule), seed=0)["success"]
+
+
 def test_the_centre_line_speed_rule_lets_small_folds_pass_and_keeps_its_clearance():
     # Its speed rule once stopped the formation for any fold or shift left at the station it
     # was on; with the slack it flies on (the joint action finishes the fold), eating at most
@@ -69,6 +86,7 @@ def test_bad_settings_name_their_key():
         ({"stop_weight": -1.0}, "planner.stop_weight"),
         ({"fold_slack_deg": 20.0}, "planner.fold_slack_deg"),
         ({"shift_slack": 1.5}, "planner.shift_slack"),
+        ({"rule_first": {"fold_slack_deg": 20.0}}, "planner.rule_first.fold_slack_deg"),
     ]:
         planner = CentreLinePlanner if "slack" in next(iter(settings)) else OraclePlanner
         with pytest.raises(vl_gym.ConfigError) as e:
