@@ -2,9 +2,9 @@
 trained with seed 0 and flown nominally on a tuning set — the 30 suite galleries, 60 random
 galleries (seeds 5,000,000 up) and 100 certified mutants of the "adversarial" streams of seed 7
 (the evaluation's mutants are seed 0's, so this set tunes nothing `vl-gym evaluate` reports) —
-with CentreLinePlanner (the teacher) and GeometricPlanner beside them; then, on four suite
-galleries, the student's mean action along its own flight against the teacher's label for the
-same observations. For a variant with another generator, first its teacher's success there.
+with CentreLinePlanner (the teacher), GeometricPlanner and the rule-then-search oracle beside
+them; then, on four suite galleries, the student's mean action along its own flight against the
+teacher's label for the same observations. For a variant with another generator, first its teacher's success there.
 
     .venv/bin/python benches/student_gap.py [--variants default,relu,...] [--runs-dir runs/gap]
 """
@@ -13,11 +13,12 @@ from __future__ import annotations
 
 import argparse
 import copy
+from functools import partial
 from pathlib import Path
 
 import numpy as np
 
-from vl_gym.baselines import CentreLinePlanner, GeometricPlanner
+from vl_gym.baselines import CentreLinePlanner, GeometricPlanner, OraclePlanner
 from vl_gym.lab import adversarial
 from vl_gym.lab.evaluate import EVAL_SEED, LearnedPolicy, nominal, suite_galleries
 from vl_gym.lab.rollout import run_batch
@@ -42,6 +43,10 @@ VARIANTS = {
     "margin_0.025": ({"margin_m": 0.025, "mutant_share": 0.0}, {}, {}, [], False),
     "margin_0.025_mutants_0.6": ({"margin_m": 0.025, "mutant_share": 0.6}, {}, {}, [], False),
     "margin_0.055": ({"margin_m": 0.055, "mutant_share": 0.0}, {}, {}, [], False),
+    "rule_then_search": ({"teacher": "rule_then_search"}, {}, {}, [], False),
+    "rule_then_search_mutants_0.5": ({"teacher": "rule_then_search", "mutant_share": 0.5}, {}, {}, [], False),
+    "replay_0.5": ({"replay_failures": 0.5}, {}, {}, [], False),
+    "replay_0.5_mutants_0.5": ({"replay_failures": 0.5, "mutant_share": 0.5}, {}, {}, [], False),
 }
 PROBED = ("long_neck", "slow_funnel", "wide_open", "theta_min_neck_long")
 
@@ -118,8 +123,13 @@ def main() -> None:
         key = str(env)
         if key not in sets:
             sets[key] = tuning_set(env)
-            for planner, cls in (("CentreLinePlanner", CentreLinePlanner), ("GeometricPlanner", GeometricPlanner)):
-                print(f"| {planner} | {score(cls, env, sets[key])} |", flush=True)
+            rule_first = partial(OraclePlanner, margin_m=0.045, rule_first={"margin_m": 0.045})
+            for planner, make in (
+                ("CentreLinePlanner", CentreLinePlanner),
+                ("GeometricPlanner", GeometricPlanner),
+                ("OraclePlanner, rule first at 4.5 cm (the `rule_then_search` teacher)", rule_first),
+            ):
+                print(f"| {planner} | {score(make, env, sets[key])} |", flush=True)
         if VARIANTS[name][1]:  # another generator: can the teacher pass its galleries?
             print(f"    CentreLinePlanner on its training generator: {teacher_on_generator(cfg):.2f}", flush=True)
         policy = LearnedPolicy(train(cfg, progress=False) / "model.zip")

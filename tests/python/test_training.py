@@ -266,6 +266,8 @@ def test_bad_training_configs(tmp_path):
         ({"imitation": {"teacher": "geometric"}}, "imitation.teacher"),
         ({"imitation": {"centring_weight": -1.0}}, "imitation.centring_weight"),
         ({"imitation": {"galleries_per_iteration": True}}, "imitation.galleries_per_iteration"),
+        ({"imitation": {"replay_failures": 0.5, "mutant_share": 0.0}}, "imitation.replay_failures"),
+        ({"imitation": {"replay_failures": 2.0}}, "imitation.replay_failures"),
         ({"normalize": {"gamma": "x"}}, "normalize.gamma"),
         ({"lerning_rate": 1e-4}, "lerning_rate"),  # unknown keys, at the top and in a table
         ({"eval": {"freq": 1}}, "eval.freq"),

@@ -107,6 +107,26 @@ def test_ended_episodes_fly_mutants_of_the_generator_drawn_from_the_imitation_st
     assert walls(1) == before[1], "an env whose episode runs keeps its course"
 
 
+def test_failed_galleries_are_replayed_as_they_were_and_once():
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from vl_gym.lab.imitation import Mutants
+    from vl_gym.lab.mutants import walls_gallery
+
+    env = VecNormalize(GallerySB3VecEnv(3, gallery={"kind": "random", "length_m": [5.0, 5.0]}))
+    obs = env.reset()
+    walls = lambda i: walls_gallery(env.unwrapped.course(i))["walls"]  # noqa: E731
+    failed = walls(0)
+    mutants = Mutants(env, share=1.0, seed=4, n_parents=6, replay=1.0)
+    # Env 0's episode failed, env 1's ended well: both fly env 0's gallery next, as it was.
+    mutants.replace(obs, np.array([0, 1]), np.array([0]))
+    assert walls(0) == failed and walls(1) == failed and mutants.replayed == 2
+    np.testing.assert_allclose(obs[1], env.normalize_obs(env.unwrapped.batch.obs[1]))
+    # A replay that fails again is not kept twice.
+    mutants.replace(obs, np.array([0]), np.array([0]))
+    assert len(mutants.failures) == 1 and mutants.replayed == 3
+
+
 def test_one_env_reset_onto_walls_that_cross_raises_and_changes_nothing():
     # Mutants relies on it: a mutant the core refuses leaves the env's episode as it was.
     env = GallerySB3VecEnv(2, gallery="paper")

@@ -1,6 +1,10 @@
 """Imitation (DAgger): a policy that reads only the observation, taught by a planner that sees
 the whole gallery: the CentreLinePlanner heuristic (``teacher = "centreline"``, the default),
-or the search-based OraclePlanner (``"oracle"``). Taught by the oracle, the default run's
+the search-based OraclePlanner (``"oracle"``), or the two as one (``"rule_then_search"``): the
+oracle flying CentreLinePlanner's rule on every course the rule passes nominally and its
+searched path on the others, so the student sees the rule's actions wherever they pass and a
+path where they do not (over three seeds its students do no better so far: benches/README.md).
+Taught by the oracle alone, the default run's
 student is far worse so far than taught by the heuristic (seed 0: 0.65 on held-out random
 galleries, where the heuristic's students score about 0.99; 0 on the paper's gallery), and its
 fit stalls (loss 0.6 of the labels' spread): the oracle's plan is global (its heading and
@@ -9,7 +13,9 @@ recover from its observation.
 
 With ``mutant_share`` > 0, that share of the episodes flies mutants of the generator's galleries
 (:class:`Mutants`), so the student also sees the states of galleries the generator does not
-draw, as the adversarial evaluation's are.
+draw, as the adversarial evaluation's are; with ``replay_failures`` > 0, that share of those
+episodes flies instead a gallery on which an earlier episode of the run failed, as it was
+(prioritised replay of the student's own failures, PLR style).
 
 Each iteration rolls out a mixture — the expert's action with probability ``beta``, else the
 student's (plus Gaussian exploration noise) — on random galleries of the training generator,
@@ -41,7 +47,7 @@ import numpy as np
 from ..config import MAX_POOL, config_error
 from .seeds import stream_seeds
 
-TEACHERS = ("oracle", "centreline")
+TEACHERS = ("oracle", "centreline", "rule_then_search")
 
 
 @dataclass
@@ -57,7 +63,8 @@ class ImitationConfig:
     ``centring_weight`` the oracle's (what keeping off the centre line costs; 0: none);
     ``galleries_per_iteration`` the fresh galleries each iteration flies (0: a fresh one every
     episode); ``mutant_share`` the share of episodes flown on mutants of the generator's
-    galleries (see ``Mutants``); ``log_std`` the policy's log standard
+    galleries (see ``Mutants``), and ``replay_failures`` the share of those that fly a gallery an
+    earlier episode failed on instead; ``log_std`` the policy's log standard
     deviation afterwards (the exploration RL fine-tuning starts from); ``save_dataset`` writes
     the aggregated observations (raw) and labels to ``imitation_data.npz`` in the run."""
 
@@ -73,6 +80,7 @@ class ImitationConfig:
     centring_weight: float = 0.0
     galleries_per_iteration: int = 0
     mutant_share: float = 0.0
+    replay_failures: float = 0.0
     log_std: float = -1.6
     save_dataset: bool = False
 
@@ -87,11 +95,13 @@ class ImitationConfig:
         if self.teacher not in TEACHERS:
             raise config_error("imitation.teacher", f"must be one of {TEACHERS}, got {self.teacher!r}")
         ranges = {"learning_rate": (1e-6, 1.0), "beta_decay": (0, 1), "noise_std": (0, 2), "margin_m": (0, 0.5)}
-        ranges["centring_weight"], ranges["mutant_share"] = (0, 100), (0, 1)
+        ranges["centring_weight"], ranges["mutant_share"], ranges["replay_failures"] = (0, 100), (0, 1), (0, 1)
         for key, (lo, hi) in ranges.items():
             v = getattr(self, key)
             if not isinstance(v, (int, float)) or not lo <= v <= hi:
                 raise config_error(f"imitation.{key}", f"must be in [{lo}, {hi}], got {v!r}")
+        if self.replay_failures and not self.mutant_share:
+            raise config_error("imitation.replay_failures", "replays in the episodes mutant_share replaces: set it > 0")
 
 
 def _loss(policy, x, y, scale):
@@ -127,10 +137,18 @@ class Mutants:
     moves of :mod:`vl_gym.lab.mutants`) of one of ``n_parents`` galleries of the generator,
     drawn from the run's ``"imitation"`` streams, which no evaluation draws from. Mutants are
     not certified: the teacher labels what it flies, passable or not. One whose walls cross
-    is drawn again. The env's galleries must be ``random`` or a ``pool`` of them."""
+    is drawn again. With ``replay`` > 0, that share of those episodes flies instead one of the
+    last ``REPLAYED`` galleries on which an episode failed, as it was (once there are any; a
+    replay that fails again is not added twice, so galleries nobody passes do not crowd out
+    the rest). The env's galleries must be ``random`` or a ``pool`` of them."""
 
-    def __init__(self, env, share: float, seed: int, n_parents: int = 48):
+    REPLAYED = 64
+
+    def __init__(self, env, share: float, seed: int, n_parents: int = 48, replay: float = 0.0):
+        from collections import deque
+
         from . import adversarial
+        from .mutants import walls_gallery
 
         gallery = env.unwrapped.config["gallery"]
         generator = gallery.get("random", {}) if gallery.get("kind") == "pool" else gallery
@@ -138,28 +156,46 @@ class Mutants:
         self.parents = adversarial.parents(cfg, [], n_parents, seed, "imitation", generator)
         self.env, self.share, self.flown, self.invalid = env, share, 0, 0
         self.rng = np.random.default_rng(stream_seeds(seed, 1, "imitation")[0])
+        self.replay, self.replayed, self.failures = replay, 0, deque(maxlen=self.REPLAYED)
+        # The gallery each env flies (None: a replay), kept only to replay it if it fails.
+        self.flying = [walls_gallery(env.unwrapped.course(i)) for i in range(env.num_envs)] if replay else []
 
-    def replace(self, obs: np.ndarray, ended: np.ndarray) -> None:
-        """Starts a mutant in a share of the ``ended`` envs; their rows of ``obs`` (normalised)
-        and of the env's raw observation follow."""
+    def replace(self, obs: np.ndarray, ended: np.ndarray, failed: np.ndarray | None = None) -> None:
+        """Starts a mutant (or a replay) in a share of the ``ended`` envs, of which ``failed``
+        failed; their rows of ``obs`` (normalised) and of the env's raw observation follow."""
         from ..config import ConfigError
         from . import adversarial
+        from .mutants import walls_gallery
 
-        batch = self.env.unwrapped.batch
+        if self.replay:
+            self.failures.extend(self.flying[i] for i in (() if failed is None else failed) if self.flying[i])
+            for i in ended:
+                self.flying[i] = walls_gallery(self.env.unwrapped.course(i))
         for i in ended[self.rng.random(len(ended)) < self.share]:
+            if self.failures and self.rng.random() < self.replay:
+                self._start(i, self.failures[self.rng.integers(len(self.failures))], obs)
+                self.flying[i], self.replayed = None, self.replayed + 1
+                continue
             for _ in range(5):
                 m = adversarial.mutant(self.parents[self.rng.integers(len(self.parents))], self.rng)
                 if m is None:
                     continue
                 try:
-                    batch.reset_one(i, m["gallery"])
+                    self._start(i, m["gallery"], obs)
                 except ConfigError:
                     self.invalid += 1
                     continue
                 self.flown += 1
-                self.env.old_obs[i] = batch.obs[i]
-                obs[i] = self.env.normalize_obs(batch.obs[i])
                 break
+
+    def _start(self, i: int, gallery: dict, obs: np.ndarray) -> None:
+        """Env ``i``'s next episode on ``gallery`` (a ``ConfigError`` if its walls cross)."""
+        batch = self.env.unwrapped.batch
+        batch.reset_one(i, gallery)
+        if self.replay:
+            self.flying[i] = gallery
+        self.env.old_obs[i] = batch.obs[i]
+        obs[i] = self.env.normalize_obs(batch.obs[i])
 
 
 def _pools(gallery: dict, cfg: ImitationConfig, seed: int, log) -> list[dict]:
@@ -184,11 +220,15 @@ def imitate(model, env, cfg: ImitationConfig, seed: int, out=None, log=print) ->
 
     from ..baselines import CentreLinePlanner, OraclePlanner
 
-    teacher = {"oracle": OraclePlanner, "centreline": CentreLinePlanner}[cfg.teacher]
-    oracle = {"centring_weight": cfg.centring_weight} if cfg.teacher == "oracle" else {}
-    expert = teacher(env, margin_m=cfg.margin_m, **oracle)
+    if cfg.teacher == "centreline":
+        expert = CentreLinePlanner(env, margin_m=cfg.margin_m)
+    else:
+        rule = {"rule_first": {"margin_m": cfg.margin_m}} if cfg.teacher == "rule_then_search" else {}
+        expert = OraclePlanner(env, margin_m=cfg.margin_m, centring_weight=cfg.centring_weight, **rule)
     pools = _pools(env.unwrapped.config["gallery"], cfg, seed, log)
-    mutants = Mutants(env, cfg.mutant_share, seed) if cfg.mutant_share and cfg.iterations else None
+    mutants = None
+    if cfg.mutant_share and cfg.iterations:
+        mutants = Mutants(env, cfg.mutant_share, seed, replay=cfg.replay_failures)
     policy = model.policy
     rng = np.random.default_rng(seed)
     n = env.num_envs
@@ -215,11 +255,11 @@ def imitate(model, env, cfg: ImitationConfig, seed: int, out=None, log=print) ->
             use_expert = rng.random(n) < beta
             act = np.where(use_expert[:, None], label, mine).astype(np.float32)
             obs, _, dones, infos = env.step(act)
-            for i in np.flatnonzero(dones):
-                episodes += 1
-                successes += bool(infos[i].get("is_success", False))
+            ended = np.flatnonzero(dones)
+            ok = np.array([bool(infos[i].get("is_success", False)) for i in ended], bool)
+            episodes, successes = episodes + len(ended), successes + int(ok.sum())
             if mutants:
-                mutants.replace(obs, np.flatnonzero(dones))
+                mutants.replace(obs, ended, ended[~ok])
         all_obs = env.normalize_obs(np.concatenate(data_obs))
         before, loss = _fit(policy, opt, all_obs, np.concatenate(data_act), updates, cfg.batch_size, rng)
         rec = {
@@ -233,9 +273,9 @@ def imitate(model, env, cfg: ImitationConfig, seed: int, out=None, log=print) ->
             "seconds": time.perf_counter() - t0,
         }
         if mutants:
-            rec.update(mutant_episodes=mutants.flown, invalid_mutants=mutants.invalid)
+            rec.update(mutant_episodes=mutants.flown, invalid_mutants=mutants.invalid, replays=mutants.replayed)
         history.append(rec)
-        on_mutants = f" ({mutants.flown} on mutants so far)" if mutants else ""
+        on_mutants = f" ({mutants.flown} on mutants, {mutants.replayed} replays so far)" if mutants else ""
         log(
             f"imitation {it + 1}/{cfg.iterations}: expert share {beta:.2f}, {episodes} episodes{on_mutants}, "
             f"success {rec['success']:.2f}, {rec['samples']} samples, loss {before:.4f} -> {loss:.4f}, "
