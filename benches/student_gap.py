@@ -47,6 +47,8 @@ VARIANTS = {
     "rule_then_search_mutants_0.5": ({"teacher": "rule_then_search", "mutant_share": 0.5}, {}, {}, [], False),
     "replay_0.5": ({"replay_failures": 0.5}, {}, {}, [], False),
     "replay_0.5_mutants_0.5": ({"replay_failures": 0.5, "mutant_share": 0.5}, {}, {}, [], False),
+    "epochs_60": ({"epochs": 60}, {}, {}, [], False),
+    "net_512": ({}, {}, {"net_arch": [512, 512]}, [], False),
 }
 PROBED = ("long_neck", "slow_funnel", "wide_open", "theta_min_neck_long")
 
