@@ -240,7 +240,8 @@ impl Oracle {
             let s_tip = sim.course().project(sim.positions()[lay.tip_agent]).s;
             action.fill(0.0);
             self.fallback.act(lay, &o, &plan, s_tip, &mut action);
-            let Ok(end) = sim.step(&action, &mut obs, &mut info) else { return false };
+            let end =
+                sim.step(&action, &mut obs, &mut info).expect("the rule's actions are finite, the episode running");
             if info[collisions] > 0.0 {
                 return false;
             }
