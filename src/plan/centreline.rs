@@ -16,6 +16,7 @@
 
 use crate::error::{ConfigError, Result, require_at_most, require_non_negative};
 use crate::plan::layout::{Layout, THETA_STEPS};
+use crate::task::env::GalleryEnv;
 use crate::world::course::Course;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
@@ -153,8 +154,9 @@ impl CentreLine {
         &self.cfg
     }
 
-    /// The action for one observation row, the formation's tip at arc length `s_tip` (m).
-    pub fn act(&self, lay: &Layout, o: &[f64], plan: &Plan, s_tip: f64, out: &mut [f32]) {
+    /// The action for `env`'s observation row `o` (the tip's arc length read from `env`).
+    pub fn act(&self, lay: &Layout, o: &[f64], plan: &Plan, env: &GalleryEnv, out: &mut [f32]) {
+        let s_tip = env.course().project(env.positions()[lay.tip_agent]).s;
         let c = &self.cfg;
         let (s, nt) = (&plan.s, THETA_STEPS);
         let k0 = ((s_tip / c.step_m).round_ties_even().max(0.0) as usize).min(s.len() - 1);

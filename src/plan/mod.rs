@@ -183,8 +183,7 @@ impl Planner {
                     *plan = Some(Memory::CentreLine(cl.plan(lay, env.course())));
                 }
                 let Some(Memory::CentreLine(p)) = plan else { unreachable!("planned") };
-                let s_tip = env.course().project(env.positions()[lay.tip_agent]).s;
-                cl.act(lay, o, p, s_tip, a);
+                cl.act(lay, o, p, env, a);
             }
             Kind::Oracle(orc) => {
                 let env = env.expect("envs checked");

@@ -237,9 +237,8 @@ impl Oracle {
         let plan = self.fallback.plan(lay, sim.course());
         loop {
             o.iter_mut().zip(&obs).for_each(|(o, &v)| *o = v as f64);
-            let s_tip = sim.course().project(sim.positions()[lay.tip_agent]).s;
             action.fill(0.0);
-            self.fallback.act(lay, &o, &plan, s_tip, &mut action);
+            self.fallback.act(lay, &o, &plan, &sim, &mut action);
             let end =
                 sim.step(&action, &mut obs, &mut info).expect("the rule's actions are finite, the episode running");
             if info[collisions] > 0.0 {
@@ -255,10 +254,7 @@ impl Oracle {
     pub fn act(&self, lay: &Layout, o: &[f64], route: &mut Route, env: &GalleryEnv, out: &mut [f32]) {
         let (path, progress) = match route {
             Route::Searched { path, progress } => (&**path, progress),
-            Route::Fallback(plan) => {
-                let s_tip = env.course().project(env.positions()[lay.tip_agent]).s;
-                return self.fallback.act(lay, o, plan, s_tip, out);
-            }
+            Route::Fallback(plan) => return self.fallback.act(lay, o, plan, env, out),
         };
         let (position, heading) = env.reference();
         let theta = env.theta().first().copied().unwrap_or(PI);
