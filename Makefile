@@ -56,7 +56,7 @@ reproduce: install
 lint: install
 	$(STAGE)
 	cargo fmt --check
-	cargo clippy --all-targets --features python,onnx -- -D warnings
+	cargo clippy --all-targets --features python -- -D warnings
 	$(VENV)/bin/ruff check .
 	$(VENV)/bin/ruff format --check .
 	$(PY) tools/check_private_names.py

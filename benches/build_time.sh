@@ -1,18 +1,22 @@
 #!/usr/bin/env bash
-# The release build of the extension crate from nothing, without and with the ONNX runtime
-# (cargo feature `onnx`, tract), one after the other in fresh target folders (crates already
-# downloaded), then the ratio. Run it on an otherwise idle machine: about 8 minutes here.
+# The extension's release build from nothing (the features pyproject.toml gives maturin), at two
+# commits one after the other in fresh target folders (crates already downloaded), then the
+# ratio. Run it on an otherwise idle machine.
 #
-#     bash benches/build_time.sh [DIR]      (DIR default: /tmp/build_time)
+#     bash benches/build_time.sh OLD NEW [DIR]      (DIR default: /tmp/build_time)
 set -eu
-dir=${1:-/tmp/build_time}
+old=$1 new=$2 dir=${3:-/tmp/build_time}
 cd "$(dirname "$0")/.."
-cargo fetch -q
-took() { # features
-  rm -rf "$dir/$1" && local start=$(date +%s)
-  CARGO_TARGET_DIR="$dir/$1" cargo build -q --release --lib --features "$1" >&2
-  echo $(( $(date +%s) - start ))
+took() { # commit
+  local src="$dir/$1"
+  rm -rf "$src" && mkdir -p "$src" && git archive "$1" | tar -x -C "$src"
+  local features
+  features=$(python3 -c "import tomllib; print(','.join(tomllib.load(open('$src/pyproject.toml', 'rb'))['tool']['maturin']['features']))")
+  (cd "$src" && cargo fetch -q)
+  local start=$(date +%s)
+  (cd "$src" && cargo build -q --release --lib --features "$features" >&2)
+  echo "$(( $(date +%s) - start ))"
 }
-without=$(took python)
-with=$(took python,onnx)
-echo "release build, features python: $without s; python,onnx: $with s; ratio $(python3 -c "print(f'{$with / $without:.1f}')")x"
+a=$(took "$old")
+b=$(took "$new")
+echo "release build from nothing: $old $a s, $new $b s; ratio $(python3 -c "print(f'{$b / $a:.2f}')")"

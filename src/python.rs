@@ -612,20 +612,13 @@ fn run_scenario<'py>(py: Python<'py>, text: &str, format: &str) -> PyResult<Boun
 
 /// A policy's scenario flown by the exported policy at `path`, the GIL released: the run and
 /// the env config it flew.
-#[cfg(feature = "onnx")]
 fn fly_policy_scenario(py: Python<'_>, sc: &Scenario, path: &str) -> PyResult<(Trajectory, EnvConfig)> {
     let policy = crate::plan::policy::OnnxPolicy::load(path, "schedule.model").map_err(config_error)?;
     py.detach(|| guarded("run_scenario", || policy.fly_scenario(sc)))?.map_err(config_error)
 }
 
-#[cfg(not(feature = "onnx"))]
-fn fly_policy_scenario(_: Python<'_>, _: &Scenario, _: &str) -> PyResult<(Trajectory, EnvConfig)> {
-    Err(config_error(ConfigError::new("schedule.kind", "this build has no ONNX runtime (cargo feature `onnx`)")))
-}
-
 /// The actions of the exported policy at `path` (`vl-gym export`) for each row of `obs`, run by
-/// the Rust runtime (tract, cargo feature `onnx`), the GIL released.
-#[cfg(feature = "onnx")]
+/// the simulator's reader of it, the GIL released.
 #[pyfunction]
 fn onnx_actions<'py>(
     py: Python<'py>,
@@ -646,8 +639,7 @@ fn onnx_actions<'py>(
 }
 
 /// One episode of the env `config_json` from `seed` flown by the exported policy at `path`, in
-/// Rust (env and runtime), the GIL released: `{"obs": rows, "actions": rows, "terminated"}`.
-#[cfg(feature = "onnx")]
+/// Rust (env and graph), the GIL released: `{"obs": rows, "actions": rows, "terminated"}`.
 #[pyfunction]
 fn onnx_flight<'py>(py: Python<'py>, path: &str, config_json: &str, seed: u64) -> PyResult<Bound<'py, PyDict>> {
     let policy = crate::plan::policy::OnnxPolicy::load(path, "model").map_err(config_error)?;
@@ -704,9 +696,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(named_linkages, m)?)?;
     m.add_function(wrap_pyfunction!(paper_schedule, m)?)?;
     m.add_function(wrap_pyfunction!(suite_galleries, m)?)?;
-    #[cfg(feature = "onnx")]
     m.add_function(wrap_pyfunction!(onnx_actions, m)?)?;
-    #[cfg(feature = "onnx")]
     m.add_function(wrap_pyfunction!(onnx_flight, m)?)?;
     m.add("INFO_KEYS", INFO_KEYS.to_vec())?;
     m.add_class::<PyGalleryEnv>()?;

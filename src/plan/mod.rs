@@ -13,7 +13,8 @@
 //! - [`certificate`]: whether a course can be flown at all, by a search of the formation's
 //!   configurations (a course and a linkage, no env), and the search the oracle plans with;
 //! - [`field`]: the distance bounds behind the search;
-//! - `policy` (cargo feature `onnx`): the learned planner, an exported policy run by tract.
+//! - [`policy`]: the learned planner, an exported policy flying an env or a scenario;
+//! - [`onnx`]: the graphs `vl-gym export` writes, read and run.
 //!
 //! Every planner reads the observation's columns and writes the action's entries by name
 //! ([`layout`]), so neither a position in the observation nor one in the action is written
@@ -24,9 +25,9 @@ pub mod certificate;
 pub mod field;
 pub mod geometric;
 pub mod layout;
+pub mod onnx;
 pub mod oracle;
 pub mod paper;
-#[cfg(feature = "onnx")]
 pub mod policy;
 
 use crate::error::{ConfigError, Result, from_json};

@@ -1,17 +1,13 @@
 //! A learned policy in the simulator: a graph written by `vl-gym export` (raw observation rows to
-//! action rows, the env config it was trained with in its metadata), run by tract, a pure-Rust
-//! ONNX runtime (cargo feature `onnx`).
+//! action rows, the env config it was trained with in its metadata), run by [`super::onnx`].
 
+use super::onnx::Graph;
 use crate::error::{ConfigError, Result, from_value};
 use crate::scenario::{Scenario, ScenarioConfig, Trajectory};
 use crate::task::config::EnvConfig;
 use crate::task::env::GalleryEnv;
 use crate::task::spec::INFO;
 use serde_json::{Value, json};
-use std::sync::Arc;
-use tract_onnx::prelude::*;
-use tract_onnx::tract_hir::infer::Factoid;
-use tract_onnx::tract_hir::internal::DimLike;
 
 /// The metadata key of an exported graph's env config (JSON, every key).
 pub const ENV_CONFIG_KEY: &str = "vl_gym.env_config";
@@ -27,41 +23,23 @@ pub struct Flight {
     pub terminated: bool,
 }
 
-/// An exported policy, optimised for one observation row at a time.
+/// An exported policy.
 #[derive(Debug)]
 pub struct OnnxPolicy {
-    plan: Arc<TypedRunnableModel>,
-    n_obs: usize,
-    n_act: usize,
+    graph: Graph,
     env_config: String,
 }
 
 impl OnnxPolicy {
     /// Loads `path`; errors name `key`.
     pub fn load(path: &str, key: &str) -> Result<Self> {
-        let fail = |what: &str, e: TractError| ConfigError::new(key, format!("{what} {path:?}: {e:#}"));
-        let model = tract_onnx::onnx().model_for_path(path).map_err(|e| fail("cannot read the ONNX graph", e))?;
-        let meta = |k: &str| model.properties.get(&format!("onnx.metadata_props.{k}"));
-        let env_config = meta(ENV_CONFIG_KEY)
-            .and_then(|t| t.try_as_plain_ram().ok().and_then(|v| v.to_scalar::<String>().ok().cloned()))
-            .ok_or_else(|| {
-                ConfigError::new(key, format!("{path:?} was not written by vl-gym export (no {ENV_CONFIG_KEY})"))
-            })?;
-        let input = model.input_fact(0).map_err(|e| fail("no input in", e))?;
-        let n_obs = input
-            .shape
-            .dims()
-            .nth(1)
-            .and_then(|d| d.concretize())
-            .and_then(|d| d.to_usize().ok())
-            .ok_or_else(|| ConfigError::new(key, format!("{path:?}: the input is not [batch, observations]")))?;
-        let typed = model
-            .with_input_fact(0, f32::fact([1, n_obs]).into())
-            .and_then(|m| m.into_optimized())
-            .map_err(|e| fail("cannot optimise", e))?;
-        let n_act = typed.output_fact(0).ok().and_then(|f| f.shape.as_concrete().map(|s| s[1])).unwrap_or(0);
-        let plan = typed.into_runnable().map_err(|e| fail("cannot plan", e))?;
-        Ok(Self { plan, n_obs, n_act, env_config })
+        let bytes = std::fs::read(path).map_err(|e| ConfigError::new(key, format!("cannot read {path:?}: {e}")))?;
+        let mut graph = Graph::parse(&bytes)
+            .map_err(|e| ConfigError::new(key, format!("cannot read the ONNX graph {path:?}: {e}")))?;
+        let env_config = graph.metadata.remove(ENV_CONFIG_KEY).ok_or_else(|| {
+            ConfigError::new(key, format!("{path:?} was not written by vl-gym export (no {ENV_CONFIG_KEY})"))
+        })?;
+        Ok(Self { graph, env_config })
     }
 
     /// The env config it was trained with (JSON).
@@ -71,17 +49,13 @@ impl OnnxPolicy {
 
     /// Observation and action sizes.
     pub fn sizes(&self) -> (usize, usize) {
-        (self.n_obs, self.n_act)
+        (self.graph.n_in, self.graph.n_out)
     }
 
     /// The action for one observation row into `action`.
     pub fn act(&self, obs: &[f32], action: &mut [f32]) -> Result<()> {
-        let input = tract_ndarray::Array2::from_shape_vec((1, self.n_obs), obs.to_vec())
-            .map_err(|e| ConfigError::new("obs", format!("expected {} observations: {e}", self.n_obs)))?;
-        let out =
-            self.plan.run(tvec!(input.into_tensor().into())).map_err(|e| ConfigError::new("obs", format!("{e:#}")))?;
-        let view = out[0].to_plain_array_view::<f32>().map_err(|e| ConfigError::new("obs", format!("{e:#}")))?;
-        action.iter_mut().zip(view.iter()).for_each(|(a, v)| *a = *v);
+        let out = self.graph.run(obs, 1).map_err(|e| ConfigError::new("obs", e))?;
+        action.copy_from_slice(&out);
         Ok(())
     }
 
@@ -157,13 +131,11 @@ impl OnnxPolicy {
         mut visit: impl FnMut(&GalleryEnv, &[f32], Option<&[f32]>),
     ) -> Result<bool> {
         let (n_obs, n_act) = (env.observation_dim(), env.action_dim());
-        if (n_obs, n_act) != (self.n_obs, self.n_act) {
+        let (graph_obs, graph_act) = self.sizes();
+        if (n_obs, n_act) != (graph_obs, graph_act) {
             return Err(ConfigError::new(
                 key,
-                format!(
-                    "the graph maps {} observations to {} actions, the env {n_obs} to {n_act}",
-                    self.n_obs, self.n_act
-                ),
+                format!("the graph maps {graph_obs} observations to {graph_act} actions, the env {n_obs} to {n_act}"),
             ));
         }
         let (mut obs, mut info, mut action) = (vec![0f32; n_obs], vec![0f64; INFO.len()], vec![0f32; n_act]);

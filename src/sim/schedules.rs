@@ -117,8 +117,8 @@ pub enum ScheduleConfig {
         theta_keyframes: Vec<Keyframes>,
     },
     /// A learned planner in place of a schedule: the graph `vl-gym export` wrote, flown
-    /// through the env it was trained with, one action per env step (`plan::policy`, cargo
-    /// feature `onnx`). It has no reference of time, so [`Schedule::new`] refuses it.
+    /// through the env it was trained with, one action per env step (`plan::policy`). It has
+    /// no reference of time, so [`Schedule::new`] refuses it.
     Policy {
         /// The graph's path (from Python also `pretrained` or `pretrained:NAME`).
         model: String,
