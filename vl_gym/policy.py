@@ -55,13 +55,13 @@ class OnnxPolicy:
 
 def rust_actions(path: str | Path, obs) -> np.ndarray:
     """The actions of the exported policy at ``path`` for each row of ``obs``, run by the simulator's
-    own ONNX runtime (tract, in Rust)."""
+    own reader of the graphs ``vl-gym export`` writes (in Rust, no ONNX runtime)."""
     return _core.onnx_actions(str(path), np.ascontiguousarray(obs, np.float32).reshape(-1, np.shape(obs)[-1]))
 
 
 def rust_flight(path: str | Path, config: dict[str, Any], seed: int) -> dict[str, Any]:
     """One episode of the env ``config`` (every key, e.g. an ``OnnxPolicy``'s ``env_config``) from
-    ``seed``, flown by the exported policy at ``path`` entirely in Rust (env and runtime): its
+    ``seed``, flown by the exported policy at ``path`` entirely in Rust (env and graph): its
     ``obs`` rows (the reset's first), ``actions`` rows and whether it ``terminated``."""
     return _core.onnx_flight(str(path), json.dumps(config), seed)
 

@@ -54,7 +54,7 @@ def test_the_graph_acts_as_sb3_predicts_on_real_episodes(tmp_path, algo, env):
     ours, theirs = runner.predict(obs)[0], policy.predict(obs)[0]
     np.testing.assert_allclose(ours, theirs, rtol=0, atol=1e-5)
     assert np.array_equal(runner.predict(obs[7])[0], ours[7])
-    # The Rust runtime (tract) that flies it in the simulator agrees with ONNX Runtime.
+    # The core's reader of the graph, which flies it in the simulator, agrees with ONNX Runtime.
     rust = rust_actions(tmp_path / "policy.onnx", obs)
     np.testing.assert_allclose(rust, ours, rtol=0, atol=1e-5)
     space = policy.model.action_space

@@ -5,11 +5,13 @@
 The graph maps raw observations ``obs`` (float32, ``[batch, n_obs]``) to the action SB3's
 ``predict(obs, deterministic=True)`` takes after the run's ``VecNormalize``: the observation
 normalisation (``(obs - mean) * scale``, clipped), the policy network's layers and the action's
-bounds (PPO's clip; SAC's tanh and rescale) are its nodes, built here from the weights. The env
-config the policy was trained with (every key, as ``vl_gym.build_env_config`` resolves it) is in
-the graph's metadata, so the file alone is enough to fly it: :class:`vl_gym.policy.OnnxPolicy` runs
-it with ONNX Runtime and no torch. An export checks itself: the graph's actions against SB3's on observations
-of the policy's own episodes.
+bounds (PPO's clip; SAC's tanh and rescale) are its nodes, built here from the weights. These
+operators (and float32 tensors) are all the simulator's reader of the graph runs
+(``src/plan/onnx.rs``): a new one is added in both places. The env config the policy was trained
+with (every key, as ``vl_gym.build_env_config`` resolves it) is in the graph's metadata, so the file
+alone is enough to fly it: :class:`vl_gym.policy.OnnxPolicy` runs it with ONNX Runtime and no torch.
+An export checks itself: the graph's actions against SB3's on observations of the policy's own
+episodes.
 """
 
 from __future__ import annotations
