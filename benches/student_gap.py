@@ -49,7 +49,10 @@ VARIANTS = {
     "replay_0.5_mutants_0.5": ({"replay_failures": 0.5, "mutant_share": 0.5}, {}, {}, [], False),
     "epochs_60": ({"epochs": 60}, {}, {}, [], False),
     "net_512": ({}, {}, {"net_arch": [512, 512]}, [], False),
+    "sweep_0.02": ({}, {}, {}, [], False),
 }
+# Sensing keys a variant sets (`sensing.sweep_m`: every station reads the run free up to the next).
+SENSING = {"sweep_0.02": {"sweep_m": 0.02}}
 PROBED = ("long_neck", "slow_funnel", "wide_open", "theta_min_neck_long")
 
 
@@ -61,6 +64,7 @@ def variant_config(name: str, runs_dir: str):
         env = {k: v for k, v in env.items() if k not in ("disturbances", "randomize")}
     env["gallery"] = {**env["gallery"], **gallery}
     env["sensing"]["stations_m"] = behind + env["sensing"]["stations_m"]
+    env["sensing"].update(SENSING.get(name, {}))
     algo = copy.deepcopy(base.algo_kwargs)
     algo["policy_kwargs"] = {**algo.get("policy_kwargs", {}), **policy}
     return load_train_config(BASE, name=name, runs_dir=runs_dir, imitation=imitation, env=env, algo_kwargs=algo)

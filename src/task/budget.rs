@@ -21,6 +21,8 @@ const COURSE_BYTES_PER_M: f64 = 1_536.0;
 const POOL_BYTES_PER_M: f64 = 512.0;
 /// Per slot of the broadcast delay ring, over 8 bytes a joint (measured 56 B with one joint).
 const DELAY_SLOT_BYTES: f64 = 48.0;
+/// Per cross-line of a swept reading: its offset, station, ray and exit (f64 pairs).
+const LINE_BYTES: f64 = 48.0;
 
 /// What a config allocates: its largest terms, each with the key that drives it.
 #[derive(Clone, Debug, PartialEq)]
@@ -39,6 +41,9 @@ impl Estimate {
             ("linkage", AGENT_BYTES * n_agents as f64),
             ("disturbances.broadcast_delay_s", delay_ring_bytes(cfg.disturbances.broadcast_delay_s, cfg.dt, n_joints)),
         ];
+        if cfg.sensing.sweep_m > 0.0 {
+            per_env.push(("sensing.sweep_m", LINE_BYTES * cfg.sensing.cross_lines().0.len() as f64));
+        }
         let mut shared = vec![];
         match &cfg.gallery {
             CourseConfig::Random(r) => per_env.push(("gallery.length_m", COURSE_BYTES_PER_M * r.longest_m())),

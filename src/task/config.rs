@@ -16,6 +16,8 @@ use serde::{Deserialize, Serialize};
 pub const MAX_FRAME_SKIP: usize = 1000;
 /// Most look-ahead stations (each is two rays per env step).
 pub const MAX_STATIONS: usize = 64;
+/// Most cross-lines a swept reading of all stations takes (`sensing.sweep_m`).
+pub const MAX_SWEEP_LINES: usize = 1024;
 /// Physical bounds on the config's numbers, so that a finite config keeps every reward and
 /// observation finite: speeds (m/s), rates (deg/s), lengths (m), durations (s), weights.
 const MAX_SPEED_MPS: f64 = 10.0;
@@ -105,11 +107,38 @@ pub struct SensingConfig {
     /// Ray length; longer distances read as this (m). Default 2 (the walls of a 2.5 m corridor
     /// are in reach from its middle with room to spare).
     pub max_range_m: f64,
+    /// 0 (default): each station reads the cross-line through it. Otherwise each station reads
+    /// the run free across every cross-line from it to the next station (the last: its own),
+    /// taken every `sweep_m` metres, so a wall thinner than the stations' spacing cannot hide
+    /// between them (m).
+    #[serde(skip_serializing_if = "is_zero")]
+    pub sweep_m: f64,
+}
+
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
 }
 
 impl Default for SensingConfig {
     fn default() -> Self {
-        Self { stations_m: vec![-0.4, 0.0, 0.3, 0.6, 0.9, 1.2, 1.6, 2.0], max_range_m: 2.0 }
+        Self { stations_m: vec![-0.4, 0.0, 0.3, 0.6, 0.9, 1.2, 1.6, 2.0], max_range_m: 2.0, sweep_m: 0.0 }
+    }
+}
+
+impl SensingConfig {
+    /// The cross-lines the stations read (m along the heading, increasing) and each one's
+    /// station: the stations themselves, or with `sweep_m`, every `sweep_m` metres between.
+    pub fn cross_lines(&self) -> (Vec<f64>, Vec<usize>) {
+        let (mut lines, mut station) = (vec![], vec![]);
+        for (i, &st) in self.stations_m.iter().enumerate() {
+            let next = self.stations_m.get(i + 1).copied().unwrap_or(st);
+            let n = if self.sweep_m > 0.0 { ((next - st) / self.sweep_m).ceil() as usize } else { 0 };
+            for j in 0..n.max(1) {
+                lines.push(st + j as f64 * (next - st) / n.max(1) as f64);
+                station.push(i);
+            }
+        }
+        (lines, station)
     }
 }
 
@@ -293,6 +322,20 @@ impl EnvConfig {
             return Err(ConfigError::new("sensing.stations_m", format!("must be increasing, got {st:?}")));
         }
         require_up_to("sensing.max_range_m", cfg.sensing.max_range_m, MAX_RANGE_M, "m")?;
+        if cfg.sensing.sweep_m != 0.0 {
+            require_up_to("sensing.sweep_m", cfg.sensing.sweep_m, MAX_RANGE_M, "m")?;
+            let lines = ((st.last().unwrap_or(&0.0) - st.first().unwrap_or(&0.0)) / cfg.sensing.sweep_m).ceil();
+            if lines > MAX_SWEEP_LINES as f64 {
+                return Err(ConfigError::new(
+                    "sensing.sweep_m",
+                    format!(
+                        "takes {lines} cross-lines across the stations, at most {MAX_SWEEP_LINES}: \
+                         {} m or more",
+                        (st.last().unwrap_or(&0.0) - st.first().unwrap_or(&0.0)) / MAX_SWEEP_LINES as f64
+                    ),
+                ));
+            }
+        }
         let r = &cfg.reward;
         for (k, v) in [
             ("reward.progress", r.progress),

@@ -212,7 +212,11 @@ pub struct GalleryEnv {
     positions: Vec<Vec2>,
     u: Vec<Vec2>,
     clearance: Vec<f64>,
+    /// Each station's reading, and the cross-lines they are read from (`SensingConfig::cross_lines`).
     rays: Vec<(f64, f64)>,
+    lines: Vec<f64>,
+    line_station: Vec<usize>,
+    line_rays: Vec<(f64, f64)>,
     exits: Vec<(f64, f64)>,
     reference: Reference,
     theta_start: Vec<f64>,
@@ -247,6 +251,7 @@ impl GalleryEnv {
             CourseSource::Fixed(c) => c.clone(),
             CourseSource::Pool(_) | CourseSource::Random(..) => Arc::new(Course::paper()),
         };
+        let (lines, line_station) = task.cfg.sensing.cross_lines();
         Self {
             ctrl: Controller::new(task.linkage.clone(), task.cfg.controller.clone(), &positions),
             robots: Robots::new(task.cfg.agents.robot_model(), n),
@@ -255,7 +260,10 @@ impl GalleryEnv {
             u: positions.clone(),
             clearance: vec![0.0; n],
             rays: vec![(0.0, 0.0); task.spec.stations_m.len()],
-            exits: vec![(0.0, 0.0); task.spec.stations_m.len()],
+            line_rays: vec![(0.0, 0.0); lines.len()],
+            exits: vec![(0.0, 0.0); lines.len()],
+            lines,
+            line_station,
             theta_start: reference.theta.clone(),
             reference,
             positions,
@@ -520,11 +528,17 @@ impl GalleryEnv {
         c.gallery.station_rays(
             self.reference.position,
             dir,
-            &sensing.stations_m,
+            &self.lines,
             sensing.max_range_m,
-            &mut self.rays,
+            &mut self.line_rays,
             &mut self.exits,
         );
+        // A station reads the run free across all of its cross-lines: the nearest edge each side.
+        self.rays.fill((f64::INFINITY, f64::INFINITY));
+        for (&(left, right), &k) in self.line_rays.iter().zip(&self.line_station) {
+            let ray = &mut self.rays[k];
+            *ray = (ray.0.min(left), ray.1.min(right));
+        }
         let fitted = self.ctrl.fitted_pose();
         let tip = c.project(fitted.origin());
         let cmd = self.ctrl.commanded_pose();

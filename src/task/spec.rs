@@ -453,7 +453,11 @@ mod tests {
     #[test]
     fn the_table_sizes_names_and_bounds_every_value() {
         let cfg = EnvConfig {
-            sensing: crate::task::config::SensingConfig { stations_m: vec![-0.5, 0.25, 1.0], max_range_m: 2.5 },
+            sensing: crate::task::config::SensingConfig {
+                stations_m: vec![-0.5, 0.25, 1.0],
+                max_range_m: 2.5,
+                ..Default::default()
+            },
             ..Default::default()
         };
         let spec = EnvSpec::new(&cfg, 2);

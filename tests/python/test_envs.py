@@ -634,3 +634,47 @@ def test_refused_resets_reseed_nothing_and_huge_integers_name_their_key():
     with pytest.raises(vl_gym.ConfigError) as e:
         vl_gym.GalleryEnv(dt=10**400)  # JSON readers take numbers as float64: "invalid JSON" with no key
     assert e.value.key == "dt"
+
+
+@pytest.mark.parametrize("sweep", [0.0, 0.02])
+def test_a_thin_wall_between_stations_is_read_only_by_a_swept_station(sweep):
+    """A 2 cm blade from the left wall down to 0.2 m left of the heading line, halfway between
+    the stations at 0.3 and 0.6 m ahead: the point readings see the corridor's 0.6 m either side;
+    with `sweep_m`, the station at 0.3 m reads the blade's edge on its left and nothing else moves."""
+    start = 0.5  # the formation's tip starts on the centre line at x = 0.5 m, heading along +x
+    blade = start + 0.45
+    walls = [
+        {
+            "points": [
+                [0, 0.6],
+                [blade - 0.01, 0.6],
+                [blade - 0.01, 0.2],
+                [blade + 0.01, 0.2],
+                [blade + 0.01, 0.6],
+                [6, 0.6],
+            ],
+            "solid": "left",
+        },
+        {"points": [[0, -0.6], [6, -0.6]], "solid": "right"},
+    ]
+    gallery = {"kind": "walls", "walls": walls, "centerline": [[0, 0], [6, 0]]}
+    sensing = {"stations_m": [-0.4, 0.0, 0.3, 0.6, 0.9], "max_range_m": 2.0, "sweep_m": sweep}
+    env = vl_gym.GalleryEnv(gallery=gallery, sensing=sensing, start_noise_m=0.0)
+    obs, _ = env.reset(seed=0)
+    read = {name.split(":")[0]: v for name, v in zip(env.observation_names, obs)}
+    left = [read[f"wall_left@{s:+.2f}m"] for s in sensing["stations_m"]]
+    right = [read[f"wall_right@{s:+.2f}m"] for s in sensing["stations_m"]]
+    tip_y = float(read["lateral"])
+    assert right == pytest.approx([0.6 + tip_y] * 5, abs=1e-5)
+    want = [0.6 - tip_y] * 5
+    if sweep:
+        want[2] = 0.2 - tip_y
+    assert left == pytest.approx(want, abs=1e-5), (left, env.observation_names)
+    assert "sweep_m" not in vl_gym.build_env_config()["sensing"]  # configs without it are unchanged
+
+
+def test_a_sweep_too_fine_for_its_stations_is_refused_by_name():
+    with pytest.raises(vl_gym.ConfigError, match=r"sensing\.sweep_m: takes 2000 cross-lines"):
+        vl_gym.GalleryEnv(sensing={"stations_m": [-0.4, 1.6], "sweep_m": 0.001})
+    with pytest.raises(vl_gym.ConfigError, match=r"sensing\.sweep_m: must be"):
+        vl_gym.GalleryEnv(sensing={"sweep_m": -0.1})
