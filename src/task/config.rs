@@ -323,16 +323,14 @@ impl EnvConfig {
         }
         require_up_to("sensing.max_range_m", cfg.sensing.max_range_m, MAX_RANGE_M, "m")?;
         if cfg.sensing.sweep_m != 0.0 {
-            require_up_to("sensing.sweep_m", cfg.sensing.sweep_m, MAX_RANGE_M, "m")?;
-            let lines = ((st.last().unwrap_or(&0.0) - st.first().unwrap_or(&0.0)) / cfg.sensing.sweep_m).ceil();
+            let sweep = cfg.sensing.sweep_m;
+            require_up_to("sensing.sweep_m", sweep, MAX_RANGE_M, "m")?;
+            // As many as `cross_lines` makes, counted before any is made.
+            let lines = 1.0 + st.windows(2).map(|w| ((w[1] - w[0]) / sweep).ceil()).sum::<f64>();
             if lines > MAX_SWEEP_LINES as f64 {
                 return Err(ConfigError::new(
                     "sensing.sweep_m",
-                    format!(
-                        "takes {lines} cross-lines across the stations, at most {MAX_SWEEP_LINES}: \
-                         {} m or more",
-                        (st.last().unwrap_or(&0.0) - st.first().unwrap_or(&0.0)) / MAX_SWEEP_LINES as f64
-                    ),
+                    format!("takes {lines} cross-lines across the stations, at most {MAX_SWEEP_LINES}"),
                 ));
             }
         }

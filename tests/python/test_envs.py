@@ -674,7 +674,9 @@ def test_a_thin_wall_between_stations_is_read_only_by_a_swept_station(sweep):
 
 
 def test_a_sweep_too_fine_for_its_stations_is_refused_by_name():
-    with pytest.raises(vl_gym.ConfigError, match=r"sensing\.sweep_m: takes 2000 cross-lines"):
+    with pytest.raises(
+        vl_gym.ConfigError, match=r"sensing\.sweep_m: takes 2001 cross-lines across the stations, at most 1024"
+    ):
         vl_gym.GalleryEnv(sensing={"stations_m": [-0.4, 1.6], "sweep_m": 0.001})
     with pytest.raises(vl_gym.ConfigError, match=r"sensing\.sweep_m: must be"):
         vl_gym.GalleryEnv(sensing={"sweep_m": -0.1})
