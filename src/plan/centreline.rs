@@ -50,6 +50,9 @@ pub struct CentreLineConfig {
     pub fold_slack_deg: f64,
     /// Shift the speed rule lets pass, as a share of `margin_m`. Default 0.5.
     pub shift_slack: f64,
+    /// Folds finish this far before the station that needs them, not at it (m): slack in
+    /// time for a student that imitates the rule. Default 0.
+    pub lead_m: f64,
 }
 
 impl Default for CentreLineConfig {
@@ -63,6 +66,7 @@ impl Default for CentreLineConfig {
             follow: true,
             fold_slack_deg: 3.0,
             shift_slack: 0.5,
+            lead_m: 0.0,
         }
     }
 }
@@ -109,6 +113,7 @@ impl CentreLine {
         }
         require_at_most("planner.fold_slack_deg", cfg.fold_slack_deg, 10.0, "deg")?;
         require_at_most("planner.shift_slack", cfg.shift_slack, 1.0, "")?;
+        require_at_most("planner.lead_m", cfg.lead_m, 2.0, "m")?;
         let tan_half: Vec<f64> = lay.thetas.iter().map(|t| (t / 2.0).tan()).collect();
         // The arrow u metres behind its tip is min(u tan(θ/2), span) wide on either side: it
         // covers stations from its depth behind the tip to AHEAD_M ahead.
@@ -177,14 +182,14 @@ impl CentreLine {
             let theta_fit = lay.thetas[plan.fit[k]];
             let fold = theta - theta_fit - fold_slack;
             if fold > 1e-3 {
-                v = v.min(lay.rate_max * dist / fold);
+                v = v.min(lay.rate_max * (dist - c.lead_m).max(1e-3) / fold);
             }
             let (low, high) = room(k);
             let shift = (low - y).max(y - high) - shift_slack;
             if shift > 1e-3 {
                 v = v.min(0.5 * lay.lat_max * dist / shift);
             }
-            goal = goal.min(theta_fit + lay.rate_max * dist / v_max);
+            goal = goal.min(theta_fit + lay.rate_max * (dist - c.lead_m).max(0.0) / v_max);
         }
         goal = goal.min(lay.thetas[plan.fit[k0]]);
         // Open no wider than fits where the tip line is now (shift first, then open).

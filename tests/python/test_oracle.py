@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 import vl_gym
@@ -78,6 +79,21 @@ def test_the_centre_line_speed_rule_lets_small_folds_pass_and_keeps_its_clearanc
         assert a["min_clearance_m"] >= 0.01, a
 
 
+def test_a_lead_finishes_the_rules_folds_before_the_neck():
+    # On the paper's gallery the neck begins at x = 2: with lead_m the joint angle is down to
+    # within 2 degrees of its least while the tip is lead_m further back, and the run still passes.
+    def tip_x_when_folded(lead):
+        env = vl_gym.GalleryEnv(gallery="paper")
+        run = rollout(env, CentreLinePlanner(env, lead_m=lead), seed=0)
+        assert run["success"] and run["collisions"] == 0, run
+        theta = np.degrees(run["theta"][:, 0])
+        first = int(np.argmax(theta <= theta.min() + 2.0))
+        return run["positions"][first][:, 0].max()
+
+    at, early = tip_x_when_folded(0.0), tip_x_when_folded(0.3)
+    assert early < at - 0.2, (at, early)
+
+
 def test_bad_settings_name_their_key():
     env = vl_gym.GalleryEnv(gallery="paper")
     for settings, key in [
@@ -86,9 +102,12 @@ def test_bad_settings_name_their_key():
         ({"stop_weight": -1.0}, "planner.stop_weight"),
         ({"fold_slack_deg": 20.0}, "planner.fold_slack_deg"),
         ({"shift_slack": 1.5}, "planner.shift_slack"),
+        ({"lead_m": 3.0}, "planner.lead_m"),
         ({"rule_first": {"fold_slack_deg": 20.0}}, "planner.rule_first.fold_slack_deg"),
     ]:
-        planner = CentreLinePlanner if "slack" in next(iter(settings)) else OraclePlanner
+        planner = (
+            CentreLinePlanner if next(iter(settings)) in ("fold_slack_deg", "shift_slack", "lead_m") else OraclePlanner
+        )
         with pytest.raises(vl_gym.ConfigError) as e:
             planner(env, **settings)
         assert e.value.key == key

@@ -268,6 +268,7 @@ def test_bad_training_configs(tmp_path):
         ({"imitation": {"galleries_per_iteration": True}}, "imitation.galleries_per_iteration"),
         ({"imitation": {"replay_failures": 0.5, "mutant_share": 0.0}}, "imitation.replay_failures"),
         ({"imitation": {"replay_failures": 2.0}}, "imitation.replay_failures"),
+        ({"imitation": {"lead_m": -0.1}}, "imitation.lead_m"),
         ({"normalize": {"gamma": "x"}}, "normalize.gamma"),
         ({"lerning_rate": 1e-4}, "lerning_rate"),  # unknown keys, at the top and in a table
         ({"eval": {"freq": 1}}, "eval.freq"),

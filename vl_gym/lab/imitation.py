@@ -59,7 +59,8 @@ class ImitationConfig:
     ``batch_size`` drawn from the whole aggregated dataset, at ``learning_rate`` (so each
     iteration costs the same); ``beta_decay`` multiplies the expert's share each iteration;
     ``noise_std`` is added to the student's actions while collecting (action units, [-1, 1]);
-    ``teacher`` is the expert (one of ``TEACHERS``) and ``margin_m`` its clearance margin;
+    ``teacher`` is the expert (one of ``TEACHERS``), ``margin_m`` its clearance margin and
+    ``lead_m`` how far before the station that needs it its rule finishes a fold;
     ``centring_weight`` the oracle's (what keeping off the centre line costs; 0: none);
     ``galleries_per_iteration`` the fresh galleries each iteration flies (0: a fresh one every
     episode); ``mutant_share`` the share of episodes flown on mutants of the generator's
@@ -77,6 +78,7 @@ class ImitationConfig:
     noise_std: float = 0.1
     teacher: str = "centreline"
     margin_m: float = 0.025
+    lead_m: float = 0.0
     centring_weight: float = 0.0
     galleries_per_iteration: int = 0
     mutant_share: float = 0.0
@@ -95,6 +97,7 @@ class ImitationConfig:
         if self.teacher not in TEACHERS:
             raise config_error("imitation.teacher", f"must be one of {TEACHERS}, got {self.teacher!r}")
         ranges = {"learning_rate": (1e-6, 1.0), "beta_decay": (0, 1), "noise_std": (0, 2), "margin_m": (0, 0.5)}
+        ranges["lead_m"] = (0, 2)
         ranges["centring_weight"], ranges["mutant_share"], ranges["replay_failures"] = (0, 100), (0, 1), (0, 1)
         for key, (lo, hi) in ranges.items():
             v = getattr(self, key)
@@ -220,10 +223,11 @@ def imitate(model, env, cfg: ImitationConfig, seed: int, out=None, log=print) ->
 
     from ..baselines import CentreLinePlanner, OraclePlanner
 
+    rule_cfg = {"margin_m": cfg.margin_m, "lead_m": cfg.lead_m}
     if cfg.teacher == "centreline":
-        expert = CentreLinePlanner(env, margin_m=cfg.margin_m)
+        expert = CentreLinePlanner(env, **rule_cfg)
     else:
-        rule = {"rule_first": {"margin_m": cfg.margin_m}} if cfg.teacher == "rule_then_search" else {}
+        rule = {"rule_first": rule_cfg} if cfg.teacher == "rule_then_search" else {}
         expert = OraclePlanner(env, margin_m=cfg.margin_m, centring_weight=cfg.centring_weight, **rule)
     pools = _pools(env.unwrapped.config["gallery"], cfg, seed, log)
     mutants = None
