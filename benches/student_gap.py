@@ -51,7 +51,6 @@ VARIANTS = {
     "net_512": ({}, {}, {"net_arch": [512, 512]}, [], False),
     "sweep_0.02": ({}, {}, {}, [], False),
     "lead_0.3": ({"lead_m": 0.3}, {}, {}, [], False),
-    "urgent_4": ({"urgent_weight": 4.0}, {}, {}, [], False),
 }
 # Sensing keys a variant sets (`sensing.sweep_m`: every station reads the run free up to the next).
 SENSING = {"sweep_0.02": {"sweep_m": 0.02}}

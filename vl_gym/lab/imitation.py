@@ -61,8 +61,6 @@ class ImitationConfig:
     ``noise_std`` is added to the student's actions while collecting (action units, [-1, 1]);
     ``teacher`` is the expert (one of ``TEACHERS``), ``margin_m`` its clearance margin and
     ``lead_m`` how far before the station that needs it its rule finishes a fold;
-    ``urgent_weight`` the extra weight in the fit of the samples whose label brakes below half
-    the top speed or folds at more than half the joint rate (0: every sample alike);
     ``centring_weight`` the oracle's (what keeping off the centre line costs; 0: none);
     ``galleries_per_iteration`` the fresh galleries each iteration flies (0: a fresh one every
     episode); ``mutant_share`` the share of episodes flown on mutants of the generator's
@@ -81,7 +79,6 @@ class ImitationConfig:
     teacher: str = "centreline"
     margin_m: float = 0.025
     lead_m: float = 0.0
-    urgent_weight: float = 0.0
     centring_weight: float = 0.0
     galleries_per_iteration: int = 0
     mutant_share: float = 0.0
@@ -100,7 +97,7 @@ class ImitationConfig:
         if self.teacher not in TEACHERS:
             raise config_error("imitation.teacher", f"must be one of {TEACHERS}, got {self.teacher!r}")
         ranges = {"learning_rate": (1e-6, 1.0), "beta_decay": (0, 1), "noise_std": (0, 2), "margin_m": (0, 0.5)}
-        ranges["lead_m"], ranges["urgent_weight"] = (0, 2), (0, 100)
+        ranges["lead_m"] = (0, 2)
         ranges["centring_weight"], ranges["mutant_share"], ranges["replay_failures"] = (0, 100), (0, 1), (0, 1)
         for key, (lo, hi) in ranges.items():
             v = getattr(self, key)
@@ -110,46 +107,30 @@ class ImitationConfig:
             raise config_error("imitation.replay_failures", "replays in the episodes mutant_share replaces: set it > 0")
 
 
-def _loss(policy, x, y, scale, w):
+def _loss(policy, x, y, scale):
     """Mean squared error of the policy's mean action, each action entry in units of its
-    labels' spread (so small but critical entries, e.g. the lateral speed in a neck, count),
-    samples weighted by ``w`` (None: alike)."""
-    squared = ((policy.get_distribution(x).distribution.mean - y) * scale) ** 2
-    return squared.mean() if w is None else (squared.mean(dim=1) * w).sum() / w.sum()
+    labels' spread (so small but critical entries, e.g. the lateral speed in a neck, count)."""
+    return (((policy.get_distribution(x).distribution.mean - y) * scale) ** 2).mean()
 
 
-def urgent(config: dict, labels: np.ndarray) -> np.ndarray:
-    """Which labels (action rows of the env ``config``) brake below half the top speed or fold
-    at more than half the joint rate."""
-    from .. import env_spec
-
-    names = [a["label"] for a in env_spec(config)["action"]]
-    folds = [i for i, n in enumerate(names) if n.startswith("joint_rate")]
-    return (labels[:, names.index("speed")] < 0) | (labels[:, folds] < -0.5).any(axis=1)
-
-
-def _fit(
-    policy, opt, obs: np.ndarray, target: np.ndarray, weight: np.ndarray | None, updates: int, batch: int, rng
-) -> tuple[float, float]:
-    """``updates`` Adam steps on minibatches drawn from the whole dataset, samples weighted by
-    ``weight`` (None: alike); the loss before and after (on a sample of the dataset)."""
+def _fit(policy, opt, obs: np.ndarray, target: np.ndarray, updates: int, batch: int, rng) -> tuple[float, float]:
+    """``updates`` Adam steps on minibatches drawn from the whole dataset; the loss before and
+    after (on a sample of the dataset)."""
     import torch as th
 
     x, y = th.as_tensor(obs, dtype=th.float32), th.as_tensor(target, dtype=th.float32)
-    w = None if weight is None else th.as_tensor(weight, dtype=th.float32)
-    pick = (lambda i: None) if w is None else (lambda i: w[i])  # noqa: E731
     scale = 1.0 / th.clamp(y.std(dim=0), min=0.05)
     probe = th.as_tensor(rng.choice(len(x), size=min(len(x), 8192), replace=False))
     with th.no_grad():
-        before = _loss(policy, x[probe], y[probe], scale, pick(probe)).item()
+        before = _loss(policy, x[probe], y[probe], scale).item()
     for _ in range(updates):
         idx = th.as_tensor(rng.integers(0, len(x), size=batch))
-        loss = _loss(policy, x[idx], y[idx], scale, pick(idx))
+        loss = _loss(policy, x[idx], y[idx], scale)
         opt.zero_grad()
         loss.backward()
         opt.step()
     with th.no_grad():
-        after = _loss(policy, x[probe], y[probe], scale, pick(probe)).item()
+        after = _loss(policy, x[probe], y[probe], scale).item()
     return before, after
 
 
@@ -284,9 +265,7 @@ def imitate(model, env, cfg: ImitationConfig, seed: int, out=None, log=print) ->
             if mutants:
                 mutants.replace(obs, ended, ended[~ok])
         all_obs = env.normalize_obs(np.concatenate(data_obs))
-        labels = np.concatenate(data_act)
-        weight = 1.0 + cfg.urgent_weight * urgent(env.unwrapped.config, labels) if cfg.urgent_weight else None
-        before, loss = _fit(policy, opt, all_obs, labels, weight, updates, cfg.batch_size, rng)
+        before, loss = _fit(policy, opt, all_obs, np.concatenate(data_act), updates, cfg.batch_size, rng)
         rec = {
             "iteration": it,
             "beta": beta,
