@@ -51,10 +51,9 @@ VARIANTS = {
     "net_512": ({}, {}, {"net_arch": [512, 512]}, [], False),
     "sweep_0.02": ({}, {}, {}, [], False),
     "lead_0.3": ({"lead_m": 0.3}, {}, {}, [], False),
-    "geometric_sweep_0.02": ({"teacher": "geometric"}, {}, {}, [], False),
 }
 # Sensing keys a variant sets (`sensing.sweep_m`: every station reads the run free up to the next).
-SENSING = {"sweep_0.02": {"sweep_m": 0.02}, "geometric_sweep_0.02": {"sweep_m": 0.02}}
+SENSING = {"sweep_0.02": {"sweep_m": 0.02}}
 PROBED = ("long_neck", "slow_funnel", "wide_open", "theta_min_neck_long")
 
 

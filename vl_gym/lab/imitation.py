@@ -47,7 +47,7 @@ import numpy as np
 from ..config import MAX_POOL, config_error
 from .seeds import stream_seeds
 
-TEACHERS = ("oracle", "centreline", "rule_then_search", "geometric")
+TEACHERS = ("oracle", "centreline", "rule_then_search")
 
 
 @dataclass
@@ -221,13 +221,11 @@ def imitate(model, env, cfg: ImitationConfig, seed: int, out=None, log=print) ->
     the dataset before and after fitting, seconds."""
     import torch as th
 
-    from ..baselines import CentreLinePlanner, GeometricPlanner, OraclePlanner
+    from ..baselines import CentreLinePlanner, OraclePlanner
 
     rule_cfg = {"margin_m": cfg.margin_m, "lead_m": cfg.lead_m}
     if cfg.teacher == "centreline":
         expert = CentreLinePlanner(env, **rule_cfg)
-    elif cfg.teacher == "geometric":
-        expert = GeometricPlanner(env)
     else:
         rule = {"rule_first": rule_cfg} if cfg.teacher == "rule_then_search" else {}
         expert = OraclePlanner(env, margin_m=cfg.margin_m, centring_weight=cfg.centring_weight, **rule)
