@@ -9,7 +9,7 @@ use std::collections::HashMap;
 /// A graph ready to run: its steps in order over numbered values, the constants among them.
 #[derive(Debug)]
 pub struct Graph {
-    /// Every value: the constants filled, the rest computed by `steps` (index 0 is the input).
+    /// Every value: the constants filled; the input (at `input`) and the steps' outputs empty.
     consts: Vec<Option<Tensor>>,
     steps: Vec<Step>,
     input: usize,
@@ -447,7 +447,8 @@ fn sub(b: &[u8], want: u32) -> Result<Vec<&[u8]>, String> {
 #[derive(Debug)]
 enum Field<'a> {
     Varint(u64),
-    Fixed64(#[allow(dead_code)] u64),
+    /// Skipped: no field the export fills is one.
+    Fixed64,
     Bytes(&'a [u8]),
     Fixed32(u32),
 }
@@ -460,7 +461,10 @@ fn fields(mut b: &[u8]) -> Result<Vec<(u32, Field<'_>)>, String> {
         let number = u32::try_from(key >> 3).map_err(|_| "a field number out of range")?;
         let field = match key & 7 {
             0 => Field::Varint(varint(&mut b)?),
-            1 => Field::Fixed64(u64::from_le_bytes(take(&mut b, 8)?.try_into().expect("8 bytes"))),
+            1 => {
+                take(&mut b, 8)?;
+                Field::Fixed64
+            }
             2 => {
                 let len = usize::try_from(varint(&mut b)?).map_err(|_| "a length out of range")?;
                 Field::Bytes(take(&mut b, len)?)
