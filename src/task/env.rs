@@ -122,6 +122,8 @@ pub struct Task {
     /// Single integrators, nothing disturbed or randomised: the simulator steps keep the
     /// agents in their lanes through an env step (see [`crate::task::lanes`]).
     pub undisturbed: bool,
+    /// The cross-lines the stations read and each one's station (`SensingConfig::cross_lines`).
+    pub cross_lines: (Vec<f64>, Vec<usize>),
 }
 
 impl Task {
@@ -150,7 +152,9 @@ impl Task {
         let undisturbed = cfg.agents.robot_model() == RobotModel::SingleIntegrator
             && cfg.disturbances.is_off()
             && cfg.randomize == RandomizeConfig::default();
-        let task = Self { cfg, linkage, spec, courses, theta_min, passable_half_width, footprint, undisturbed };
+        let cross_lines = cfg.sensing.cross_lines();
+        let task =
+            Self { cfg, linkage, spec, courses, theta_min, passable_half_width, footprint, undisturbed, cross_lines };
         task.check_start(&task.courses)?;
         Ok(task)
     }
@@ -212,10 +216,8 @@ pub struct GalleryEnv {
     positions: Vec<Vec2>,
     u: Vec<Vec2>,
     clearance: Vec<f64>,
-    /// Each station's reading, and the cross-lines they are read from (`SensingConfig::cross_lines`).
+    /// Each station's reading, and each of the task's cross-lines' (`Task::cross_lines`).
     rays: Vec<(f64, f64)>,
-    lines: Vec<f64>,
-    line_station: Vec<usize>,
     line_rays: Vec<(f64, f64)>,
     exits: Vec<(f64, f64)>,
     reference: Reference,
@@ -251,7 +253,6 @@ impl GalleryEnv {
             CourseSource::Fixed(c) => c.clone(),
             CourseSource::Pool(_) | CourseSource::Random(..) => Arc::new(Course::paper()),
         };
-        let (lines, line_station) = task.cfg.sensing.cross_lines();
         Self {
             ctrl: Controller::new(task.linkage.clone(), task.cfg.controller.clone(), &positions),
             robots: Robots::new(task.cfg.agents.robot_model(), n),
@@ -260,10 +261,8 @@ impl GalleryEnv {
             u: positions.clone(),
             clearance: vec![0.0; n],
             rays: vec![(0.0, 0.0); task.spec.stations_m.len()],
-            line_rays: vec![(0.0, 0.0); lines.len()],
-            exits: vec![(0.0, 0.0); lines.len()],
-            lines,
-            line_station,
+            line_rays: vec![(0.0, 0.0); task.cross_lines.0.len()],
+            exits: vec![(0.0, 0.0); task.cross_lines.0.len()],
             theta_start: reference.theta.clone(),
             reference,
             positions,
@@ -528,14 +527,14 @@ impl GalleryEnv {
         c.gallery.station_rays(
             self.reference.position,
             dir,
-            &self.lines,
+            &task.cross_lines.0,
             sensing.max_range_m,
             &mut self.line_rays,
             &mut self.exits,
         );
         // A station reads the run free across all of its cross-lines: the nearest edge each side.
         self.rays.fill((f64::INFINITY, f64::INFINITY));
-        for (&(left, right), &k) in self.line_rays.iter().zip(&self.line_station) {
+        for (&(left, right), &k) in self.line_rays.iter().zip(&task.cross_lines.1) {
             let ray = &mut self.rays[k];
             *ray = (ray.0.min(left), ray.1.min(right));
         }
