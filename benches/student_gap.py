@@ -51,6 +51,28 @@ VARIANTS = {
     "net_512": ({}, {}, {"net_arch": [512, 512]}, [], False),
     "sweep_0.02": ({}, {}, {}, [], False),
     "lead_0.3": ({"lead_m": 0.3}, {}, {}, [], False),
+    "stations": ({}, {}, {"features_extractor_class": "stations"}, [], False),
+    "stations_32": (
+        {},
+        {},
+        {"features_extractor_class": "stations", "features_extractor_kwargs": {"hidden": 32}},
+        [],
+        False,
+    ),
+    "stations_1x32": (
+        {},
+        {},
+        {"features_extractor_class": "stations", "features_extractor_kwargs": {"hidden": 32, "layers": 1}},
+        [],
+        False,
+    ),
+    "stations_1x32_epochs_15": (
+        {"epochs": 15},
+        {},
+        {"features_extractor_class": "stations", "features_extractor_kwargs": {"hidden": 32, "layers": 1}},
+        [],
+        False,
+    ),
 }
 # Sensing keys a variant sets (`sensing.sweep_m`: every station reads the run free up to the next).
 SENSING = {"sweep_0.02": {"sweep_m": 0.02}}

@@ -1,8 +1,9 @@
 //! ONNX graphs as `vl-gym export` writes them, read and run here: the protobuf messages the
-//! export fills (model, graph, nodes, float tensors, metadata) and the operators it uses
-//! (Gemm, elementwise arithmetic with broadcasting, Clip, Min, Max, activations), on f32. Any
-//! other operator, type or layout is refused by name when the graph is read, so a graph that
-//! loads runs.
+//! export fills (model, graph, nodes, float and int64 tensors, metadata) and the operators it
+//! uses (Gemm, elementwise arithmetic with broadcasting, Clip, Min, Max, activations; Reshape,
+//! ReduceMin and ReduceMax over one axis and Concat for the station network), on f32. Any other
+//! operator, type or layout is refused by name when the graph is read, so a graph that loads
+//! runs. Int64 tensors (Reshape's shapes) are held as f32, exact to 2²⁴.
 
 use std::collections::HashMap;
 
@@ -30,7 +31,12 @@ struct Tensor {
 
 #[derive(Clone, Copy, Debug)]
 enum Op {
-    Gemm { alpha: f32, beta: f32, trans_a: bool, trans_b: bool },
+    Gemm {
+        alpha: f32,
+        beta: f32,
+        trans_a: bool,
+        trans_b: bool,
+    },
     Add,
     Sub,
     Mul,
@@ -43,6 +49,19 @@ enum Op {
     Sigmoid,
     LeakyRelu(f32),
     Elu(f32),
+    Reshape,
+    /// Over one axis (negative: from the end); `keep`: the axis stays, of size 1.
+    ReduceMin {
+        axis: i64,
+        keep: bool,
+    },
+    ReduceMax {
+        axis: i64,
+        keep: bool,
+    },
+    Concat {
+        axis: i64,
+    },
 }
 
 #[derive(Debug)]
@@ -155,7 +174,7 @@ impl Graph {
 /// One node as a step: its operator (attributes read), input names and output name.
 fn node_step(node: &[u8]) -> Result<(Op, Vec<String>, String), String> {
     let (mut ins, mut outs, mut op_type, mut domain) = (vec![], vec![], String::new(), String::new());
-    let mut attrs: HashMap<String, (Option<f32>, Option<i64>)> = HashMap::new();
+    let mut attrs: HashMap<String, (Option<f32>, Option<i64>, Vec<i64>)> = HashMap::new();
     for f in fields(node)? {
         match f {
             (1, Field::Bytes(s)) => ins.push(text(s)?),
@@ -163,16 +182,18 @@ fn node_step(node: &[u8]) -> Result<(Op, Vec<String>, String), String> {
             (4, Field::Bytes(s)) => op_type = text(s)?,
             (7, Field::Bytes(s)) => domain = text(s)?,
             (5, Field::Bytes(a)) => {
-                let (mut name, mut float, mut int) = (String::new(), None, None);
+                let (mut name, mut float, mut int, mut ints) = (String::new(), None, None, vec![]);
                 for f in fields(a)? {
                     match f {
                         (1, Field::Bytes(s)) => name = text(s)?,
                         (2, Field::Fixed32(v)) => float = Some(f32::from_bits(v)),
                         (3, Field::Varint(v)) => int = Some(v as i64),
+                        (8, Field::Varint(v)) => ints.push(v as i64),
+                        (8, Field::Bytes(p)) => ints.extend(packed_varints(p)?.into_iter().map(|v| v as i64)),
                         _ => {}
                     }
                 }
-                attrs.insert(name, (float, int));
+                attrs.insert(name, (float, int, ints));
             }
             _ => {}
         }
@@ -182,7 +203,12 @@ fn node_step(node: &[u8]) -> Result<(Op, Vec<String>, String), String> {
     }
     let [out] = <[String; 1]>::try_from(outs).map_err(|_| format!("a {op_type} node without exactly one output"))?;
     let float = |k: &str, default: f32| attrs.get(k).and_then(|a| a.0).unwrap_or(default);
-    let flag = |k: &str| attrs.get(k).and_then(|a| a.1).unwrap_or(0) != 0;
+    let int = |k: &str, default: i64| attrs.get(k).and_then(|a| a.1).unwrap_or(default);
+    let flag = |k: &str| int(k, 0) != 0;
+    let one_axis = || match attrs.get("axes").map(|a| a.2.as_slice()) {
+        Some(&[axis]) => Ok(axis),
+        _ => Err(format!("{op_type} other than over one axis (`axes` of one entry) is not one vl-gym export writes")),
+    };
     let op = match op_type.as_str() {
         "Gemm" => Op::Gemm {
             alpha: float("alpha", 1.0),
@@ -205,6 +231,11 @@ fn node_step(node: &[u8]) -> Result<(Op, Vec<String>, String), String> {
         "Sigmoid" => Op::Sigmoid,
         "LeakyRelu" => Op::LeakyRelu(float("alpha", 0.01)),
         "Elu" => Op::Elu(float("alpha", 1.0)),
+        "Reshape" if flag("allowzero") => return Err("Reshape with allowzero is not one vl-gym export writes".into()),
+        "Reshape" => Op::Reshape,
+        "ReduceMin" => Op::ReduceMin { axis: one_axis()?, keep: int("keepdims", 1) != 0 },
+        "ReduceMax" => Op::ReduceMax { axis: one_axis()?, keep: int("keepdims", 1) != 0 },
+        "Concat" => Op::Concat { axis: attrs.get("axis").and_then(|a| a.1).ok_or("Concat without its axis")? },
         other => return Err(format!("operator {other:?} is not one vl-gym export writes")),
     };
     Ok((op, ins, out))
@@ -214,7 +245,8 @@ fn check_arity(op: Op, n: usize) -> Result<(), String> {
     let ok = match op {
         Op::Gemm { .. } => (2..=3).contains(&n),
         Op::Add | Op::Sub | Op::Mul | Op::Div => n == 2,
-        Op::Min | Op::Max => n >= 1,
+        Op::Min | Op::Max | Op::Concat { .. } => n >= 1,
+        Op::Reshape => n == 2,
         Op::Clip => (1..=3).contains(&n),
         _ => n == 1,
     };
@@ -260,7 +292,90 @@ fn apply(op: Op, args: &[Option<&Tensor>]) -> Result<Tensor, String> {
         Op::Sigmoid => unary(&|v| 1.0 / (1.0 + (-v).exp())),
         Op::LeakyRelu(a) => unary(&|v| if v < 0.0 { a * v } else { v }),
         Op::Elu(a) => unary(&|v| if v < 0.0 { a * (v.exp() - 1.0) } else { v }),
+        Op::Reshape => reshape(arg(0)?, arg(1)?),
+        Op::ReduceMin { axis, keep } => reduce(arg(0)?, axis, keep, f32::min),
+        Op::ReduceMax { axis, keep } => reduce(arg(0)?, axis, keep, f32::max),
+        Op::Concat { axis } => {
+            let parts = (0..args.len()).map(arg).collect::<Result<Vec<_>, _>>()?;
+            concat(&parts, axis)
+        }
     }
+}
+
+/// `axis` of a tensor of `rank` dimensions as an index (negative: from the end).
+fn axis_index(axis: i64, rank: usize) -> Result<usize, String> {
+    let a = if axis < 0 { axis + rank as i64 } else { axis };
+    usize::try_from(a).ok().filter(|&a| a < rank).ok_or_else(|| format!("axis {axis} of a tensor of rank {rank}"))
+}
+
+/// `x` with the dimensions `shape` holds (0: `x`'s own there; −1: what the others leave).
+fn reshape(x: &Tensor, shape: &Tensor) -> Result<Tensor, String> {
+    let wanted: Vec<i64> = shape.data.iter().map(|&v| v as i64).collect();
+    let mut dims = wanted
+        .iter()
+        .enumerate()
+        .map(|(i, &d)| match d {
+            0 => x.shape.get(i).copied().ok_or_else(|| format!("Reshape to {wanted:?}: no dimension {i} to keep")),
+            -1 => Ok(1),
+            d => usize::try_from(d).map_err(|_| format!("Reshape to {wanted:?}")),
+        })
+        .collect::<Result<Vec<_>, String>>()?;
+    let known: usize = dims.iter().product();
+    match wanted.iter().filter(|&&d| d == -1).count() {
+        0 => {}
+        1 if known > 0 && x.data.len() % known == 0 => {
+            dims[wanted.iter().position(|&d| d == -1).expect("one")] = x.data.len() / known;
+        }
+        _ => return Err(format!("Reshape of {:?} to {wanted:?}", x.shape)),
+    }
+    if dims.iter().product::<usize>() != x.data.len() {
+        return Err(format!("Reshape of {:?} to {wanted:?}: the sizes differ", x.shape));
+    }
+    Ok(Tensor { shape: dims, data: x.data.clone() })
+}
+
+/// `x` reduced by `f` over `axis`.
+fn reduce(x: &Tensor, axis: i64, keep: bool, f: fn(f32, f32) -> f32) -> Result<Tensor, String> {
+    let a = axis_index(axis, x.shape.len())?;
+    let (mid, inner) = (x.shape[a], x.shape[a + 1..].iter().product::<usize>());
+    if mid == 0 {
+        return Err(format!("a reduction over an empty axis of {:?}", x.shape));
+    }
+    let data = x
+        .data
+        .chunks(mid * inner)
+        .flat_map(|block| (0..inner).map(move |i| (1..mid).fold(block[i], |acc, m| f(acc, block[m * inner + i]))))
+        .collect();
+    let mut shape = x.shape.clone();
+    if keep {
+        shape[a] = 1
+    } else {
+        shape.remove(a);
+    }
+    Ok(Tensor { shape, data })
+}
+
+/// `parts` joined along `axis` (their other dimensions equal).
+fn concat(parts: &[&Tensor], axis: i64) -> Result<Tensor, String> {
+    let first = parts[0];
+    let a = axis_index(axis, first.shape.len())?;
+    let same = |t: &Tensor| {
+        t.shape.len() == first.shape.len() && (0..t.shape.len()).all(|d| d == a || t.shape[d] == first.shape[d])
+    };
+    if let Some(t) = parts.iter().find(|t| !same(t)) {
+        return Err(format!("Concat of shapes {:?} and {:?} along axis {axis}", first.shape, t.shape));
+    }
+    let outer: usize = first.shape[..a].iter().product();
+    let chunk = |t: &Tensor| t.shape[a..].iter().product::<usize>();
+    let mut data = Vec::with_capacity(parts.iter().map(|t| t.data.len()).sum());
+    for o in 0..outer {
+        for t in parts {
+            data.extend_from_slice(&t.data[o * chunk(t)..(o + 1) * chunk(t)]);
+        }
+    }
+    let mut shape = first.shape.clone();
+    shape[a] = parts.iter().map(|t| t.shape[a]).sum();
+    Ok(Tensor { shape, data })
 }
 
 /// `alpha · A' B' + beta · C` with A' = A or Aᵀ and B' = B or Bᵀ (both matrices), C broadcast.
@@ -366,9 +481,11 @@ fn broadcast(a: &Tensor, b: &Tensor, f: impl Fn(f32, f32) -> f32) -> Result<Tens
     Ok(Tensor { shape, data })
 }
 
-/// A float tensor: its name and value (raw little-endian bytes or `float_data`).
+/// A float32 or int64 tensor: its name and value (raw little-endian bytes, `float_data` or
+/// `int64_data`); int64 values are held as f32 and must be exact there.
 fn tensor(b: &[u8]) -> Result<(String, Tensor), String> {
     let (mut name, mut dims, mut dtype, mut raw, mut floats) = (String::new(), vec![], 1, None, vec![]);
+    let mut ints: Vec<i64> = vec![];
     for f in fields(b)? {
         match f {
             (1, Field::Varint(v)) => dims.push(v),
@@ -376,14 +493,16 @@ fn tensor(b: &[u8]) -> Result<(String, Tensor), String> {
             (2, Field::Varint(v)) => dtype = v,
             (4, Field::Fixed32(v)) => floats.push(f32::from_bits(v)),
             (4, Field::Bytes(p)) => floats.extend(floats_le(p)?),
+            (7, Field::Varint(v)) => ints.push(v as i64),
+            (7, Field::Bytes(p)) => ints.extend(packed_varints(p)?.into_iter().map(|v| v as i64)),
             (8, Field::Bytes(s)) => name = text(s)?,
             (9, Field::Bytes(p)) => raw = Some(p),
             (13 | 14, _) => return Err(format!("tensor {name:?}: external data is not one vl-gym export writes")),
             _ => {}
         }
     }
-    if dtype != 1 {
-        return Err(format!("tensor {name:?} is of ONNX type {dtype}, not float32"));
+    if dtype != 1 && dtype != 7 {
+        return Err(format!("tensor {name:?} is of ONNX type {dtype}, not float32 or int64"));
     }
     let shape = dims
         .iter()
@@ -393,9 +512,21 @@ fn tensor(b: &[u8]) -> Result<(String, Tensor), String> {
         .iter()
         .try_fold(1usize, |acc, &d| acc.checked_mul(d))
         .ok_or_else(|| format!("tensor {name:?}: too large"))?;
-    let data = match raw {
-        Some(p) => floats_le(p)?,
-        None => floats,
+    let data = match (raw, dtype) {
+        (Some(p), 1) => floats_le(p)?,
+        (None, 1) => floats,
+        (raw, _) => {
+            if let Some(p) = raw {
+                if p.len() % 8 != 0 {
+                    return Err(format!("tensor {name:?}: int64 data whose length is not a multiple of 8"));
+                }
+                ints = p.chunks_exact(8).map(|c| i64::from_le_bytes(c.try_into().expect("8 bytes"))).collect();
+            }
+            if let Some(v) = ints.iter().find(|v| v.unsigned_abs() > 1 << 24) {
+                return Err(format!("tensor {name:?}: int64 value {v} beyond what vl-gym export writes"));
+            }
+            ints.iter().map(|&v| v as f32).collect()
+        }
     };
     if data.len() != len {
         return Err(format!("tensor {name:?} of shape {shape:?} holds {} values", data.len()));
@@ -651,6 +782,39 @@ mod tests {
             assert_eq!(y.shape, [2, 4]);
             y.data.iter().zip(&want).for_each(|(y, w)| assert!((y - w).abs() < 1e-6, "{ta} {tb}: {y} {w}"));
         }
+    }
+
+    #[test]
+    fn the_station_network_operators_run_as_numpy_does() {
+        // obs (rows × 6) as rows × 3 stations × 2, the least over the stations and the most over
+        // each station's pair, joined: rows × (2 + 3).
+        let ints = |k: &str, v: &[i64]| {
+            let packed: Vec<u8> = v.iter().flat_map(|&x| encode(x as u64)).collect();
+            [s(1, k), field(8, 2, &packed)].concat()
+        };
+        let int = |k: &str, v: i64| [s(1, k), field(3, 0, &encode(v as u64))].concat();
+        let shape = [field(1, 0, &encode(3)), field(2, 0, &encode(7)), s(8, "shape")].concat();
+        let shape =
+            [shape, field(7, 2, &[-1i64, 3, 2].iter().flat_map(|&x| encode(x as u64)).collect::<Vec<_>>())].concat();
+        let graph = [
+            node("Reshape", &["obs", "shape"], "r", &[]),
+            node("ReduceMin", &["r"], "lo", &[ints("axes", &[1]), int("keepdims", 0)]),
+            node("ReduceMax", &["r"], "hi", &[ints("axes", &[-1]), int("keepdims", 0)]),
+            node("Concat", &["lo", "hi"], "action", &[int("axis", 1)]),
+            field(5, 2, &shape),
+            io(11, "obs", &[None, Some(6)]),
+            io(12, "action", &[None, Some(5)]),
+        ]
+        .concat();
+        let g = Graph::parse(&[field(7, 2, &graph)].concat()).unwrap();
+        assert_eq!((g.n_in, g.n_out), (6, 5));
+        let x = [3.0, -1.0, 0.5, 4.0, -2.0, 7.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0];
+        let out = g.run(&x, 2).unwrap();
+        assert_eq!(out, [-2.0, -1.0, 3.0, 4.0, 7.0, 1.0, 1.0, 1.0, 1.0, 1.0]);
+        let bad = [node("ReduceMin", &["obs"], "action", &[ints("axes", &[0, 1])]), io(11, "obs", &[None, Some(6)])];
+        let err =
+            Graph::parse(&field(7, 2, &[bad[0].clone(), bad[1].clone(), io(12, "action", &[])].concat())).unwrap_err();
+        assert!(err.contains("over one axis"), "{err}");
     }
 
     #[test]

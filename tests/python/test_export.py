@@ -11,20 +11,24 @@ import vl_gym
 from vl_gym import ConfigError, OnnxPolicy, cli
 from vl_gym.lab.evaluate import LearnedPolicy
 from vl_gym.lab.export import episode_observations, export
+from vl_gym.lab.train import policy_kwargs
 from vl_gym.lab.train_config import load_train_config
 from vl_gym.policy import rust_actions
 
 
-def saved_run(tmp_path, algo: str, **env) -> tuple:
-    """A run folder as `vl-gym train` writes it: an untrained model whose output layer is scaled up
-    (so that actions reach the bounds) and VecNormalize statistics of real observations."""
+def saved_run(tmp_path, algo: str, policy: dict | None = None, **env) -> tuple:
+    """A run folder as `vl-gym train` writes it: an untrained model (``policy``: its
+    ``policy_kwargs``, else the config's) whose output layer is scaled up (so that actions reach
+    the bounds) and VecNormalize statistics of real observations."""
     from stable_baselines3 import PPO, SAC
     from stable_baselines3.common.vec_env import VecNormalize
 
     from vl_gym.sb3 import make_vec_env
 
     base = "configs/train/ppo_gallery.toml" if algo == "ppo" else "configs/train/sac_gallery.toml"
-    cfg = load_train_config(base, env={**load_train_config(base).env, **env})
+    base_cfg = load_train_config(base)
+    algo_kwargs = {**base_cfg.algo_kwargs, **({"policy_kwargs": policy} if policy is not None else {})}
+    cfg = load_train_config(base, env={**base_cfg.env, **env}, algo_kwargs=algo_kwargs)
     (tmp_path / "config.json").write_text(json.dumps(asdict(cfg)))
     venv = VecNormalize(make_vec_env(4, seed=0, **cfg.env))
     rng = np.random.default_rng(0)
@@ -33,7 +37,7 @@ def saved_run(tmp_path, algo: str, **env) -> tuple:
         venv.step(rng.uniform(-1, 1, (4, venv.action_space.shape[0])).astype(np.float32))
     venv.save(str(tmp_path / "vecnormalize.pkl"))
     if algo == "ppo":
-        model = PPO("MlpPolicy", venv, seed=0, device="cpu", policy_kwargs=cfg.algo_kwargs.get("policy_kwargs"))
+        model = PPO("MlpPolicy", venv, seed=0, device="cpu", policy_kwargs=policy_kwargs(cfg))
         model.policy.action_net.weight.data *= 300.0
     else:
         model = SAC("MlpPolicy", venv, seed=0, device="cpu", policy_kwargs={"net_arch": [64, 64]})
@@ -42,9 +46,18 @@ def saved_run(tmp_path, algo: str, **env) -> tuple:
     return tmp_path / "model.zip", cfg
 
 
-@pytest.mark.parametrize(("algo", "env"), [("ppo", {}), ("ppo", {"linkage": "3link"}), ("sac", {})], ids=str)
-def test_the_graph_acts_as_sb3_predicts_on_real_episodes(tmp_path, algo, env):
-    model, cfg = saved_run(tmp_path, algo, **env)
+MLP = {"net_arch": [64, 64]}
+STATIONS = {"net_arch": [32], "features_extractor_class": "stations", "features_extractor_kwargs": {"hidden": 16}}
+
+
+# The default run's network (a station network, then an MLP), an MLP alone, SAC's.
+@pytest.mark.parametrize(
+    ("algo", "policy", "env"),
+    [("ppo", None, {}), ("ppo", MLP, {}), ("ppo", STATIONS, {"linkage": "3link"}), ("sac", None, {})],
+    ids=str,
+)
+def test_the_graph_acts_as_sb3_predicts_on_real_episodes(tmp_path, algo, policy, env):
+    model, cfg = saved_run(tmp_path, algo, policy, **env)
     report = export(model, tmp_path / "policy.onnx", check_observations=1024)
     assert report["checked"] == 1024 and report["max_abs_difference"] < 1e-5, report
     runner, policy = OnnxPolicy(tmp_path / "policy.onnx"), LearnedPolicy(model)

@@ -6,6 +6,7 @@ from dataclasses import asdict
 import numpy as np
 import pytest
 
+import vl_gym
 from vl_gym import ConfigError, cli
 from vl_gym.lab import plots
 from vl_gym.lab.curriculum import CurriculumConfig
@@ -16,6 +17,7 @@ from vl_gym.lab.train import train
 from vl_gym.lab.train_config import HELD_OUT_SEED, EvalConfig, NormalizeConfig, TrainConfig, load_train_config
 
 TINY = dict(total_timesteps=2048, num_envs=8, imitation={"iterations": 0})  # RL alone
+STATIONS = {"features_extractor_class": "stations"}
 
 
 def _cfg(tmp_path, name="tiny", **kw):
@@ -277,6 +279,18 @@ def test_bad_training_configs(tmp_path):
         ({"algo_kwargs": {"not_a_kwarg": 1}}, "algo_kwargs.not_a_kwarg"),  # what SB3's signature lacks
         ({"algo_kwargs": {"policy_kwargs": {"bogus": 1}}}, "algo_kwargs.policy_kwargs.bogus"),
         ({"algo_kwargs": {"policy_kwargs": {"activation_fn": "swish"}}}, "algo_kwargs.policy_kwargs.activation_fn"),
+        (
+            {"algo_kwargs": {"policy_kwargs": {"features_extractor_class": "cnn"}}},
+            "algo_kwargs.policy_kwargs.features_extractor_class",
+        ),
+        (
+            {"algo_kwargs": {"policy_kwargs": {"features_extractor_kwargs": {"hidden": 8}}}},
+            "algo_kwargs.policy_kwargs.features_extractor_kwargs",
+        ),
+        (
+            {"algo_kwargs": {"policy_kwargs": {**STATIONS, "features_extractor_kwargs": {"hidden": 0}}}},
+            "algo_kwargs.policy_kwargs.features_extractor_kwargs.hidden",
+        ),
         ({"algo": "sac", "imitation": {"iterations": 1}}, "imitation"),
     ],
 )
@@ -309,6 +323,37 @@ def test_an_activation_named_in_the_config_builds_that_layer():
     net = build_model(cfg, make_vec_env(1, seed=0), None).policy.mlp_extractor.policy_net
     assert [type(m) for m in net] == [nn.Linear, nn.ReLU]
     assert cfg.algo_kwargs["policy_kwargs"]["activation_fn"] == "relu"  # the config keeps the name
+
+
+def test_the_station_network_reads_each_station_of_the_env_through_one_shared_net():
+    import torch as th
+
+    from vl_gym import env_spec
+    from vl_gym.lab.networks import FEATURES, StationPool
+    from vl_gym.lab.train import build_model
+    from vl_gym.lab.train_config import EXTRACTORS
+    from vl_gym.sb3 import make_vec_env
+
+    assert tuple(FEATURES) == EXTRACTORS  # the names the config checks are the ones built
+
+    env = {"sensing": {"stations_m": [-0.2, 0.3, 1.0]}}
+    policy_kwargs = {**STATIONS, "net_arch": [8], "features_extractor_kwargs": {"hidden": 6, "layers": 2}}
+    cfg = load_train_config(
+        None, env=env, algo_kwargs={"n_steps": 16, "batch_size": 16, "policy_kwargs": policy_kwargs}
+    )
+    policy = build_model(cfg, make_vec_env(1, seed=0, **cfg.env), None).policy
+    net = policy.features_extractor
+    assert isinstance(net, StationPool) and [type(m).__name__ for m in net.encoder] == ["Linear", "Tanh"] * 2
+    names = [o["label"] for o in env_spec(vl_gym.build_env_config(None, **cfg.env))["observation"]]
+    assert [[names[i] for i in pair] for pair in net.station_idx.tolist()] == [
+        [f"wall_left@{s:+.2f}m", f"wall_right@{s:+.2f}m"] for s in (-0.2, 0.3, 1.0)
+    ]
+    assert net.station_m.flatten().tolist() == pytest.approx([-0.2, 0.3, 1.0])
+    # Its features: the least and the most of 6 outputs over the stations, then every other reading.
+    obs = th.zeros(2, len(names))
+    assert net(obs).shape == (2, 12 + len(names) - 6)
+    obs[1, net.station_idx[2, 0]] = 1.0  # a wall moves at the farthest station only
+    assert not th.allclose(net(obs)[0, :12], net(obs)[1, :12])
 
 
 def test_sweep_and_evaluation_setting_errors_name_the_key(tmp_path):

@@ -4,10 +4,11 @@
 
 The graph maps raw observations ``obs`` (float32, ``[batch, n_obs]``) to the action SB3's
 ``predict(obs, deterministic=True)`` takes after the run's ``VecNormalize``: the observation
-normalisation (``(obs - mean) * scale``, clipped), the policy network's layers and the action's
+normalisation (``(obs - mean) * scale``, clipped), the station network of a ``"stations"``
+features extractor (:mod:`vl_gym.lab.networks`), the policy network's layers and the action's
 bounds (PPO's clip; SAC's tanh and rescale) are its nodes, built here from the weights. These
-operators (and float32 tensors) are all the simulator's reader of the graph runs
-(``src/plan/onnx.rs``): a new one is added in both places. The env config the policy was trained
+operators (and float32 tensors; int64 for Reshape's shapes) are all the simulator's reader of
+the graph runs (``src/plan/onnx.rs``): a new one is added in both places. The env config the policy was trained
 with (every key, as ``vl_gym.build_env_config`` resolves it) is in the graph's metadata, so the file
 alone is enough to fly it: :class:`vl_gym.policy.OnnxPolicy` runs it with ONNX Runtime and no torch.
 An export checks itself: the graph's actions against SB3's on observations of the policy's own
@@ -50,28 +51,31 @@ def _layers(modules, out: list[tuple[str, Any]]) -> None:
             raise config_error("--model", f"cannot export a {type(m).__name__} layer (Linear and activations only)")
 
 
-def _network(policy: LearnedPolicy) -> tuple[list[tuple[str, Any]], str]:
-    """The layers from normalised observation to the network's output, and how that output
-    becomes the action: ``"clip"`` (PPO: SB3 clips to the bounds) or ``"squash"`` (SAC: tanh,
-    then rescaled to the bounds)."""
+def _network(policy: LearnedPolicy):
+    """The features extractor (``None``: the observation itself), the layers from its features
+    to the network's output, and how that output becomes the action: ``"clip"`` (PPO: SB3 clips
+    to the bounds) or ``"squash"`` (SAC: tanh, then rescaled to the bounds)."""
     from stable_baselines3.common.torch_layers import FlattenExtractor
+
+    from .networks import StationPool
 
     algo, p = policy.train_config.algo, policy.model.policy
     extractor = p.actor.features_extractor if algo == "sac" else p.pi_features_extractor
-    if not isinstance(extractor, FlattenExtractor):
+    if not isinstance(extractor, (FlattenExtractor, StationPool)):
         raise config_error("--model", f"cannot export a {type(extractor).__name__} features extractor")
+    extractor = extractor if isinstance(extractor, StationPool) else None
     layers: list[tuple[str, Any]] = []
     if algo == "sac":
         if p.actor.use_sde:
             raise config_error("--model", "cannot export a SAC actor with gSDE")
         _layers(p.actor.latent_pi, layers)
         _layers(p.actor.mu, layers)
-        return layers, "squash"
+        return extractor, layers, "squash"
     if algo != "ppo":
         raise config_error("--model", f"cannot export a {algo.upper()} model (PPO and SAC)")
     _layers(p.mlp_extractor.policy_net, layers)
     _layers(p.action_net, layers)
-    return layers, "clip"
+    return extractor, layers, "clip"
 
 
 def onnx_graph(policy: LearnedPolicy):
@@ -87,6 +91,10 @@ def onnx_graph(policy: LearnedPolicy):
         inits.append(numpy_helper.from_array(np.asarray(value, np.float32), name))
         return name
 
+    def ints(name: str, value) -> str:
+        inits.append(numpy_helper.from_array(np.asarray(value, np.int64), name))
+        return name
+
     def node(op: str, inputs: list[str], **attrs) -> str:
         out = f"{op.lower()}_{len(nodes)}"
         nodes.append(helper.make_node(op, inputs, [out], **attrs))
@@ -100,14 +108,43 @@ def onnx_graph(policy: LearnedPolicy):
         x = node("Sub", [x, const("obs_mean", rms.mean)])
         x = node("Mul", [x, const("obs_scale", scale)])
         x = node("Clip", [x, const("obs_low", -vn.clip_obs), const("obs_high", vn.clip_obs)])
-    layers, tail = _network(policy)
-    for i, (op, params) in enumerate(layers):
-        if op == "Gemm":
-            x = node("Gemm", [x, const(f"w{i}", params[0]), const(f"b{i}", params[1])], transB=1)
-        elif op in ("LeakyRelu", "Elu"):
-            x = node(op, [x], alpha=float(params))
-        else:
-            x = node(op, [x])
+
+    def run(layers: list[tuple[str, Any]], x: str, name: str) -> str:
+        for i, (op, params) in enumerate(layers):
+            if op == "Gemm":
+                x = node("Gemm", [x, const(f"{name}w{i}", params[0]), const(f"{name}b{i}", params[1])], transB=1)
+            elif op in ("LeakyRelu", "Elu"):
+                x = node(op, [x], alpha=float(params))
+            else:
+                x = node(op, [x])
+        return x
+
+    extractor, layers, tail = _network(policy)
+    if extractor is not None:
+        # The station network's first layer, for every station at once, is one Gemm of the
+        # observation (each station's rows read its walls and the rest; its position goes into
+        # the bias); then stations are rows (Reshape), the rest of the network runs on them, and
+        # its outputs' least and most over the stations are joined to the rest of the observation.
+        first = extractor.encoder[0]
+        w, b = first.weight.detach().numpy(), first.bias.detach().numpy()
+        stations, others = extractor.station_idx.numpy(), extractor.other_idx.numpy()
+        positions = extractor.station_m.numpy()[:, 0]
+        hidden = w.shape[0]
+        wide, bias = np.zeros((len(stations) * hidden, n_obs), np.float32), np.zeros(len(stations) * hidden, np.float32)
+        for j, (left, right) in enumerate(stations):
+            rows = slice(j * hidden, (j + 1) * hidden)
+            wide[rows, left], wide[rows, right], wide[rows, others] = w[:, 0], w[:, 1], w[:, 3:]
+            bias[rows] = b + positions[j] * w[:, 2]
+        rest = node("Gemm", [x, const("pick_rest", np.eye(n_obs, dtype=np.float32)[others])], transB=1)
+        h = node("Gemm", [x, const("station_w", wide), const("station_b", bias)], transB=1)
+        h = node("Reshape", [h, ints("station_rows", [-1, hidden])])
+        deeper: list[tuple[str, Any]] = []
+        _layers(extractor.encoder[1:], deeper)
+        h = run(deeper, h, "station_")
+        h = node("Reshape", [h, ints("station_table", [-1, len(stations), hidden])])
+        least, most = node("ReduceMin", [h], axes=[1], keepdims=0), node("ReduceMax", [h], axes=[1], keepdims=0)
+        x = node("Concat", [least, most, rest], axis=1)
+    x = run(layers, x, "")
     low, high = space.low.astype(np.float32), space.high.astype(np.float32)
     if tail == "clip":
         x = node("Max", [node("Min", [x, const("act_high", high)]), const("act_low", low)])

@@ -56,14 +56,26 @@ def check_checkpoint(cfg: TrainConfig, path: str) -> None:
         )
 
 
+def policy_kwargs(cfg: TrainConfig) -> dict:
+    """``cfg``'s ``policy_kwargs`` for SB3: the activation and features extractor named by string
+    as their classes, the station extractor's arguments from the run's env."""
+    kwargs = copy.deepcopy(cfg.algo_kwargs.get("policy_kwargs") or {})
+    if "activation_fn" in kwargs:
+        kwargs["activation_fn"] = activation(kwargs["activation_fn"])
+    if "features_extractor_class" in kwargs:
+        from .networks import FEATURES, station_kwargs
+
+        spec = env_spec(build_env_config(None, **cfg.env))
+        kwargs["features_extractor_kwargs"] = station_kwargs(spec, **kwargs.get("features_extractor_kwargs", {}))
+        kwargs["features_extractor_class"] = FEATURES[kwargs["features_extractor_class"]]
+    return kwargs
+
+
 def build_model(cfg: TrainConfig, env, run_dir: Path | None):
     """The run's SB3 model on ``env`` (``MlpPolicy``, its seed, device and ``algo_kwargs``; TensorBoard logs in
     ``run_dir/tb``); ``ConfigError`` naming ``algo_kwargs`` if SB3 refuses them."""
     cls = algo_class(cfg.algo)
-    kwargs = copy.deepcopy(cfg.algo_kwargs)
-    policy_kwargs = kwargs.get("policy_kwargs") or {}
-    if "activation_fn" in policy_kwargs:
-        policy_kwargs["activation_fn"] = activation(policy_kwargs["activation_fn"])
+    kwargs = {**copy.deepcopy(cfg.algo_kwargs), "policy_kwargs": policy_kwargs(cfg)}
     try:
         return cls(
             "MlpPolicy",

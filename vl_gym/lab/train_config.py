@@ -97,8 +97,10 @@ def algo_class(algo: str):
     return {"ppo": PPO, "sac": SAC}[algo]
 
 
-# ``policy_kwargs.activation_fn`` by name (a TOML file cannot hold a torch class).
+# ``policy_kwargs.activation_fn`` and ``features_extractor_class`` by name (a TOML file cannot
+# hold a torch class; the extractors are vl_gym/lab/networks.py's).
 ACTIVATIONS = ("tanh", "relu", "elu", "leaky_relu")
+EXTRACTORS = ("stations",)
 
 
 def activation(name: str):
@@ -150,6 +152,20 @@ def _check_algo_kwargs(algo: str, kwargs: dict[str, Any]) -> None:
     fn = policy_kwargs.get("activation_fn", "tanh")
     if fn not in ACTIVATIONS:
         raise config_error("algo_kwargs.policy_kwargs.activation_fn", f"must be one of {ACTIVATIONS}, got {fn!r}")
+    key = "algo_kwargs.policy_kwargs.features_extractor"
+    extractor = policy_kwargs.get("features_extractor_class")
+    if extractor is not None and extractor not in EXTRACTORS:
+        raise config_error(f"{key}_class", f"must be one of {EXTRACTORS}, got {extractor!r}")
+    extra = policy_kwargs.get("features_extractor_kwargs")
+    if extra is not None:
+        if extractor is None:
+            raise config_error(f"{key}_kwargs", "needs features_extractor_class")
+        if not isinstance(extra, dict) or set(extra) - {"hidden", "layers"}:
+            raise config_error(f"{key}_kwargs", f"must be a table of `hidden` and `layers`, got {extra!r}")
+        for name, most in (("hidden", 1024), ("layers", 4)):
+            v = extra.get(name, 1)
+            if isinstance(v, bool) or not isinstance(v, int) or not 1 <= v <= most:
+                raise config_error(f"{key}_kwargs.{name}", f"must be an integer in [1, {most}], got {v!r}")
 
 
 def check_device(device: str, here: bool = False) -> None:
