@@ -217,7 +217,11 @@ def test_train_config_defaults_and_file():
     assert cfg.eval == EvalConfig(freq_steps=100_000, n_galleries=64, seed=1_000_000)
     assert cfg.env["gallery"] == {"kind": "random", "difficulty": 0.25, "difficulty_max": 1.0}
     assert len(cfg.env["sensing"]["stations_m"]) == 13
-    assert cfg.algo_kwargs["policy_kwargs"] == {"net_arch": [256, 256]}
+    assert cfg.algo_kwargs["policy_kwargs"] == {
+        "net_arch": [256, 256],
+        **STATIONS,
+        "features_extractor_kwargs": {"hidden": 32, "layers": 2},
+    }
 
 
 def test_nested_tables_merge_over_the_defaults(tmp_path):
