@@ -66,6 +66,13 @@ VARIANTS = {
         [],
         False,
     ),
+    "stations_32_relu": (
+        {},
+        {},
+        {"features_extractor_class": "stations", "features_extractor_kwargs": {"hidden": 32, "activation": "relu"}},
+        [],
+        False,
+    ),
     "stations_1x32_epochs_15": (
         {"epochs": 15},
         {},

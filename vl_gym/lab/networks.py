@@ -21,7 +21,8 @@ from torch import nn
 
 class StationPool(BaseFeaturesExtractor):
     """``stations``: each station's (left, right) observation indices; ``station_m``: its position
-    (m); ``hidden`` and ``layers``: the width and depth of the shared station network (tanh)."""
+    (m); ``hidden``, ``layers`` and ``activation``: the width, depth and activation of the shared
+    station network."""
 
     def __init__(
         self,
@@ -30,6 +31,7 @@ class StationPool(BaseFeaturesExtractor):
         station_m: list[float],
         hidden: int = 64,
         layers: int = 2,
+        activation: str = "tanh",
     ):
         n = observation_space.shape[0]
         taken = {i for pair in stations for i in pair}
@@ -38,8 +40,9 @@ class StationPool(BaseFeaturesExtractor):
         self.register_buffer("station_idx", th.tensor(stations, dtype=th.long))
         self.register_buffer("other_idx", th.tensor(others, dtype=th.long))
         self.register_buffer("station_m", th.tensor(station_m, dtype=th.float32).unsqueeze(-1))
-        deeper = [m for _ in range(layers - 1) for m in (nn.Linear(hidden, hidden), nn.Tanh())]
-        self.encoder = nn.Sequential(nn.Linear(3 + len(others), hidden), nn.Tanh(), *deeper)
+        act = {"tanh": nn.Tanh, "relu": nn.ReLU}[activation]
+        deeper = [m for _ in range(layers - 1) for m in (nn.Linear(hidden, hidden), act())]
+        self.encoder = nn.Sequential(nn.Linear(3 + len(others), hidden), act(), *deeper)
 
     def forward(self, obs: th.Tensor) -> th.Tensor:
         walls, rest = obs[:, self.station_idx], obs[:, self.other_idx]
@@ -50,7 +53,7 @@ class StationPool(BaseFeaturesExtractor):
         return th.cat([h.min(1).values, h.max(1).values, rest], -1)
 
 
-def station_kwargs(spec: dict[str, Any], hidden: int = 64, layers: int = 2) -> dict[str, Any]:
+def station_kwargs(spec: dict[str, Any], hidden: int = 64, layers: int = 2, activation: str = "tanh") -> dict[str, Any]:
     """:class:`StationPool`'s arguments for an env of interface ``spec`` (``vl_gym.env_spec``)."""
     entries = [(i, o) for i, o in enumerate(spec["observation"]) if o["station_m"] is not None]
     by_station: dict[int, list[int]] = {}
@@ -58,7 +61,7 @@ def station_kwargs(spec: dict[str, Any], hidden: int = 64, layers: int = 2) -> d
         by_station.setdefault(o["index"], []).append(i)
     stations = [by_station[k] for k in sorted(by_station)]
     station_m = [spec["observation"][pair[0]]["station_m"] for pair in stations]
-    return {"stations": stations, "station_m": station_m, "hidden": hidden, "layers": layers}
+    return {"stations": stations, "station_m": station_m, "hidden": hidden, "layers": layers, "activation": activation}
 
 
 FEATURES = {"stations": StationPool}

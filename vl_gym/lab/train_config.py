@@ -160,8 +160,10 @@ def _check_algo_kwargs(algo: str, kwargs: dict[str, Any]) -> None:
     if extra is not None:
         if extractor is None:
             raise config_error(f"{key}_kwargs", "needs features_extractor_class")
-        if not isinstance(extra, dict) or set(extra) - {"hidden", "layers"}:
-            raise config_error(f"{key}_kwargs", f"must be a table of `hidden` and `layers`, got {extra!r}")
+        if not isinstance(extra, dict) or set(extra) - {"hidden", "layers", "activation"}:
+            raise config_error(f"{key}_kwargs", f"must be a table of `hidden`, `layers`, `activation`, got {extra!r}")
+        if extra.get("activation", "tanh") not in ("tanh", "relu"):
+            raise config_error(f"{key}_kwargs.activation", f"must be 'tanh' or 'relu', got {extra['activation']!r}")
         for name, most in (("hidden", 1024), ("layers", 4)):
             v = extra.get(name, 1)
             if isinstance(v, bool) or not isinstance(v, int) or not 1 <= v <= most:
