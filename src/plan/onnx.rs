@@ -171,10 +171,18 @@ impl Graph {
     }
 }
 
+/// A node attribute's value, as far as the export writes them: a float, an int or a list of ints.
+#[derive(Default)]
+struct Attribute {
+    float: Option<f32>,
+    int: Option<i64>,
+    ints: Vec<i64>,
+}
+
 /// One node as a step: its operator (attributes read), input names and output name.
 fn node_step(node: &[u8]) -> Result<(Op, Vec<String>, String), String> {
     let (mut ins, mut outs, mut op_type, mut domain) = (vec![], vec![], String::new(), String::new());
-    let mut attrs: HashMap<String, (Option<f32>, Option<i64>, Vec<i64>)> = HashMap::new();
+    let mut attrs: HashMap<String, Attribute> = HashMap::new();
     for f in fields(node)? {
         match f {
             (1, Field::Bytes(s)) => ins.push(text(s)?),
@@ -182,18 +190,18 @@ fn node_step(node: &[u8]) -> Result<(Op, Vec<String>, String), String> {
             (4, Field::Bytes(s)) => op_type = text(s)?,
             (7, Field::Bytes(s)) => domain = text(s)?,
             (5, Field::Bytes(a)) => {
-                let (mut name, mut float, mut int, mut ints) = (String::new(), None, None, vec![]);
+                let (mut name, mut attr) = (String::new(), Attribute::default());
                 for f in fields(a)? {
                     match f {
                         (1, Field::Bytes(s)) => name = text(s)?,
-                        (2, Field::Fixed32(v)) => float = Some(f32::from_bits(v)),
-                        (3, Field::Varint(v)) => int = Some(v as i64),
-                        (8, Field::Varint(v)) => ints.push(v as i64),
-                        (8, Field::Bytes(p)) => ints.extend(packed_varints(p)?.into_iter().map(|v| v as i64)),
+                        (2, Field::Fixed32(v)) => attr.float = Some(f32::from_bits(v)),
+                        (3, Field::Varint(v)) => attr.int = Some(v as i64),
+                        (8, Field::Varint(v)) => attr.ints.push(v as i64),
+                        (8, Field::Bytes(p)) => attr.ints.extend(packed_varints(p)?.into_iter().map(|v| v as i64)),
                         _ => {}
                     }
                 }
-                attrs.insert(name, (float, int, ints));
+                attrs.insert(name, attr);
             }
             _ => {}
         }
@@ -202,10 +210,10 @@ fn node_step(node: &[u8]) -> Result<(Op, Vec<String>, String), String> {
         return Err(format!("operator {op_type:?} of domain {domain:?} is not one vl-gym export writes"));
     }
     let [out] = <[String; 1]>::try_from(outs).map_err(|_| format!("a {op_type} node without exactly one output"))?;
-    let float = |k: &str, default: f32| attrs.get(k).and_then(|a| a.0).unwrap_or(default);
-    let int = |k: &str, default: i64| attrs.get(k).and_then(|a| a.1).unwrap_or(default);
+    let float = |k: &str, default: f32| attrs.get(k).and_then(|a| a.float).unwrap_or(default);
+    let int = |k: &str, default: i64| attrs.get(k).and_then(|a| a.int).unwrap_or(default);
     let flag = |k: &str| int(k, 0) != 0;
-    let one_axis = || match attrs.get("axes").map(|a| a.2.as_slice()) {
+    let one_axis = || match attrs.get("axes").map(|a| a.ints.as_slice()) {
         Some(&[axis]) => Ok(axis),
         _ => Err(format!("{op_type} other than over one axis (`axes` of one entry) is not one vl-gym export writes")),
     };
@@ -235,7 +243,7 @@ fn node_step(node: &[u8]) -> Result<(Op, Vec<String>, String), String> {
         "Reshape" => Op::Reshape,
         "ReduceMin" => Op::ReduceMin { axis: one_axis()?, keep: int("keepdims", 1) != 0 },
         "ReduceMax" => Op::ReduceMax { axis: one_axis()?, keep: int("keepdims", 1) != 0 },
-        "Concat" => Op::Concat { axis: attrs.get("axis").and_then(|a| a.1).ok_or("Concat without its axis")? },
+        "Concat" => Op::Concat { axis: attrs.get("axis").and_then(|a| a.int).ok_or("Concat without its axis")? },
         other => return Err(format!("operator {other:?} is not one vl-gym export writes")),
     };
     Ok((op, ins, out))
