@@ -73,6 +73,13 @@ VARIANTS = {
         [],
         False,
     ),
+    "stations_32_head_128": (
+        {},
+        {},
+        {"net_arch": [128, 128], "features_extractor_class": "stations", "features_extractor_kwargs": {"hidden": 32}},
+        [],
+        False,
+    ),
     "stations_1x32_epochs_15": (
         {"epochs": 15},
         {},
