@@ -296,7 +296,7 @@ def test_bad_training_configs(tmp_path):
             "algo_kwargs.policy_kwargs.features_extractor_kwargs.hidden",
         ),
         (
-            {"algo_kwargs": {"policy_kwargs": {**STATIONS, "features_extractor_kwargs": {"activation": "elu"}}}},
+            {"algo_kwargs": {"policy_kwargs": {**STATIONS, "features_extractor_kwargs": {"activation": "swish"}}}},
             "algo_kwargs.policy_kwargs.features_extractor_kwargs.activation",
         ),
         ({"algo": "sac", "imitation": {"iterations": 1}}, "imitation"),

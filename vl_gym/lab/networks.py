@@ -18,6 +18,8 @@ from gymnasium import spaces
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 from torch import nn
 
+from .train_config import activation as activation_class
+
 
 class StationPool(BaseFeaturesExtractor):
     """``stations``: each station's (left, right) observation indices; ``station_m``: its position
@@ -40,7 +42,7 @@ class StationPool(BaseFeaturesExtractor):
         self.register_buffer("station_idx", th.tensor(stations, dtype=th.long))
         self.register_buffer("other_idx", th.tensor(others, dtype=th.long))
         self.register_buffer("station_m", th.tensor(station_m, dtype=th.float32).unsqueeze(-1))
-        act = {"tanh": nn.Tanh, "relu": nn.ReLU}[activation]
+        act = activation_class(activation)
         deeper = [m for _ in range(layers - 1) for m in (nn.Linear(hidden, hidden), act())]
         self.encoder = nn.Sequential(nn.Linear(3 + len(others), hidden), act(), *deeper)
 
@@ -55,10 +57,10 @@ class StationPool(BaseFeaturesExtractor):
 
 def station_kwargs(spec: dict[str, Any], hidden: int = 64, layers: int = 2, activation: str = "tanh") -> dict[str, Any]:
     """:class:`StationPool`'s arguments for an env of interface ``spec`` (``vl_gym.env_spec``)."""
-    entries = [(i, o) for i, o in enumerate(spec["observation"]) if o["station_m"] is not None]
     by_station: dict[int, list[int]] = {}
-    for i, o in entries:
-        by_station.setdefault(o["index"], []).append(i)
+    for i, o in enumerate(spec["observation"]):
+        if o["station_m"] is not None:
+            by_station.setdefault(o["index"], []).append(i)
     stations = [by_station[k] for k in sorted(by_station)]
     station_m = [spec["observation"][pair[0]]["station_m"] for pair in stations]
     return {"stations": stations, "station_m": station_m, "hidden": hidden, "layers": layers, "activation": activation}

@@ -162,8 +162,8 @@ def _check_algo_kwargs(algo: str, kwargs: dict[str, Any]) -> None:
             raise config_error(f"{key}_kwargs", "needs features_extractor_class")
         if not isinstance(extra, dict) or set(extra) - {"hidden", "layers", "activation"}:
             raise config_error(f"{key}_kwargs", f"must be a table of `hidden`, `layers`, `activation`, got {extra!r}")
-        if extra.get("activation", "tanh") not in ("tanh", "relu"):
-            raise config_error(f"{key}_kwargs.activation", f"must be 'tanh' or 'relu', got {extra['activation']!r}")
+        if extra.get("activation", "tanh") not in ACTIVATIONS:
+            raise config_error(f"{key}_kwargs.activation", f"must be one of {ACTIVATIONS}, got {extra['activation']!r}")
         for name, most in (("hidden", 1024), ("layers", 4)):
             v = extra.get(name, 1)
             if isinstance(v, bool) or not isinstance(v, int) or not 1 <= v <= most:
