@@ -79,9 +79,10 @@ py-test: install
 py-test-fast: install
 	$(PY) -m pytest -q -n auto --dist loadgroup -m "not slow"
 
-# Property tests for longer: fresh cases of tests/properties.rs for FUZZ_SECONDS (the case
-# counts are printed), then tests/python/test_properties.py with FUZZ_EXAMPLES examples each.
-FUZZ_SECONDS  ?= 60
+# Property tests for longer: fresh cases of tests/properties.rs for FUZZ_SECONDS on a thread
+# per core (the case counts are printed: 40 s on two cores drew more than 60 s on one did),
+# then tests/python/test_properties.py with FUZZ_EXAMPLES examples each.
+FUZZ_SECONDS  ?= 40
 FUZZ_EXAMPLES ?= 400
 fuzz: install
 	$(STAGE)

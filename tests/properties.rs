@@ -9,7 +9,7 @@
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngAlgorithm, TestCaseError, TestRng, TestRunner};
 use serde_json::{Value, json};
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 use vl_gym::task::config::EnvConfig;
 use vl_gym::task::env::{GalleryEnv, INFO_KEYS, StepError, Task};
@@ -282,45 +282,53 @@ proptest! {
     }
 }
 
-/// The same properties, fresh cases until `VL_GYM_FUZZ_SECONDS` have passed (default 30),
-/// with shrinking on failure; prints the case counts.
+/// The same properties, fresh cases until `VL_GYM_FUZZ_SECONDS` have passed (default 30), on
+/// a thread per core, with shrinking on failure; prints the case counts. Round r's cases are
+/// seeded by r, whichever thread runs it.
 #[test]
 #[ignore = "a long run: VL_GYM_FUZZ_SECONDS=60 cargo test --release --test properties -- --ignored"]
 fn fuzz() {
     let budget = std::env::var("VL_GYM_FUZZ_SECONDS").ok().and_then(|s| s.parse().ok()).unwrap_or(30.0);
     let (start, deadline) = (Instant::now(), Duration::from_secs_f64(budget));
-    let mut counts = [0u64; 3];
-    let mut round = 0u64;
-    while start.elapsed() < deadline {
-        let mut seed = [0u8; 32];
-        seed[..8].copy_from_slice(&round.to_le_bytes());
-        let mut runner = TestRunner::new_with_rng(config(32), TestRng::from_seed(RngAlgorithm::ChaCha, &seed));
-        let which = (round % 3) as usize;
-        let result = match which {
-            0 => runner
-                .run(&(perturbed(), any::<u64>()), |((cfg, keys), s)| config_property(cfg, keys, s))
-                .map_err(|e| e.to_string()),
-            1 => runner
-                .run(&(any::<u64>(), gallery_choice(), prop::collection::vec(action(act_dim()), 1..60)), |(s, g, a)| {
-                    action_property(s, g, a)
-                })
-                .map_err(|e| e.to_string()),
-            _ => runner
-                .run(&batch_case(), |(b, th, m, s, mask)| batch_property(b, th, m, s, mask))
-                .map_err(|e| e.to_string()),
-        };
-        if let Err(e) = result {
-            panic!("fuzz round {round} failed: {e}");
+    let counts = [AtomicU64::new(0), AtomicU64::new(0), AtomicU64::new(0)];
+    let (next, failed) = (AtomicU64::new(0), AtomicBool::new(false));
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let fly = || {
+        while start.elapsed() < deadline && !failed.load(Ordering::Relaxed) {
+            let round = next.fetch_add(1, Ordering::Relaxed);
+            let mut seed = [0u8; 32];
+            seed[..8].copy_from_slice(&round.to_le_bytes());
+            let mut runner = TestRunner::new_with_rng(config(32), TestRng::from_seed(RngAlgorithm::ChaCha, &seed));
+            let which = (round % 3) as usize;
+            let result = match which {
+                0 => runner
+                    .run(&(perturbed(), any::<u64>()), |((cfg, keys), s)| config_property(cfg, keys, s))
+                    .map_err(|e| e.to_string()),
+                1 => runner
+                    .run(
+                        &(any::<u64>(), gallery_choice(), prop::collection::vec(action(act_dim()), 1..60)),
+                        |(s, g, a)| action_property(s, g, a),
+                    )
+                    .map_err(|e| e.to_string()),
+                _ => runner
+                    .run(&batch_case(), |(b, th, m, s, mask)| batch_property(b, th, m, s, mask))
+                    .map_err(|e| e.to_string()),
+            };
+            if let Err(e) = result {
+                failed.store(true, Ordering::Relaxed);
+                panic!("fuzz round {round} failed: {e}");
+            }
+            counts[which].fetch_add(32, Ordering::Relaxed);
         }
-        counts[which] += 32;
-        round += 1;
-    }
+    };
+    std::thread::scope(|s| (0..threads).for_each(|_| drop(s.spawn(fly))));
+    let count = |i: usize| counts[i].load(Ordering::Relaxed);
     println!(
-        "fuzz: {} config ({} accepted and run), {} action and {} batch cases in {:.0} s, no failure",
-        counts[0],
+        "fuzz: {} config ({} accepted and run), {} action and {} batch cases in {:.0} s on {threads} threads, no failure",
+        count(0),
         ACCEPTED.load(Ordering::Relaxed),
-        counts[1],
-        counts[2],
+        count(1),
+        count(2),
         start.elapsed().as_secs_f64()
     );
 }
