@@ -73,7 +73,7 @@ def test_rl_zoo3_hyperparams_load_and_train(tmp_path):
     assert list(tmp_path.glob("ppo/*/vl_gym-Gallery3Link-v0.zip"))
 
 
-def _tiny_sweep(tmp_path, address=None, adversarial=0) -> list[dict]:
+def _tiny_sweep(tmp_path, address=None, adversarial=0, seeds=(0, 1)) -> list[dict]:
     from vl_gym.lab.sweep import sweep
 
     cfg = tmp_path / "sweep.toml"
@@ -94,7 +94,7 @@ checkpoint_freq_steps = 100000
 "imitation.steps_per_iteration" = 256
 "imitation.epochs" = 1
 [grid]
-seed = [0, 1]
+seed = {list(seeds)}
 [evaluate]
 n_galleries = 1
 difficulties = [0.5]
@@ -103,7 +103,7 @@ adversarial = {adversarial}
 """)
     table = sweep(cfg, address=address, runs_dir=str(tmp_path / "runs"))
     rows = list(csv.DictReader(open(table)))
-    assert sorted(r["seed"] for r in rows) == ["0", "1"]
+    assert sorted(r["seed"] for r in rows) == [str(s) for s in seeds]
     for key in ("suite/success", "random/success", "random/necks_d=0.5/success"):
         assert all(0.0 <= float(r[key]) <= 1.0 for r in rows), key
     assert all(r["time/vs_geometric"] != "" and r["paper/collisions"] in ("0.0", "1.0") for r in rows)
@@ -149,7 +149,7 @@ def test_sweep_on_a_running_cluster(tmp_path):
     ]
     subprocess.run(start, check=True, capture_output=True, timeout=120)
     try:
-        _tiny_sweep(tmp_path, address=f"127.0.0.1:{port}")
+        _tiny_sweep(tmp_path, address=f"127.0.0.1:{port}", seeds=(0,))  # one trial: the address path
     finally:
         subprocess.run([*ray, "stop", "--force"], capture_output=True, timeout=120)
 
