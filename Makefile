@@ -6,7 +6,7 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 OUT    ?= reproduce
 
-.PHONY: main study test install lint rust-test py-test py-test-fast fuzz wheel-smoke reproduce bench clean
+.PHONY: main study test install lint lint-rust lint-python rust-test py-test py-test-fast fuzz wheel-smoke reproduce bench clean
 
 # Packages are installed with uv: its cache is hard-linked into both venvs (.venv and the
 # wheel's), so PyTorch's several GB sit on disk once, and it fetches in parallel.
@@ -52,11 +52,17 @@ reproduce: install
 	$(VENV)/bin/vl-gym reproduce --out $(OUT)
 
 # Formatting, lints (no module uses another's private names: tools/check_private_names.py) and
-# the extension's type stub against the built module.
+# the extension's type stub against the built module. The Python half (the stub check: mypy,
+# half a minute on one core) runs beside clippy's build.
 lint: install
 	$(STAGE)
+	$(MAKE) --no-print-directory -j2 lint-rust lint-python
+
+lint-rust:
 	cargo fmt --check
 	cargo clippy --all-targets --features python -- -D warnings
+
+lint-python: install
 	$(VENV)/bin/ruff check .
 	$(VENV)/bin/ruff format --check .
 	$(PY) tools/check_private_names.py
