@@ -48,6 +48,8 @@ VARIANTS = {
     "replay_0.5": ({"replay_failures": 0.5}, {}, {}, [], False),
     "replay_0.5_mutants_0.5": ({"replay_failures": 0.5, "mutant_share": 0.5}, {}, {}, [], False),
     "epochs_60": ({"epochs": 60}, {}, {}, [], False),
+    "epochs_20": ({"epochs": 20}, {}, {}, [], False),
+    "epochs_15": ({"epochs": 15}, {}, {}, [], False),
     "net_512": ({}, {}, {"net_arch": [512, 512]}, [], False),
     "sweep_0.02": ({}, {}, {}, [], False),
     "lead_0.3": ({"lead_m": 0.3}, {}, {}, [], False),
