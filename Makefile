@@ -24,10 +24,12 @@ STAMP  := $(VENV)/.installed
 STAGE   = @echo "== $@ at $$(date +%T)"
 
 # Builds the Rust extension (release) and installs vl-gym with its test extras, editable;
-# again only when the Rust sources or the package metadata change.
+# again only when the Rust sources or the package metadata change. Bytecode is compiled at
+# install (uv does not by default): where PYTHONDONTWRITEBYTECODE is set, every process would
+# otherwise compile the modules it imports (PyTorch's thousands) afresh.
 $(STAMP): $(UV) pyproject.toml Cargo.toml $(shell find src -name '*.rs') $(wildcard configs/scenarios/*.toml)
 	$(STAGE)
-	$(UV) pip install --python $(PY) -e ".[test]"
+	$(UV) pip install --python $(PY) --compile-bytecode -e ".[test]"
 	touch $@
 
 install: $(STAMP)
