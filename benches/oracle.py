@@ -1,7 +1,7 @@
 """The search-based oracle against the map heuristic and GeometricPlanner, nominally, with the
 default training run's env config: success on the suite and on random galleries of every
 family at difficulties 0, 0.5 and 1 (seeds from 3,000,000 up, disjoint from training's and the
-evaluation's), time to exit against the top-speed bound, coverage across the corridor, and
+evaluation's), time to exit against the time bound, coverage across the corridor, and
 the oracle's planning time per gallery; with ``--adversarial N``, also N certified mutants of
 the suite's and random galleries (``vl_gym.lab.adversarial``). For every gallery the oracle
 fails, the certificate's verdict and margin there.

@@ -108,6 +108,7 @@ fn course_dict<'py>(py: Python<'py>, c: &Course) -> PyResult<Bound<'py, PyDict>>
     d.set_item("centerline", c.centerline().iter().map(|p| [p.x, p.y]).collect::<Vec<_>>())?;
     d.set_item("start_s", c.start_s)?;
     d.set_item("exit_s", c.exit_s)?;
+    d.set_item("shortest_way_m", crate::world::bound::shortest_way_bound(c))?;
     Ok(d)
 }
 

@@ -6,7 +6,10 @@ pass an obstacle gallery. The policy schedules what the paper's Eqs. 13-15 hard-
 - **Step**: the action is held for ``frame_skip`` simulator steps (default 10 x 0.01 s).
 - **Action** (float32 in [-1, 1]): forward speed (-1 -> ``limits.min_speed_mps``, +1 ->
   ``limits.max_speed_mps``, default 0..0.4 m/s), lateral speed (+-0.2 m/s), heading rate
-  (+-45 deg/s), and one rate per joint angle (+-40 deg/s), integrated into the reference;
+  (+-45 deg/s), and one rate per joint angle (+-40 deg/s), integrated into the reference. The
+  reference's velocity is limited as a vector: forward and lateral speed together never exceed
+  ``limits.max_speed_mps`` (both are scaled down alike), so crabbing is no faster than flying
+  straight, and start-to-exit length over that speed is a bound on the time to exit;
   joint angles clamp to [theta_min (60 deg), 180 deg]. The heading is the direction of travel
   (the arrow's tip points along it); the attitude follows Eq. 14, psi = h + pi - theta_1/2.
 - **Observation** (float32): see ``env.observation_names`` -- metres to the exit, lateral offset,

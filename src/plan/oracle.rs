@@ -386,11 +386,12 @@ struct Command {
 }
 
 impl Command {
-    /// Whether it is within `share` of every action limit.
+    /// Whether it is within `share` of every action limit, the speed as a vector as the env
+    /// limits it (forward and lateral together).
     fn within(&self, lay: &Layout, share: f64) -> bool {
         let over = |v: f64, max: f64| v.abs() > share * max * (1.0 + SLACK) + 1e-12;
         self.speed >= lay.speed_range.0 - 1e-9
-            && self.speed <= share * lay.speed_range.1 * (1.0 + SLACK) + 1e-12
+            && !over(self.speed.hypot(self.lateral), lay.speed_range.1)
             && !over(self.lateral, lay.lat_max)
             && !over(self.turn, lay.turn_max)
             && !over(self.joint_rate, lay.rate_max)

@@ -29,7 +29,8 @@ const MAX_WEIGHT: f64 = 1e6;
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ActionLimits {
-    /// Forward speed at action +1 (m/s). Default 0.4.
+    /// Forward speed at action +1 (m/s), and the limit of the reference's speed as a vector:
+    /// forward and lateral speed together are scaled down to it. Default 0.4.
     pub max_speed_mps: f64,
     /// Forward speed at action −1 (m/s). Default 0 (no reversing).
     pub min_speed_mps: f64,

@@ -410,7 +410,10 @@ impl EnvSpec {
     }
 
     /// Decodes an action (each value in [−1, 1]) into `cmd` in table order: every entry scales
-    /// its values and writes its own field.
+    /// its values and writes its own field. Then the reference's velocity is limited as a
+    /// vector, as a robot's is: where forward and lateral speed together exceed
+    /// `limits.max_speed_mps`, both are scaled down by the same factor (the direction kept), so
+    /// no action moves the reference faster than that.
     pub fn decode_action(&self, action: &[f32], cmd: &mut Command) {
         let mut i = 0;
         for e in ACTION {
@@ -421,6 +424,11 @@ impl EnvSpec {
             }
         }
         debug_assert_eq!(i, action.len());
+        let norm = cmd.speed.hypot(cmd.lateral);
+        if norm > self.limits.max_speed_mps {
+            let k = self.limits.max_speed_mps / norm;
+            (cmd.speed, cmd.lateral) = (cmd.speed * k, cmd.lateral * k);
+        }
     }
 
     /// Writes the observation row in table order, each value clipped to its bounds.
@@ -487,5 +495,18 @@ mod tests {
         assert_eq!(INFO_KEYS.len(), spec.info_dim());
         let (lo, hi) = spec.observation_bounds();
         assert!(lo.iter().zip(&hi).all(|(l, h)| l < h));
+    }
+
+    #[test]
+    fn the_reference_velocity_is_limited_as_a_vector() {
+        let spec = EnvSpec::new(&EnvConfig::default(), 1);
+        let mut cmd = Command::new(1);
+        // Full forward and full lateral: 0.4 and 0.2 m/s one by one, 0.447 m/s together.
+        spec.decode_action(&[1.0, 1.0, 0.0, 0.0], &mut cmd);
+        assert!((cmd.speed.hypot(cmd.lateral) - 0.4).abs() < 1e-12, "{cmd:?}");
+        assert!((cmd.speed - 2.0 * cmd.lateral).abs() < 1e-12, "the direction is kept: {cmd:?}");
+        // Within the limit nothing is scaled.
+        spec.decode_action(&[0.0, -1.0, 0.0, 0.0], &mut cmd);
+        assert_eq!((cmd.speed, cmd.lateral), (0.2, -0.2));
     }
 }

@@ -1,6 +1,7 @@
 //! Where the agents fly: walls and their queries (clearance, collisions, look-ahead rays)
 //! and courses (a gallery with a centre line, start and exit), fixed or generated.
 
+pub mod bound;
 pub mod build;
 pub(crate) mod centreline;
 pub mod config;

@@ -382,8 +382,9 @@ def _report(model, result, by_set, by_stratum, rows_by, names, planners, n_galle
         "",
         f"Time to exit relative to GeometricPlanner's, on the galleries both pass: {ratio}.",
         "",
-        "Time to exit relative to the top-speed bound (start-to-exit length over `limits.max_speed_mps`, which no "
-        f"planner can beat), over each planner's successes: {bound}.",
+        "Time to exit relative to the time bound (a lower bound on the shortest way from start to exit over "
+        "`limits.max_speed_mps`, the reference's top speed as a vector: no planner can beat it), over each "
+        f"planner's successes: {bound}.",
         "",
     ]
     lines += [

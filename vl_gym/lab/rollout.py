@@ -45,9 +45,10 @@ def run_batch(
     change = np.zeros(n)
     prev = np.zeros((n, env.action_space.shape[0]), np.float32)
     rows: list[dict] = [{} for _ in range(n)]
-    # No planner reaches the exit sooner than start-to-exit length over the top speed.
+    # No planner reaches the exit sooner: the shortest way from start to exit (a lower bound on
+    # it, src/world/bound.rs) at the reference's top speed, which the env limits as a vector.
     v_max = env.config["limits"]["max_speed_mps"]
-    bound = [(c["exit_s"] - c["start_s"]) / v_max for c in map(env.course, range(n))]
+    bound = [c["shortest_way_m"] / v_max for c in map(env.course, range(n))]
     cfg = env.config  # what a figure needs to draw the formation: disc radius, links, joint range
     shape = {
         "radius_m": cfg["agents"]["radius_m"],
