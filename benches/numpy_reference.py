@@ -223,6 +223,9 @@ class NumpyGallery:
         a = np.clip(action.astype(np.float64), -1, 1)
         speed = self.vmin + 0.5 * (a[:, 0] + 1) * (self.vmax - self.vmin)
         lat, turn = a[:, 1] * self.lat, a[:, 2] * self.turn
+        # The reference's speed is limited as a vector (forward and lateral scaled alike).
+        over = np.hypot(speed, lat) / self.vmax
+        speed, lat = np.where(over > 1, speed / over, speed), np.where(over > 1, lat / over, lat)
         jrate = a[:, 3:] * self.jrate
         track = np.zeros(self.B)
         for _ in range(self.skip):

@@ -1,14 +1,9 @@
-"""The core's planners against the Python planners they replaced: the actions of 126 seeded
-episodes flown by each Python planner (``tests/fixtures/planners.npz``, see
-``tests/fixtures/record_planners.py``) are replayed, and at every state on the way the core
-planner is asked again.
-
-PaperSchedule and GeometricPlanner reproduce every action bit for bit. CentreLinePlanner (the
-oracle of then) projects the
-tip onto the centre line with the course's own projection (the Python copy did it in float64
-from the vertices; the course stores segment lengths and directions as float32), so a few of
-its actions differ in the last bits: at most 1e-5 here. Its speed rule has let small folds and
-shifts pass since (``fold_slack_deg``, ``shift_slack``); the replay turns that off (``RULE_THEN``)."""
+"""The analytic planners against their recording: the actions of 126 seeded episodes flown by
+each planner (``tests/fixtures/planners.npz``, see ``tests/fixtures/record_planners.py``) are
+replayed, and at every state on the way the planner is asked again and must answer bit for bit.
+The recording was first made by the Python planners the core's replaced (the core matched them
+to the bit, CentreLinePlanner within float32 rounding); it was made again by the core's when
+the reference's speed came to be limited as a vector, which changed every episode."""
 
 import sys
 from pathlib import Path
@@ -18,11 +13,10 @@ import pytest
 
 FIXTURES = Path(__file__).resolve().parents[1] / "fixtures"
 sys.path.insert(0, str(FIXTURES))
-from record_planners import PLANNERS, RECORDED_AS, env_for  # noqa: E402
+from record_planners import PLANNERS, env_for  # noqa: E402
 
 RECORDING = np.load(FIXTURES / "planners.npz")
 EPISODES = [e.split("|") for e in RECORDING["episodes"]]
-RULE_THEN = {"centreline": {"fold_slack_deg": 0.0, "shift_slack": 0.0}}
 
 
 def replay(planner: str) -> tuple[int, int, float]:
@@ -31,9 +25,9 @@ def replay(planner: str) -> tuple[int, int, float]:
     worst = 0.0
     for e, (config, gallery, seed) in enumerate(EPISODES):
         env = env_for(config, gallery)
-        policy = PLANNERS[planner](env, **RULE_THEN.get(planner, {}))
+        policy = PLANNERS[planner](env)
         obs, _ = env.reset(seed=int(seed))
-        for recorded in RECORDING[f"{RECORDED_AS.get(planner, planner)}/{e}"]:
+        for recorded in RECORDING[f"{planner}/{e}"]:
             action, _ = policy.predict(obs)
             same += int((action.view(np.uint32) == recorded.view(np.uint32)).sum())
             total += action.size
@@ -42,15 +36,10 @@ def replay(planner: str) -> tuple[int, int, float]:
     return same, total, worst
 
 
-@pytest.mark.parametrize("planner", ["paper", "geometric"])
-def test_observation_planners_reproduce_every_recorded_action_bit_for_bit(planner):
+@pytest.mark.parametrize("planner", ["paper", "geometric", "centreline"])
+def test_planners_reproduce_every_recorded_action_bit_for_bit(planner):
     same, total, worst = replay(planner)
     assert total > 100_000 and same == total, f"{total - same} of {total} differ, by up to {worst}"
-
-
-def test_the_centre_line_planner_reproduces_its_recorded_actions_within_float32_rounding():
-    same, total, worst = replay("centreline")
-    assert total > 100_000 and same >= 0.995 * total and worst <= 1e-5, (same, total, worst)
 
 
 @pytest.mark.parametrize(
