@@ -6,7 +6,7 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 OUT    ?= reproduce
 
-.PHONY: main study test install lint lint-rust lint-python rust-test py-test py-test-fast fuzz wheel-smoke reproduce bench clean
+.PHONY: main study test install lint lint-rust lint-python docs rust-test py-test py-test-fast fuzz wheel-smoke reproduce bench clean
 
 # Packages are installed with uv: its cache is hard-linked into both venvs (.venv and the
 # wheel's), so PyTorch's several GB sit on disk once, and it fetches in parallel.
@@ -23,7 +23,7 @@ STAMP  := $(VENV)/.installed
 # The first line of each long stage: its name and the clock, so a log shows where the time went.
 STAGE   = @echo "== $@ at $$(date +%T)"
 
-# Builds the Rust extension (release) and installs vl-gym with its test extras, editable;
+# Builds the Rust extension (release) and installs vl-gym with its test extras (the docs' included), editable;
 # again only when the Rust sources or the package metadata change. Bytecode is compiled at
 # install (uv does not by default): where PYTHONDONTWRITEBYTECODE is set, every process would
 # otherwise compile the modules it imports (PyTorch's thousands) afresh.
@@ -70,6 +70,13 @@ lint-python: install
 	$(PY) tools/check_private_names.py
 	$(PY) -m mypy.stubtest vl_gym._core
 
+# The docs site (mkdocs.yml, docs/) into site/: the interface, config-key and command pages are
+# generated from the package at build time (docs/gen_pages.py); any warning is an error.
+docs: install
+	$(STAGE)
+	NO_MKDOCS_2_WARNING=1 $(VENV)/bin/mkdocs build --strict --site-dir site
+	@echo "docs: site/index.html"
+
 # The recording and the lane tests again with the baseline build of the simulator steps (AVX2
 # off), so both builds run here.
 rust-test:
@@ -111,8 +118,8 @@ wheel-smoke: install
 	$(PY) tests/wheel_smoke.py --record $(WHEELS)/episode.npz
 	cd $(WHEELS) && $(CURDIR)/$(WHEEL_VENV)/bin/python $(CURDIR)/tests/wheel_smoke.py --compare episode.npz
 
-# The whole test suite: checks, Rust (no Python needed), Python, a bounded fuzz run, then the wheel.
-test: lint rust-test py-test fuzz wheel-smoke
+# The whole test suite: checks, the docs, Rust (no Python needed), Python, a bounded fuzz run, then the wheel.
+test: lint docs rust-test py-test fuzz wheel-smoke
 	$(STAGE)
 
 # Throughput: Rust core rows, then the native vector env against SyncVectorEnv.
@@ -121,4 +128,4 @@ bench: install
 	$(PY) benches/compare.py
 
 clean:
-	rm -rf $(VENV) $(WHEEL_VENV) target $(OUT)
+	rm -rf $(VENV) $(WHEEL_VENV) target site $(OUT)

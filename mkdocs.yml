@@ -2,6 +2,8 @@ site_name: vl-gym
 site_description: Virtual-linkage formation control, a Rust simulator behind Gymnasium environments
 docs_dir: docs
 site_dir: site
+# Plain .html links, so that the built site also reads from disk (file://).
+use_directory_urls: false
 # The generator and the hooks are code, not pages; the example gallery is kept for download.
 exclude_docs: |
   *.py
@@ -15,6 +17,9 @@ theme:
     - content.code.copy
   palette:
     primary: indigo
+
+extra_css:
+  - stylesheets/extra.css
 
 hooks:
   - docs/hooks.py
@@ -35,6 +40,9 @@ plugins:
             separate_signature: true
             filters: ["!^_"]
             heading_level: 2
+            inherited_members: true
+            show_bases: false
+            merge_init_into_class: true
 
 markdown_extensions:
   - admonition

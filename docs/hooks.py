@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import importlib.util
 import logging
+import re
 from pathlib import Path
 
 from mkdocs.structure.files import File
@@ -26,8 +27,7 @@ GEN = _generator()
 
 
 def on_config(config):
-    """The generated sections go after the hand-written pages, before the last one (the index of
-    links stays first)."""
+    """The generated sections go after the hand-written pages of ``mkdocs.yml``'s nav."""
     config["nav"] = [*config["nav"], *GEN.nav()]
     return config
 
@@ -37,3 +37,13 @@ def on_files(files, config):
     for path, text in GEN.pages().items():
         files.append(File.generated(config, path, content=text))
     return files
+
+
+# The docstrings cross-reference in Sphinx's roles (:func:`x`); Markdown renders the role's name
+# as text before the code span, so it goes.
+ROLE = re.compile(r":(?:py:)?(?:class|func|meth|mod|attr|data|exc|obj):(?=<code>)")
+
+
+def on_page_content(html, page, config, files):
+    """The API pages without the roles' names."""
+    return ROLE.sub("", html)
