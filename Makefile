@@ -34,8 +34,8 @@ $(STAMP): $(UV) pyproject.toml Cargo.toml $(shell find src -name '*.rs') $(wildc
 
 install: $(STAMP)
 
-RUN    ?= ppo_gallery
-TRAIN  ?= configs/train/ppo_gallery.toml
+RUN    ?= dagger_gallery
+TRAIN  ?= configs/train/dagger_gallery.toml
 
 # The main job: train a policy on the default config, then evaluate it against the
 # analytic planners; the report is runs/$(RUN)/report.md.

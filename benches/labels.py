@@ -30,7 +30,7 @@ def main() -> None:
     ap.add_argument("--margin", type=float)
     ap.add_argument("--centring", type=float)
     args = ap.parse_args()
-    env_cfg = read_config_file("configs/train/ppo_gallery.toml")["env"]
+    env_cfg = read_config_file("configs/train/dagger_gallery.toml")["env"]
     for key in () if args.disturbed else ("disturbances", "randomize"):
         env_cfg.pop(key, None)
     random = {k: v for k, v in env_cfg["gallery"].items() if k != "kind"}

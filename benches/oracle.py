@@ -45,7 +45,7 @@ def main() -> None:
     ap.add_argument("--adversarial", type=int, default=0)
     ap.add_argument("--json")
     args = ap.parse_args()
-    env = read_config_file("configs/train/ppo_gallery.toml")["env"]
+    env = read_config_file("configs/train/dagger_gallery.toml")["env"]
     for key in ("disturbances", "randomize", "gallery"):
         env.pop(key, None)
     out: dict = {}

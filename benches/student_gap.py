@@ -1,4 +1,4 @@
-"""The default run's student against its teacher: variants of configs/train/ppo_gallery.toml
+"""The default run's student against its teacher: variants of configs/train/dagger_gallery.toml
 trained with seed 0 and flown nominally on a tuning set — the 30 suite galleries, 60 random
 galleries (seeds 5,000,000 up) and 100 certified mutants of the "adversarial" streams of seed 7
 (the evaluation's mutants are seed 0's, so this set tunes nothing `vl-gym evaluate` reports) —
@@ -26,7 +26,7 @@ from vl_gym.lab.train import train
 from vl_gym.lab.train_config import load_train_config
 from vl_gym.sb3 import GallerySB3VecEnv
 
-BASE = Path(__file__).parent.parent / "configs" / "train" / "ppo_gallery.toml"
+BASE = Path(__file__).parent.parent / "configs" / "train" / "dagger_gallery.toml"
 KNOBS = {"short_ramp_prob": 0.5, "blade_prob": 0.3, "wide_hall_prob": 0.2, "max_sections": 2}
 # Each variant: imitation overrides, gallery overrides, policy_kwargs overrides, stations added
 # behind the tail, and whether to train without the default run's disturbances.

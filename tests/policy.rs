@@ -5,7 +5,7 @@ use vl_gym::plan::policy::OnnxPolicy;
 use vl_gym::scenario::{Scenario, ScenarioConfig, builtin};
 use vl_gym::sim::schedules::ScheduleConfig;
 
-const SHIPPED: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/vl_gym/pretrained/ppo_gallery/policy.onnx");
+const SHIPPED: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/vl_gym/pretrained/dagger_gallery/policy.onnx");
 
 #[test]
 fn the_shipped_policy_flies_the_papers_gallery_without_a_collision() {

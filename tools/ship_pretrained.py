@@ -1,6 +1,6 @@
 """Ship a trained run as the package's pretrained policy (``vl_gym.load_pretrained()``).
 
-    .venv/bin/python tools/ship_pretrained.py runs/ppo_gallery [--name ppo_gallery]
+    .venv/bin/python tools/ship_pretrained.py runs/dagger_gallery [--name dagger_gallery]
 
 Copies the run's ``model.zip``, ``vecnormalize.pkl`` and
 ``config.json`` into ``vl_gym/pretrained/NAME/``, exports ``policy.onnx`` and writes
@@ -20,6 +20,7 @@ import sys
 from pathlib import Path
 
 import vl_gym
+from vl_gym.config import DEFAULT_RUN
 from vl_gym.lab.evaluate import suite_successes
 from vl_gym.lab.export import export
 from vl_gym.policy import PRETRAINED
@@ -28,7 +29,7 @@ from vl_gym.policy import PRETRAINED
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("run", type=Path, help="a run folder of vl-gym train, evaluated (evaluation.json)")
-    parser.add_argument("--name", default="ppo_gallery")
+    parser.add_argument("--name", default=DEFAULT_RUN)
     parser.add_argument("--commit", help="the commit the run was trained at (default: this checkout's HEAD)")
     args = parser.parse_args()
     evaluation = json.loads((args.run / "evaluation.json").read_text())

@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """Evaluate a trained policy against PaperSchedule and GeometricPlanner:
-`python training/evaluate.py --model runs/ppo_gallery/model.zip`.
+`python training/evaluate.py --model runs/dagger_gallery/model.zip`.
 
 The same as `vl-gym evaluate` (`--help` lists the flags); the evaluation is `vl_gym.lab.evaluate.evaluate`.
 """

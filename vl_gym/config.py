@@ -50,6 +50,28 @@ MAX_POOL: int = _CONSTANTS["max_pool"]
 """The most galleries a ``pool`` gallery holds."""
 
 
+DEFAULT_RUN = "dagger_gallery"
+"""The default training run's name: its config (``configs/train/NAME.toml``), its run folder and
+the shipped policy. It is named for what trains it: DAgger from CentreLinePlanner."""
+
+RENAMED = {"ppo_gallery": DEFAULT_RUN, "ppo_gallery_nominal": "dagger_gallery_nominal"}
+"""Names of runs, configs and shipped policies before they were named for their algorithm."""
+
+
+def missing_path(key: str, path: str | Path) -> ConfigError:
+    """The error for a ``path`` given as ``key`` that does not exist; where a part of it is an old
+    name (:data:`RENAMED`), the error says the new one."""
+    parts = Path(path).parts
+    for i, part in enumerate(parts):
+        stem, dot, suffix = part.partition(".")
+        if stem in RENAMED:
+            new = Path(*parts[:i], RENAMED[stem] + dot + suffix, *parts[i + 1 :])
+            return config_error(
+                key, f"no such file {str(path)!r}: {stem!r} was renamed {RENAMED[stem]!r}, try {str(new)!r}"
+            )
+    return config_error(key, f"no such file {str(path)!r}")
+
+
 def config_error(key: str, reason: str) -> ConfigError:
     """A ``ConfigError`` (a ``ValueError``) for ``key``, as the core raises them."""
     err = ConfigError(f"{key}: {reason}" if key else reason)
@@ -83,7 +105,7 @@ def read_config_file(path: str | os.PathLike) -> dict[str, Any]:
     """A ``.toml`` or ``.json`` file as a dict; ``ValueError`` if it is missing or of another kind."""
     p = Path(path)
     if not p.is_file():
-        raise config_error("config", f"file {str(p)!r} does not exist")
+        raise missing_path("config", p)
     if p.suffix == ".toml":
         return tomllib.loads(p.read_text())
     if p.suffix == ".json":

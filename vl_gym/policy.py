@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from . import _core
-from .config import config_error
+from .config import DEFAULT_RUN, RENAMED, config_error
 
 ENV_CONFIG_KEY = "vl_gym.env_config"
 """The metadata key of an exported graph's env config (JSON, every key)."""
@@ -66,15 +66,17 @@ def rust_flight(path: str | Path, config: dict[str, Any], seed: int) -> dict[str
     return _core.onnx_flight(str(path), json.dumps(config), seed)
 
 
-def pretrained_dir(name: str = "ppo_gallery") -> Path:
+def pretrained_dir(name: str = DEFAULT_RUN) -> Path:
     """The folder of the shipped policy ``name``; ``ConfigError`` listing the shipped ones if none."""
     names = sorted(p.parent.name for p in PRETRAINED.glob("*/provenance.json"))
+    if name in RENAMED and name not in names:
+        raise config_error("pretrained", f"no pretrained policy {name!r}: it was renamed {RENAMED[name]!r}")
     if name not in names:
         raise config_error("pretrained", f"no pretrained policy {name!r}; shipped: {', '.join(names) or 'none'}")
     return PRETRAINED / name
 
 
-def load_pretrained(name: str = "ppo_gallery") -> OnnxPolicy:
+def load_pretrained(name: str = DEFAULT_RUN) -> OnnxPolicy:
     """The shipped policy ``name`` as an :class:`OnnxPolicy`, with its ``.provenance`` (config, seed,
     commit and the evaluation it scored)."""
     folder = pretrained_dir(name)

@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from . import _core
-from .config import config_error, tomllib
+from .config import DEFAULT_RUN, config_error, tomllib
 
 ConfigLike = str | os.PathLike | Mapping[str, Any]
 
@@ -58,7 +58,7 @@ def _with_model_path(text: str, fmt: str, base: Path) -> tuple[str, str]:
     if model == "pretrained" or model.startswith("pretrained:"):
         from .policy import pretrained_dir
 
-        path = pretrained_dir(model.partition(":")[2] or "ppo_gallery") / "policy.onnx"
+        path = pretrained_dir(model.partition(":")[2] or DEFAULT_RUN) / "policy.onnx"
     else:
         path = base / Path(model).expanduser()
     if not path.is_file():

@@ -83,7 +83,7 @@ def test_train_config_errors_name_the_key(tmp_path, capsys, no_work, lines, name
 
 def test_train_argument_errors(tmp_path, capsys, no_work):
     runs = ["--runs-dir", str(tmp_path / "runs")]
-    _fails(capsys, ["train", "--config", str(tmp_path / "missing.toml")], "config: file", "missing.toml")
+    _fails(capsys, ["train", "--config", str(tmp_path / "missing.toml")], "config: no such file", "missing.toml")
     _fails(capsys, ["train", "--seed", "-1", *runs], "seed")
     _fails(capsys, ["train", "--resume", str(tmp_path / "nope.zip"), *runs], "--resume: no such file", "nope.zip")
     (tmp_path / "notes.zip").write_text("not a checkpoint")

@@ -25,7 +25,7 @@ def saved_run(tmp_path, algo: str, policy: dict | None = None, **env) -> tuple:
 
     from vl_gym.sb3 import make_vec_env
 
-    base = "configs/train/ppo_gallery.toml" if algo == "ppo" else "configs/train/sac_gallery.toml"
+    base = "configs/train/dagger_gallery.toml" if algo == "ppo" else "configs/train/sac_gallery.toml"
     base_cfg = load_train_config(base)
     algo_kwargs = {**base_cfg.algo_kwargs, **({"policy_kwargs": policy} if policy is not None else {})}
     cfg = load_train_config(base, env={**base_cfg.env, **env}, algo_kwargs=algo_kwargs)

@@ -30,9 +30,9 @@ def test_the_pretrained_graph_is_the_shipped_model():
 
 
 def test_an_unknown_pretrained_name_lists_the_shipped_ones():
-    assert model_file("pretrained") == model_file("pretrained:ppo_gallery")
+    assert model_file("pretrained") == model_file("pretrained:dagger_gallery")
     assert model_file("pretrained").is_file()
-    with pytest.raises(ConfigError, match="no pretrained policy 'nope'; shipped: ppo_gallery"):
+    with pytest.raises(ConfigError, match="no pretrained policy 'nope'; shipped: dagger_gallery"):
         vl_gym.load_pretrained("nope")
 
 

@@ -79,7 +79,7 @@ def _tiny_sweep(tmp_path, address=None, adversarial=0, seeds=(0, 1)) -> list[dic
     cfg = tmp_path / "sweep.toml"
     cfg.write_text(f"""
 name = "tiny"
-base = "{ROOT / "configs" / "train" / "ppo_gallery.toml"}"
+base = "{ROOT / "configs" / "train" / "dagger_gallery.toml"}"
 cpus_per_trial = 1
 [overrides]
 total_timesteps = 1024

@@ -85,7 +85,7 @@ def test_seed_list_and_fixed_seed_list_on_the_sb3_env():
 
 def _run_config(seed: int, **kw):
     cfg = load_train_config(
-        "configs/train/ppo_gallery.toml",
+        "configs/train/dagger_gallery.toml",
         seed=seed,
         num_envs=6,
         num_threads=1,

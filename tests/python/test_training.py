@@ -21,7 +21,7 @@ STATIONS = {"features_extractor_class": "stations"}
 
 
 def _cfg(tmp_path, name="tiny", **kw):
-    cfg = load_train_config("configs/train/ppo_gallery.toml", name=name, runs_dir=str(tmp_path), **{**TINY, **kw})
+    cfg = load_train_config("configs/train/dagger_gallery.toml", name=name, runs_dir=str(tmp_path), **{**TINY, **kw})
     cfg.algo_kwargs.update(n_steps=64, batch_size=256, n_epochs=1)
     cfg.eval.freq_steps, cfg.eval.n_galleries = 1024, 4
     cfg.checkpoint_freq_steps = 1024
@@ -192,7 +192,7 @@ def test_wilson_interval():
 def test_train_config_defaults_and_file():
     # The defaults of the dict this dataclass replaced, key for key and in order (config.json keeps its layout).
     old_defaults = {
-        "name": "ppo_gallery",
+        "name": "dagger_gallery",
         "algo": "ppo",
         "seed": 0,
         "total_timesteps": 1_000_000,
@@ -210,8 +210,8 @@ def test_train_config_defaults_and_file():
     }
     assert list(asdict(TrainConfig()).items()) == list(old_defaults.items())
     assert load_train_config(None) == TrainConfig()
-    cfg = load_train_config("configs/train/ppo_gallery.toml", seed=3, name=None)
-    assert cfg.seed == 3 and cfg.name == "ppo_gallery" and cfg.total_timesteps == 0  # imitation alone
+    cfg = load_train_config("configs/train/dagger_gallery.toml", seed=3, name=None)
+    assert cfg.seed == 3 and cfg.name == "dagger_gallery" and cfg.total_timesteps == 0  # imitation alone
     assert cfg.imitation.iterations == 10 and cfg.num_envs == 64
     assert cfg.normalize == NormalizeConfig(obs=True, reward=True, gamma=0.99)
     assert cfg.eval == EvalConfig(freq_steps=100_000, n_galleries=64, seed=1_000_000)
@@ -258,7 +258,7 @@ def test_bad_training_configs(tmp_path):
             load_train_config(None, **kw)
     with pytest.raises(ValueError, match="eval.seed: must be a non-negative integer"):
         load_train_config(None, eval={"seed": -1})
-    with pytest.raises(ValueError, match="does not exist"):
+    with pytest.raises(ValueError, match="config: no such file"):
         load_train_config(tmp_path / "missing.toml")
     assert cli.main(["evaluate", "--model", str(tmp_path / "nope.zip")]) == 2
     assert cli.main(["train", "--config", str(bad)]) == 2

@@ -41,7 +41,7 @@ def test_set_gallery_applies_to_autoresets_and_keeps_running_episodes(facade):
 
 def _cfg(tmp_path, **kw):
     kw = {"imitation": {"iterations": 0}, **kw}  # PPO alone unless a test asks for imitation
-    cfg = load_train_config("configs/train/ppo_gallery.toml", name="tools", runs_dir=str(tmp_path), num_envs=8, **kw)
+    cfg = load_train_config("configs/train/dagger_gallery.toml", name="tools", runs_dir=str(tmp_path), num_envs=8, **kw)
     cfg.algo_kwargs.update(n_steps=64, batch_size=256, n_epochs=1)
     cfg.eval.freq_steps, cfg.eval.n_galleries = 10**9, 4
     return cfg

@@ -13,7 +13,7 @@ def register(subparsers) -> None:
         help="train a policy (vl-gym train --help)",
         description="Train a gallery policy with stable-baselines3.",
     )
-    p.add_argument("--config", default="configs/train/ppo_gallery.toml", help="training config (TOML or JSON)")
+    p.add_argument("--config", default="configs/train/dagger_gallery.toml", help="training config (TOML or JSON)")
     p.add_argument("--name", help="run name (default: the config's); output in runs/<name>/")
     p.add_argument("--timesteps", type=int, dest="total_timesteps", help="override total_timesteps")
     p.add_argument("--seed", type=int, help="override the seed")

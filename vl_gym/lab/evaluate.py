@@ -35,7 +35,7 @@ from typing import Any
 import numpy as np
 
 from ..baselines import CentreLinePlanner, GeometricPlanner, OraclePlanner, PaperSchedule
-from ..config import FAMILIES, QUERY_REACH_M, config_error, suite_galleries
+from ..config import DEFAULT_RUN, FAMILIES, QUERY_REACH_M, config_error, missing_path, suite_galleries
 from ..policy import pretrained_dir
 from .rollout import run_batch
 from .seeds import describe
@@ -66,7 +66,7 @@ METRICS = [
 def model_file(model: str | Path) -> Path:
     """``model`` as a path: ``pretrained`` (or ``pretrained:NAME``) is a shipped policy's ``model.zip``."""
     if str(model) == "pretrained" or str(model).startswith("pretrained:"):
-        return pretrained_dir(str(model).partition(":")[2] or "ppo_gallery") / "model.zip"
+        return pretrained_dir(str(model).partition(":")[2] or DEFAULT_RUN) / "model.zip"
     return Path(model)
 
 
@@ -83,7 +83,7 @@ class LearnedPolicy:
 
         path = model_file(model_path)
         if not path.is_file():
-            raise config_error("--model", f"no such file {str(path)!r}")
+            raise missing_path("--model", path)
         cfg_path = path.parent / "config.json"
         self.train_config = load_train_config(cfg_path if cfg_path.exists() else None)
         self.model = load_model(self.train_config.algo, path, "--model", device=device)

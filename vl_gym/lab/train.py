@@ -1,6 +1,6 @@
 """Train a policy that replaces the analytic planner (``vl-gym train``, ``training/train.py``).
 
-    vl-gym train --config configs/train/ppo_gallery.toml [--name NAME] [--timesteps N] [--resume CKPT]
+    vl-gym train --config configs/train/dagger_gallery.toml [--name NAME] [--timesteps N] [--resume CKPT]
 
 Everything of a run goes to ``runs/<name>/``: ``model.zip`` and ``vecnormalize.pkl`` (the
 observation/reward normalisation, needed to run the model), ``checkpoints/``, TensorBoard

@@ -2,7 +2,7 @@
 overrides, and the checks that name the key of a bad value before any training (kinds,
 ranges, the SB3 algorithm's and policy's signatures).
 
-Every key is documented on its dataclass; ``configs/train/ppo_gallery.toml`` is the default run.
+Every key is documented on its dataclass; ``configs/train/dagger_gallery.toml`` is the default run.
 """
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ import os
 from dataclasses import dataclass, field, fields, is_dataclass, replace
 from typing import Any
 
-from ..config import build_env_config, config_error, read_config_file
+from ..config import DEFAULT_RUN, build_env_config, config_error, read_config_file
 from .curriculum import CurriculumConfig
 from .imitation import ImitationConfig
 
@@ -47,7 +47,7 @@ class TrainConfig:
     """One training run. ``env``: env config keys (see :mod:`vl_gym.config`); ``algo_kwargs``:
     passed to the SB3 algorithm; ``num_threads`` 0: one per core; output in ``runs_dir/name/``."""
 
-    name: str = "ppo_gallery"
+    name: str = DEFAULT_RUN
     algo: str = "ppo"
     seed: int = 0
     total_timesteps: int = 1_000_000
