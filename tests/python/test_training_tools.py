@@ -202,3 +202,37 @@ def test_one_batch_of_many_galleries_flies_each_as_alone():
             assert np.array_equal(tr["positions"], tr_alone[0]["positions"])
     with pytest.raises(ValueError, match="galleries has 1 entries"):
         run_batch(PLANNERS["paper"], {}, EVAL_SEED, 2, galleries=episodes[:1])
+
+
+class _Backwards:
+    """A student that fails every gallery (the time limit ends its episodes)."""
+
+    def __init__(self, env):
+        pass
+
+    def predict(self, obs, deterministic=True):
+        return np.tile(BACK, (len(obs), 1)), None
+
+
+def test_hard_levels_keep_the_certified_galleries_the_student_does_worst_on():
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from vl_gym.lab import adversarial
+    from vl_gym.lab.hard_levels import HardLevels
+
+    env = VecNormalize(GallerySB3VecEnv(2, gallery={"kind": "random", "length_m": [4.0, 4.0]}))
+    env.reset()
+    hard = HardLevels(env, seed=3, candidates=4, size=3, log=lambda _: None)
+    assert hard.draw() is None, "nothing held before the first refresh"
+    found = hard.refresh(_Backwards)
+    assert found["levels"] == 3 and found["failed"] == 3 and found["tried"] >= 3
+    for level in hard.levels:
+        assert level["score"] == -1.0 and adversarial.certified(adversarial.certificate(level["gallery"], {}))
+    assert hard.draw() in [lv["gallery"] for lv in hard.levels]
+    found = hard.refresh(_Backwards)
+    assert found["tried"] > 3, "the held levels, their edits and fresh ones are flown again"
+
+
+def test_hard_share_and_mutant_share_share_the_episodes():
+    with pytest.raises(ConfigError, match="imitation.hard_share"):
+        load_train_config("configs/train/dagger_gallery.toml", imitation={"hard_share": 0.8, "mutant_share": 0.3})

@@ -15,7 +15,9 @@ With ``mutant_share`` > 0, that share of the episodes flies mutants of the gener
 (:class:`Mutants`), so the student also sees the states of galleries the generator does not
 draw, as the adversarial evaluation's are; with ``replay_failures`` > 0, that share of those
 episodes flies instead a gallery on which an earlier episode of the run failed, as it was
-(prioritised replay of the student's own failures, PLR style).
+(prioritised replay of the student's own failures, PLR style). With ``hard_share`` > 0, that
+share of the episodes flies the certified levels the student did worst on after the last fit
+(:mod:`vl_gym.lab.hard_levels`), taught there by the search oracle.
 
 Each iteration rolls out a mixture — the expert's action with probability ``beta``, else the
 student's (plus Gaussian exploration noise) — on random galleries of the training generator,
@@ -65,7 +67,10 @@ class ImitationConfig:
     ``galleries_per_iteration`` the fresh galleries each iteration flies (0: a fresh one every
     episode); ``mutant_share`` the share of episodes flown on mutants of the generator's
     galleries (see ``Mutants``), and ``replay_failures`` the share of those that fly a gallery an
-    earlier episode failed on instead; ``log_std`` the policy's log standard
+    earlier episode failed on instead; ``hard_share`` the share of episodes flown on the
+    certified levels the student failed or passed most narrowly after the last fit (see
+    :class:`~vl_gym.lab.hard_levels.HardLevels`: ``hard_candidates`` fresh ones tried each
+    iteration, ``hard_size`` kept), where the oracle teaches; ``log_std`` the policy's log standard
     deviation afterwards (the exploration RL fine-tuning starts from); ``save_dataset`` writes
     the aggregated observations (raw) and labels to ``imitation_data.npz`` in the run."""
 
@@ -83,12 +88,23 @@ class ImitationConfig:
     galleries_per_iteration: int = 0
     mutant_share: float = 0.0
     replay_failures: float = 0.0
+    hard_share: float = 0.0
+    hard_candidates: int = 48
+    hard_size: int = 32
     log_std: float = -1.6
     save_dataset: bool = False
 
     def validate(self) -> None:
         """A ``ConfigError`` naming ``imitation.<key>`` if a value is of the wrong kind or out of range."""
-        for key in ("iterations", "steps_per_iteration", "epochs", "batch_size", "galleries_per_iteration"):
+        for key in (
+            "iterations",
+            "steps_per_iteration",
+            "epochs",
+            "batch_size",
+            "galleries_per_iteration",
+            "hard_candidates",
+            "hard_size",
+        ):
             v, least = getattr(self, key), 0 if key in ("iterations", "galleries_per_iteration") else 1
             if isinstance(v, bool) or not isinstance(v, int) or v < least:
                 raise config_error(f"imitation.{key}", f"must be an integer >= {least}, got {v!r}")
@@ -99,12 +115,18 @@ class ImitationConfig:
         ranges = {"learning_rate": (1e-6, 1.0), "beta_decay": (0, 1), "noise_std": (0, 2), "margin_m": (0, 0.5)}
         ranges["lead_m"] = (0, 2)
         ranges["centring_weight"], ranges["mutant_share"], ranges["replay_failures"] = (0, 100), (0, 1), (0, 1)
+        ranges["hard_share"] = (0, 1)
         for key, (lo, hi) in ranges.items():
             v = getattr(self, key)
             if not isinstance(v, (int, float)) or not lo <= v <= hi:
                 raise config_error(f"imitation.{key}", f"must be in [{lo}, {hi}], got {v!r}")
         if self.replay_failures and not self.mutant_share:
             raise config_error("imitation.replay_failures", "replays in the episodes mutant_share replaces: set it > 0")
+        if self.hard_share + self.mutant_share > 1:
+            raise config_error(
+                "imitation.hard_share",
+                f"with mutant_share, at most 1 of the episodes: {self.hard_share} + {self.mutant_share} > 1",
+            )
 
 
 def _loss(policy, x, y, scale):
@@ -193,12 +215,33 @@ class Mutants:
 
     def _start(self, i: int, gallery: dict, obs: np.ndarray) -> None:
         """Env ``i``'s next episode on ``gallery`` (a ``ConfigError`` if its walls cross)."""
-        batch = self.env.unwrapped.batch
-        batch.reset_one(i, gallery)
+        start_on(self.env, i, gallery, obs)
         if self.replay:
             self.flying[i] = gallery
-        self.env.old_obs[i] = batch.obs[i]
-        obs[i] = self.env.normalize_obs(batch.obs[i])
+
+
+def start_on(env, i: int, gallery: dict, obs: np.ndarray) -> None:
+    """Env ``i`` of the ``VecNormalize``'d ``env`` starts its next episode on ``gallery`` now; its
+    row of ``obs`` (normalised) and of the raw observation follow (a ``ConfigError`` if the
+    gallery's walls cross)."""
+    batch = env.unwrapped.batch
+    batch.reset_one(i, gallery)
+    env.old_obs[i] = batch.obs[i]
+    obs[i] = env.normalize_obs(batch.obs[i])
+
+
+class Student:
+    """The policy being trained as a planner over raw observations, normalised as the training
+    env normalises them (``make(env)`` form for :func:`~vl_gym.lab.rollout.run_batch`)."""
+
+    def __init__(self, model, train_env):
+        self.model, self.train_env = model, train_env
+
+    def __call__(self, env):
+        return self
+
+    def predict(self, obs, deterministic: bool = True):
+        return self.model.predict(self.train_env.normalize_obs(np.asarray(obs, np.float32)), deterministic=True)
 
 
 def _pools(gallery: dict, cfg: ImitationConfig, seed: int, log) -> list[dict]:
@@ -214,14 +257,16 @@ def _pools(gallery: dict, cfg: ImitationConfig, seed: int, log) -> list[dict]:
     return [{"kind": "pool", "size": cfg.galleries_per_iteration, "seed": s, "random": random} for s in seeds]
 
 
-def imitate(model, env, cfg: ImitationConfig, seed: int, out=None, log=print) -> list[dict]:
+def imitate(model, env, cfg: ImitationConfig, seed: int, out=None, log=print, evaluate=None) -> list[dict]:
     """Run DAgger on ``model.policy`` in ``env`` (the run's ``VecNormalize``'d training env,
     updated in place: its observation statistics move as it steps). Returns one record per
     iteration: expert share, episodes and their success, dataset size, the student's loss on
-    the dataset before and after fitting, seconds."""
+    the dataset before and after fitting, env steps so far, seconds, and with ``evaluate`` (a
+    callable of no argument) its held-out success after the fit."""
     import torch as th
 
     from ..baselines import CentreLinePlanner, OraclePlanner
+    from .hard_levels import HardLevels
 
     rule_cfg = {"margin_m": cfg.margin_m, "lead_m": cfg.lead_m}
     if cfg.teacher == "centreline":
@@ -232,10 +277,17 @@ def imitate(model, env, cfg: ImitationConfig, seed: int, out=None, log=print) ->
     pools = _pools(env.unwrapped.config["gallery"], cfg, seed, log)
     mutants = None
     if cfg.mutant_share and cfg.iterations:
-        mutants = Mutants(env, cfg.mutant_share, seed, replay=cfg.replay_failures)
+        # Of the episodes the hard levels leave, the share that makes mutant_share of them all.
+        share = cfg.mutant_share / (1.0 - cfg.hard_share)
+        mutants = Mutants(env, share, seed, replay=cfg.replay_failures)
+    hard, search = None, None
+    if cfg.hard_share and cfg.iterations:
+        hard = HardLevels(env, seed, cfg.hard_candidates, cfg.hard_size, log)
+        search = OraclePlanner(env, margin_m=cfg.margin_m, centring_weight=cfg.centring_weight, rule_first=rule_cfg)
     policy = model.policy
     rng = np.random.default_rng(seed)
     n = env.num_envs
+    on_hard = np.zeros(n, bool)
     per_iter = max(1, cfg.steps_per_iteration // n)
     data_obs: list[np.ndarray] = []
     data_act: list[np.ndarray] = []
@@ -252,6 +304,8 @@ def imitate(model, env, cfg: ImitationConfig, seed: int, out=None, log=print) ->
         for _ in range(per_iter):
             raw = env.get_original_obs()
             label, _ = expert.predict(raw)
+            if on_hard.any():
+                label[on_hard] = search.predict(raw, active=on_hard)[0][on_hard]
             data_obs.append(raw.copy())
             data_act.append(label)
             mine, _ = model.predict(obs, deterministic=True)
@@ -262,8 +316,14 @@ def imitate(model, env, cfg: ImitationConfig, seed: int, out=None, log=print) ->
             ended = np.flatnonzero(dones)
             ok = np.array([bool(infos[i].get("is_success", False)) for i in ended], bool)
             episodes, successes = episodes + len(ended), successes + int(ok.sum())
+            on_hard[ended] = False
+            if hard and hard.levels:
+                for i in ended[rng.random(len(ended)) < cfg.hard_share]:
+                    start_on(env, i, hard.draw(), obs)
+                    on_hard[i] = True
             if mutants:
-                mutants.replace(obs, ended, ended[~ok])
+                rest = ended[~on_hard[ended]]
+                mutants.replace(obs, rest, rest[~ok[~on_hard[ended]]])
         all_obs = env.normalize_obs(np.concatenate(data_obs))
         before, loss = _fit(policy, opt, all_obs, np.concatenate(data_act), updates, cfg.batch_size, rng)
         rec = {
@@ -274,16 +334,22 @@ def imitate(model, env, cfg: ImitationConfig, seed: int, out=None, log=print) ->
             "samples": len(all_obs),
             "loss_before": before,
             "loss": loss,
-            "seconds": time.perf_counter() - t0,
+            "env_steps": (it + 1) * per_iter * n,
         }
+        if hard:
+            rec["hard_levels"] = hard.refresh(Student(model, env))
+        if evaluate:
+            rec["eval_success"] = evaluate()
+        rec["seconds"] = time.perf_counter() - t0
         if mutants:
             rec.update(mutant_episodes=mutants.flown, invalid_mutants=mutants.invalid, replays=mutants.replayed)
         history.append(rec)
         on_mutants = f" ({mutants.flown} on mutants, {mutants.replayed} replays so far)" if mutants else ""
         log(
             f"imitation {it + 1}/{cfg.iterations}: expert share {beta:.2f}, {episodes} episodes{on_mutants}, "
-            f"success {rec['success']:.2f}, {rec['samples']} samples, loss {before:.4f} -> {loss:.4f}, "
-            f"{rec['seconds']:.0f} s"
+            f"success {rec['success']:.2f}, {rec['samples']} samples, loss {before:.4f} -> {loss:.4f}"
+            + (f", held out {rec['eval_success']:.3f}" if evaluate else "")
+            + f", {rec['seconds']:.0f} s"
         )
     if pools:
         env.unwrapped.set_gallery(None)

@@ -553,18 +553,22 @@ def plot_learning_curve(run_dir: Path) -> Path | None:
     a.set_xlabel("env steps")
     a.set_ylabel("return")
     imitation = run_dir / "imitation.json"
-    if imitation.exists():  # DAgger's steps come first; RL's count on from them
+    rl_from = 0  # DAgger's env steps come first; RL's count on from them
+    if imitation.exists():
         hist = json.loads(imitation.read_text())
-        x = [h["samples"] for h in hist]
+        x = [h.get("env_steps", h["samples"]) for h in hist]
         b.plot(x, [h["success"] for h in hist], marker="s", color="tab:orange", label="imitation rollouts")
-        b.plot(x[-1], hist[-1]["eval_success"], marker="*", ms=12, color="tab:green", ls="", label="after imitation")
+        held = [(xi, h["eval_success"]) for xi, h in zip(x, hist) if "eval_success" in h]
+        b.plot(*zip(*held), marker="*", ms=9, color="tab:green", label="imitation, held out")
+        rl_from = x[-1]
     evals = run_dir / "evaluations.npz"
     if evals.exists():
         d = np.load(evals)
         if "successes" in d and len(d["successes"]):
-            b.plot(d["timesteps"], d["successes"].mean(axis=1), marker="o", color="tab:green", label="RL, held out")
+            steps = rl_from + d["timesteps"]
+            b.plot(steps, d["successes"].mean(axis=1), marker="o", color="tab:green", ls="--", label="RL, held out")
             ret = b.twinx()
-            ret.plot(d["timesteps"], d["results"].mean(axis=1), marker=".", color="tab:blue")
+            ret.plot(steps, d["results"].mean(axis=1), marker=".", color="tab:blue")
             ret.set_ylabel("mean return (deterministic)", color="tab:blue")
     if b.lines:
         b.legend(fontsize=8, loc="lower right")
@@ -573,7 +577,7 @@ def plot_learning_curve(run_dir: Path) -> Path | None:
         ax.ticklabel_format(axis="x", style="sci", scilimits=(0, 0))
     b.set_xlabel("env steps")
     b.set_ylabel("success rate", color="tab:green")
-    b.set_title("success: imitation rollouts, then held-out galleries")
+    b.set_title("success on held-out galleries: imitation, then RL")
     fig.tight_layout()
     path = run_dir / "learning_curve.png"
     fig.savefig(path, dpi=120)

@@ -130,9 +130,12 @@ def train(cfg: TrainConfig, resume: str | None = None, progress: bool = True) ->
         model = build_model(cfg, train_env, run_dir)
     start = time.perf_counter()
     if cfg.imitation.iterations and not resume:
-        history = imitate(model, train_env, cfg.imitation, cfg.seed, run_dir)
-        eval_env.obs_rms = train_env.obs_rms
-        history[-1]["eval_success"] = success_rate(model, eval_env)
+
+        def held_out() -> float:
+            eval_env.obs_rms = train_env.obs_rms
+            return success_rate(model, eval_env)
+
+        history = imitate(model, train_env, cfg.imitation, cfg.seed, run_dir, evaluate=held_out)
         print(f"imitation: held-out success {history[-1]['eval_success']:.3f} on {eval_env.num_envs} galleries")
         (run_dir / "imitation.json").write_text(json.dumps(history, indent=2))
     per_env = lambda steps: max(1, steps // cfg.num_envs)  # noqa: E731 - callbacks count calls
