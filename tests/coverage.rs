@@ -11,11 +11,13 @@ use vl_gym::world::config::{CourseConfig, FamilyWeights, RandomGalleryConfig};
 use vl_gym::world::course::Course;
 
 /// The configs drawn from: difficulties 0, 0.5 and 1, for the default mixture and each of
-/// the necks, bends and open families alone.
+/// the necks, bends, open and pillars families alone, and the pillars family at the default knobs.
 fn configs() -> Vec<RandomGalleryConfig> {
-    let only = |w: [f64; 4]| FamilyWeights { necks: w[0], funnel: w[1], bends: w[2], open: w[3] };
-    let families =
-        [FamilyWeights::default(), only([1.0, 0.0, 0.0, 0.0]), only([0.0, 0.0, 1.0, 0.0]), only([0.0, 0.0, 0.0, 1.0])];
+    let pillars = FamilyWeights::only("pillars").unwrap();
+    let defaults =
+        [0.0, 0.5, 1.0].map(|d| RandomGalleryConfig { difficulty: d, families: pillars.clone(), ..Default::default() });
+    let mut families = vec![FamilyWeights::default()];
+    families.extend(["necks", "bends", "open", "pillars"].map(|f| FamilyWeights::only(f).unwrap()));
     [0.0, 0.5, 1.0]
         .iter()
         .flat_map(|&d| {
@@ -23,6 +25,7 @@ fn configs() -> Vec<RandomGalleryConfig> {
                 .iter()
                 .map(move |f| RandomGalleryConfig { families: f.clone(), ..RandomGalleryConfig::knobs_up(d) })
         })
+        .chain(defaults)
         .collect()
 }
 

@@ -1,7 +1,8 @@
-//! The random galleries of the default generator knobs, as envs draw them, pinned: the same
-//! walls, centre line, start and exit, bit for bit, as the generator drew before its coverage
-//! knobs (`gallery.random.short_ramp_prob` and the rest) existed (the hash was computed from
-//! that generator). Recorded planner actions on random galleries replay only if this holds.
+//! The random galleries of the default generator knobs, as envs draw them, pinned: with the
+//! pillars family's weight 0, the same walls, centre line, start and exit, bit for bit, as the
+//! generator drew before its coverage knobs (`gallery.random.short_ramp_prob` and the rest) and
+//! its pillars existed (the hash was computed from that generator); with the default mixture,
+//! the galleries the recorded planner actions on random galleries were recorded on.
 
 use rand::SeedableRng;
 use std::sync::Arc;
@@ -32,12 +33,17 @@ fn fingerprint<'a>(courses: impl Iterator<Item = &'a Course>) -> u64 {
 
 #[test]
 fn the_default_knobs_draw_the_galleries_of_before() {
-    let only = |w: [f64; 4]| FamilyWeights { necks: w[0], funnel: w[1], bends: w[2], open: w[3] };
-    let mut cfgs: Vec<RandomGalleryConfig> = [0.0, 0.25, 0.5, 0.8, 1.0]
-        .iter()
-        .map(|&d| RandomGalleryConfig { difficulty: d, ..Default::default() })
-        .collect();
-    cfgs.push(RandomGalleryConfig { difficulty: 0.2, difficulty_max: Some(0.9), ..Default::default() });
+    let before = FamilyWeights { pillars: 0.0, ..Default::default() };
+    assert_eq!(fingerprint_of(&before), 0x8cca_37b0_71d0_72af, "without pillars, the galleries drawn before");
+}
+
+/// The fingerprint of the first 20 seeds' galleries and an 8-gallery pool of each of a set of
+/// configs: `mixture` at five difficulties and a spread, and each of the first four families alone.
+fn fingerprint_of(mixture: &FamilyWeights) -> u64 {
+    let only = |w: [f64; 4]| FamilyWeights { necks: w[0], funnel: w[1], bends: w[2], open: w[3], pillars: 0.0 };
+    let of = |difficulty: f64| RandomGalleryConfig { difficulty, families: mixture.clone(), ..Default::default() };
+    let mut cfgs: Vec<RandomGalleryConfig> = [0.0, 0.25, 0.5, 0.8, 1.0].iter().map(|&d| of(d)).collect();
+    cfgs.push(RandomGalleryConfig { difficulty_max: Some(0.9), ..of(0.2) });
     for (f, d) in [
         ([1.0, 0.0, 0.0, 0.0], 1.0),
         ([0.0, 1.0, 0.0, 0.0], 0.7),
@@ -60,6 +66,5 @@ fn the_default_knobs_draw_the_galleries_of_before() {
         let CourseSource::Pool(pool) = &task.courses else { panic!("a pool") };
         courses.extend(pool.members().iter().cloned());
     }
-    let h = fingerprint(courses.iter().map(|c| &**c));
-    assert_eq!(h, 0x8cca_37b0_71d0_72af, "the default knobs must draw the galleries they drew before");
+    fingerprint(courses.iter().map(|c| &**c))
 }

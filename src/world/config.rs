@@ -38,7 +38,7 @@ impl Default for GalleryConfig {
 }
 
 /// The generator's families, as `gallery.families` names them.
-pub const FAMILY_NAMES: [&str; 4] = ["necks", "funnel", "bends", "open"];
+pub const FAMILY_NAMES: [&str; 5] = ["necks", "funnel", "bends", "open", "pillars"];
 
 /// Relative weights of the generator's families of galleries.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -53,11 +53,31 @@ pub struct FamilyWeights {
     pub bends: f64,
     /// A wide corridor, at most one gentle turn and a mild neck. Default 0.1.
     pub open: f64,
+    /// A corridor, straight or with one gentle bend, with one to three pillars or islands
+    /// (closed walls standing free in it) on its straight stretches, each passed on one side or
+    /// both; difficulty makes them wider and longer and pushes their way out from the centre
+    /// line. Default 0 (off: the four families draw what they drew before, seed for seed).
+    pub pillars: f64,
+}
+
+impl FamilyWeights {
+    /// The weights in [`FAMILY_NAMES`] order.
+    pub fn weights(&self) -> [f64; 5] {
+        [self.necks, self.funnel, self.bends, self.open, self.pillars]
+    }
+
+    /// Weight 1 for the family named `name` of [`FAMILY_NAMES`] and 0 for the others; `None`
+    /// for an unknown name.
+    pub fn only(name: &str) -> Option<Self> {
+        let i = FAMILY_NAMES.iter().position(|n| *n == name)?;
+        let w = |k: usize| if k == i { 1.0 } else { 0.0 };
+        Some(Self { necks: w(0), funnel: w(1), bends: w(2), open: w(3), pillars: w(4) })
+    }
 }
 
 impl Default for FamilyWeights {
     fn default() -> Self {
-        Self { necks: 0.4, funnel: 0.15, bends: 0.35, open: 0.1 }
+        Self { necks: 0.4, funnel: 0.15, bends: 0.35, open: 0.1, pillars: 0.0 }
     }
 }
 
@@ -215,10 +235,10 @@ impl RandomGalleryConfig {
         check_range(&format!("{key}.neck_length_m"), self.neck_length_m, 100.0)?;
         check_range(&format!("{key}.ramp_length_m"), self.ramp_length_m, 100.0)?;
         let f = &self.families;
-        for (k, w) in FAMILY_NAMES.into_iter().zip([f.necks, f.funnel, f.bends, f.open]) {
+        for (k, w) in FAMILY_NAMES.into_iter().zip(f.weights()) {
             require_at_most(&format!("{key}.families.{k}"), w, 1e6, "")?;
         }
-        if !(f.necks + f.funnel + f.bends + f.open > 0.0) {
+        if !(f.weights().iter().sum::<f64>() > 0.0) {
             return Err(ConfigError::new(format!("{key}.families"), "needs a positive weight"));
         }
         if !(1..=20).contains(&self.max_necks) {

@@ -673,7 +673,7 @@ mod tests {
     fn capped_queries_agree_with_full_scans() {
         let random = (0..5u64).map(|seed| {
             // Straight corridors: the scan below stays within the walls' extent along x.
-            let families = crate::world::config::FamilyWeights { necks: 1.0, funnel: 0.0, bends: 0.0, open: 0.0 };
+            let families = crate::world::config::FamilyWeights::only("necks").unwrap();
             let cfg = crate::world::config::RandomGalleryConfig {
                 difficulty: seed as f64 / 4.0,
                 families,

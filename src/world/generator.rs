@@ -36,6 +36,9 @@
 //!   0.2 m.) Beyond 180° a bend is an S-bend of two arcs of at most 180° each, whose legs keep
 //!   twice the inner radius apart.
 //! - *Reach.* With `reach_m` set, every band's middle lies within it of the centre line.
+//! - *Pillars* (`pillars.rs`) stand free in the open hall of a straight stretch, a chamber from
+//!   its ends, from the section's start and from each other, and leave a band of half-width `h`
+//!   on one side or both, its middle within `reach_m` of the centre line (0.45 m when unset).
 //! - *Sections* join end to end only where the centre line keeps its corridor clear of the line
 //!   before it (`centreline.rs`); a section that would not is drawn straight, else the gallery
 //!   ends before it.
@@ -43,11 +46,12 @@
 //! [`FamilyWeights`]: crate::world::config::FamilyWeights
 
 use crate::sim::geometry::Vec2;
-use crate::world::centreline::{BendShape, Piece, bends, centre, clear_of_itself};
+use crate::world::centreline::{BendShape, Piece, bends, centre, clear_of_itself, straights};
 use crate::world::config::RandomGalleryConfig;
 use crate::world::corridor::{Key, side_walls};
 use crate::world::course::Course;
 use crate::world::gallery::{Side, Wall};
+use crate::world::pillars::{self, DEFAULT_REACH_M, Outline, Room};
 use crate::world::thin::{self, Hall, Thin};
 use rand::{Rng, RngExt};
 
@@ -94,6 +98,8 @@ struct Draw<'a> {
     reach: f64,
     /// Whether the hall is a wide one.
     wide: bool,
+    /// The pillars drawn so far, in the line's coordinates.
+    pillars: Vec<Outline>,
 }
 
 impl Draw<'_> {
@@ -230,12 +236,7 @@ impl Draw<'_> {
                 own
             }
             Family::Open => {
-                let [lo, hi] = self.cfg.open_half_width_m;
-                let wider = self.open.max(rng.random_range(lo.max(0.8).min(hi)..=hi));
-                // Only the first section sets the hall's width.
-                if pieces.is_empty() {
-                    self.open = wider;
-                }
+                self.widen(rng, pieces, 0.8);
                 let mut own = straight.clone();
                 if rng.random_bool(0.5) {
                     own = bends(rng, length, turn.min(20f64.to_radians()), self.bend_shape());
@@ -246,7 +247,42 @@ impl Draw<'_> {
                 }
                 own
             }
+            Family::Pillars => {
+                self.widen(rng, pieces, 0.7);
+                let mut own = straight.clone();
+                if rng.random_bool(0.4) {
+                    own = bends(rng, length, turn.min(30f64.to_radians()), self.bend_shape());
+                }
+                let own = clear(own, self.open)?;
+                self.pillars(rng, s0, &own, from, keys);
+                own
+            }
         })
+    }
+
+    /// Widens the hall to at least `least` (within `open_half_width_m`) in a first section:
+    /// only the first section sets the hall's width.
+    fn widen(&mut self, rng: &mut impl Rng, pieces: &[Piece], least: f64) {
+        let [lo, hi] = self.cfg.open_half_width_m;
+        let wider = self.open.max(rng.random_range(lo.max(least).min(hi)..=hi));
+        if pieces.is_empty() {
+            self.open = wider;
+        }
+    }
+
+    /// Pillars on the straight stretches of the section `own` from arc length `s0`, the hall
+    /// opened again after `from` if the line before left it narrow.
+    fn pillars(&mut self, rng: &mut impl Rng, s0: f64, own: &[Piece], mut from: f64, keys: &mut Vec<Key>) {
+        if keys.last().is_some_and(|k| k.offset != 0.0 || k.half != self.open) {
+            from += uniform(rng, self.cfg.ramp_length_m);
+            keys.push(Key { s: from, offset: 0.0, half: self.open });
+        }
+        let (chamber, reach) = (self.foot.chamber(), self.cfg.reach_m.unwrap_or(DEFAULT_REACH_M));
+        let room = Room { open: self.open, band_half: self.narrowest, reach, chamber };
+        for (a, b) in straights(own) {
+            let (lo, hi) = ((s0 + a).max(from) + chamber, (s0 + b).min(self.exit_s) - chamber);
+            self.pillars.extend(pillars::place(rng, lo, hi, room, self.d));
+        }
     }
 }
 
@@ -268,13 +304,14 @@ enum Family {
     Funnel,
     Bends,
     Open,
+    Pillars,
 }
 
 fn family(rng: &mut impl Rng, cfg: &RandomGalleryConfig) -> Family {
     let f = &cfg.families;
-    let weights =
-        [(Family::Necks, f.necks), (Family::Funnel, f.funnel), (Family::Bends, f.bends), (Family::Open, f.open)];
-    let mut x = rng.random_range(0.0..weights.iter().map(|w| w.1).sum::<f64>());
+    let families = [Family::Necks, Family::Funnel, Family::Bends, Family::Open, Family::Pillars];
+    let weights = families.into_iter().zip(f.weights());
+    let mut x = rng.random_range(0.0..f.weights().iter().sum::<f64>());
     for (fam, w) in weights {
         if x < w {
             return fam;
@@ -299,11 +336,12 @@ pub fn random_course_into(cfg: &RandomGalleryConfig, foot: &Footprint, rng: &mut
     build(&plan, cfg.blade_prob > 0.0, course);
 }
 
-/// What a gallery is drawn as: its centre line, corridor and blades.
+/// What a gallery is drawn as: its centre line, corridor, blades and pillars.
 struct Plan {
     pieces: Vec<Piece>,
     keys: Vec<Key>,
     blades: Vec<Thin>,
+    pillars: Vec<Outline>,
     sharp: bool,
     length: f64,
     exit_s: f64,
@@ -322,8 +360,9 @@ fn plan(cfg: &RandomGalleryConfig, foot: &Footprint, rng: &mut impl Rng) -> Plan
         open = uniform(rng, cfg.wide_hall_half_width_m);
     }
     let reach = cfg.reach_m.unwrap_or(f64::INFINITY);
+    let open = open.max(narrowest);
     let mut draw =
-        Draw { cfg, d, open: open.max(narrowest), narrowest, exit_s: length - 0.5, foot: *foot, reach, wide };
+        Draw { cfg, d, open, narrowest, exit_s: length - 0.5, foot: *foot, reach, wide, pillars: Vec::new() };
     let sharp = rng.random_bool(cfg.sharp_prob);
     let turn = d * cfg.max_turn_deg.to_radians() * rng.random_range(0.3..=1.0);
     let mut keys = Vec::new();
@@ -350,11 +389,12 @@ fn plan(cfg: &RandomGalleryConfig, foot: &Footprint, rng: &mut impl Rng) -> Plan
     keys.insert(0, Key { s: 0.0, offset: 0.0, half: draw.open });
     let blades = if cfg.blade_prob > 0.0 {
         let hall = Hall { open: draw.open, band_half: narrowest, reach, chamber: foot.chamber() };
-        thin::thin_walls(rng, (&pieces, &mut keys), hall, cfg.blade_prob * d, (START_S + 0.1, exit_s))
+        let busy: Vec<(f64, f64)> = draw.pillars.iter().map(|p| pillars::extent(p)).collect();
+        thin::thin_walls(rng, (&pieces, &mut keys), hall, cfg.blade_prob * d, (START_S + 0.1, exit_s), &busy)
     } else {
         Vec::new()
     };
-    Plan { pieces, keys, blades, sharp, length: total, exit_s }
+    Plan { pieces, keys, blades, pillars: draw.pillars, sharp, length: total, exit_s }
 }
 
 /// The point at arc length `s` and offset `v` across the line.
@@ -365,7 +405,7 @@ fn at(pieces: &[Piece], s: f64, v: f64) -> Vec2 {
 
 /// The walls and centre line of a gallery into `course`; `exact_end`: a station at the last key.
 fn build(plan: &Plan, exact_end: bool, course: &mut Course) {
-    let Plan { pieces, keys, blades, sharp, length, exit_s } = plan;
+    let Plan { pieces, keys, blades, pillars, sharp, length, exit_s } = plan;
     let (centre_line, up, lo) = side_walls(pieces, keys, *sharp, *length, exact_end);
     let points = |v: &[Vec2]| v.iter().map(|p| [p.x, p.y]).collect::<Vec<_>>();
     let mut walls = vec![
@@ -378,6 +418,10 @@ fn build(plan: &Plan, exact_end: bool, course: &mut Course) {
             walls.push(Wall::new(&points(&outline), Side::Left, "random").expect("generated blade is valid"));
         }
     }
+    for p in pillars {
+        let outline: Vec<Vec2> = p.iter().map(|q| at(pieces, q[0], q[1])).collect();
+        walls.push(Wall::new(&points(&outline), Side::Left, "random").expect("generated pillar is valid"));
+    }
     let mut gallery = std::mem::take(&mut course.gallery);
     gallery.rebuild(walls);
     course.rebuild(gallery, &centre_line, START_S, *exit_s, "random").expect("generated course is valid");
@@ -386,7 +430,7 @@ fn build(plan: &Plan, exact_end: bool, course: &mut Course) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::world::config::FamilyWeights;
+    use crate::world::config::{FAMILY_NAMES, FamilyWeights};
     use crate::world::thin::TOOTH_RAMP_M;
     use rand::{SeedableRng, rngs::StdRng};
 
@@ -400,14 +444,8 @@ mod tests {
     #[test]
     fn every_family_keeps_the_passable_width_and_room_at_the_start() {
         let passable = 0.4 * (std::f64::consts::PI / 6.0).sin() + 0.03;
-        let only = |w: [f64; 4]| FamilyWeights { necks: w[0], funnel: w[1], bends: w[2], open: w[3] };
-        let families = [
-            only([1.0, 0.0, 0.0, 0.0]),
-            only([0.0, 1.0, 0.0, 0.0]),
-            only([0.0, 0.0, 1.0, 0.0]),
-            only([0.0, 0.0, 0.0, 1.0]),
-        ];
-        for (f, families) in families.into_iter().enumerate() {
+        for f in FAMILY_NAMES {
+            let families = FamilyWeights::only(f).unwrap();
             for seed in 0..30 {
                 let mut rng = StdRng::seed_from_u64(seed);
                 let cfg = RandomGalleryConfig {

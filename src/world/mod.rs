@@ -9,5 +9,6 @@ pub mod course;
 pub mod gallery;
 pub mod generator;
 pub(crate) mod grid;
+pub(crate) mod pillars;
 pub mod suite;
 pub(crate) mod thin;

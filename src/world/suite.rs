@@ -37,7 +37,7 @@ impl SuiteGallery {
 }
 
 /// The suite's files, `(name, TOML text)`, by name.
-pub const SUITE: [(&str, &str); 30] = [
+pub const SUITE: [(&str, &str); 32] = [
     ("curve_45", include_str!("../../configs/galleries/curve_45.toml")),
     ("curve_90", include_str!("../../configs/galleries/curve_90.toml")),
     ("double_neck", include_str!("../../configs/galleries/double_neck.toml")),
@@ -56,6 +56,8 @@ pub const SUITE: [(&str, &str); 30] = [
     ("one_sided_lower", include_str!("../../configs/galleries/one_sided_lower.toml")),
     ("one_sided_upper", include_str!("../../configs/galleries/one_sided_upper.toml")),
     ("paper", include_str!("../../configs/galleries/paper.toml")),
+    ("pillar_centre", include_str!("../../configs/galleries/pillar_centre.toml")),
+    ("pillar_slalom", include_str!("../../configs/galleries/pillar_slalom.toml")),
     ("s_bend", include_str!("../../configs/galleries/s_bend.toml")),
     ("s_bend_neck", include_str!("../../configs/galleries/s_bend_neck.toml")),
     ("short_course", include_str!("../../configs/galleries/short_course.toml")),

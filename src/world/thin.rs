@@ -43,14 +43,15 @@ pub(crate) enum Thin {
 
 /// Thin walls on the open straight stretches of a gallery's centre line `pieces` whose corridor
 /// `keys` are the hall's, each with chance `chance` and a chamber clear of the keys and bends
-/// around it, between arc lengths `first` and `last` less a chamber: the teeth go into `keys`
-/// (in order), the blades are returned.
+/// around it, between arc lengths `first` and `last` less a chamber, and clear of the spans
+/// `busy` (pillars') by a chamber: the teeth go into `keys` (in order), the blades are returned.
 pub(crate) fn thin_walls(
     rng: &mut impl Rng,
     (pieces, keys): (&[Piece], &mut Vec<Key>),
     hall: Hall,
     chance: f64,
     (first, last): (f64, f64),
+    busy: &[(f64, f64)],
 ) -> Vec<Thin> {
     let (open, chamber) = (hall.open, hall.chamber);
     let is_open = |k: &Key| k.offset == 0.0 && k.half == open;
@@ -59,6 +60,14 @@ pub(crate) fn thin_walls(
         keys.windows(2).filter(|w| is_open(&w[0]) && is_open(&w[1])).map(|w| (w[0].s, w[1].s)).collect();
     if let Some(k) = keys.last().filter(|k| is_open(k)) {
         open_runs.push((k.s, f64::INFINITY));
+    }
+    // Cut out the busy spans (the chamber around each follows from the runs' ends).
+    for &(p0, p1) in busy {
+        open_runs = open_runs
+            .into_iter()
+            .flat_map(|(c, e)| if p1 <= c || p0 >= e { vec![(c, e)] } else { vec![(c, p0), (p1, e)] })
+            .filter(|(c, e)| e > c)
+            .collect();
     }
     let mut blades = Vec::new();
     for (a, b) in straights(pieces) {
