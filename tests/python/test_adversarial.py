@@ -30,6 +30,8 @@ def test_each_move_changes_the_course_as_it_says():
     before = _corridor(straight)
     rng = np.random.default_rng(1)
     for kind in mutants.MUTATIONS:
+        if kind in ("move_pillar", "widen_pillar"):
+            continue  # they need a closed wall: see the pillar moves' test
         for _ in range(20):  # some draws find nothing to change or build an invalid course
             m, what = mutants.mutate(straight, rng, kind)
             if m is None:
@@ -58,6 +60,34 @@ def test_each_move_changes_the_course_as_it_says():
         if kind == "thin_wall":  # one wall's protrusion squeezed along the line: the corridor widens beside it
             assert np.nanmax(width1 - width0) > 0.01 and np.nanmin(width1 - width0) > -0.03, what
     assert straight == _gallery("long_neck")  # the original is unchanged
+
+
+def test_the_pillar_moves_insert_move_and_widen_a_closed_wall():
+    straight, rng = _gallery("long_neck"), np.random.default_rng(4)
+    assert mutants.mutate(straight, rng, "move_pillar")[0] is None  # no closed wall to move
+    before = _corridor(straight)
+    for _ in range(10):
+        m, what = mutants.mutate(straight, rng, "insert_pillar")
+        if m is not None:
+            break
+    assert "insert_pillar" in what and len(m["walls"]) == len(straight["walls"]) + 1
+    assert mutants._closed(m["walls"][-1]) and m["walls"][-1]["solid"] == "left"
+    # Standing in the corridor, it narrows the widest free run across the line where it stands.
+    after = _corridor(m)
+    n = min(len(before["s"]), len(after["s"]))
+    assert np.nanmin((after["hi"] - after["lo"])[:n] - (before["hi"] - before["lo"])[:n]) < -0.05, what
+    pillar = _gallery("pillar_centre")
+    p0 = np.asarray(pillar["walls"][2]["points"])
+    moved, what = mutants.mutate(pillar, rng, "move_pillar")
+    p1 = np.asarray(moved["walls"][2]["points"])
+    shift = [float(v) for v in what.split("(")[1].split(")")[0].split(",")]
+    # A straight centre line along x: along is x, across is y; the shape is kept.
+    assert (p1 - p0).mean(axis=0) == pytest.approx(shift, abs=6e-3) and np.ptp(p1 - p0, axis=0).max() < 2e-4
+    widened, what = mutants.mutate(pillar, rng, "widen_pillar")
+    p2 = np.asarray(widened["walls"][2]["points"])
+    along, across = (float(w.split(" ")[0]) for w in what.split("x")[1:3])
+    assert np.ptp(p2, axis=0) == pytest.approx(np.ptp(p0, axis=0) * [along, across], rel=1e-2), what
+    assert across >= 1.1 and mutants._closed(widened["walls"][2])
 
 
 def test_walls_that_cross_each_other_are_refused_by_the_core():

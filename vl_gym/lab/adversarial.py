@@ -4,8 +4,9 @@
    (seeded from the ``"adversarial"`` streams of :mod:`vl_gym.lab.seeds`, disjoint from every
    training and evaluation stream) are mutated by one to three moves of
    :mod:`vl_gym.lab.mutants` (move wall vertices, shorten ramps, shift and narrow necks, thin
-   walls, widen halls, bend and lengthen the course). A mutant is kept when the passability
-   certificate passes it with at least ``MIN_MARGIN_M`` of clearance, until ``N`` are kept.
+   walls, widen halls, bend and lengthen the course, insert, move and widen pillars). A mutant
+   is kept when the passability certificate passes it with at least ``MIN_MARGIN_M`` of
+   clearance, until ``N`` are kept.
 2. **Hill-climbing against a target** (the learned policy, else GeometricPlanner): the
    mutants it passes with the least clearance are mutated again, generation by generation, and
    a child replaces its parent when it is certified and the target flies it with less
@@ -56,7 +57,7 @@ def parents(
     for i, s in enumerate(stream_seeds(seed, n_random, purpose) if n_random else []):
         fam, d = strata[i % len(strata)]
         keep = {k: v for k, v in (generator or {}).items() if k not in ("kind", "difficulty", "difficulty_max")}
-        gallery = {**keep, "kind": "random", "difficulty": d, "families": {fam: 1.0}}
+        gallery = {**keep, "kind": "random", "difficulty": d, "families": {f: float(f == fam) for f in FAMILIES}}
         env = GalleryEnv(gallery=gallery, **env_kwargs)
         env.reset(seed=s)
         out.append((f"{fam} d={d:g} #{i}", mutants.walls_gallery(env.course)))

@@ -8,6 +8,9 @@ has an arc length ``s`` and an offset ``l`` (+ left) on its nearest centre-line 
 move ``(ds, dl)`` shifts it along and across that segment. A mutant may be invalid (walls that
 cross themselves) or impassable; building and certifying it decide, not this module. Moves
 that bend or lengthen the course carry everything beyond a point rigidly, centre line included.
+Pillar moves work on closed walls (obstacles standing in the corridor) in the frame of the
+centre line at the pillar: one inserted in the free run across the line, one moved along and
+across it, or one widened about its middle.
 """
 
 from __future__ import annotations
@@ -26,7 +29,13 @@ MUTATIONS = (
     "widen_hall",
     "bend",
     "lengthen",
+    "insert_pillar",
+    "move_pillar",
+    "widen_pillar",
 )
+
+PILLAR_WALL_GAP_M = 0.05
+"""Least gap an inserted pillar keeps to the walls across the line (m)."""
 
 
 def walls_gallery(course: dict[str, Any]) -> dict[str, Any]:
@@ -115,6 +124,83 @@ def _keep_exit(g: dict, before: Frame) -> None:
     g["exit_s"] = round(float(Frame(g["centerline"]).length.sum() - (before.length.sum() - g["exit_s"])), 4)
 
 
+def _closed(wall: dict) -> bool:
+    """Whether a wall closes on itself: an obstacle's outline."""
+    p = wall["points"]
+    return len(p) > 3 and np.allclose(p[0], p[-1], atol=1e-9)
+
+
+def _free_run(g: dict, origin, normal, reach: float = 3.0) -> tuple[float, float]:
+    """The offsets (m, + along ``normal``) of the nearest wall crossings on either side of
+    ``origin`` along ``normal``, capped at ``reach``."""
+    lo, hi = -reach, reach
+    for w in g["walls"]:
+        p = np.asarray(w["points"], float)
+        a, e = p[:-1], np.diff(p, axis=0)
+        # origin + t·normal = a + u·e: solved for (t, u) segment by segment.
+        den = normal[0] * -e[:, 1] + normal[1] * e[:, 0]
+        ok = np.abs(den) > 1e-12
+        r = a[ok] - origin
+        t = (r[:, 0] * -e[ok, 1] + r[:, 1] * e[ok, 0]) / den[ok]
+        u = (normal[0] * r[:, 1] - normal[1] * r[:, 0]) / den[ok]
+        t = t[(u >= 0.0) & (u <= 1.0)]
+        hi = min(hi, float(t[t >= 0.0].min(initial=reach)))
+        lo = max(lo, float(t[t < 0.0].max(initial=-reach)))
+    return lo, hi
+
+
+def _pillar_outline(shape: str, half_along: float, half_across: float) -> np.ndarray:
+    """A box, diamond or round (12 vertices) pillar's outline about the origin, (along, across),
+    counter-clockwise, closed."""
+    if shape == "box":
+        pts = [(0.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0), (-1.0, -1.0)]
+    elif shape == "diamond":
+        pts = [(0.0, -1.0), (1.0, 0.0), (0.0, 1.0), (-1.0, 0.0)]
+    else:
+        a = -np.pi / 2 + 2 * np.pi * np.arange(12) / 12
+        pts = list(zip(np.cos(a), np.sin(a)))
+    out = np.asarray(pts + pts[:1], float)
+    return out * [half_along, half_across]
+
+
+def _pillar_move(g: dict, frame: Frame, rng: np.random.Generator, kind: str, centre: float):
+    """The pillar moves: ``insert_pillar`` at arc length ``centre``, ``move_pillar`` and
+    ``widen_pillar`` on one of the closed walls. Returns ``(gallery or None, description)``."""
+    if kind == "insert_pillar":
+        origin, d = frame.point(centre)
+        n = np.array([-d[1], d[0]])
+        lo, hi = _free_run(g, origin, n)
+        half_across = float(rng.uniform(0.05, 0.3))
+        room = (hi - lo) / 2 - PILLAR_WALL_GAP_M
+        half_across = min(half_across, room - 0.01)
+        if half_across < 0.05:
+            return None, f"insert_pillar: no room across the line at s={centre:.2f}"
+        at = float(rng.uniform(lo + PILLAR_WALL_GAP_M + half_across, hi - PILLAR_WALL_GAP_M - half_across))
+        half_along = float(rng.uniform(0.05, 0.5))
+        shape = ("box", "diamond", "round")[rng.integers(3)]
+        local = _pillar_outline(shape, half_along, half_across) + [0.0, at]
+        pts = origin + local[:, :1] * d + local[:, 1:] * n
+        g["walls"].append({"solid": "left", "points": pts.round(4).tolist()})
+        return g, f"insert_pillar {shape} {2 * half_along:.2f} x {2 * half_across:.2f} m at s={centre:.2f}, {at:+.2f} m"
+    closed = [w for w in g["walls"] if _closed(w)]
+    if not closed:
+        return None, f"{kind}: no closed wall"
+    w = closed[rng.integers(len(closed))]
+    p = np.asarray(w["points"], float)
+    mid = p[:-1].mean(axis=0)
+    s, _, seg = frame.locate(mid[None])
+    d = frame.dir[seg[0]]
+    n = np.array([-d[1], d[0]])
+    if kind == "move_pillar":
+        ds, dl = float(rng.normal(0.0, 0.3)), float(rng.normal(0.0, 0.15))
+        w["points"] = (p + ds * d + dl * n).round(4).tolist()
+        return g, f"move_pillar ({ds:+.2f}, {dl:+.2f}) m at s={s[0]:.2f}"
+    along, across = float(rng.uniform(1.0, 1.5)), float(rng.uniform(1.1, 1.8))
+    r = p - mid
+    w["points"] = (mid + along * np.outer(r @ d, d) + across * np.outer(r @ n, n)).round(4).tolist()
+    return g, f"widen_pillar x{along:.2f} along, x{across:.2f} across at s={s[0]:.2f}"
+
+
 def mutate(
     gallery: dict[str, Any], rng: np.random.Generator, kind: str | None = None
 ) -> tuple[dict[str, Any] | None, str]:
@@ -183,4 +269,6 @@ def mutate(
         _rigid_after(g, frame, centre, lambda p: p + by * d)
         _keep_exit(g, frame)
         return g, f"lengthen +{by:.2f} m at s={centre:.2f}"
+    if kind in ("insert_pillar", "move_pillar", "widen_pillar"):
+        return _pillar_move(g, frame, rng, kind, centre)
     raise ValueError(f"unknown mutation {kind!r}; one of {MUTATIONS}")
