@@ -1,5 +1,5 @@
 """The default run's student against its teacher: variants of configs/train/ppo_gallery.toml
-trained with seed 0 and flown nominally on a tuning set — the 30 suite galleries, 60 random
+trained with seed 0 and flown nominally on a tuning set — the suite's galleries, 60 random
 galleries (seeds 5,000,000 up) and 100 certified mutants of the "adversarial" streams of seed 7
 (the evaluation's mutants are seed 0's, so this set tunes nothing `vl-gym evaluate` reports) —
 with CentreLinePlanner (the teacher), GeometricPlanner and the rule-then-search oracle beside
@@ -119,9 +119,10 @@ def tuning_set(env: dict) -> list[tuple[object, int]]:
 
 def score(make, env: dict, galleries) -> str:
     rows, _ = run_batch(make, {"config": env}, EVAL_SEED, len(galleries), galleries=galleries)
-    parts = {"suite": rows[:30], "random": rows[30:90], "mutants": rows[90:]}
+    k = sum(isinstance(g, str) for g, _ in galleries)  # the suite's, then 60 random
+    parts = {"suite": rows[:k], "random": rows[k : k + 60], "mutants": rows[k + 60 :]}
     cells = [f"{np.mean([r['success'] for r in part]):.3f}" for part in parts.values()]
-    ratio = np.mean([r["time_to_exit_s"] / r["bound_s"] for r in rows[:90] if r["success"]])
+    ratio = np.mean([r["time_to_exit_s"] / r["bound_s"] for r in rows[: k + 60] if r["success"]])
     return " | ".join([*cells, f"{ratio:.3f}"])
 
 
@@ -159,7 +160,7 @@ def main() -> None:
     unknown = [n for n in names if n not in VARIANTS]
     if unknown:
         ap.error(f"--variants: unknown {unknown}; expected some of {list(VARIANTS)}")
-    print("| planner | suite (30) | random (60) | mutants (100) | time / bound (suite, random) |")
+    print("| planner | suite | random (60) | mutants (100) | time / bound (suite, random) |")
     print("|---|---:|---:|---:|---:|")
     sets: dict[str, list] = {}  # by the env config's stations: the mutants are certified for it
     for name in names:

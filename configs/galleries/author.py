@@ -6,8 +6,9 @@ Each design is drawn by hand: a centre line made of straight runs and circular a
 corridor around it given by keyframes ``(s, centre offset, half-width)`` in metres along the
 centre line (offset + left). ``sharp`` designs join keyframes with straight wall segments
 (corners where they meet); smooth ones blend them with a cosine. The walls are the
-corridor's two edges; free space is between them. The suite is a test set: no training
-generator reads it.
+corridor's two edges; free space is between them, but for the pillars a design may stand in it
+(closed walls: boxes, diamonds or round pillars, given by their extent along and across the
+centre line). The suite is a test set: no training generator reads it.
 """
 
 from __future__ import annotations
@@ -105,7 +106,34 @@ def neck(start, ramp, flat, width, open_width=0.6, offset=0.0, ramp_out=None, op
     return [(start, open_offset, open_width), (a, offset, width), (b, offset, width), (b + ro, open_offset, open_width)]
 
 
-def course(length, keys, sharp=True, bends=None, description="", start_s=0.5, exit_s=None):
+def pillar(shape, s0, s1, v0, v1):
+    """A pillar inscribed in the box from s0 to s1 along the centre line and v0 to v1 across it
+    (m, + left): its outline (s, v), counter-clockwise, closed. ``shape``: "box", "diamond" or
+    "round" (16 vertices on the inscribed ellipse)."""
+    sm, vm = (s0 + s1) / 2, (v0 + v1) / 2
+    if shape == "box":
+        pts = [(sm, v0), (s1, v0), (s1, v1), (s0, v1), (s0, v0)]
+    elif shape == "diamond":
+        pts = [(sm, v0), (s1, vm), (sm, v1), (s0, vm)]
+    else:
+        angles = [-math.pi / 2 + 2 * math.pi * k / 16 for k in range(16)]
+        pts = [(sm + (s1 - s0) / 2 * math.cos(a), vm + (v1 - v0) / 2 * math.sin(a)) for a in angles]
+    return pts + pts[:1]
+
+
+def pillar_walls(line, pillars):
+    """The pillars' outlines in the plane, each point at its arc length and offset."""
+    out = []
+    for outline in pillars:
+        pts = []
+        for s, v in outline:
+            x, y, h = at(line, s)
+            pts.append((x - math.sin(h) * v, y + math.cos(h) * v))
+        out.append(pts)
+    return out
+
+
+def course(length, keys, sharp=True, bends=None, description="", start_s=0.5, exit_s=None, pillars=()):
     pieces = bends or [("straight", length)]
     total = sum(p[1] for p in pieces)
     assert abs(total - length) < 1e-9, (total, length)
@@ -118,6 +146,7 @@ def course(length, keys, sharp=True, bends=None, description="", start_s=0.5, ex
         "description": description,
         "start_s": start_s,
         "exit_s": length - 0.5 if exit_s is None else exit_s,
+        "pillars": [pillar(*p) for p in pillars],
     }
 
 
@@ -263,6 +292,19 @@ DESIGNS = {
         bends=[("straight", 5.5), ("arc", 3.0, 25), ("arc", 3.0, -25), ("straight", 3.5)],
         description="a 15 m course: a neck, a double bend, an offset neck",
     ),
+    "pillar_centre": course(
+        7,
+        [(0.0, 0.0, 0.8)],
+        pillars=[("round", 2.5, 3.1, -0.25, 0.25)],
+        description="a round pillar 0.5 m across on the centre line of a 1.6 m corridor: 0.55 m either side",
+    ),
+    "pillar_slalom": course(
+        9,
+        [(0.0, 0.0, 0.7)],
+        sharp=False,
+        pillars=[("box", 2.0, 3.0, -0.45, 0.12), ("round", 4.6, 5.4, -0.12, 0.45)],
+        description="two islands in a 1.4 m corridor, passed left then right by 0.58 m ways (0.25 m the other side)",
+    ),
 }
 
 PAPER = {
@@ -274,12 +316,14 @@ PAPER = {
 }
 
 
-def write(name, description, upper, lower, centerline, start_s, exit_s):
+def write(name, description, upper, lower, centerline, start_s, exit_s, pillars=()):
     text = (
         f'name = "{name}"\ndescription = "{description}"\nstart_s = {start_s}\nexit_s = {exit_s}\n'
         f'centerline = {fmt(centerline)}\n\n[[walls]]\nsolid = "left"\npoints = {fmt(upper)}\n\n'
         f'[[walls]]\nsolid = "right"\npoints = {fmt(lower)}\n'
     )
+    for outline in pillars:
+        text += f'\n[[walls]]\nsolid = "left"\npoints = {fmt(outline)}\n'
     (HERE / f"{name}.toml").write_text(text)
 
 
@@ -288,7 +332,17 @@ def main():
         line = centre_line(d["pieces"])
         up, lo = walls(line, d["keys"], d["sharp"])
         cl = [(x, y) for _, x, y, _ in line]
-        write(name, d["description"], simplify(up), simplify(lo), simplify(cl), d["start_s"], round(d["exit_s"], 4))
+        pillars = pillar_walls(line, d["pillars"])
+        write(
+            name,
+            d["description"],
+            simplify(up),
+            simplify(lo),
+            simplify(cl),
+            d["start_s"],
+            round(d["exit_s"], 4),
+            pillars,
+        )
     p = PAPER
     write(
         "paper",

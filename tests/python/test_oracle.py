@@ -172,3 +172,40 @@ def test_only_the_active_rows_are_acted_for(planner):
     assert np.array_equal(p.predict(obs)[0][[1, 3]], later[[1, 3]])
     with pytest.raises(vl_gym.ConfigError, match="active: has 3 entries for 4 rows"):
         p.predict(obs, active=np.ones(3, bool))
+
+
+def pillar_hall(near: float) -> dict:
+    """A hall 1.4 m wide with a box pillar 0.8 m long from 0.2 m off its lower wall up to
+    ``near`` (m, + left of the centre line): a way of 0.7 − ``near`` above it, 0.2 m below."""
+    pillar = [[2.9, -0.5], [3.3, -0.5], [3.3, near], [2.5, near], [2.5, -0.5], [2.9, -0.5]]
+    return {
+        "kind": "walls",
+        "walls": [
+            {"points": [[-1.0, 0.7], [7.0, 0.7]], "solid": "left"},
+            {"points": [[-1.0, -0.7], [7.0, -0.7]], "solid": "right"},
+            {"points": pillar, "solid": "left"},
+        ],
+        "centerline": [[-0.5, 0.0], [6.5, 0.0]],
+        "start_s": 0.5,
+        "exit_s": 5.5,
+    }
+
+
+def test_a_pillar_leaving_a_way_is_certified_and_flown_and_one_closing_it_is_refused():
+    # 0.6 m above the pillar holds the default formation (0.46 m across folded to 60 deg).
+    cert = vl_gym.check_gallery(pillar_hall(0.1))
+    assert cert["passable"] and cert["margin_m"] >= 0.02, cert["margin_m"]
+    # The path goes above the pillar: with the tip (the path's point) past its middle, the
+    # formation trailing beside it is well left of its top edge.
+    beside = [p for p in cert["path"] if 3.0 <= p["s"] <= 3.6]
+    assert beside and min(p["lateral_m"] for p in beside) > 0.3, beside
+    env = vl_gym.GalleryEnv(gallery=pillar_hall(0.1))
+    flown = rollout(env, OraclePlanner(env), seed=0)
+    assert flown["success"] and flown["collisions"] == 0, flown
+    # Every agent alongside the pillar flew above it, clear of its top edge by its radius.
+    p = flown["positions"].reshape(-1, 2)
+    alongside = p[(p[:, 0] > 2.5 - 0.03) & (p[:, 0] < 3.3 + 0.03)]
+    assert len(alongside) > 50 and alongside[:, 1].min() > 0.1 + 0.03, alongside[:, 1].min()
+    # 0.4 m above and 0.2 m below: no way for the folded formation.
+    shut = vl_gym.check_gallery(pillar_hall(0.3))
+    assert not shut["passable"] and shut["path"] == [] and 2.0 < shut["bottleneck"]["s"] < 3.5, shut["bottleneck"]

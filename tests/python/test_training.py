@@ -95,7 +95,7 @@ def test_evaluate_writes_report(tmp_path):
     ]:
         assert (tmp_path / "ev" / f).exists(), f
     rows = (tmp_path / "ev" / "episodes.csv").read_text().splitlines()
-    assert len(rows) == 1 + 5 * (len(suite) + 4 * 2 + 1)
+    assert len(rows) == 1 + 5 * (len(suite) + len(vl_gym.config.FAMILIES) * 2 + 1)
     result = json.loads((tmp_path / "ev" / "evaluation.json").read_text())
     assert (
         set(result["suite"])

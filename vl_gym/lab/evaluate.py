@@ -6,9 +6,9 @@
 Five planners -- ``learned`` (the model), ``paper`` (PaperSchedule, Eqs. 13-15), ``geometric``
 (GeometricPlanner), ``centreline`` (CentreLinePlanner, a heuristic that sees the whole gallery)
 and ``oracle`` (OraclePlanner, the search over the formation's configurations) -- each drive
-(a) the 30 hand-designed galleries of the suite (``configs/galleries/``, never trained on),
+(a) the 32 hand-designed galleries of the suite (``configs/galleries/``, never trained on),
 (b) held-out random galleries stratified by family and difficulty (``--n-galleries`` per
-family and difficulty, 4 x 3 x 25 = 300 by default; seeds from 2,000,000 up, disjoint from
+family and difficulty, 5 x 3 x 25 = 375 by default; seeds from 2,000,000 up, disjoint from
 training and from its periodic evaluation), (c) the paper's gallery and, with
 ``--adversarial N``, (d) N certified mutants of the suite's and random galleries and the
 galleries climbed against the policy (:mod:`vl_gym.lab.adversarial`). Writes, next to the
