@@ -1,8 +1,9 @@
 //! The random galleries of the default generator knobs, as envs draw them, pinned: with the
 //! pillars family's weight 0, the same walls, centre line, start and exit, bit for bit, as the
 //! generator drew before its coverage knobs (`gallery.random.short_ramp_prob` and the rest) and
-//! its pillars existed (the hash was computed from that generator); with the default mixture,
-//! the galleries the recorded planner actions on random galleries were recorded on.
+//! its pillars existed (the hash was computed from that generator: the recorded planner actions
+//! of `tests/fixtures/planners.npz` replay on these); with the default mixture, the galleries
+//! `tests/fixtures/bit_identity.json` and `facades.json` were recorded on.
 
 use rand::SeedableRng;
 use std::sync::Arc;
@@ -35,6 +36,15 @@ fn fingerprint<'a>(courses: impl Iterator<Item = &'a Course>) -> u64 {
 fn the_default_knobs_draw_the_galleries_of_before() {
     let before = FamilyWeights { pillars: 0.0, ..Default::default() };
     assert_eq!(fingerprint_of(&before), 0x8cca_37b0_71d0_72af, "without pillars, the galleries drawn before");
+}
+
+#[test]
+fn the_default_mixture_draws_the_galleries_recorded() {
+    let h = fingerprint_of(&FamilyWeights::default());
+    assert_eq!(
+        h, 0x2469_2617_27db_eeca,
+        "the default mixture must draw the galleries the bit-identity fixtures were recorded on"
+    );
 }
 
 /// The fingerprint of the first 20 seeds' galleries and an 8-gallery pool of each of a set of

@@ -56,7 +56,7 @@ pub struct FamilyWeights {
     /// A corridor, straight or with one gentle bend, with one to three pillars or islands
     /// (closed walls standing free in it) on its straight stretches, each passed on one side or
     /// both; difficulty makes them wider and longer and pushes their way out from the centre
-    /// line. Default 0 (off: the four families draw what they drew before, seed for seed).
+    /// line. Default 0.15 (0 draws what the four families drew before, seed for seed).
     pub pillars: f64,
 }
 
@@ -77,7 +77,7 @@ impl FamilyWeights {
 
 impl Default for FamilyWeights {
     fn default() -> Self {
-        Self { necks: 0.4, funnel: 0.15, bends: 0.35, open: 0.1, pillars: 0.0 }
+        Self { necks: 0.4, funnel: 0.15, bends: 0.35, open: 0.1, pillars: 0.15 }
     }
 }
 
