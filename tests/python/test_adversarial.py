@@ -71,7 +71,7 @@ def test_the_pillar_moves_insert_move_and_widen_a_closed_wall():
         if m is not None:
             break
     assert "insert_pillar" in what and len(m["walls"]) == len(straight["walls"]) + 1
-    assert mutants._closed(m["walls"][-1]) and m["walls"][-1]["solid"] == "left"
+    assert mutants.is_closed(m["walls"][-1]) and m["walls"][-1]["solid"] == "left"
     # Standing in the corridor, it narrows the widest free run across the line where it stands.
     after = _corridor(m)
     n = min(len(before["s"]), len(after["s"]))
@@ -87,7 +87,7 @@ def test_the_pillar_moves_insert_move_and_widen_a_closed_wall():
     p2 = np.asarray(widened["walls"][2]["points"])
     along, across = (float(w.split(" ")[0]) for w in what.split("x")[1:3])
     assert np.ptp(p2, axis=0) == pytest.approx(np.ptp(p0, axis=0) * [along, across], rel=1e-2), what
-    assert across >= 1.1 and mutants._closed(widened["walls"][2])
+    assert across >= 1.1 and mutants.is_closed(widened["walls"][2])
 
 
 def test_walls_that_cross_each_other_are_refused_by_the_core():

@@ -26,7 +26,8 @@ import vl_gym
 import vl_gym.sb3
 
 N = 4
-COURSE = {"kind": "random", "length_m": [2.0, 2.5], "difficulty": 1.0}
+# Short courses of the mixture without pillars (too short to hold one): the galleries these contracts were drawn on.
+COURSE = {"kind": "random", "length_m": [2.0, 2.5], "difficulty": 1.0, "families": {"pillars": 0.0}}
 ENV_KW: dict[str, Any] = {"gallery": COURSE, "max_episode_steps": 40}
 MODES = [AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP, AutoresetMode.DISABLED]
 MODE_IDS = [m.name for m in MODES]

@@ -22,7 +22,11 @@ def test_the_pretrained_policy_still_passes_its_recorded_suite():
 def test_the_pretrained_graph_is_the_shipped_model():
     policy = vl_gym.load_pretrained()
     train = policy.provenance["train_config"]
-    assert policy.env_config == vl_gym.build_env_config(None, **train["env"])
+    built = vl_gym.build_env_config(None, **train["env"])
+    if "pillars" not in policy.env_config["gallery"]["families"]:
+        # Shipped before the pillars family joined the default mixture: its config has no key for it.
+        del built["gallery"]["families"]["pillars"]
+    assert policy.env_config == built
     sb3 = LearnedPolicy("pretrained")
     assert sb3.train_config.seed == train["seed"] == policy.provenance["seed"]
     obs = np.random.default_rng(0).normal(size=(256, sb3.model.observation_space.shape[0])).astype(np.float32)
@@ -40,7 +44,10 @@ def test_vl_gym_evaluate_takes_the_pretrained_policy(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)  # its report goes to ./runs/pretrained/, not into the package
     assert cli.main(["evaluate", "--model", "pretrained", "--n-galleries", "1", "--difficulties", "0"]) == 0
     result = json.loads((tmp_path / "runs" / "pretrained" / "evaluation.json").read_text())
-    assert result["suite"]["learned"] == vl_gym.load_pretrained().provenance["evaluation"]["suite"]["learned"]
+    # The suite has grown since the policy was shipped (the pillar galleries): it passes at
+    # least the galleries it passed then.
+    passed = round(result["suite"]["learned"] * len(vl_gym.suite_galleries()))
+    assert passed >= vl_gym.load_pretrained().provenance["onnx_suite_successes"]
 
 
 @pytest.mark.parametrize("gallery", ["paper", "suite:offset_neck_up_far"])

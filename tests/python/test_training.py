@@ -113,7 +113,7 @@ def test_evaluate_the_baselines_alone(tmp_path):
     result = json.loads((tmp_path / "h.json").read_text())
     assert result == json.loads((out / "evaluation.json").read_text())
     assert "training galleries: SeedSequence(seed, spawn_key=(0,)).spawn(num_envs)" in (out / "report.md").read_text()
-    assert result["suite"]["oracle"] == 1.0 and result["n_random"] == 4
+    assert result["suite"]["oracle"] == 1.0 and result["n_random"] == len(vl_gym.config.FAMILIES)
     assert result["suite_by_gallery"]["oracle"] == {"paper": 1.0, "wide_open": 1.0}
     assert result["paper"]["geometric"]["success"] == 1.0 and result["paper"]["geometric"]["time_to_exit_s"] < 20
 

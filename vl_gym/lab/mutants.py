@@ -124,7 +124,7 @@ def _keep_exit(g: dict, before: Frame) -> None:
     g["exit_s"] = round(float(Frame(g["centerline"]).length.sum() - (before.length.sum() - g["exit_s"])), 4)
 
 
-def _closed(wall: dict) -> bool:
+def is_closed(wall: dict) -> bool:
     """Whether a wall closes on itself: an obstacle's outline."""
     p = wall["points"]
     return len(p) > 3 and np.allclose(p[0], p[-1], atol=1e-9)
@@ -182,7 +182,7 @@ def _pillar_move(g: dict, frame: Frame, rng: np.random.Generator, kind: str, cen
         pts = origin + local[:, :1] * d + local[:, 1:] * n
         g["walls"].append({"solid": "left", "points": pts.round(4).tolist()})
         return g, f"insert_pillar {shape} {2 * half_along:.2f} x {2 * half_across:.2f} m at s={centre:.2f}, {at:+.2f} m"
-    closed = [w for w in g["walls"] if _closed(w)]
+    closed = [w for w in g["walls"] if is_closed(w)]
     if not closed:
         return None, f"{kind}: no closed wall"
     w = closed[rng.integers(len(closed))]
