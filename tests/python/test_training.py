@@ -95,7 +95,7 @@ def test_evaluate_writes_report(tmp_path):
     ]:
         assert (tmp_path / "ev" / f).exists(), f
     rows = (tmp_path / "ev" / "episodes.csv").read_text().splitlines()
-    assert len(rows) == 1 + 5 * (len(suite) + 4 * 2 + 1)
+    assert len(rows) == 1 + 5 * (len(suite) + len(vl_gym.config.FAMILIES) * 2 + 1)
     result = json.loads((tmp_path / "ev" / "evaluation.json").read_text())
     assert (
         set(result["suite"])
@@ -113,7 +113,7 @@ def test_evaluate_the_baselines_alone(tmp_path):
     result = json.loads((tmp_path / "h.json").read_text())
     assert result == json.loads((out / "evaluation.json").read_text())
     assert "training galleries: SeedSequence(seed, spawn_key=(0,)).spawn(num_envs)" in (out / "report.md").read_text()
-    assert result["suite"]["oracle"] == 1.0 and result["n_random"] == 4
+    assert result["suite"]["oracle"] == 1.0 and result["n_random"] == len(vl_gym.config.FAMILIES)
     assert result["suite_by_gallery"]["oracle"] == {"paper": 1.0, "wide_open": 1.0}
     assert result["paper"]["geometric"]["success"] == 1.0 and result["paper"]["geometric"]["time_to_exit_s"] < 20
 

@@ -73,7 +73,10 @@ def test_imitation_fits_the_oracle_and_saves_a_loadable_run(tmp_path, monkeypatc
     assert [(h["iteration"], h["beta"], h["samples"]) for h in hist] == [(0, 1.0, 1024), (1, 0.5, 2048)]
     assert hist[0]["episodes"] > 0 and hist[0]["success"] >= 0.9, "the oracle drives the first iteration"
     assert hist[0]["loss"] < hist[0]["loss_before"], "fitting moves the student's actions toward the labels"
-    assert 0.0 <= hist[-1]["eval_success"] <= 1.0
+    # The held-out success after every iteration, against env steps: the imitation stage's curve.
+    assert [h["env_steps"] for h in hist] == [1024, 2048]
+    assert all(0.0 <= h["eval_success"] <= 1.0 for h in hist)
+    assert (run / "learning_curve.png").stat().st_size > 0
     pol = LearnedPolicy(run / "model.zip")
     act, _ = pol.predict(np.zeros((2, pol.model.observation_space.shape[0]), np.float32))
     assert act.shape == (2, 4)
