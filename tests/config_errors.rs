@@ -114,6 +114,44 @@ fn every_env_number_has_a_physical_bound() {
     check_env(r#"{"agents": {"radius_m": 0.06}}"#, "agents.radius_m", "closer than two radii");
 }
 
+#[test]
+fn a_refusal_of_two_keys_names_both() {
+    // The radius leaves clearances read up to 0.01 m, below the default margin: the radius is
+    // blamed, and the margin named beside it.
+    let e = env_error(r#"{"agents": {"radius_m": 0.19}}"#);
+    assert_names(&e, "agents.radius_m", "reward.clearance_margin_m = 0.03 m must not exceed 0.010 m");
+    // The margin alone past what the default radius leaves is blamed on the margin, the radius named.
+    let e = env_error(r#"{"reward": {"clearance_margin_m": 0.3}}"#);
+    assert_names(&e, "reward.clearance_margin_m", "what agents.radius_m = 0.03 m leaves");
+}
+
+/// A chain of `n` agents in `k` links (as even as whole agents allow), 0.1 m apart, as JSON.
+fn chain(n: usize, k: usize) -> String {
+    let bounds: Vec<usize> = (0..=k).map(|j| j * (n - 1) / k).collect();
+    let links: Vec<String> = (0..k)
+        .map(|j| {
+            let agents: Vec<String> = (bounds[j]..=bounds[j + 1]).map(|a| a.to_string()).collect();
+            format!(r#"{{"agents": [{}], "spacing_m": 0.1}}"#, agents.join(","))
+        })
+        .collect();
+    format!(r#"{{"n_agents": {n}, "links": [{}]}}"#, links.join(","))
+}
+
+#[test]
+fn a_formation_too_large_for_the_world_is_refused_by_key() {
+    // Each built, then panicked in the generator at the first reset: a wall 10 km out or more.
+    for (n, k) in [(100_001, 1), (1_000_000, 2)] {
+        for gallery in [r#""random""#, r#"{"kind": "pool", "size": 4}"#] {
+            let json = format!(r#"{{"linkage": {}, "gallery": {gallery}}}"#, chain(n, k));
+            let json = json.replace(r#""random""#, r#"{"kind": "random"}"#);
+            check_env(&json, "linkage", "too wide for the world");
+        }
+    }
+    // A large formation that fits still gets its galleries.
+    use vl_gym::task::{config::EnvConfig, env::Task};
+    Task::new(EnvConfig::from_json(&format!(r#"{{"linkage": {}}}"#, chain(2_001, 2))).unwrap()).unwrap();
+}
+
 /// An explicit course with these walls (a 1.2 m corridor along x by default).
 fn walls(walls: &str, extra: &str) -> String {
     format!(r#"{{"gallery": {{"kind": "walls", "walls": {walls}, "centerline": [[0, 0], [5, 0]]{extra}}}}}"#)

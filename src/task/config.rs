@@ -357,10 +357,19 @@ impl EnvConfig {
         }
         let read_up_to = QUERY_REACH - cfg.agents.radius_m;
         if r.clearance_margin_m > read_up_to {
+            // Two keys make this refusal: blame the radius when it is not its default (what limits
+            // the margin), else the margin; the reason names both either way.
+            let key = if cfg.agents.radius_m != AgentConfig::default().radius_m {
+                "agents.radius_m"
+            } else {
+                "reward.clearance_margin_m"
+            };
             return Err(ConfigError::new(
-                "reward.clearance_margin_m",
+                key,
                 format!(
-                    "must not exceed {read_up_to:.3} m (clearances are read up to {QUERY_REACH} m minus the agent radius)"
+                    "reward.clearance_margin_m = {} m must not exceed {read_up_to:.3} m, what agents.radius_m = {} m \
+                     leaves of the {QUERY_REACH} m clearances are read up to; lower either",
+                    r.clearance_margin_m, cfg.agents.radius_m
                 ),
             ));
         }

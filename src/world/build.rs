@@ -5,7 +5,7 @@ use crate::error::{ConfigError, Result};
 use crate::sim::geometry::Vec2;
 use crate::world::config::{CourseConfig, GalleryConfig, RandomGalleryConfig, WallConfig};
 use crate::world::course::Course;
-use crate::world::gallery::{Gallery, Wall, walls_crossing};
+use crate::world::gallery::{Gallery, MAX_COORD_M, Wall, walls_crossing};
 use crate::world::generator::{Footprint, random_course, random_course_into};
 use crate::world::suite::suite_gallery;
 use rand::{Rng, RngExt, SeedableRng};
@@ -25,8 +25,14 @@ pub fn build_gallery(cfg: &GalleryConfig) -> Result<Gallery> {
 pub fn build_course(cfg: &CourseConfig, foot: &Footprint, rng: &mut impl Rng) -> Result<Course> {
     match cfg {
         CourseConfig::Paper {} => Ok(Course::paper()),
-        CourseConfig::Random(r) => Ok(random_course(r, foot, rng)),
-        CourseConfig::Pool { size, seed, random } => Ok(pool_member(random, foot, *seed, rng.random_range(0..*size))),
+        CourseConfig::Random(r) => {
+            fits_the_world(r, foot, "gallery")?;
+            Ok(random_course(r, foot, rng))
+        }
+        CourseConfig::Pool { size, seed, random } => {
+            fits_the_world(random, foot, "gallery.random")?;
+            Ok(pool_member(random, foot, *seed, rng.random_range(0..*size)))
+        }
         CourseConfig::Suite { name } => build_course(&suite_gallery(name)?.course_config(), foot, rng),
         CourseConfig::Walls { walls, centerline, start_s, exit_s } => {
             let cl: Vec<Vec2> = centerline.iter().map(|p| Vec2::new(p[0], p[1])).collect();
@@ -56,6 +62,35 @@ pub fn build_course(cfg: &CourseConfig, foot: &Footprint, rng: &mut impl Rng) ->
             Ok(course)
         }
     }
+}
+
+/// Refuses, naming `linkage` and the generator's knobs under `key`, a formation of footprint
+/// `foot` too wide for the random galleries of `cfg` to stay in the world (±[`MAX_COORD_M`]).
+/// The generator's centre line starts at the origin and is at most
+/// [`RandomGalleryConfig::longest_m`] long; its walls lie within the hall's half-width of it,
+/// the largest of the open and wide halls' and the footprint's half-width plus the margin (a
+/// corridor always holds the folded formation). The sum must stay inside the world.
+pub fn fits_the_world(cfg: &RandomGalleryConfig, foot: &Footprint, key: &str) -> Result<()> {
+    let hall = cfg.open_half_width_m[1].max(if cfg.wide_hall_prob > 0.0 { cfg.wide_hall_half_width_m[1] } else { 0.0 });
+    let narrowest = foot.half_width_m + cfg.margin_m;
+    // A metre to spare for rounding and the walls' corners.
+    let room = MAX_COORD_M - cfg.longest_m() - 1.0;
+    if narrowest.max(hall) <= room {
+        return Ok(());
+    }
+    Err(ConfigError::new(
+        "linkage",
+        format!(
+            "the formation folded at limits.theta_min_deg has a half-span of {:.1} m (agent radius included), too \
+             wide for the world: a random gallery's corridor holds it with {key}.margin_m to spare along a centre \
+             line of up to {:.0} m ({key}.max_sections × {key}.length_m[1]), so its walls would leave the world's \
+             ±{MAX_COORD_M} m; a half-span of at most {:.1} m fits (fewer agents, a shorter spacing_m or a larger \
+             limits.theta_min_deg)",
+            foot.half_width_m,
+            cfg.longest_m(),
+            (room - cfg.margin_m).max(0.0),
+        ),
+    ))
 }
 
 /// Most wall vertices and metres of wall in one gallery: the segment grids grow with both.
@@ -140,14 +175,20 @@ impl CourseSource {
     pub fn new(cfg: &CourseConfig, foot: &Footprint) -> Result<Self> {
         cfg.validate()?;
         match cfg {
-            CourseConfig::Random(rc) => Ok(Self::Random(Box::new(rc.clone()), *foot)),
-            CourseConfig::Pool { size, seed, random } => Ok(Self::Pool(Arc::new(Pool {
-                random: random.clone(),
-                size: *size,
-                seed: *seed,
-                foot: *foot,
-                members: OnceLock::new(),
-            }))),
+            CourseConfig::Random(rc) => {
+                fits_the_world(rc, foot, "gallery")?;
+                Ok(Self::Random(Box::new(rc.clone()), *foot))
+            }
+            CourseConfig::Pool { size, seed, random } => {
+                fits_the_world(random, foot, "gallery.random")?;
+                Ok(Self::Pool(Arc::new(Pool {
+                    random: random.clone(),
+                    size: *size,
+                    seed: *seed,
+                    foot: *foot,
+                    members: OnceLock::new(),
+                })))
+            }
             fixed => {
                 let mut unused = rand::rngs::StdRng::seed_from_u64(0);
                 Ok(Self::Fixed(Arc::new(build_course(fixed, foot, &mut unused)?)))
@@ -166,6 +207,39 @@ impl CourseSource {
             }
             (Self::Random(rc, foot), Some(c)) => random_course_into(rc, foot, rng, c),
             (Self::Random(rc, foot), None) => *course = Arc::new(random_course(rc, foot, rng)),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The widest formation `fits_the_world` lets through gets galleries inside the world, every
+    /// family and knob; one a metre wider is refused by key before any is drawn.
+    #[test]
+    fn the_widest_formation_that_fits_gets_galleries_inside_the_world() {
+        for cfg in [
+            RandomGalleryConfig::default(),
+            RandomGalleryConfig { max_sections: 20, length_m: [4.0, 50.0], ..RandomGalleryConfig::knobs_up(1.0) },
+        ] {
+            let widest = MAX_COORD_M - cfg.longest_m() - 1.0 - cfg.margin_m;
+            let foot = Footprint { half_width_m: widest, length_m: 0.4 };
+            assert!(fits_the_world(&cfg, &foot, "gallery").is_ok());
+            for seed in 0..8 {
+                // random_course panics on a vertex outside the world.
+                let course = random_course(&cfg, &foot, &mut rand::rngs::StdRng::seed_from_u64(seed));
+                assert!(course.exit_s > course.start_s);
+            }
+            let wider = Footprint { half_width_m: widest + 1.0, ..foot };
+            let err = fits_the_world(&cfg, &wider, "gallery.random").unwrap_err();
+            assert_eq!(err.key, "linkage");
+            assert!(
+                err.reason.contains("gallery.random.margin_m") && err.reason.contains(&format!("{widest:.1} m fits"))
+            );
+            let pool = CourseConfig::Pool { size: 2, seed: 0, random: cfg.clone() };
+            assert_eq!(CourseSource::new(&pool, &wider).unwrap_err().key, "linkage");
+            assert_eq!(CourseSource::new(&CourseConfig::Random(cfg), &wider).unwrap_err().key, "linkage");
         }
     }
 }
