@@ -4,6 +4,11 @@
 normalised observations did, from raw observations; ``.env_config`` is the env it was trained for.
 ``load_pretrained()`` is the default training run's policy, trained and evaluated as its
 ``.provenance`` records (``vl_gym/pretrained/<name>/provenance.json``). No torch is needed.
+
+A policy reads the observation of the env it was trained for: ``pol.make_env(gallery="paper")``
+builds that env (any key overridden), as does
+``gym.make("vl_gym/Gallery-v0", config=pol.env_config, gallery="paper")``; an observation of
+another size is a ``ValueError`` saying so.
 """
 
 from __future__ import annotations
@@ -25,9 +30,63 @@ PRETRAINED = Path(__file__).parent / "pretrained"
 ``vl-gym train`` wrote them, ``policy.onnx`` and ``provenance.json``."""
 
 
-class OnnxPolicy:
+def _differences(config: Any, default: Any, key: str = "") -> list[str]:
+    """The dotted keys where ``config`` differs from ``default`` (a whole list counts as one)."""
+    if isinstance(config, dict) and isinstance(default, dict):
+        return [
+            k
+            for name in config
+            for k in _differences(config[name], default.get(name), f"{key}.{name}" if key else name)
+        ]
+    return [] if config == default else [key]
+
+
+class TrainedPolicy:
+    """What a policy trained for one env knows of that env: ``env_config`` (every key), the size of
+    the observation it reads, a check of the observations it is given, and ``make_env``."""
+
+    env_config: dict[str, Any]
+    """The env the policy was trained for, every key (see :func:`vl_gym.build_env_config`)."""
+
+    observation_dim: int
+    """The entries of one observation the policy reads."""
+
+    def make_env(self, **overrides: Any):
+        """The env this policy was trained for, as ``gym.make("vl_gym/Gallery-v0",
+        config=self.env_config, **overrides)`` builds it (Gymnasium's wrappers included):
+        ``overrides`` are env keys and ``gym.make`` arguments (``gallery="paper"``,
+        ``render_mode="rgb_array"``, ``max_episode_steps=200``); a bad one is a ``ConfigError``."""
+        import gymnasium as gym
+
+        return gym.make("vl_gym/Gallery-v0", config=self.env_config, **overrides)
+
+    def check_observation(self, obs: Any) -> np.ndarray:
+        """``obs`` (one observation or a batch of rows) as float32, or a ``ValueError`` naming the
+        env config this policy needs and how to build it, if its rows are of another size."""
+        a = np.asarray(obs, np.float32)
+        if a.ndim in (1, 2) and a.shape[-1] == self.observation_dim:
+            return a
+        got = f"shape {a.shape}" if a.ndim not in (1, 2) else f"{a.shape[-1]} entries"
+        from .config import build_env_config
+
+        keys = [
+            k
+            for k in _differences(self.env_config, build_env_config())
+            if k.split(".")[0] in ("linkage", "sensing")  # what sizes the observation
+        ]
+        differs = f"; its env_config differs from the defaults in {', '.join(keys)}" if keys else ""
+        raise config_error(
+            "obs",
+            f"has {got}, but this policy reads observations of {self.observation_dim} entries, those of the env "
+            f"it was trained for{differs}. Fly it in that env: pol.make_env(**overrides), e.g. "
+            "pol.make_env(gallery='paper'), or gym.make('vl_gym/Gallery-v0', config=pol.env_config, gallery='paper')",
+        )
+
+
+class OnnxPolicy(TrainedPolicy):
     """An exported policy run by ONNX Runtime: ``predict(obs, deterministic=True)`` like SB3's and
-    the planners', and ``env_config``, the env it was trained for."""
+    the planners', ``env_config``, the env it was trained for, and ``make_env(**overrides)``,
+    that env built."""
 
     provenance: dict[str, Any] | None = None
     """How a shipped policy was made (:func:`load_pretrained`); ``None`` for any other file."""
@@ -44,10 +103,13 @@ class OnnxPolicy:
         meta = self.session.get_modelmeta().custom_metadata_map
         if ENV_CONFIG_KEY not in meta:
             raise config_error("path", f"{str(path)!r} was not written by vl-gym export (no {ENV_CONFIG_KEY})")
-        self.env_config: dict[str, Any] = json.loads(meta[ENV_CONFIG_KEY])
+        self.env_config = json.loads(meta[ENV_CONFIG_KEY])
+        self.observation_dim = len(_core.env_spec(json.dumps(self.env_config))["observation"])
 
     def predict(self, obs, state=None, episode_start=None, deterministic: bool = True):
-        obs = np.asarray(obs, np.float32)
+        """The action for ``obs`` (one observation or a batch), and ``state`` unchanged; an observation
+        of another env's size is a ``ValueError`` saying which env this policy needs."""
+        obs = self.check_observation(obs)
         batch = obs.reshape(1, -1) if obs.ndim == 1 else obs
         (action,) = self.session.run(["action"], {"obs": batch})
         return (action[0] if obs.ndim == 1 else action), state

@@ -43,6 +43,36 @@ def test_vl_gym_evaluate_takes_the_pretrained_policy(tmp_path, monkeypatch):
     assert result["suite"]["learned"] == vl_gym.load_pretrained().provenance["evaluation"]["suite"]["learned"]
 
 
+@pytest.mark.parametrize("load", [vl_gym.load_pretrained, lambda: LearnedPolicy("pretrained")])
+def test_a_policy_in_another_env_says_which_env_it_needs_and_builds_it(load):
+    import gymnasium as gym
+
+    policy = load()
+    obs, _ = gym.make("vl_gym/Gallery-v0", gallery="paper").reset(seed=0)  # the default env: 8 stations
+    assert obs.shape[0] != policy.observation_dim
+    for bad in (obs, np.stack([obs, obs]), np.zeros((2, 2, policy.observation_dim))):
+        with pytest.raises(ValueError) as e:
+            policy.predict(bad)
+        message = str(e.value)
+        assert "this policy reads observations of 40 entries" in message
+        assert "differs from the defaults in sensing.stations_m" in message
+        assert "pol.make_env(gallery='paper')" in message and "config=pol.env_config" in message
+    assert "has 30 entries" in str(pytest.raises(ValueError, policy.predict, obs).value)
+    # Both ways the message shows build the env it was trained for, and the policy flies it.
+    made = gym.make("vl_gym/Gallery-v0", config=policy.env_config, gallery="paper")
+    for env in (policy.make_env(gallery="paper"), made):
+        obs, _ = env.reset(seed=0)
+        assert env.unwrapped.config == {**policy.env_config, "gallery": {"kind": "paper"}}
+        action, _ = policy.predict(obs)
+        assert env.action_space.contains(action)
+        assert policy.predict(np.stack([obs, obs]))[0].shape == (2, *env.action_space.shape)
+    # make_env takes gym.make's arguments too, and refuses a bad key by name.
+    env = policy.make_env(gallery="paper", render_mode="rgb_array", max_episode_steps=5)
+    assert env.render_mode == "rgb_array" and env.spec.max_episode_steps == 5
+    with pytest.raises(ConfigError, match="difficulty"):
+        policy.make_env(gallery="paper", difficulty=0.5)
+
+
 @pytest.mark.parametrize("gallery", ["paper", "suite:offset_neck_up_far"])
 def test_an_episode_flown_in_rust_is_the_env_flown_by_the_same_policy(gallery):
     """The Rust runtime flying the Rust env, against the Python env stepped with its actions

@@ -1,6 +1,7 @@
 """Training and evaluation end to end on tiny budgets; the typed training config."""
 
 import json
+import math
 from dataclasses import asdict
 
 import numpy as np
@@ -187,6 +188,29 @@ def test_wilson_interval():
     assert abs(lo - 0.7225) < 1e-3 and abs(hi - 1.0) < 1e-12
     lo, hi = wilson(50, 100)
     assert abs(lo - 0.4038) < 1e-3 and abs(hi - 0.5962) < 1e-3
+
+
+def test_t_interval_holds_for_any_number_of_seeds():
+    from vl_gym.lab.evaluate import t_interval, wilson
+
+    # 12 seeds: Student's t with 11 degrees of freedom, 2.200985 (two-sided 95 %; tables), not
+    # the normal's 1.96 a table of 10 entries fell back to (an interval 11 % too narrow).
+    values = [0.0, 1.0] * 6
+    sd = math.sqrt(12 * 0.25 / 11)
+    m, lo, hi = t_interval(values)
+    assert m == 0.5
+    assert abs((hi - lo) / 2 - 2.200985 * sd / math.sqrt(12)) < 1e-6
+    # 3 seeds (4.302653) and 40 (2.022691), and a single run has no interval.
+    for n, q in ((3, 4.302653), (40, 2.022691)):
+        v = [float(i) for i in range(n)]
+        sd = float(np.std(v, ddof=1))
+        m, lo, hi = t_interval(v)
+        assert abs((hi - lo) / 2 - q * sd / math.sqrt(n)) < 1e-5
+    m, lo, hi = t_interval([0.7])
+    assert m == 0.7 and math.isnan(lo) and math.isnan(hi)
+    # The Wilson interval at 12 trials, 9 successes: 0.4677 .. 0.9111 (z = 1.959964).
+    lo, hi = wilson(9, 12)
+    assert abs(lo - 0.46769) < 1e-4 and abs(hi - 0.91108) < 1e-4
 
 
 def test_train_config_defaults_and_file():

@@ -35,8 +35,8 @@ from typing import Any
 import numpy as np
 
 from ..baselines import CentreLinePlanner, GeometricPlanner, OraclePlanner, PaperSchedule
-from ..config import FAMILIES, QUERY_REACH_M, config_error, suite_galleries
-from ..policy import pretrained_dir
+from ..config import FAMILIES, QUERY_REACH_M, build_env_config, config_error, suite_galleries
+from ..policy import TrainedPolicy, pretrained_dir
 from .rollout import run_batch
 from .seeds import describe
 from .train import load_model
@@ -70,8 +70,9 @@ def model_file(model: str | Path) -> Path:
     return Path(model)
 
 
-class LearnedPolicy:
-    """A saved SB3 model with its observation normalisation: ``predict(raw_obs)``.
+class LearnedPolicy(TrainedPolicy):
+    """A saved SB3 model with its observation normalisation: ``predict(raw_obs)``; ``env_config``,
+    the env it was trained for, and ``make_env(**overrides)``, that env built.
 
     ``config.json`` and ``vecnormalize.pkl`` are read from the model's directory, if there;
     ``pretrained`` names the shipped policy (:func:`model_file`)."""
@@ -87,6 +88,8 @@ class LearnedPolicy:
         cfg_path = path.parent / "config.json"
         self.train_config = load_train_config(cfg_path if cfg_path.exists() else None)
         self.model = load_model(self.train_config.algo, path, "--model", device=device)
+        self.env_config = build_env_config(**self.train_config.env)
+        self.observation_dim = int(np.prod(self.model.observation_space.shape))
         norm = path.parent / "vecnormalize.pkl"
         self.vec_normalize = None
         if norm.exists():
@@ -95,7 +98,9 @@ class LearnedPolicy:
             self.vec_normalize.norm_reward = False
 
     def predict(self, obs, state=None, episode_start=None, deterministic: bool = True):
-        obs = np.asarray(obs, np.float32)
+        """SB3's ``predict`` on the normalised ``obs`` (one observation or a batch); an observation of
+        another env's size is a ``ValueError`` saying which env this policy needs."""
+        obs = self.check_observation(obs)
         if self.vec_normalize is not None:
             obs = self.vec_normalize.normalize_obs(obs)
         return self.model.predict(obs, deterministic=deterministic)
@@ -117,25 +122,28 @@ def suite_successes(policy, env_config: dict[str, Any]) -> dict[str, bool]:
     return {n: bool(r["success"]) for n, r in zip(names, rows)}
 
 
-def wilson(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
-    """The Wilson score interval of a success rate (95 % for z = 1.96)."""
+def wilson(successes: int, n: int, confidence: float = 0.95) -> tuple[float, float]:
+    """The Wilson score interval of a success rate (``successes`` of ``n``), at ``confidence``
+    (scipy's ``binomtest(...).proportion_ci(method="wilson")``); nan for no trials."""
+    from scipy.stats import binomtest
+
     if n == 0:
         return (math.nan, math.nan)
-    p = successes / n
-    mid, half = p + z * z / (2 * n), z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
-    return (max(0.0, (mid - half) / (1 + z * z / n)), min(1.0, (mid + half) / (1 + z * z / n)))
+    ci = binomtest(int(successes), int(n)).proportion_ci(confidence_level=confidence, method="wilson")
+    return (float(ci.low), float(ci.high))
 
 
-# Two-sided 95 % quantiles of Student's t for 1..10 degrees of freedom; beyond, the normal's is close.
-_T975 = [12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228]
+def t_interval(values: list[float], confidence: float = 0.95) -> tuple[float, float, float]:
+    """Mean and its Student-t interval at ``confidence`` over independent runs (e.g. training
+    seeds), for any number n of them (the quantile of n - 1 degrees of freedom, from scipy); the
+    interval is nan for a single run."""
+    from scipy.stats import t
 
-
-def t_interval(values: list[float]) -> tuple[float, float, float]:
-    """Mean and its 95 % Student-t interval over independent runs (e.g. training seeds);
-    the interval is nan for a single run."""
     n, m = len(values), sum(values) / len(values)
-    sd = math.sqrt(sum((x - m) ** 2 for x in values) / (n - 1)) if n > 1 else math.nan
-    half = (_T975[n - 2] if n - 1 <= len(_T975) else 1.96) * sd / math.sqrt(n)
+    if n < 2:
+        return (m, math.nan, math.nan)
+    sd = math.sqrt(sum((x - m) ** 2 for x in values) / (n - 1))
+    half = float(t.ppf(0.5 + confidence / 2, n - 1)) * sd / math.sqrt(n)
     return (m, m - half, m + half)
 
 
