@@ -27,7 +27,7 @@ def main(argv: list[str] | None = None) -> dict[str, list[float]]:
     p.add_argument("--steps", type=int, default=2000)
     p.add_argument("--threads", type=int, default=0, help="env threads (0: one per core)")
     a = p.parse_args(argv)
-    env = make_vec_env(a.num_envs, num_threads=a.threads, seed=0)
+    env = make_vec_env("vl_gym/Gallery-v0", a.num_envs, seed=0, vec_env_kwargs={"num_threads": a.threads})
     model = PPO("MlpPolicy", env, device="cpu", seed=0, verbose=0)
     obs = env.reset()
     actions = np.random.default_rng(0).uniform(-1, 1, (a.num_envs, 4)).astype(np.float32)

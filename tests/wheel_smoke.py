@@ -75,7 +75,8 @@ def main() -> int:
 
     from vl_gym.sb3 import make_vec_env
 
-    model = PPO("MlpPolicy", make_vec_env(8, seed=0), n_steps=256, batch_size=512, seed=0, device="cpu")
+    venv = make_vec_env("vl_gym/Gallery-v0", 8, seed=0)
+    model = PPO("MlpPolicy", venv, n_steps=256, batch_size=512, seed=0, device="cpu")
     model.learn(total_timesteps=4096)
     check(model.num_timesteps >= 4096, f"PPO on the SB3 vector env, {model.num_timesteps} steps")
     policy = vl_gym.load_pretrained()

@@ -143,6 +143,10 @@ def build_env_config(config: str | os.PathLike | Mapping[str, Any] | None = None
         if linkage not in LINKAGES:
             raise config_error("linkage", f"must be one of {sorted(LINKAGES)} or a dict, got {linkage!r}")
         linkage = LINKAGES[linkage]
+    elif linkage is not None and not isinstance(linkage, Mapping):
+        raise config_error(
+            "linkage", f"must be one of {sorted(LINKAGES)} or a dict, not {type(linkage).__name__} ({linkage!r})"
+        )
     if linkage is not None:
         cfg["linkage"] = copy.deepcopy(dict(linkage))
     _merge(cfg, kwargs)
@@ -162,6 +166,8 @@ def build_env_config(config: str | os.PathLike | Mapping[str, Any] | None = None
 def memory_estimate(config: Mapping[str, Any], num_envs: int = 1) -> float:
     """The bytes a batch of ``num_envs`` envs of ``config`` allocates, as the memory budget
     (``memory_budget_mb``) estimates it before building anything."""
+    if isinstance(num_envs, bool) or not isinstance(num_envs, int) or not 1 <= num_envs < 2**63:
+        raise config_error("num_envs", f"must be an integer in [1, 2**63 - 1], got {num_envs!r}")
     return _core.memory_estimate(to_json(config), num_envs)
 
 

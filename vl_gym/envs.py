@@ -33,6 +33,7 @@ pass an obstacle gallery. The policy schedules what the paper's Eqs. 13-15 hard-
 from __future__ import annotations
 
 import functools
+import inspect
 import json
 import math
 import threading
@@ -50,7 +51,13 @@ from .config import build_env_config, config_error, gallery_config, to_json
 
 INFO_KEYS: list[str] = list(_core.INFO_KEYS)
 RENDER_SIZE = (480, 288)
+"""A frame's default (width, height) in pixels (``render_width``, ``render_height``)."""
 RENDER_SPAN_M = 4.0
+"""The metres a frame shows across its width."""
+MAX_RENDER_PX = 4096
+"""The widest and tallest frame the core draws (pixels)."""
+HUMAN_TILES = 16
+"""The most sub-envs a vector env's ``human`` window shows (the first ones, in a grid)."""
 
 
 def env_spec(config: dict[str, Any]) -> dict[str, Any]:
@@ -139,6 +146,58 @@ def count(x: Any, where: str, least: int) -> int:
     return int(x)
 
 
+def render_size(x: Any, where: str) -> int:
+    """A frame's width or height (``render_width``, ``render_height``) in pixels, or ``ConfigError``
+    naming ``where``."""
+    if isinstance(x, bool) or not isinstance(x, (int, np.integer)) or not 1 <= int(x) <= MAX_RENDER_PX:
+        raise config_error(where, f"must be a whole number of pixels in [1, {MAX_RENDER_PX}], got {x!r}")
+    return int(x)
+
+
+def check_render_mode(render_mode: Any, modes: list[str]) -> str | None:
+    """``render_mode`` if it is one of ``modes`` or None, else ``ConfigError`` naming it."""
+    if render_mode is not None and not (isinstance(render_mode, str) and render_mode in modes):
+        raise config_error("render_mode", f"must be one of {modes} or None, got {render_mode!r}")
+    return render_mode
+
+
+def render_fps(interface: dict[str, Any]) -> float:
+    """Frames per second of a video that plays an env of ``interface`` (see :func:`env_spec`) in
+    real time: one frame per env step of ``frame_skip * dt`` seconds."""
+    return 1.0 / interface["env_step_s"]
+
+
+def tile(frames: list[np.ndarray]) -> np.ndarray:
+    """Frames of one size in a grid, row by row, with as many columns as rows or one more; the
+    cells past the last frame are black."""
+    n = len(frames)
+    cols = math.ceil(math.sqrt(n))
+    rows = math.ceil(n / cols)
+    h, w, c = frames[0].shape
+    out = np.zeros((rows * h, cols * w, c), np.uint8)
+    for i, frame in enumerate(frames):
+        r, q = divmod(i, cols)
+        out[r * h : (r + 1) * h, q * w : (q + 1) * w] = frame
+    return out
+
+
+# gymnasium.make builds the env, then wraps it in TimeLimit(max_episode_steps) without passing the
+# limit on (its EnvSpec on the env says max_episode_steps=None). Read from make's own frame, the
+# limit replaces the env's, so that an episode lasts N steps whatever N.
+_MAKE = gym.make.__code__
+
+
+def limit_from_make(frame: Any) -> int | None:
+    """The ``max_episode_steps`` that ``gymnasium.make`` will wrap the env in (its argument, else
+    its spec's), when ``frame`` is ``make``'s own; None otherwise, or with no limit (-1)."""
+    if frame is None or frame.f_code is not _MAKE:
+        return None
+    n = frame.f_locals.get("max_episode_steps")
+    if n is None:
+        n = getattr(frame.f_locals.get("env_spec"), "max_episode_steps", None)
+    return int(n) if isinstance(n, (int, np.integer)) and not isinstance(n, bool) and n > 0 else None
+
+
 def seed_list(seed: Any, n: int, where: str = "seed") -> list[int | None]:
     """Per-sub-env seeds as SyncVectorEnv takes them: None, one int (then ``seed + i``) or one
     entry per sub-env (int or None); anything else is a ``ConfigError`` naming ``where``."""
@@ -225,15 +284,29 @@ class _Viewer:
 class GalleryEnv(gym.Env):
     """One gallery episode (see the module docstring for the task).
 
-    ``GalleryEnv(config=None, render_mode=None, seed=None, **kwargs)``: ``config`` is a
-    ``.toml``/``.json`` path or dict; keyword arguments override its keys (see
-    :mod:`vl_gym.config`). Bad keys or values raise ``ValueError`` naming the key."""
+    ``GalleryEnv(config=None, render_mode=None, seed=None, render_width=480, render_height=288,
+    **kwargs)``: ``config`` is a ``.toml``/``.json`` path or dict; keyword arguments override its
+    keys (see :mod:`vl_gym.config`). Bad keys or values raise ``ValueError`` naming the key.
+    ``metadata["render_fps"]`` is this env's steps per second, ``1 / (frame_skip * dt)``.
+    Made by ``gym.make(id, max_episode_steps=N)``, the env's own limit is N (Gymnasium's
+    ``TimeLimit`` and the env's agree, whatever N)."""
 
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 10}
 
-    def __init__(self, config=None, render_mode: str | None = None, seed: int | None = None, **kwargs):
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
+    def __init__(
+        self,
+        config=None,
+        render_mode: str | None = None,
+        seed: int | None = None,
+        render_width: int = RENDER_SIZE[0],
+        render_height: int = RENDER_SIZE[1],
+        **kwargs,
+    ):
+        check_render_mode(render_mode, self.metadata["render_modes"])
+        self.render_size = (render_size(render_width, "render_width"), render_size(render_height, "render_height"))
+        limit = limit_from_make(inspect.currentframe().f_back)
+        if limit is not None:
+            kwargs["max_episode_steps"] = limit
         self.config = build_env_config(config, **kwargs)
         self._lock = threading.RLock()
         self._core = _core.GalleryEnv(json.dumps(self.config), None if seed is None else whole(seed, "seed"))
@@ -244,12 +317,16 @@ class GalleryEnv(gym.Env):
             (k, {np.bool_: bool, np.int64: int}.get(t.type, float)) for k, t in _info_types(self.interface)
         ]
         self.render_mode = render_mode
+        self.metadata = {**self.metadata, "render_fps": render_fps(self.interface)}
         self._info = np.zeros(len(INFO_KEYS), np.float64)
         self._viewer: _Viewer | None = None
-        self._init_args = (config, render_mode, seed, kwargs)
+        size = {"render_width": render_width, "render_height": render_height}
+        self._init_args = (config, render_mode, seed, {**size, **kwargs})
 
     def _info_dict(self) -> dict[str, Any]:
-        return {k: cast(v) for (k, cast), v in zip(self._info_types, self._info.tolist())}
+        info = {k: cast(v) for (k, cast), v in zip(self._info_types, self._info.tolist())}
+        info["is_success"] = info["success"]  # the key SB3's Monitor and EvalCallback and rl-zoo3 read
+        return info
 
     @serialised
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
@@ -273,11 +350,12 @@ class GalleryEnv(gym.Env):
         return obs, reward, terminated, truncated, self._info_dict()
 
     def render(self):
-        """``rgb_array``: a (288, 480, 3) uint8 frame 4 m across, following the formation."""
+        """``rgb_array``: a (render_height, render_width, 3) uint8 frame, (288, 480, 3) by default,
+        4 m across, following the formation; ``human``: that frame in a window."""
         if self.render_mode is None:
             gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array' or 'human'")
             return None
-        frame = self._core.render(*RENDER_SIZE, RENDER_SPAN_M)
+        frame = self._core.render(*self.render_size, RENDER_SPAN_M)
         if self.render_mode == "human":
             self._viewer = self._viewer or _Viewer()
             self._viewer.show(frame)
@@ -301,7 +379,9 @@ class GalleryEnv(gym.Env):
 
     def half_span(self, theta: float) -> float:
         """The formation's half-width across its heading at joint angle theta (rad), m."""
-        return self._core.half_span(theta)
+        if isinstance(theta, bool) or not isinstance(theta, (int, float, np.integer, np.floating)):
+            raise config_error("theta", f"must be a number (rad), got {theta!r}")
+        return self._core.half_span(float(theta))
 
     @property
     def core(self) -> _core.GalleryEnv:
@@ -323,12 +403,15 @@ class GalleryVectorEnv(VectorEnv):
     one included; 0: one per core; GIL released).
 
     ``GalleryVectorEnv(num_envs=1, render_mode=None, max_episode_steps=None,
-    autoreset_mode=AutoresetMode.NEXT_STEP, num_threads=0, copy=True, config=None, **kwargs)``.
+    autoreset_mode=AutoresetMode.NEXT_STEP, num_threads=0, copy=True, config=None,
+    render_width=480, render_height=288, **kwargs)``.
     Observations are float32, rewards float64, terminations/truncations bool; info holds one
-    array per key of ``INFO_KEYS`` (with ``_key`` masks). ``copy=False`` returns the
-    preallocated buffers themselves (overwritten by the next step)."""
+    array per key of ``INFO_KEYS`` (with ``_key`` masks) and ``is_success`` (``success``, under
+    the name SB3 reads). ``copy=False`` returns the preallocated buffers themselves (overwritten
+    by the next step). ``render_mode="human"`` shows the first ``HUMAN_TILES`` sub-envs' frames in
+    a grid, in one window, at every reset and step."""
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 10, "autoreset_mode": AutoresetMode.NEXT_STEP}
+    metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 10, "autoreset_mode": AutoresetMode.NEXT_STEP}
 
     def __init__(
         self,
@@ -339,19 +422,23 @@ class GalleryVectorEnv(VectorEnv):
         num_threads: int = 0,
         copy: bool = True,
         config=None,
+        render_width: int = RENDER_SIZE[0],
+        render_height: int = RENDER_SIZE[1],
         **kwargs,
     ):
         num_envs = count(num_envs, "num_envs", 1)
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode must be 'rgb_array' or None, got {render_mode!r}")
+        check_render_mode(render_mode, self.metadata["render_modes"])
+        if not isinstance(copy, (bool, np.bool_)):
+            raise config_error("copy", f"must be True or False, got {copy!r}")
+        self.render_size = (render_size(render_width, "render_width"), render_size(render_height, "render_height"))
         aliases = {m.name.lower(): m for m in AutoresetMode}
         try:
             mode = aliases.get(autoreset_mode, autoreset_mode) if isinstance(autoreset_mode, str) else autoreset_mode
             mode = AutoresetMode(mode)
         except ValueError:
-            raise ValueError(
-                f"autoreset_mode must be an AutoresetMode or one of {[m.value for m in AutoresetMode]}, "
-                f"got {autoreset_mode!r}"
+            raise config_error(
+                "autoreset_mode",
+                f"must be an AutoresetMode or one of {[m.value for m in AutoresetMode]}, got {autoreset_mode!r}",
             ) from None
         if max_episode_steps is not None:
             kwargs["max_episode_steps"] = max_episode_steps
@@ -367,8 +454,11 @@ class GalleryVectorEnv(VectorEnv):
         self.num_envs = int(num_envs)
         self.render_mode = render_mode
         self.copy = copy
-        self.metadata = {**self.metadata, "autoreset_mode": mode}
         self.interface = env_spec(self.config)
+        self.metadata = {**self.metadata, "autoreset_mode": mode, "render_fps": render_fps(self.interface)}
+        self._viewer: _Viewer | None = None
+        self.shown_frame: np.ndarray | None = None
+        """``human``: the frame the window shows (the sub-envs' grid), None before the first."""
         self._info_types = _info_types(self.interface)
         self.single_observation_space, self.single_action_space = spec_spaces(self.interface)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
@@ -399,6 +489,8 @@ class GalleryVectorEnv(VectorEnv):
         for j, (k, dtype) in enumerate(self._info_types):
             out[k] = rows[:, j].astype(dtype)
             out[f"_{k}"] = mask.copy()
+        # As the single env's info has it (SB3 and rl-zoo3 read success under this name).
+        out["is_success"], out["_is_success"] = out["success"].copy(), mask.copy()
         return out
 
     @serialised
@@ -426,6 +518,8 @@ class GalleryVectorEnv(VectorEnv):
         bt = self._batch
         bt.reset(seeds, mask, gallery_json(options))
         infos = self._infos(bt.info, self._all if mask is None else mask)
+        if self.render_mode == "human":
+            self.render()
         return (bt.obs.copy() if self.copy else bt.obs), infos
 
     @serialised
@@ -443,13 +537,29 @@ class GalleryVectorEnv(VectorEnv):
             infos["final_info"] = self._infos(bt.final_info, bt.has_final)
             infos["_final_info"] = bt.has_final.copy()
         obs = bt.obs.copy() if self.copy else bt.obs
+        if self.render_mode == "human":
+            self.render()
         return obs, bt.rewards.copy(), bt.terminated.copy(), bt.truncated.copy(), infos
 
     def render(self):
-        """``rgb_array``: a tuple of (288, 480, 3) frames, one per sub-env."""
+        """``rgb_array``: a tuple of (render_height, render_width, 3) frames, one per sub-env, as
+        :meth:`GalleryEnv.render`; ``human``: the first ``HUMAN_TILES`` of them in a grid, in a window."""
         if self.render_mode is None:
             return None
-        return tuple(self._core.render(i, *RENDER_SIZE, RENDER_SPAN_M) for i in range(self.num_envs))
+        shown = self.num_envs if self.render_mode == "rgb_array" else min(self.num_envs, HUMAN_TILES)
+        frames = tuple(self._core.render(i, *self.render_size, RENDER_SPAN_M) for i in range(shown))
+        if self.render_mode == "human":
+            self.shown_frame = tile(list(frames))
+            self._viewer = self._viewer or _Viewer()
+            self._viewer.show(self.shown_frame)
+            return None
+        return frames
+
+    def close_extras(self, **kwargs):
+        """Closes the ``human`` window, if open."""
+        if self._viewer is not None:
+            self._viewer.close()
+            self._viewer = None
 
     def course(self, index: int = 0) -> dict[str, Any]:
         """Sub-env ``index``'s current walls, centre line, start and exit."""

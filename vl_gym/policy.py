@@ -94,6 +94,8 @@ class OnnxPolicy(TrainedPolicy):
     def __init__(self, path: str | Path):
         import onnxruntime as ort
 
+        if not isinstance(path, (str, Path)):
+            raise config_error("path", f"must be a path to an ONNX file, got {type(path).__name__}")
         if not Path(path).is_file():
             raise config_error("path", f"no such file {str(path)!r}")
         try:

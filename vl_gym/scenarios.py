@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from . import _core
-from .config import config_error, tomllib
+from .config import config_error, to_json, tomllib
 
 ConfigLike = str | os.PathLike | Mapping[str, Any]
 
@@ -26,13 +26,17 @@ def _config_text(config: ConfigLike) -> tuple[str, str]:
     """(text, format) for a path, a built-in scenario name or a dict, a policy's model resolved
     (see :func:`_with_model_path`)."""
     if isinstance(config, Mapping):
-        return _with_model_path(json.dumps(dict(config)), "json", Path.cwd())
+        # A NaN or an infinity has no JSON spelling: named by its key here, not "invalid JSON" in the core.
+        return _with_model_path(to_json(dict(config)), "json", Path.cwd())
     if isinstance(config, (str, os.PathLike)):
         path = Path(config)
         if path.suffix in (".toml", ".json"):
             if not path.is_file():
                 raise ValueError(f"scenario config {str(path)!r} does not exist")
-            return _with_model_path(path.read_text(), path.suffix[1:], path.resolve().parent)
+            text = path.read_text()
+            if path.suffix == ".json":
+                text = _checked_json(text)
+            return _with_model_path(text, path.suffix[1:], path.resolve().parent)
         builtins = _core.builtin_scenarios()
         if str(config) in builtins:
             return _with_model_path(builtins[str(config)], "toml", Path.cwd())
@@ -40,6 +44,17 @@ def _config_text(config: ConfigLike) -> tuple[str, str]:
             f"{str(config)!r} is neither a .toml/.json file nor a built-in scenario ({', '.join(sorted(builtins))})"
         )
     raise TypeError(f"config must be a path, a scenario name or a dict, not {type(config).__name__}")
+
+
+def _checked_json(text: str) -> str:
+    """JSON ``text`` whose ``NaN`` or ``Infinity`` (Python's spellings, which JSON lacks) is a
+    ``ConfigError`` naming its key; text that does not parse is left for the core to report."""
+    try:
+        cfg = json.loads(text)
+    except ValueError:
+        return text
+    to_json(cfg)
+    return text
 
 
 def _with_model_path(text: str, fmt: str, base: Path) -> tuple[str, str]:
@@ -64,7 +79,7 @@ def _with_model_path(text: str, fmt: str, base: Path) -> tuple[str, str]:
     if not path.is_file():
         raise config_error("schedule.model", f"no such file {str(path)!r} (a path, or 'pretrained[:NAME]')")
     schedule["model"] = str(path)
-    return json.dumps(cfg), "json"
+    return to_json(cfg), "json"
 
 
 def load_scenario(config: ConfigLike) -> dict[str, Any]:

@@ -117,7 +117,7 @@ def test_sb3_refusals_are_errors_naming_algo_kwargs():
     from vl_gym.sb3 import make_vec_env
 
     cfg = vl_gym.lab.train_config.load_train_config(None, algo_kwargs={"batch_size": 1})
-    env = make_vec_env(2, seed=0)
+    env = make_vec_env("vl_gym/Gallery-v0", 2, seed=0)
     with pytest.raises(ValueError, match="algo_kwargs: PPO refuses them: `batch_size` must be greater than 1"):
         vl_gym.lab.train.build_model(cfg, env, None)
 

@@ -202,7 +202,7 @@ def test_partial_reset_rows_start_as_fresh_resets(mode):
         if mask[i]:
             o, inf = fresh[i].reset(seed=seeds[i])
             np.testing.assert_array_equal(obs[i], o, err_msg=f"row {i}")
-            assert {k: info[k][i].item() for k in vl_gym.INFO_KEYS} == inf, f"row {i}"
+            assert {k: info[k][i].item() for k in [*vl_gym.INFO_KEYS, "is_success"]} == inf, f"row {i}"
         else:
             np.testing.assert_array_equal(obs[i], before[i], err_msg=f"row {i} must be untouched")
             assert all(info[k][i] == 0 for k in vl_gym.INFO_KEYS), f"row {i}"
@@ -651,9 +651,12 @@ def test_sb3_set_options():
     assert all(ours.course(i)["walls"] == paper.course["walls"] for i in range(N))
     assert_sb3_same(ours.reset(), dummy.reset(), "the next reset, without options")
     assert all(ours.course(i)["walls"] != paper.course["walls"] for i in range(N))
-    ours.set_options([{"gallery": "paper"}] + [{}] * (N - 1))
-    with pytest.raises(ValueError, match="different galleries"):
-        ours.reset()
+    # Refused when given, naming the option, and nothing kept: the next reset has no options.
+    with pytest.raises(vl_gym.ConfigError, match=r"options\[\"gallery\"\]: env 1's differs from env 0's") as e:
+        ours.set_options([{"gallery": "paper"}] + [{}] * (N - 1))
+    assert e.value.key == 'options["gallery"]'
+    ours.reset()
+    assert all(ours.course(i)["walls"] != paper.course["walls"] for i in range(N))
 
 
 def test_sb3_unknown_option_treated_as_over_dummy():

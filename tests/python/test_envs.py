@@ -242,7 +242,7 @@ def test_render_rgb_array():
 def test_sb3_vec_env_contract():
     from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
-    env = vl_gym.sb3.make_vec_env(4, seed=3, max_episode_steps=15)
+    env = vl_gym.sb3.make_vec_env("vl_gym/Gallery-v0", 4, seed=3, env_kwargs={"max_episode_steps": 15})
     assert env.get_attr("render_mode") == [None] * 4
     assert env.env_is_wrapped(gym.Wrapper) == [False] * 4
     obs = env.reset()
@@ -366,9 +366,13 @@ def test_spec_is_the_interface():
         "joint_rate[1]",
     ]
     assert spec["action"][2]["high"] == pytest.approx(np.radians(45.0))
-    assert [k for k, *_ in spec["info"]] == vl_gym.INFO_KEYS == list(info)
+    # The spec's entries, and is_success beside success (SB3's name for it).
+    assert [k for k, *_ in spec["info"]] == vl_gym.INFO_KEYS == [k for k in info if k != "is_success"]
+    assert info["is_success"] is info["success"] is False
     types = {k: d for k, d, *_ in spec["info"]}
-    assert {k for k, v in info.items() if isinstance(v, bool)} == {k for k, d in types.items() if d == "bool"}
+    assert {k for k, v in info.items() if isinstance(v, bool)} == {k for k, d in types.items() if d == "bool"} | {
+        "is_success"
+    }
     v = vl_gym.GalleryVectorEnv(2, config=cfg)
     _, vinfo = v.reset(seed=0)
     assert all(vinfo[k].dtype == np.dtype(d) for k, d in types.items())
@@ -521,7 +525,7 @@ def test_vector_env_errors_read_as_gymnasiums():
 
 
 def test_sb3_infos_carry_time_limit_truncated_every_step():
-    env = vl_gym.sb3.make_vec_env(3, seed=0, max_episode_steps=4)
+    env = vl_gym.sb3.make_vec_env("vl_gym/Gallery-v0", 3, seed=0, env_kwargs={"max_episode_steps": 4})
     env.reset()
     for t in range(5):
         _, _, dones, infos = env.step(np.zeros((3, 4), np.float32))
@@ -536,10 +540,12 @@ def test_seeds_and_thread_counts_are_checked_before_any_work():
             v.reset(seed=bad)
     obs, _ = v.reset(seed=[2**64 - 1, None])  # the largest seed is fine
     assert obs.shape == (2, v.single_observation_space.shape[0])
-    sb3 = vl_gym.sb3.make_vec_env(2)
-    sb3.seed(1.5)
-    with pytest.raises(ValueError, match=r"seed\[0\]"):
-        sb3.reset()
+    sb3 = vl_gym.sb3.make_vec_env("vl_gym/Gallery-v0", 2)
+    with pytest.raises(ValueError, match="seed"):  # refused when given, not at the next reset
+        sb3.seed(1.5)
+    with pytest.raises(ValueError, match=r"seed\[1\]"):
+        sb3.seed([0, 1.5])
+    sb3.reset()
     for threads in ("2", -1, 1.0):
         with pytest.raises(ValueError, match="num_threads"):
             vl_gym.GalleryVectorEnv(2, num_threads=threads)
@@ -572,7 +578,7 @@ def test_unknown_reset_options_are_errors_in_every_facade():
     with pytest.raises(ValueError, match=r"unknown reset options \['galery'\]"):
         env.reset(seed=1, options={"galery": "paper"})
     np.testing.assert_array_equal(env.state["positions"], before["positions"])
-    venv = vl_gym.sb3.make_vec_env(num_envs=2, seed=0)
+    venv = vl_gym.sb3.make_vec_env("vl_gym/Gallery-v0", n_envs=2, seed=0)
     with pytest.raises(ValueError, match=r"unknown reset options \['galery'\]"):
         venv.set_options({"galery": "paper"})
     with pytest.raises(ValueError, match="unknown reset options"):

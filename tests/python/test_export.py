@@ -30,7 +30,7 @@ def saved_run(tmp_path, algo: str, policy: dict | None = None, **env) -> tuple:
     algo_kwargs = {**base_cfg.algo_kwargs, **({"policy_kwargs": policy} if policy is not None else {})}
     cfg = load_train_config(base, env={**base_cfg.env, **env}, algo_kwargs=algo_kwargs)
     (tmp_path / "config.json").write_text(json.dumps(asdict(cfg)))
-    venv = VecNormalize(make_vec_env(4, seed=0, **cfg.env))
+    venv = VecNormalize(make_vec_env("vl_gym/Gallery-v0", 4, seed=0, env_kwargs=cfg.env))
     rng = np.random.default_rng(0)
     venv.reset()
     for _ in range(100):

@@ -64,7 +64,7 @@ def test_eval_seed_may_be_the_run_seed():
 
 def test_seed_list_and_fixed_seed_list_on_the_sb3_env():
     seeds = stream_seeds(0, 3)
-    a = make_vec_env(3, seed=seeds)
+    a = make_vec_env("vl_gym/Gallery-v0", 3, seed=seeds)
     b = GallerySB3VecEnv(1)
     a.reset()
     for i, s in enumerate(seeds):
@@ -129,10 +129,10 @@ def test_sb3_seeding_the_model_keeps_the_run_streams():
     cfg = _run_config(0)
     built, _, _ = _first_galleries(cfg, build=True)
     assert built == _first_galleries(cfg)[0]
-    derived = make_vec_env(6, seed=stream_seeds(0, 6), **cfg.env)
+    derived = make_vec_env("vl_gym/Gallery-v0", 6, seed=stream_seeds(0, 6), env_kwargs=cfg.env)
     derived.reset()
     assert built == [json.dumps(derived.course(i)) for i in range(6)]
-    plain = make_vec_env(6, seed=0, **cfg.env)  # what SB3's seed + i would fly
+    plain = make_vec_env("vl_gym/Gallery-v0", 6, seed=0, env_kwargs=cfg.env)  # what SB3's seed + i would fly
     plain.reset()
     assert not set(built) & {json.dumps(plain.course(i)) for i in range(6)}
 
@@ -150,7 +150,7 @@ def test_periodic_evaluation_galleries_are_fixed_and_not_training_ones():
     first = [json.dumps(core.course(i)) for i in range(3)]
     eval_env.reset()
     assert [json.dumps(core.course(i)) for i in range(3)] == first  # the same galleries at every evaluation
-    ref = make_vec_env(3, seed=stream_seeds(0, 3, "eval"), **cfg.env)
+    ref = make_vec_env("vl_gym/Gallery-v0", 3, seed=stream_seeds(0, 3, "eval"), env_kwargs=cfg.env)
     ref.reset()
     assert first == [json.dumps(ref.course(i)) for i in range(3)]
     assert not set(first) & set(train)

@@ -340,7 +340,7 @@ def test_algo_kwargs_sb3_refuses_are_a_config_error_naming_algo_kwargs():
 
     cfg = load_train_config(None, algo_kwargs={"batch_size": 1})
     with pytest.raises(ConfigError, match="PPO refuses them") as e:
-        build_model(cfg, make_vec_env(2, seed=0), None)
+        build_model(cfg, make_vec_env("vl_gym/Gallery-v0", 2, seed=0), None)
     assert e.value.key == "algo_kwargs"
 
 
@@ -352,7 +352,7 @@ def test_an_activation_named_in_the_config_builds_that_layer():
 
     policy_kwargs = {"net_arch": [8], "activation_fn": "relu"}
     cfg = load_train_config(None, algo_kwargs={"n_steps": 16, "batch_size": 16, "policy_kwargs": policy_kwargs})
-    net = build_model(cfg, make_vec_env(1, seed=0), None).policy.mlp_extractor.policy_net
+    net = build_model(cfg, make_vec_env("vl_gym/Gallery-v0", 1, seed=0), None).policy.mlp_extractor.policy_net
     assert [type(m) for m in net] == [nn.Linear, nn.ReLU]
     assert cfg.algo_kwargs["policy_kwargs"]["activation_fn"] == "relu"  # the config keeps the name
 
@@ -373,7 +373,7 @@ def test_the_station_network_reads_each_station_of_the_env_through_one_shared_ne
     cfg = load_train_config(
         None, env=env, algo_kwargs={"n_steps": 16, "batch_size": 16, "policy_kwargs": policy_kwargs}
     )
-    policy = build_model(cfg, make_vec_env(1, seed=0, **cfg.env), None).policy
+    policy = build_model(cfg, make_vec_env("vl_gym/Gallery-v0", 1, seed=0, env_kwargs=cfg.env), None).policy
     net = policy.features_extractor
     assert isinstance(net, StationPool) and [type(m).__name__ for m in net.encoder] == ["Linear", "Tanh"] * 2
     names = [o["label"] for o in env_spec(vl_gym.build_env_config(None, **cfg.env))["observation"]]
@@ -416,7 +416,7 @@ def test_learned_policy_normalises_as_vecnormalize_did(tmp_path):
 
     cfg = TrainConfig(env={"difficulty": 0.5})
     (tmp_path / "config.json").write_text(json.dumps(asdict(cfg)))
-    venv = VecNormalize(make_vec_env(4, seed=0, **cfg.env))
+    venv = VecNormalize(make_vec_env("vl_gym/Gallery-v0", 4, seed=0, env_kwargs=cfg.env))
     PPO("MlpPolicy", venv, seed=0, device="cpu").save(tmp_path / "model.zip")
     rng = np.random.default_rng(0)
     raw = [venv.reset()]
@@ -462,7 +462,7 @@ def test_ppo_learns_on_native_vec_env():
 
     from vl_gym.sb3 import make_vec_env
 
-    env = VecNormalize(make_vec_env(8, seed=0, difficulty=0.5))
+    env = VecNormalize(make_vec_env("vl_gym/Gallery-v0", 8, seed=0, env_kwargs={"difficulty": 0.5}))
     model = PPO("MlpPolicy", env, n_steps=128, batch_size=256, n_epochs=5, seed=0, device="cpu")
     model.set_logger(Logger(None, []))  # no folder left in the temp dir
     ret0, success0 = _scores(model, env)

@@ -77,7 +77,7 @@ def ppo_rate(kind: str, num_envs: int, timesteps: int) -> tuple[float, float]:
     from .train_envs import timed
 
     if kind == "native":
-        env = make_vec_env(num_envs, seed=0)
+        env = make_vec_env(ENV_ID, n_envs=num_envs, seed=0)
     else:
         env = sb3_make_vec_env(ENV_ID, n_envs=num_envs, seed=0, vec_env_cls=SubprocVecEnv)
     timer = timed(env)

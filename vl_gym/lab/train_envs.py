@@ -81,10 +81,10 @@ def make_envs(cfg: TrainConfig, run_dir: Path | None):
     from stable_baselines3.common.monitor import Monitor
     from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
-    from ..sb3 import make_vec_env
+    from ..sb3 import GallerySB3VecEnv
 
     norm = cfg.normalize
-    train = seeded_streams(make_vec_env(cfg.num_envs, num_threads=cfg.num_threads, **cfg.env), "train")
+    train = seeded_streams(GallerySB3VecEnv(cfg.num_envs, num_threads=cfg.num_threads, **cfg.env), "train")
     train.seed(cfg.seed)
     timer = timed(train)
     monitor = VecMonitor(
@@ -95,7 +95,7 @@ def make_envs(cfg: TrainConfig, run_dir: Path | None):
     train_env = VecNormalize(monitor, norm_obs=norm.obs, norm_reward=norm.reward, gamma=norm.gamma)
     ev = cfg.eval
     held_out = stream_seeds(ev.seed, ev.n_galleries, "eval")
-    eval_core = make_vec_env(ev.n_galleries, num_threads=cfg.num_threads, fixed_seed=held_out, **cfg.env)
+    eval_core = GallerySB3VecEnv(ev.n_galleries, num_threads=cfg.num_threads, fixed_seed=held_out, **cfg.env)
     # Wrapped like the training env: SB3 syncs normalisation stats wrapper by wrapper (fixed_seed
     # reseeds it at every reset, whatever seed() was given).
     eval_core = seeded_streams(eval_core, "eval")
