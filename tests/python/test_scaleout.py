@@ -65,12 +65,16 @@ def test_rl_zoo3_hyperparams_load_and_train(tmp_path):
         "n_envs:2",
         "n_steps:256",
         "batch_size:128",
+        # Episodes that end within a rollout, so that SB3 logs their success rate (from is_success).
+        "--env-kwargs",
+        "max_episode_steps:20",
     ]
     # rl-zoo3 leaves SB3's default log folder in the temp dir unless told where to put it.
     env = {**os.environ, "SB3_LOGDIR": str(tmp_path / "sb3_log")}
     out = subprocess.run(cmd, capture_output=True, text=True, timeout=600, env=env)
     assert out.returncode == 0, out.stderr[-2000:]
     assert list(tmp_path.glob("ppo/*/vl_gym-Gallery3Link-v0.zip"))
+    assert "success_rate" in out.stdout, out.stdout[-2000:]
 
 
 def _tiny_sweep(tmp_path, address=None, adversarial=0, seeds=(0, 1)) -> list[dict]:
