@@ -17,15 +17,22 @@ from vl_gym.baselines import GeometricPlanner, PaperSchedule
 from vl_gym.sb3 import GallerySB3VecEnv
 
 FIXTURE = Path(__file__).resolve().parents[1] / "fixtures" / "facades.json"
+ALIASES = {"is_success": "success", "_is_success": "_success"}
+"""Info keys of the Gymnasium facades that repeat another under the name SB3 reads, added after
+the recording (the SB3 VecEnv's ended episodes had ``is_success`` already, and hash it)."""
 
 
 class _Hash:
-    def __init__(self):
+    def __init__(self, aliases: dict[str, str] | None = None):
         self.h = hashlib.sha256()
+        self.aliases = aliases or {}
 
     def add(self, x):
         if isinstance(x, dict):
             for k in sorted(x):
+                if k in self.aliases:  # a copy of another key, hashed under that one
+                    np.testing.assert_array_equal(x[k], x[self.aliases[k]])
+                    continue
                 self.h.update(k.encode())
                 self.add(x[k])
         elif isinstance(x, np.ndarray) and x.dtype == object:
@@ -47,7 +54,7 @@ class _Hash:
 def _single(policy=None, **kw):
     env = GalleryEnv(**kw)
     rng = np.random.default_rng(1)
-    h = _Hash()
+    h = _Hash(ALIASES)
     pol = policy(env) if policy else None
     for seed in range(4):
         obs, info = env.reset(seed=seed)
@@ -65,7 +72,7 @@ def _single(policy=None, **kw):
 def _vector(mode):
     env = GalleryVectorEnv(7, autoreset_mode=mode)
     rng = np.random.default_rng(2)
-    h = _Hash()
+    h = _Hash(ALIASES)
     h.add(list(env.reset(seed=10)))
     for _ in range(80):
         out = env.step(rng.uniform(-1, 1, env.action_space.shape).astype(np.float32))

@@ -68,6 +68,7 @@ BASES = {
     "paper": vl_gym.build_env_config(gallery="paper"),
 }
 SEEDS = st.one_of(st.integers(0, 2**16), st.integers(0, 2**64 - 1))
+INFO_NAMES = [*vl_gym.INFO_KEYS, "is_success"]  # a single env's info keys: the spec's, and success under SB3's name
 
 
 @contextlib.contextmanager
@@ -906,7 +907,7 @@ class _Rows:
             o, info = env.reset(seed=seeds[i])
             self.pending[i] = self.ended[i] = False
             np.testing.assert_array_equal(vobs[i], o, err_msg=f"reset row {i}")
-            assert {k: vinfo[k][i] for k in vl_gym.INFO_KEYS} == info, f"reset row {i}'s info"
+            assert {k: vinfo[k][i] for k in INFO_NAMES} == info, f"reset row {i}'s info"
             if seeds[i] is not None:  # the same as a fresh env's reset with that seed
                 fo, finfo = vl_gym.GalleryEnv(config=self.cfg).reset(seed=seeds[i])
                 np.testing.assert_array_equal(vobs[i], fo, err_msg=f"reset row {i} vs a fresh env")
@@ -926,7 +927,7 @@ class _Rows:
                 if (te or tr) and self.mode == AutoresetMode.SAME_STEP:
                     assert vinfo["_final_obs"][i], where
                     np.testing.assert_array_equal(vinfo["final_obs"][i], o, err_msg=f"{where}: final_obs")
-                    final = {k: vinfo["final_info"][k][i] for k in vl_gym.INFO_KEYS}
+                    final = {k: vinfo["final_info"][k][i] for k in INFO_NAMES}
                     assert final == info, f"{where}: final_info"
                     o, info = env.reset()
                 elif te or tr:
@@ -936,7 +937,7 @@ class _Rows:
                 event(f"{self.mode.value}: an episode ended")
             np.testing.assert_array_equal(vobs[i], o, err_msg=f"{where}: obs")
             assert (vrew[i], vterm[i], vtrunc[i]) == (r, te, tr), f"{where}: reward/terminated/truncated"
-            assert {k: vinfo[k][i] for k in vl_gym.INFO_KEYS} == info, f"{where}: info"
+            assert {k: vinfo[k][i] for k in INFO_NAMES} == info, f"{where}: info"
         if self.mode == AutoresetMode.SAME_STEP and "_final_obs" in vinfo:
             assert vinfo["_final_obs"].tolist() == (vterm | vtrunc).tolist()
 

@@ -162,4 +162,6 @@ def test_mean_ci_over_seeds():
     from vl_gym.lab.sweep import mean_ci
 
     m, lo, hi = mean_ci([{"suite/success": v} for v in (1.0, 0.8, 0.9)], ["suite/success", "seed"])["suite/success"]
-    assert m == pytest.approx(0.9) and hi - m == pytest.approx(4.303 * 0.1 / 3**0.5, rel=1e-4) and m - lo == hi - m
+    # Student's t of 2 degrees of freedom, 4.302653 (two-sided 95 %).
+    assert m == pytest.approx(0.9) and hi - m == pytest.approx(4.302653 * 0.1 / 3**0.5, rel=1e-6)
+    assert m - lo == pytest.approx(hi - m, rel=1e-12)
