@@ -65,12 +65,16 @@ def test_rl_zoo3_hyperparams_load_and_train(tmp_path):
         "n_envs:2",
         "n_steps:256",
         "batch_size:128",
+        # Episodes that end within a rollout, so that SB3 logs their success rate (from is_success).
+        "--env-kwargs",
+        "max_episode_steps:20",
     ]
     # rl-zoo3 leaves SB3's default log folder in the temp dir unless told where to put it.
     env = {**os.environ, "SB3_LOGDIR": str(tmp_path / "sb3_log")}
     out = subprocess.run(cmd, capture_output=True, text=True, timeout=600, env=env)
     assert out.returncode == 0, out.stderr[-2000:]
     assert list(tmp_path.glob("ppo/*/vl_gym-Gallery3Link-v0.zip"))
+    assert "success_rate" in out.stdout, out.stdout[-2000:]
 
 
 def _tiny_sweep(tmp_path, address=None, adversarial=0, seeds=(0, 1)) -> list[dict]:
@@ -158,4 +162,6 @@ def test_mean_ci_over_seeds():
     from vl_gym.lab.sweep import mean_ci
 
     m, lo, hi = mean_ci([{"suite/success": v} for v in (1.0, 0.8, 0.9)], ["suite/success", "seed"])["suite/success"]
-    assert m == pytest.approx(0.9) and hi - m == pytest.approx(4.303 * 0.1 / 3**0.5, rel=1e-4) and m - lo == hi - m
+    # Student's t of 2 degrees of freedom, 4.302653 (two-sided 95 %).
+    assert m == pytest.approx(0.9) and hi - m == pytest.approx(4.302653 * 0.1 / 3**0.5, rel=1e-6)
+    assert m - lo == pytest.approx(hi - m, rel=1e-12)
