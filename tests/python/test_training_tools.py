@@ -239,3 +239,23 @@ def test_hard_levels_keep_the_certified_galleries_the_student_does_worst_on():
 def test_hard_share_and_mutant_share_share_the_episodes():
     with pytest.raises(ConfigError, match="imitation.hard_share"):
         load_train_config("configs/train/dagger_gallery.toml", imitation={"hard_share": 0.8, "mutant_share": 0.3})
+
+
+@pytest.mark.slow
+def test_rl_replays_the_hard_levels_it_renews_against_the_policy(tmp_path, monkeypatch):
+    from vl_gym.lab import hard_levels
+
+    started = []
+    original = hard_levels.start_on
+    monkeypatch.setattr(hard_levels, "start_on", lambda env, i, g, obs: (started.append(g), original(env, i, g, obs)))
+    env = {"gallery": {"kind": "random", "length_m": [3.0, 3.0]}}
+    curriculum = {"hard_share": 1.0, "hard_every_steps": 512, "hard_candidates": 4, "hard_size": 2}
+    cfg = load_train_config("configs/train/ppo_levels.toml", name="levels", runs_dir=str(tmp_path), num_envs=8)
+    cfg.total_timesteps, cfg.env, cfg.curriculum.enabled = 2048, {**cfg.env, **env}, False
+    for k, v in curriculum.items():
+        setattr(cfg.curriculum, k, v)
+    cfg.algo_kwargs.update(n_steps=64, batch_size=256, n_epochs=1)
+    cfg.eval.freq_steps, cfg.eval.n_galleries = 10**9, 4
+    train(cfg, progress=False)
+    assert started, "ended episodes start on the held levels"
+    assert all("walls" in g for g in started)

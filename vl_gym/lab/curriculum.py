@@ -5,6 +5,9 @@ The run's random gallery draws its difficulty from ``[difficulty, hi]``; ``hi`` 
 ``start`` and rises by ``step`` whenever the success rate over the last ``window`` training
 episodes reaches ``promote_at``, until it reaches the gallery's own ``difficulty_max`` (or
 ``difficulty``). The range only widens, so easy galleries stay in the mix.
+
+With ``hard_share`` > 0, RL also replays the certified levels the policy does worst on
+(:func:`vl_gym.lab.hard_levels.replay_callback`), renewed every ``hard_every_steps``.
 """
 
 from __future__ import annotations
@@ -27,6 +30,10 @@ class CurriculumConfig:
     step: float = 0.1
     promote_at: float = 0.85
     window: int = 200
+    hard_share: float = 0.0
+    hard_every_steps: int = 200_000
+    hard_candidates: int = 48
+    hard_size: int = 32
 
     def validate(self, gallery: dict[str, Any]) -> None:
         """A ``ConfigError`` naming ``curriculum.<key>`` if a value is out of range, or ``curriculum`` if it is
@@ -37,8 +44,12 @@ class CurriculumConfig:
             v = getattr(self, key)
             if not isinstance(v, (int, float)) or not lo <= v <= hi:
                 raise config_error(f"curriculum.{key}", f"must be in [{lo}, {hi}], got {v!r}")
-        if not isinstance(self.window, int) or self.window < 1:
-            raise config_error("curriculum.window", f"must be a positive integer, got {self.window!r}")
+        for key in ("window", "hard_every_steps", "hard_candidates", "hard_size"):
+            v = getattr(self, key)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+                raise config_error(f"curriculum.{key}", f"must be a positive integer, got {v!r}")
+        if not isinstance(self.hard_share, (int, float)) or not 0 <= self.hard_share <= 1:
+            raise config_error("curriculum.hard_share", f"must be in [0, 1], got {self.hard_share!r}")
         if self.enabled and gallery.get("kind") != "random":
             raise config_error(
                 "curriculum", f"needs a random gallery (kind = 'random'), got kind {gallery.get('kind')!r}"

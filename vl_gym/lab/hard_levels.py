@@ -77,3 +77,56 @@ class HardLevels:
     def draw(self) -> dict | None:
         """One held level's gallery, uniformly; ``None`` while none is held."""
         return self.levels[self.rng.integers(len(self.levels))]["gallery"] if self.levels else None
+
+
+def start_on(env, i: int, gallery: dict, obs: np.ndarray) -> None:
+    """Env ``i`` of the ``VecNormalize``'d ``env`` starts its next episode on ``gallery`` now; its
+    row of ``obs`` (normalised) and of the raw observation follow (a ``ConfigError`` if the
+    gallery's walls cross)."""
+    batch = env.unwrapped.batch
+    batch.reset_one(i, gallery)
+    env.old_obs[i] = batch.obs[i]
+    obs[i] = env.normalize_obs(batch.obs[i])
+
+
+class Student:
+    """The policy being trained as a planner over raw observations, normalised as the training
+    env normalises them (``make(env)`` form for :func:`~vl_gym.lab.rollout.run_batch`)."""
+
+    def __init__(self, model, train_env):
+        self.model, self.train_env = model, train_env
+
+    def __call__(self, env):
+        return self
+
+    def predict(self, obs, deterministic: bool = True):
+        return self.model.predict(self.train_env.normalize_obs(np.asarray(obs, np.float32)), deterministic=True)
+
+
+def replay_callback(share: float, every_steps: int, candidates: int, size: int, seed: int, log=print):
+    """An SB3 callback that flies the hard levels in RL (PLR style): every ``every_steps`` env
+    steps the levels are renewed against the policy being trained, and ``share`` of the
+    episodes that end start on one of them instead of the generator's next gallery."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class LevelReplay(BaseCallback):
+        def _on_training_start(self) -> None:
+            self.hard = HardLevels(self.training_env, seed, candidates, size, log)
+            # The third of the run's imitation streams (Mutants and HardLevels draw the first two).
+            self.rng = np.random.default_rng(stream_seeds(seed, 3, "imitation")[2])
+            self.due = self.num_timesteps
+
+        def _on_step(self) -> bool:
+            env = self.training_env
+            if self.num_timesteps >= self.due:
+                found = self.hard.refresh(Student(self.model, env))
+                self.logger.record("hard_levels/failed", found["failed"])
+                self.logger.record("hard_levels/levels", found["levels"])
+                self.due = self.num_timesteps + every_steps
+            ended = np.flatnonzero(self.locals["dones"])
+            # SB3 keeps new_obs as the next step's observation: a restarted row follows there.
+            for i in ended[self.rng.random(len(ended)) < share] if self.hard.levels else ():
+                start_on(env, i, self.hard.draw(), self.locals["new_obs"])
+            return True
+
+    return LevelReplay()

@@ -47,6 +47,7 @@ from pathlib import Path
 import numpy as np
 
 from ..config import MAX_POOL, config_error
+from .hard_levels import HardLevels, Student, start_on
 from .seeds import stream_seeds
 
 TEACHERS = ("oracle", "centreline", "rule_then_search")
@@ -220,30 +221,6 @@ class Mutants:
             self.flying[i] = gallery
 
 
-def start_on(env, i: int, gallery: dict, obs: np.ndarray) -> None:
-    """Env ``i`` of the ``VecNormalize``'d ``env`` starts its next episode on ``gallery`` now; its
-    row of ``obs`` (normalised) and of the raw observation follow (a ``ConfigError`` if the
-    gallery's walls cross)."""
-    batch = env.unwrapped.batch
-    batch.reset_one(i, gallery)
-    env.old_obs[i] = batch.obs[i]
-    obs[i] = env.normalize_obs(batch.obs[i])
-
-
-class Student:
-    """The policy being trained as a planner over raw observations, normalised as the training
-    env normalises them (``make(env)`` form for :func:`~vl_gym.lab.rollout.run_batch`)."""
-
-    def __init__(self, model, train_env):
-        self.model, self.train_env = model, train_env
-
-    def __call__(self, env):
-        return self
-
-    def predict(self, obs, deterministic: bool = True):
-        return self.model.predict(self.train_env.normalize_obs(np.asarray(obs, np.float32)), deterministic=True)
-
-
 def _pools(gallery: dict, cfg: ImitationConfig, seed: int, log) -> list[dict]:
     """Each iteration's pool of fresh galleries of ``gallery``'s generator; none if
     ``galleries_per_iteration`` is 0 or the env's galleries are not random (then said)."""
@@ -266,7 +243,6 @@ def imitate(model, env, cfg: ImitationConfig, seed: int, out=None, log=print, ev
     import torch as th
 
     from ..baselines import CentreLinePlanner, OraclePlanner
-    from .hard_levels import HardLevels
 
     rule_cfg = {"margin_m": cfg.margin_m, "lead_m": cfg.lead_m}
     if cfg.teacher == "centreline":

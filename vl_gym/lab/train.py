@@ -25,6 +25,7 @@ import numpy as np
 from ..config import build_env_config, config_error
 from ..envs import env_spec, spec_spaces
 from .curriculum import make_callback
+from .hard_levels import replay_callback
 from .imitation import imitate
 from .plots import plot_learning_curve
 from .train_config import TrainConfig, activation, algo_class, check_device, run_gallery
@@ -158,6 +159,9 @@ def train(cfg: TrainConfig, resume: str | None = None, progress: bool = True) ->
     ]
     if cfg.curriculum.enabled:
         callbacks.append(make_callback(cfg.curriculum, run_gallery(cfg)))
+    c = cfg.curriculum
+    if c.hard_share:
+        callbacks.append(replay_callback(c.hard_share, c.hard_every_steps, c.hard_candidates, c.hard_size, cfg.seed))
     if cfg.total_timesteps:
         model.learn(
             total_timesteps=cfg.total_timesteps,
