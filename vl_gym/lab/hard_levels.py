@@ -74,6 +74,14 @@ class HardLevels:
         )
         return out
 
+    def state(self) -> dict:
+        """What :meth:`load` restores (for a checkpoint): the generator's state and the levels held."""
+        return {"rng": self.rng.bit_generator.state, "levels": list(self.levels)}
+
+    def load(self, state: dict) -> None:
+        """Restores what :meth:`state` returned."""
+        self.rng.bit_generator.state, self.levels = state["rng"], list(state["levels"])
+
     def draw(self) -> dict | None:
         """One held level's gallery, uniformly; ``None`` while none is held."""
         return self.levels[self.rng.integers(len(self.levels))]["gallery"] if self.levels else None

@@ -41,12 +41,14 @@ any other run.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
 
 from ..config import MAX_POOL, config_error
+from .checkpoint import FILE, global_rng_states, iteration_seeds, load_state, save_state, set_global_rng_states
+from .mutants import walls_gallery
 from .seeds import stream_seeds
 
 TEACHERS = ("oracle", "centreline", "rule_then_search")
@@ -173,7 +175,6 @@ class Mutants:
         from collections import deque
 
         from . import adversarial
-        from .mutants import walls_gallery
 
         gallery = env.unwrapped.config["gallery"]
         generator = gallery.get("random", {}) if gallery.get("kind") == "pool" else gallery
@@ -185,12 +186,31 @@ class Mutants:
         # The gallery each env flies (None: a replay), kept only to replay it if it fails.
         self.flying = [walls_gallery(env.unwrapped.course(i)) for i in range(env.num_envs)] if replay else []
 
+    def restart(self) -> None:
+        """After a reset of every env: the galleries they fly now are the ones to replay if they fail."""
+        if self.replay:
+            self.flying = [walls_gallery(self.env.unwrapped.course(i)) for i in range(self.env.num_envs)]
+
+    def state(self) -> dict:
+        """What :meth:`load` restores: the generator's state, the counts and the failures held."""
+        return {
+            "rng": self.rng.bit_generator.state,
+            "counts": (self.flown, self.invalid, self.replayed),
+            "failures": list(self.failures),
+        }
+
+    def load(self, state: dict) -> None:
+        """Restores what :meth:`state` returned (then :meth:`restart` once the envs are reset)."""
+        self.rng.bit_generator.state = state["rng"]
+        self.flown, self.invalid, self.replayed = state["counts"]
+        self.failures.clear()
+        self.failures.extend(state["failures"])
+
     def replace(self, obs: np.ndarray, ended: np.ndarray, failed: np.ndarray | None = None) -> None:
         """Starts a mutant (or a replay) in a share of the ``ended`` envs, of which ``failed``
         failed; their rows of ``obs`` (normalised) and of the env's raw observation follow."""
         from ..config import ConfigError
         from . import adversarial
-        from .mutants import walls_gallery
 
         if self.replay:
             self.failures.extend(self.flying[i] for i in (() if failed is None else failed) if self.flying[i])
@@ -257,16 +277,25 @@ def _pools(gallery: dict, cfg: ImitationConfig, seed: int, log) -> list[dict]:
     return [{"kind": "pool", "size": cfg.galleries_per_iteration, "seed": s, "random": random} for s in seeds]
 
 
-def imitate(model, env, cfg: ImitationConfig, seed: int, out=None, log=print, evaluate=None) -> list[dict]:
+def imitate(
+    model, env, cfg: ImitationConfig, seed: int, out=None, log=print, evaluate=None, resume=False, progress=None
+) -> list[dict]:
     """Run DAgger on ``model.policy`` in ``env`` (the run's ``VecNormalize``'d training env,
     updated in place: its observation statistics move as it steps). Returns one record per
     iteration: expert share, episodes and their success, dataset size, the student's loss on
     the dataset before and after fitting, env steps so far, seconds, and with ``evaluate`` (a
-    callable of no argument) its held-out success after the fit."""
+    callable of no argument) its held-out success after the fit.
+
+    Every iteration starts by resetting every env from :func:`~vl_gym.lab.checkpoint.iteration_seeds`.
+    With ``out`` (the run folder), each iteration's records go to TensorBoard in ``out/tb``
+    and the whole state to ``out/imitation_checkpoint.pt`` (:mod:`vl_gym.lab.checkpoint`);
+    with ``resume``, the run goes on from that checkpoint, ending exactly as if it had not
+    stopped. ``progress``: a bar of the iterations (see :mod:`vl_gym.lab.progress`)."""
     import torch as th
 
     from ..baselines import CentreLinePlanner, OraclePlanner
     from .hard_levels import HardLevels
+    from .progress import bar
 
     rule_cfg = {"margin_m": cfg.margin_m, "lead_m": cfg.lead_m}
     if cfg.teacher == "centreline":
@@ -287,76 +316,149 @@ def imitate(model, env, cfg: ImitationConfig, seed: int, out=None, log=print, ev
     policy = model.policy
     rng = np.random.default_rng(seed)
     n = env.num_envs
-    on_hard = np.zeros(n, bool)
     per_iter = max(1, cfg.steps_per_iteration // n)
     data_obs: list[np.ndarray] = []
     data_act: list[np.ndarray] = []
-    history = []
+    history: list[dict] = []
     opt = th.optim.Adam(policy.parameters(), lr=cfg.learning_rate)
     updates = max(1, cfg.epochs * per_iter * n // cfg.batch_size)
-    obs = env.reset()
-    for it in range(cfg.iterations):
-        t0 = time.perf_counter()
-        beta = cfg.beta_decay**it
-        if pools:
-            env.unwrapped.set_gallery(pools[it])
-        episodes, successes = 0, 0
-        for _ in range(per_iter):
-            raw = env.get_original_obs()
-            label, _ = expert.predict(raw)
-            if on_hard.any():
-                label[on_hard] = search.predict(raw, active=on_hard)[0][on_hard]
-            data_obs.append(raw.copy())
-            data_act.append(label)
-            mine, _ = model.predict(obs, deterministic=True)
-            mine = np.clip(mine + cfg.noise_std * rng.standard_normal(mine.shape), -1, 1)
-            use_expert = rng.random(n) < beta
-            act = np.where(use_expert[:, None], label, mine).astype(np.float32)
-            obs, _, dones, infos = env.step(act)
-            ended = np.flatnonzero(dones)
-            ok = np.array([bool(infos[i].get("is_success", False)) for i in ended], bool)
-            episodes, successes = episodes + len(ended), successes + int(ok.sum())
-            on_hard[ended] = False
-            if hard and hard.levels:
-                for i in ended[rng.random(len(ended)) < cfg.hard_share]:
-                    start_on(env, i, hard.draw(), obs)
-                    on_hard[i] = True
-            if mutants:
-                rest = ended[~on_hard[ended]]
-                mutants.replace(obs, rest, rest[~ok[~on_hard[ended]]])
-        all_obs = env.normalize_obs(np.concatenate(data_obs))
-        before, loss = _fit(policy, opt, all_obs, np.concatenate(data_act), updates, cfg.batch_size, rng)
-        rec = {
-            "iteration": it,
-            "beta": beta,
-            "episodes": episodes,
-            "success": successes / max(episodes, 1),
-            "samples": len(all_obs),
-            "loss_before": before,
-            "loss": loss,
-            "env_steps": (it + 1) * per_iter * n,
-        }
-        if hard:
-            rec["hard_levels"] = hard.refresh(Student(model, env))
-        if evaluate:
-            rec["eval_success"] = evaluate()
-        rec["seconds"] = time.perf_counter() - t0
+    settings = {"imitation": asdict(cfg), "seed": seed, "num_envs": n}
+    path = Path(out) / FILE if out is not None else None
+    first = 0
+    if resume and path is not None and path.exists():
+        state = load_state(path, settings)
+        first, history = state["iteration"], state["history"]
+        data_obs, data_act = [state["obs"]], [state["actions"]]
+        policy.load_state_dict(state["policy"])
+        opt.load_state_dict(state["optimizer"])
+        env.obs_rms, env.ret_rms = state["obs_rms"], state["ret_rms"]
+        rng.bit_generator.state = state["rng"]
         if mutants:
-            rec.update(mutant_episodes=mutants.flown, invalid_mutants=mutants.invalid, replays=mutants.replayed)
-        history.append(rec)
-        on_mutants = f" ({mutants.flown} on mutants, {mutants.replayed} replays so far)" if mutants else ""
-        log(
-            f"imitation {it + 1}/{cfg.iterations}: expert share {beta:.2f}, {episodes} episodes{on_mutants}, "
-            f"success {rec['success']:.2f}, {rec['samples']} samples, loss {before:.4f} -> {loss:.4f}"
-            + (f", held out {rec['eval_success']:.3f}" if evaluate else "")
-            + f", {rec['seconds']:.0f} s"
-        )
+            mutants.load(state["mutants"])
+        if hard:
+            hard.load(state["hard"])
+        set_global_rng_states(state["global_rng"])
+        log(f"imitation: resumed from {path} after iteration {first}/{cfg.iterations}")
+    writer = _writer(out)
+    with bar(cfg.iterations, "DAgger", progress, unit="iteration") as shown:
+        shown.update(first)
+        for it in range(first, cfg.iterations):
+            t0 = time.perf_counter()
+            beta = cfg.beta_decay**it
+            if pools:
+                env.unwrapped.set_gallery(pools[it])
+            # Every iteration starts afresh from seeds of (seed, it): what it flies depends only on the checkpoint.
+            env.unwrapped.seed(iteration_seeds(seed, it, n))
+            obs = env.reset()
+            if mutants:
+                mutants.restart()
+            on_hard = np.zeros(n, bool)
+            episodes, successes = 0, 0
+            for _ in range(per_iter):
+                raw = env.get_original_obs()
+                label, _ = expert.predict(raw)
+                if on_hard.any():
+                    label[on_hard] = search.predict(raw, active=on_hard)[0][on_hard]
+                data_obs.append(raw.copy())
+                data_act.append(label)
+                mine, _ = model.predict(obs, deterministic=True)
+                mine = np.clip(mine + cfg.noise_std * rng.standard_normal(mine.shape), -1, 1)
+                use_expert = rng.random(n) < beta
+                act = np.where(use_expert[:, None], label, mine).astype(np.float32)
+                obs, _, dones, infos = env.step(act)
+                ended = np.flatnonzero(dones)
+                ok = np.array([bool(infos[i].get("is_success", False)) for i in ended], bool)
+                episodes, successes = episodes + len(ended), successes + int(ok.sum())
+                on_hard[ended] = False
+                if hard and hard.levels:
+                    for i in ended[rng.random(len(ended)) < cfg.hard_share]:
+                        start_on(env, i, hard.draw(), obs)
+                        on_hard[i] = True
+                if mutants:
+                    rest = ended[~on_hard[ended]]
+                    mutants.replace(obs, rest, rest[~ok[~on_hard[ended]]])
+            data_obs, data_act = [np.concatenate(data_obs)], [np.concatenate(data_act)]
+            all_obs = env.normalize_obs(data_obs[0])
+            before, loss = _fit(policy, opt, all_obs, data_act[0], updates, cfg.batch_size, rng)
+            rec = {
+                "iteration": it,
+                "beta": beta,
+                "episodes": episodes,
+                "success": successes / max(episodes, 1),
+                "samples": len(all_obs),
+                "loss_before": before,
+                "loss": loss,
+                "env_steps": (it + 1) * per_iter * n,
+            }
+            if hard:
+                rec["hard_levels"] = hard.refresh(Student(model, env))
+            if evaluate:
+                rec["eval_success"] = evaluate()
+            rec["seconds"] = time.perf_counter() - t0
+            if mutants:
+                rec.update(mutant_episodes=mutants.flown, invalid_mutants=mutants.invalid, replays=mutants.replayed)
+            history.append(rec)
+            _scalars(writer, rec)
+            if path is not None:
+                state = {
+                    "settings": settings,
+                    "iteration": it + 1,
+                    "history": history,
+                    "obs": data_obs[0],
+                    "actions": data_act[0],
+                    "policy": policy.state_dict(),
+                    "optimizer": opt.state_dict(),
+                    "obs_rms": env.obs_rms,
+                    "ret_rms": env.ret_rms,
+                    "rng": rng.bit_generator.state,
+                    "mutants": mutants.state() if mutants else None,
+                    "hard": hard.state() if hard else None,
+                    "global_rng": global_rng_states(),
+                }
+                save_state(path, state)
+            shown.update(1)
+            on_mutants = f" ({mutants.flown} on mutants, {mutants.replayed} replays so far)" if mutants else ""
+            log(
+                f"imitation {it + 1}/{cfg.iterations}: expert share {beta:.2f}, {episodes} episodes{on_mutants}, "
+                f"success {rec['success']:.2f}, {rec['samples']} samples, loss {before:.4f} -> {loss:.4f}"
+                + (f", held out {rec['eval_success']:.3f}" if evaluate else "")
+                + f", {rec['seconds']:.0f} s"
+            )
+    if writer is not None:
+        writer.close()
     if pools:
         env.unwrapped.set_gallery(None)
-    if cfg.save_dataset and out is not None:
+    if cfg.save_dataset and out is not None and data_obs:
         np.savez_compressed(
             Path(out) / "imitation_data.npz", obs=np.concatenate(data_obs), actions=np.concatenate(data_act)
         )
     with th.no_grad():
         policy.log_std.fill_(cfg.log_std)
     return history
+
+
+def _writer(out):
+    """A TensorBoard writer into ``out/tb/dagger`` (None without ``out``)."""
+    if out is None:
+        return None
+    from torch.utils.tensorboard import SummaryWriter
+
+    return SummaryWriter(str(Path(out) / "tb" / "dagger"))
+
+
+SCALARS = ("loss_before", "loss", "success", "eval_success", "beta", "samples", "env_steps", "episodes")
+
+
+def _scalars(writer, rec: dict) -> None:
+    """One iteration's record as TensorBoard scalars ``dagger/<key>`` (the hard levels' counts as
+    ``dagger/hard_levels/<key>``), at the env steps so far."""
+    if writer is None:
+        return
+    step = rec["env_steps"]
+    for key in SCALARS:
+        if key in rec:
+            writer.add_scalar(f"dagger/{key}", rec[key], step)
+    for key, value in rec.get("hard_levels", {}).items():
+        writer.add_scalar(f"dagger/hard_levels/{key}", value, step)
+    writer.add_scalar("dagger/iteration", rec["iteration"], step)
+    writer.flush()

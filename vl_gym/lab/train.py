@@ -1,14 +1,17 @@
 """Train a policy that replaces the analytic planner (``vl-gym train``, ``training/train.py``).
 
     vl-gym train --config configs/train/dagger_gallery.toml [--name NAME] [--timesteps N] [--resume CKPT]
+    vl-gym train --resume runs/<name>      # finish an interrupted run, with its own config
 
 Everything of a run goes to ``runs/<name>/``: ``model.zip`` and ``vecnormalize.pkl`` (the
 observation/reward normalisation, needed to run the model), ``checkpoints/``, TensorBoard
-logs in ``tb/``, periodic evaluations on held-out galleries (``evaluations.npz``), the
-monitor log of training episodes (``monitor.csv``), ``imitation.json`` (one record per DAgger
-iteration, when ``[imitation]`` is on), ``learning_curve.png``, ``summary.json``
-(throughput and the share of wall time spent in the environment) and ``streams.json`` (the
-seeds of the training and evaluation envs and how they were derived).
+logs in ``tb/`` (PPO's, and DAgger's per iteration in ``tb/dagger``),
+``imitation_checkpoint.pt`` (DAgger's state after its last iteration, see :mod:`.checkpoint`),
+periodic evaluations on held-out galleries (``evaluations.npz``), the monitor log of training
+episodes (``monitor.csv``), ``imitation.json`` (one record per DAgger iteration, when
+``[imitation]`` is on), ``learning_curve.png``, ``summary.json`` (throughput and the share of
+wall time spent in the environment) and ``streams.json`` (the seeds of the training and
+evaluation envs and how they were derived).
 """
 
 from __future__ import annotations
@@ -104,38 +107,79 @@ def success_rate(model, env) -> float:
     return float(success.mean())
 
 
-def train(cfg: TrainConfig, resume: str | None = None, progress: bool = True) -> Path:
-    """Run one training as configured; return the run directory."""
+def latest_checkpoint(run_dir: Path) -> Path | None:
+    """The PPO/SAC checkpoint of ``run_dir`` with the most steps (``checkpoints/model_<n>_steps.zip``), or None."""
+    found = []
+    for f in (Path(run_dir) / "checkpoints").glob("model_*_steps.zip"):
+        steps = f.name[len("model_") : -len("_steps.zip")]
+        if steps.isdigit():
+            found.append((int(steps), f))
+    return max(found)[1] if found else None
+
+
+def _normaliser_of(ckpt: Path) -> Path:
+    """The VecNormalize statistics saved beside the model ``ckpt``."""
+    if ckpt.name == "model.zip":
+        return ckpt.with_name("vecnormalize.pkl")
+    # CheckpointCallback writes model_<n>_steps.zip beside model_vecnormalize_<n>_steps.pkl.
+    return ckpt.with_name(ckpt.name.replace("model_", "model_vecnormalize_", 1).replace(".zip", ".pkl"))
+
+
+def _keep_monitor_log(run_dir: Path) -> None:
+    """Before a resumed run's monitor starts its log afresh: the old one renamed, where the
+    learning curve (SB3's ``load_results``, every ``*monitor.csv``) still reads it."""
+    log = run_dir / "monitor.csv"
+    if log.exists():
+        k = 1
+        while (run_dir / f"before_resume_{k}.monitor.csv").exists():
+            k += 1
+        os.replace(log, run_dir / f"before_resume_{k}.monitor.csv")
+
+
+def train(cfg: TrainConfig, resume: str | None = None, progress: bool | None = None) -> Path:
+    """Run one training as configured; return the run directory.
+
+    ``resume`` is a checkpoint (``model_*.zip``) to go on from for another ``total_timesteps``,
+    or a run folder (this config's) to finish: an interrupted DAgger goes on from its last
+    iteration (:mod:`.checkpoint`) and ends exactly as the uninterrupted run; an interrupted
+    PPO run goes on from its latest checkpoint up to ``total_timesteps`` (its rollouts restart
+    from fresh episodes, so it is not bit-identical). ``progress``: see :mod:`.progress`."""
     from stable_baselines3.common.callbacks import CheckpointCallback, EvalCallback
     from stable_baselines3.common.vec_env import VecNormalize
 
+    from .progress import enabled
+
     check_device(cfg.device, here=True)
-    if resume:
-        check_checkpoint(cfg, resume)
     run_dir = Path(cfg.runs_dir) / cfg.name
+    in_place = resume is not None and Path(resume).is_dir()
+    if in_place and Path(resume).resolve() != run_dir.resolve():
+        raise config_error("--resume", f"{resume!r} is not this run's folder {str(run_dir)!r}")
+    ckpt = latest_checkpoint(run_dir) if in_place else Path(resume) if resume else None
+    if ckpt is not None:
+        check_checkpoint(cfg, str(ckpt))
     run_dir.mkdir(parents=True, exist_ok=True)
     (run_dir / "config.json").write_text(json.dumps(asdict(cfg), indent=2))
     (run_dir / "streams.json").write_text(json.dumps(streams(cfg), indent=2))
+    if in_place:
+        _keep_monitor_log(run_dir)
     train_env, eval_env, timer = make_envs(cfg, run_dir)
-    if resume:
-        ckpt = Path(resume)
-        # CheckpointCallback writes model_<n>_steps.zip beside model_vecnormalize_<n>_steps.pkl.
-        norm = ckpt.with_name(ckpt.name.replace("model_", "model_vecnormalize_", 1).replace(".zip", ".pkl"))
-        if ckpt.name == "model.zip":
-            norm = ckpt.with_name("vecnormalize.pkl")
+    if ckpt is not None:
+        norm = _normaliser_of(ckpt)
         if norm.exists():
             train_env = VecNormalize.load(str(norm), train_env.venv)
         model = load_model(cfg.algo, ckpt, "--resume", env=train_env, device=cfg.device)
     else:
         model = build_model(cfg, train_env, run_dir)
     start = time.perf_counter()
-    if cfg.imitation.iterations and not resume:
+    if cfg.imitation.iterations and ckpt is None:
 
         def held_out() -> float:
             eval_env.obs_rms = train_env.obs_rms
             return success_rate(model, eval_env)
 
-        history = imitate(model, train_env, cfg.imitation, cfg.seed, run_dir, evaluate=held_out)
+        history = imitate(
+            model, train_env, cfg.imitation, cfg.seed, run_dir, evaluate=held_out, resume=in_place, progress=progress
+        )
         print(f"imitation: held-out success {history[-1]['eval_success']:.3f} on {eval_env.num_envs} galleries")
         (run_dir / "imitation.json").write_text(json.dumps(history, indent=2))
     per_env = lambda steps: max(1, steps // cfg.num_envs)  # noqa: E731 - callbacks count calls
@@ -158,12 +202,14 @@ def train(cfg: TrainConfig, resume: str | None = None, progress: bool = True) ->
     ]
     if cfg.curriculum.enabled:
         callbacks.append(make_callback(cfg.curriculum, run_gallery(cfg)))
-    if cfg.total_timesteps:
+    # Resuming a run in place finishes its budget; resuming from a checkpoint adds one.
+    steps = cfg.total_timesteps - model.num_timesteps if in_place and ckpt is not None else cfg.total_timesteps
+    if steps > 0:
         model.learn(
-            total_timesteps=cfg.total_timesteps,
+            total_timesteps=steps,
             callback=callbacks,
-            progress_bar=progress,
-            reset_num_timesteps=not resume,
+            progress_bar=enabled(progress),
+            reset_num_timesteps=ckpt is None,
             tb_log_name=cfg.algo,
         )
     wall = time.perf_counter() - start
