@@ -156,8 +156,9 @@ def test_evaluate_model_that_is_no_model(tmp_path, capsys, no_work):
 def test_evaluate_creates_its_output_folders_first(tmp_path, capsys, monkeypatch):
     out, js = tmp_path / "a" / "out", tmp_path / "b" / "c" / "e.json"
 
-    def evaluate(model, n_galleries, difficulties, out_dir, json_path, adversarial):
+    def evaluate(model, n_galleries, difficulties, out_dir, json_path, adversarial, progress):
         assert out_dir.is_dir() and json_path.parent.is_dir()
+        assert progress is None, "a bar if stderr is a terminal"
 
     monkeypatch.setattr(vl_gym.lab.evaluate, "evaluate", evaluate)
     assert cli.main(["evaluate", "--out", str(out), "--json", str(js)]) == 0
@@ -191,13 +192,15 @@ def test_simulate_missing_config(tmp_path, capsys):
 
 def test_reproduce_out_folder(tmp_path, capsys, monkeypatch):
     calls = []
-    monkeypatch.setattr(vl_gym.cli.reproduce, "reproduce", lambda out: calls.append(out.is_dir()))
+    monkeypatch.setattr(vl_gym.cli.reproduce, "reproduce", lambda out, progress: calls.append((out.is_dir(), progress)))
     assert cli.main(["reproduce", "--out", str(tmp_path / "missing" / "dir")]) == 0
-    assert calls == [True]
+    assert cli.main(["reproduce", "--out", str(tmp_path / "missing" / "dir"), "--no-progress"]) == 0
+    assert calls == [(True, None), (True, False)]
+    calls.clear()
     (tmp_path / "file").write_text("")
     _fails(capsys, ["reproduce", "--out", str(tmp_path / "file")], "--out: ", "is a file, not a folder")
     _fails(capsys, ["reproduce", "--out", str(tmp_path / "file" / "sub")], "--out: cannot create folder")
-    assert calls == [True]
+    assert calls == []
 
 
 def test_bench_output_paths_are_checked_before_benchmarking(tmp_path, capsys, monkeypatch):

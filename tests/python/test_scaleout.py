@@ -111,7 +111,7 @@ adversarial = {adversarial}
     for key in ("suite/success", "random/success", "random/necks_d=0.5/success"):
         assert all(0.0 <= float(r[key]) <= 1.0 for r in rows), key
     assert all(r["time/vs_geometric"] != "" and r["paper/collisions"] in ("0.0", "1.0") for r in rows)
-    assert "suite/success: " in (table.parent / "results.md").read_text()
+    assert "| suite/success | " in (table.parent / "results.md").read_text()
     # (Climbed galleries only where the policy passes some mutant to start from.)
     sets = ("suite", "random") + (("adversarial",) if adversarial else ())
     for key in [f"{s}/{p}" for s in sets for p in ("success", "geometric_success", "oracle_success")]:

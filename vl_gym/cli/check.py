@@ -18,6 +18,7 @@ def register(subparsers) -> None:
     p.add_argument("--config", help="env config (TOML or JSON) whose formation flies it (default: the default env)")
     p.add_argument("--seed", type=int, default=0, help="seed of a random gallery's draw")
     p.add_argument("--json", help="write the whole certificate (the path included) to this file")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar (default: one on stderr if a terminal)")
     p.set_defaults(func=run)
 
 
@@ -27,7 +28,11 @@ def run(args) -> int:
     if Path(gallery).suffix in (".toml", ".json"):
         table = read_config_file(gallery)
         gallery = table.get("gallery", table)
-    cert = check_gallery(gallery, seed=args.seed, config=args.config)
+    from ..lab.progress import bar
+
+    with bar(1, "certifying", False if args.no_progress else None, unit="gallery") as shown:
+        cert = check_gallery(gallery, seed=args.seed, config=args.config)
+        shown.update(1)
     b = cert["bottleneck"]
     verdict = "passable" if cert["passable"] else "NOT passable"
     print(f"{verdict}: margin {1000 * cert['margin_m']:.1f} mm")

@@ -34,6 +34,7 @@ def register(subparsers) -> None:
     p.add_argument(
         "--json", type=Path, help="also write the headline figures to this JSON file (its folder created if missing)"
     )
+    p.add_argument("--no-progress", action="store_true", help="no progress bar (default: one on stderr if a terminal)")
     p.set_defaults(func=run)
 
 
@@ -52,5 +53,14 @@ def run(args) -> int:
     )
     output_dir("--out", args.out)
     output_file("--json", args.json)
-    evaluate(args.model, args.n_galleries, difficulties, args.out, json_path=args.json, adversarial=args.adversarial)
+    progress = False if args.no_progress else None
+    evaluate(
+        args.model,
+        args.n_galleries,
+        difficulties,
+        args.out,
+        json_path=args.json,
+        adversarial=args.adversarial,
+        progress=progress,
+    )
     return 0

@@ -20,12 +20,13 @@ def register(subparsers) -> None:
     p.add_argument(
         "--out", default="reproduce", type=Path, help="output directory, created if missing (default: ./reproduce)"
     )
+    p.add_argument("--no-progress", action="store_true", help="no progress bar (default: one on stderr if a terminal)")
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
     output_dir("--out", args.out)
-    reproduce(args.out)
+    reproduce(args.out, progress=False if args.no_progress else None)
     return 0
 
 
@@ -103,17 +104,22 @@ def _side_by_side(runs: dict[str, Trajectory]) -> list[str]:
     return lines
 
 
-def reproduce(out: Path) -> Path:
-    """Run the built-in scenarios into ``out``; return the path of ``summary.md``."""
+def reproduce(out: Path, progress: bool | None = None) -> Path:
+    """Run the built-in scenarios into ``out``; return the path of ``summary.md``. ``progress``:
+    a bar of the scenarios (see :mod:`vl_gym.lab.progress`)."""
     from ..lab import plots
+    from ..lab.progress import bar
 
     order = list(builtin_scenarios())  # the crate's order: the paper's, then the learned planner
     out.mkdir(parents=True, exist_ok=True)
     runs: dict[str, Trajectory] = {}
     lines = ["# vl-gym: reproduction of the paper's simulations", ""]
+    shown = bar(len(order), "reproduce", progress, unit="scenario")
     for i, name in enumerate(order, 1):
         t0 = time.perf_counter()
+        shown.set_postfix_str(name)
         tr = run_scenario(name)
+        shown.update(1)
         runs[name] = tr
         figs = plots.save_scenario_figures(tr, out)
         print(
@@ -125,6 +131,7 @@ def reproduce(out: Path) -> Path:
         lines += [f"| {k} | {v} |" for k, v in _scenario_rows(tr)]
         lines += [""] + [f"![{p.stem}]({p.name})" for p in figs] + [""]
     plt = plots.pyplot()
+    shown.close()
     fig = plots.plot_communication([tr for tr in runs.values() if tr.env_config is None])
     fig.savefig(out / "communication.png", dpi=120)
     plt.close(fig)

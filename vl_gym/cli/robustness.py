@@ -30,6 +30,7 @@ def register(subparsers) -> None:
         action="store_true",
         help="GeometricPlanner and the oracle fly their plan's speed even while the agents trail behind",
     )
+    p.add_argument("--no-progress", action="store_true", help="no progress bar (default: one on stderr if a terminal)")
     p.set_defaults(func=run)
 
 
@@ -41,5 +42,7 @@ def run(args) -> int:
         raise ValueError(f"--model: no such file {missing[0]!r}")
     galleries = None if args.galleries is None else [g.strip() for g in args.galleries.split(",") if g.strip()]
     output_dir("--out", args.out)
-    study(args.model, args.out, galleries, args.seeds, args.scenario_seeds, follow=not args.no_follow)
+    progress = False if args.no_progress else None
+    follow = not args.no_follow
+    study(args.model, args.out, galleries, args.seeds, args.scenario_seeds, follow=follow, progress=progress)
     return 0

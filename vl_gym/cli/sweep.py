@@ -18,6 +18,12 @@ def register(subparsers) -> None:
     p.add_argument(
         "--runs-dir", default="runs", help="output in <runs-dir>/<sweep name>/, created if missing (default: runs)"
     )
+    p.add_argument(
+        "--resume",
+        action="store_true",
+        help="go on with the interrupted study of this config: finished trials kept, unfinished ones run again",
+    )
+    p.add_argument("--no-progress", action="store_true", help="no progress bar (each trial is printed anyway)")
     p.set_defaults(func=run)
 
 
@@ -25,5 +31,5 @@ def run(args) -> int:
     from ..lab.sweep import load_sweep, sweep
 
     output_dir("--runs-dir", Path(args.runs_dir) / load_sweep(args.config)["name"])
-    sweep(args.config, args.address, args.runs_dir)
+    sweep(args.config, args.address, args.runs_dir, resume=args.resume, progress=False if args.no_progress else None)
     return 0

@@ -98,22 +98,33 @@ def margins(galleries: list[dict], env_kwargs: dict) -> list[float | None]:
 
 
 def certified_mutants(
-    n: int, env_kwargs: dict, suite: list[str], seed: int = 0, log=print, max_tries: int | None = None
+    n: int,
+    env_kwargs: dict,
+    suite: list[str],
+    seed: int = 0,
+    log=print,
+    max_tries: int | None = None,
+    progress: bool | None = None,
 ) -> tuple[list[dict], int]:
     """``n`` certified mutants (each {"gallery", "parent", "moves", "margin_m"}) and how many
-    candidates were tried. Raises if ``max_tries`` (default 20 n) pass without ``n`` kept."""
+    candidates were tried. Raises if ``max_tries`` (default 20 n) pass without ``n`` kept.
+    ``progress``: a bar of the mutants certified (:mod:`vl_gym.lab.progress`)."""
+    from .progress import bar
+
     rng = np.random.default_rng(stream_seeds(seed, 1, "adversarial")[0])
     pool = parents(env_kwargs, suite, max(n // 4, 12), seed + 1)
     kept: list[dict] = []
     t0, tried, batch, max_tries = time.perf_counter(), 0, 4 * (os.cpu_count() or 1), max_tries or 20 * n
-    while len(kept) < n:
-        if tried >= max_tries:
-            raise RuntimeError(f"only {len(kept)} of {tried} mutants certified; wanted {n}")
-        candidates = [m for m in (mutant(pool[rng.integers(len(pool))], rng) for _ in range(batch)) if m]
-        tried += len(candidates)
-        found = margins([c["gallery"] for c in candidates], env_kwargs)
-        kept += [{**c, "margin_m": m} for c, m in zip(candidates, found) if m is not None]
-        log(f"adversarial: {min(len(kept), n)}/{n} certified of {tried} tried, {time.perf_counter() - t0:.0f} s")
+    with bar(n, "certified mutants", progress, unit="mutant") as shown:
+        while len(kept) < n:
+            if tried >= max_tries:
+                raise RuntimeError(f"only {len(kept)} of {tried} mutants certified; wanted {n}")
+            candidates = [m for m in (mutant(pool[rng.integers(len(pool))], rng) for _ in range(batch)) if m]
+            tried += len(candidates)
+            found = margins([c["gallery"] for c in candidates], env_kwargs)
+            kept += [{**c, "margin_m": m} for c, m in zip(candidates, found) if m is not None]
+            shown.update(min(len(kept), n) - shown.n)
+            log(f"adversarial: {min(len(kept), n)}/{n} certified of {tried} tried, {time.perf_counter() - t0:.0f} s")
     return kept[:n], tried
 
 
@@ -123,15 +134,25 @@ def _scores(rows: list[dict]) -> np.ndarray:
 
 
 def climb(
-    fly, pool: list[dict], env_kwargs: dict, seed: int = 0, size: int = 32, generations: int = 4, log=print
+    fly,
+    pool: list[dict],
+    env_kwargs: dict,
+    seed: int = 0,
+    size: int = 32,
+    generations: int = 4,
+    log=print,
+    progress: bool | None = None,
 ) -> list[dict]:
     """Hill-climbing from the ``size`` galleries of ``pool`` the target passes with the least
     clearance: ``fly(galleries) -> rows`` flies the target. Returns the climbed galleries, each
-    with its ``score`` (the target's clearance, −1 a failure)."""
+    with its ``score`` (the target's clearance, −1 a failure). ``progress``: a bar of the generations."""
+    from .progress import bar
+
     rng = np.random.default_rng(stream_seeds(seed, 2, "adversarial")[1])
     scores = _scores(fly([m["gallery"] for m in pool]))
     order = np.argsort(np.where(scores < 0, np.inf, scores))[:size]
     population = [{**pool[i], "score": float(scores[i])} for i in order if scores[i] >= 0]
+    shown = bar(generations, "adversarial climb", progress, unit="generation")
     for gen in range(generations):
         children = {}
         for i, m in enumerate(population):
@@ -144,7 +165,9 @@ def climb(
             if sc < population[i]["score"]:
                 population[i] = {**children[i], "margin_m": mg, "score": float(sc)}
         failed = sum(m["score"] < 0 for m in population)
+        shown.update(1)
         log(f"adversarial climb {gen + 1}/{generations}: {failed}/{len(population)} failed by the target")
+    shown.close()
     return population
 
 
@@ -154,19 +177,28 @@ def fly_all(make, env_kwargs: dict, galleries: list[dict], seed: int, record: in
 
 
 def evaluate_adversarial(
-    makers: dict, env_kwargs: dict, suite: list[str], n: int, out, seed: int = 0, episode_seed: int = 0, log=print
+    makers: dict,
+    env_kwargs: dict,
+    suite: list[str],
+    n: int,
+    out,
+    seed: int = 0,
+    episode_seed: int = 0,
+    log=print,
+    progress: bool | None = None,
 ) -> tuple[dict, list[dict], list[Path]]:
     """Every planner of ``makers`` on ``n`` certified mutants and on the galleries climbed
     against the target (``learned`` if there, else ``geometric``). Returns per-set results
     ({set: {planner: rows}}), the galleries (each with its set), and the worst galleries'
-    figure paths; writes ``adversarial_galleries.json`` to ``out``."""
+    figure paths; writes ``adversarial_galleries.json`` to ``out``. ``progress``: bars of the
+    certification and the climb (:mod:`vl_gym.lab.progress`)."""
     from . import plots
 
     t0 = time.perf_counter()
-    pool, tried = certified_mutants(n, env_kwargs, suite, seed, log)
+    pool, tried = certified_mutants(n, env_kwargs, suite, seed, log, progress=progress)
     target = "learned" if "learned" in makers else "geometric"
     fly_target = lambda gals: fly_all(makers[target], env_kwargs, gals, episode_seed)[0]  # noqa: E731
-    climbed = climb(fly_target, pool, env_kwargs, seed, size=min(32, n), log=log)
+    climbed = climb(fly_target, pool, env_kwargs, seed, size=min(32, n), log=log, progress=progress)
     sets = {"adversarial": pool, "climbed": climbed}
     if not climbed:
         log(f"adversarial: nothing to climb, {target} fails every certified mutant")

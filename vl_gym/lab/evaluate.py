@@ -208,11 +208,14 @@ def evaluate(
     suite: list[str] | None = None,
     json_path: Path | None = None,
     adversarial: int = 0,
+    progress: bool | None = None,
 ) -> Path:
     """Evaluate (see the module docstring); return the path of ``report.md``. ``suite`` limits
     the suite galleries (default: all); ``adversarial`` adds that many certified mutants and the
-    galleries climbed against the policy (:mod:`vl_gym.lab.adversarial`)."""
+    galleries climbed against the policy (:mod:`vl_gym.lab.adversarial`). ``progress``: bars of
+    the planners flown and of the mutants' certification and climb (:mod:`vl_gym.lab.progress`)."""
     from . import plots
+    from .progress import bar
 
     check_settings(n_galleries, difficulties, suite, adversarial)
     makers: dict[str, Any] = {}
@@ -239,9 +242,12 @@ def evaluate(
     sets.sort(key=lambda st: st[0] == "random")
     episodes = [(kw["gallery"], seed + k) for _, _, kw, seed, count in sets for k in range(count)]
     drawn = sum(count for name, *_, count in sets if name != "random")
+    shown = bar(len(makers), f"evaluate ({len(episodes)} episodes each)", progress, unit="planner")
     for planner, make in makers.items():
         t0 = time.perf_counter()
+        shown.set_postfix_str(planner)
         rows, traj = run_batch(make, env_kwargs, EVAL_SEED, len(episodes), record=drawn, galleries=episodes)
+        shown.update(1)
         at = 0
         for set_name, label, _, _, count in sets:
             for r in rows[at : at + count]:
@@ -251,6 +257,7 @@ def evaluate(
                 trajs[(label, planner)] = traj[at]
             at += count
         print(f"{planner}: {len(episodes)} episodes in {time.perf_counter() - t0:.0f} s", flush=True)
+    shown.close()
     for set_name, label, *_ in sets:
         if set_name != "suite":
             line = ", ".join(
@@ -301,7 +308,9 @@ def evaluate(
     if adversarial:
         from .adversarial import evaluate_adversarial
 
-        adv, _, adv_figs = evaluate_adversarial(makers, env_kwargs, names, adversarial, out, episode_seed=EVAL_SEED)
+        adv, _, adv_figs = evaluate_adversarial(
+            makers, env_kwargs, names, adversarial, out, episode_seed=EVAL_SEED, progress=progress
+        )
         for set_name, by_planner in adv["rows"].items():
             summaries = {p: _summary(rs) for p, rs in by_planner.items()}
             result[set_name] = {p: b["success"] for p, b in summaries.items()}

@@ -59,14 +59,20 @@ def conditions() -> list[tuple[str, str, dict[str, Any]]]:
     return out
 
 
-def scenario_rows(seeds: int) -> list[dict[str, Any]]:
-    """The scenario runs of every condition, linkage and virtual structure, ``seeds`` each."""
+def scenario_rows(seeds: int, progress: bool | None = None) -> list[dict[str, Any]]:
+    """The scenario runs of every condition, linkage and virtual structure, ``seeds`` each
+    (``progress``: a bar of the runs, see :mod:`vl_gym.lab.progress`)."""
+    from .progress import bar
+
     rows = []
+    runs = len(SCENARIOS) * sum(seeds if d else 1 for *_, d in conditions())
+    shown = bar(runs, "robustness scenarios", progress, unit="run")
     for method, name in SCENARIOS.items():
         base = load_scenario(name)
         for fault, sev, d in conditions():
             for seed in range(seeds if d else 1):
                 tr = run_scenario({**base, "disturbances": d, "seed": seed})
+                shown.update(1)
                 after = tr.t >= SETTLE_S
                 m = tr.metrics
                 rows.append(
@@ -81,15 +87,23 @@ def scenario_rows(seeds: int) -> list[dict[str, Any]]:
                         "min_clearance_m": float(m["min_clearance_m"]),
                     }
                 )
+    shown.close()
     return rows
 
 
-def suite_rows(makers: dict[str, Any], env_kwargs: dict[str, Any], galleries: list[str], seeds: int) -> list[dict]:
+def suite_rows(
+    makers: dict[str, Any], env_kwargs: dict[str, Any], galleries: list[str], seeds: int, progress: bool | None = None
+) -> list[dict]:
     """Episode rows of every planner, condition and gallery (``seeds`` episodes each, their
-    disturbances drawn from different seeds); PaperSchedule on the paper's gallery only."""
+    disturbances drawn from different seeds); PaperSchedule on the paper's gallery only.
+    ``progress``: a bar of the conditions (see :mod:`vl_gym.lab.progress`)."""
+    from .progress import bar
+
     rows = []
+    shown = bar(len(conditions()), "robustness suite", progress, unit="condition")
     for fault, sev, d in conditions():
         t0 = time.perf_counter()
+        shown.set_postfix_str(f"{fault} {sev}")
         for planner, make in makers.items():
             for g in ["paper"] if planner == "paper" else [*galleries, "paper"]:
                 gallery = "paper" if g == "paper" else f"suite:{g}"
@@ -100,7 +114,9 @@ def suite_rows(makers: dict[str, Any], env_kwargs: dict[str, Any], galleries: li
         line = ", ".join(
             f"{p} {np.mean([r['success'] for r in done if r['planner'] == p]):.2f}" for p in makers if p != "paper"
         )
+        shown.update(1)
         print(f"{fault:>18} {sev:<4} suite success: {line}  ({time.perf_counter() - t0:.0f} s)", flush=True)
+    shown.close()
     return rows
 
 
@@ -123,10 +139,11 @@ def study(
     seeds: int = 2,
     scenario_seeds: int = 3,
     follow: bool = True,
+    progress: bool | None = None,
 ) -> Path:
     """Runs the study (see the module docstring); returns the report's path. ``follow=False``
     runs GeometricPlanner and the oracle without slowing for agents that trail their
-    placeholders (see :mod:`vl_gym.baselines`)."""
+    placeholders (see :mod:`vl_gym.baselines`); ``progress``: bars (:mod:`vl_gym.lab.progress`)."""
     from . import plots
 
     names = list(suite_galleries()) if galleries is None else list(galleries)
@@ -157,9 +174,9 @@ def study(
             makers[name] = lambda env, p=policy: p
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
-    sc = scenario_rows(scenario_seeds)
+    sc = scenario_rows(scenario_seeds, progress)
     print(f"scenarios: {len(sc)} runs in {time.perf_counter() - t0:.0f} s", flush=True)
-    ep = suite_rows(makers, env_kwargs, names, seeds)
+    ep = suite_rows(makers, env_kwargs, names, seeds, progress)
     suite = [r for r in ep if r["gallery"] != "paper"]
     planners = [p for p in makers if p != "paper"]
     success = _table(suite, "planner", planners, "success", np.mean)

@@ -1,9 +1,13 @@
 """Scale out over seeds and hyperparameters with Ray Tune (``vl-gym sweep``, ``training/sweep.py``).
 
-    vl-gym sweep --config configs/train/sweep.toml [--address ray://host:10001]
+    vl-gym sweep --config configs/train/sweep.toml [--address ray://host:10001] [--resume]
 
 Each trial trains (``vl_gym.lab.train``) and evaluates (``vl_gym.lab.evaluate``) one point of the
-grid; the results are gathered into ``<runs_dir>/<name>/results.csv`` and ``results.md``.
+grid; each trial's start and end are printed as they happen, and the results are gathered into
+``<runs_dir>/<name>/results.csv`` and ``results.md`` (one row per metric, a column per trial,
+then the mean and its 95 % interval). ``--resume`` restores an interrupted study from
+``<runs_dir>/<name>/ray/<name>`` (Ray Tune's ``Tuner.restore``): finished trials are kept, the
+unfinished ones run again, their training resuming from their run folders.
 ``ray.init()`` starts a local cluster unless ``--address`` names one to join. Needs the
 ``distributed`` extra: ``pip install vl-gym[distributed]``.
 """
@@ -99,10 +103,13 @@ def run_trial(spec: dict[str, Any]) -> dict[str, Any]:
     from .evaluate import evaluate
     from .train import train
 
-    run = train(spec["train"], progress=False)
+    folder = Path(spec["train"].runs_dir) / spec["train"].name
+    # A resumed study's trial finishes what its interrupted run left (or starts it afresh).
+    resume = str(folder) if spec.get("resume") and (folder / "config.json").exists() else None
+    run = train(spec["train"], resume=resume, progress=False)
     ev = spec["evaluate"]
     sets = {"suite": ev.get("suite"), "adversarial": ev.get("adversarial", 0)}
-    evaluate(str(run / "model.zip"), ev["n_galleries"], tuple(ev["difficulties"]), out=run, **sets)
+    evaluate(str(run / "model.zip"), ev["n_galleries"], tuple(ev["difficulties"]), out=run, progress=False, **sets)
     rows = list(csv.DictReader(open(run / "summary.csv")))
     metrics = {**spec["point"], **json.loads((run / "summary.json").read_text())}
     for r in rows:
@@ -133,28 +140,143 @@ def mean_ci(rows: list[dict[str, Any]], keys: list[str]) -> dict[str, tuple[floa
     return out
 
 
-def sweep(path: str | Path, address: str | None = None, runs_dir: str = "runs") -> Path:
-    """Run the sweep on Ray Tune; return the path of ``results.csv``."""
+def _fmt(v: Any) -> str:
+    """A table cell: three decimals, or whole numbers from 100 up (throughput, seconds)."""
+    try:
+        x = float(v)
+    except (TypeError, ValueError):
+        return str(v)
+    if x != x:
+        return "n/a"
+    return f"{x:,.0f}" if abs(x) >= 100 else f"{x:.3f}"
+
+
+def trial_label(row: dict[str, Any], grid: list[str]) -> str:
+    """A trial's column: its grid point, e.g. ``seed=1`` (``seed=1, lr=0.001`` for two keys)."""
+    return ", ".join(f"{k.split('.')[-1]}={row.get(k, '?')}" for k in grid)
+
+
+def results_markdown(name: str, rows: list[dict[str, Any]], grid: list[str], keys: list[str]) -> str:
+    """``results.md``: one row per metric of ``keys`` (the grid's own keys left out), one column
+    per trial (labelled by its grid point, in grid order), then the mean over the trials and its
+    95 % confidence interval (Student's t; none with one trial)."""
+    rows = sorted(rows, key=lambda r: tuple(str(r.get(k, "")) for k in grid))
+    labels = [trial_label(r, grid) for r in rows]
+    stats = mean_ci(rows, keys)
+    md = [
+        f"# {name}: {len(rows)} trials",
+        "",
+        "One row per metric; a column per trial (its grid point), then the mean over the trials and the "
+        "95 % confidence interval of the mean (Student's t).",
+        "",
+        "| metric | " + " | ".join(labels) + " | mean | 95 % interval |",
+        "|---|" + "---:|" * (len(labels) + 2),
+    ]
+    for k in (k for k in keys if k not in grid):
+        cells = [_fmt(r[k]) if r.get(k) not in (None, "") else "" for r in rows]
+        if k in stats and len(rows) > 1:
+            m, lo, hi = stats[k]
+            tail = [_fmt(m), f"[{_fmt(lo)}, {_fmt(hi)}]"]
+        else:
+            vals = [float(r[k]) for r in rows if isinstance(r.get(k), (int, float))]
+            tail = [_fmt(sum(vals) / len(vals)) if vals else "", ""]
+        md.append(f"| {k} | " + " | ".join(cells + tail) + " |")
+    return "\n".join(md) + "\n"
+
+
+def _trial_log(total: int, progress: bool | None):
+    """A Tune callback that prints each trial's start, end (with its headline figures) or error,
+    and counts the finished ones on a bar (:mod:`vl_gym.lab.progress`)."""
+    from ray import tune
+
+    from .progress import bar
+
+    class TrialLog(tune.Callback):
+        def __init__(self):
+            self.done, self.shown = 0, None
+
+        def __getstate__(self):  # Tune saves its callbacks with the experiment: the bar stays here
+            return {"done": self.done, "shown": None}
+
+        def _bar(self):
+            if self.shown is None:
+                self.shown = bar(total, "study", progress, unit="trial")
+                self.shown.update(self.done)
+            return self.shown
+
+        @staticmethod
+        def _name(trial) -> str:
+            point = trial.config.get("spec", {}).get("point", {})
+            return ", ".join(f"{k}={v}" for k, v in point.items()) or str(trial)
+
+        def on_trial_start(self, iteration, trials, trial, **info):
+            self._bar()
+            print(f"trial {self._name(trial)}: started ({self.done}/{total} done)", flush=True)
+
+        def on_trial_complete(self, iteration, trials, trial, **info):
+            self.done += 1
+            self._bar().update(1)
+            r = trial.last_result or {}
+            heads = [f"{k} {r[k]:.3f}" for k in ("suite/success", "random/success", "paper/success") if k in r]
+            print(f"trial {self._name(trial)}: done ({self.done}/{total}) {', '.join(heads)}", flush=True)
+
+        def on_trial_error(self, iteration, trials, trial, **info):
+            self.done += 1
+            self._bar().update(1)
+            print(f"trial {self._name(trial)}: FAILED ({self.done}/{total})", flush=True)
+
+        def on_experiment_end(self, trials, **info):
+            if self.shown is not None:
+                self.shown.close()
+
+    return TrialLog()
+
+
+def sweep(
+    path: str | Path, address: str | None = None, runs_dir: str = "runs", resume: bool = False, progress=None
+) -> Path:
+    """Run the sweep on Ray Tune; return the path of ``results.csv``. With ``resume``, the study
+    of the same name in ``runs_dir`` goes on: its finished trials are kept, its unfinished ones
+    run again (a trial's training itself resuming from its run folder, see
+    :func:`vl_gym.lab.train.train`). ``progress``: a bar of the trials (each is printed anyway)."""
     cfg = load_sweep(path)
     out = (Path(runs_dir) / cfg["name"]).resolve()
     specs = trial_configs(cfg, out)  # every trial's config checked before Ray starts
+    experiment = out / "ray" / cfg["name"]
+    if resume and not experiment.is_dir():
+        raise config_error("--resume", f"no study to resume: {str(experiment)!r} does not exist")
     out.mkdir(parents=True, exist_ok=True)
 
     import ray
     from ray import tune
 
+    if resume and not tune.Tuner.can_restore(str(experiment)):
+        raise config_error("--resume", f"{str(experiment)!r} holds no Ray Tune experiment to restore")
     # A Ray session left by an earlier call would be reused whatever the address: start afresh.
     ray.shutdown()
     ray.init(address=address, include_dashboard=False, log_to_driver=False)
 
     def trainable(config):
-        tune.report(run_trial(config["spec"]))
+        spec = config["spec"]
+        if resume:  # the trial's own run folder, as an interrupted trial left it
+            spec = {**spec, "resume": True}
+        tune.report(run_trial(spec))
 
-    tuner = tune.Tuner(
-        tune.with_resources(trainable, {"cpu": cfg["cpus_per_trial"]}),
-        param_space={"spec": tune.grid_search(specs)},
-        run_config=tune.RunConfig(name=cfg["name"], storage_path=str(out / "ray"), verbose=0),
-    )
+    resources = tune.with_resources(trainable, {"cpu": cfg["cpus_per_trial"]})
+    if resume:
+        tuner = tune.Tuner.restore(str(experiment), resources, resume_unfinished=True)
+        print(f"resuming the study in {experiment}", flush=True)
+    else:
+        tuner = tune.Tuner(
+            resources,
+            param_space={"spec": tune.grid_search(specs)},
+            run_config=tune.RunConfig(
+                name=cfg["name"],
+                storage_path=str(out / "ray"),
+                verbose=0,
+                callbacks=[_trial_log(len(specs), progress)],
+            ),
+        )
     try:
         results = tuner.fit()
     finally:
@@ -167,11 +289,7 @@ def sweep(path: str | Path, address: str | None = None, runs_dir: str = "runs") 
         w = csv.DictWriter(f, fieldnames=keys, extrasaction="ignore")
         w.writeheader()
         w.writerows(rows)
-    md = ["| " + " | ".join(keys) + " |", "|" + "---|" * len(keys)]
-    md += ["| " + " | ".join(f"{r.get(k, '')}" for k in keys) + " |" for r in rows]
-    md += ["", "Over the trials (mean [95 % confidence interval of the mean, Student's t]):", ""]
-    md += [f"- {k}: {m:.3f} [{lo:.3f}, {hi:.3f}]" for k, (m, lo, hi) in mean_ci(rows, keys).items()]
-    (out / "results.md").write_text("\n".join(md) + "\n")
+    (out / "results.md").write_text(results_markdown(cfg["name"], rows, list(cfg["grid"]), keys))
     print(f"{len(rows)} trials -> {table}")
     if errors:
         raise RuntimeError(f"{len(errors)} trial(s) failed: {errors[0][:500]}")
