@@ -17,7 +17,7 @@ from vl_gym.lab.train_config import load_train_config
 ITERATIONS = 3
 
 
-def _cfg(tmp_path, name, **imitation_kw):
+def _cfg(tmp_path, name, total_timesteps=0, **imitation_kw):
     """A tiny DAgger run: 4 envs, 3 iterations of 512 steps, mutants and replays of failures on."""
     dagger = {
         "iterations": ITERATIONS,
@@ -36,7 +36,7 @@ def _cfg(tmp_path, name, **imitation_kw):
         runs_dir=str(tmp_path),
         num_envs=4,
         num_threads=1,
-        total_timesteps=0,
+        total_timesteps=total_timesteps,
         env=env,
         imitation=dagger,
     )
@@ -65,12 +65,17 @@ def _parameters(run):
     return {k: v.detach().clone() for k, v in LearnedPolicy(run / "model.zip").model.policy.state_dict().items()}
 
 
+# With hard levels, the oracle teaches on them and their RNG and levels are checkpointed too.
+HARD = {"hard_share": 0.25, "mutant_share": 0.25, "hard_candidates": 2, "hard_size": 2}
+
+
 @pytest.mark.slow
-def test_interrupted_dagger_resumes_bit_identical(tmp_path, monkeypatch):
-    whole = train(_cfg(tmp_path, "whole"), progress=False)
+@pytest.mark.parametrize("extra", [{}, HARD], ids=["mutants", "hard_levels"])
+def test_interrupted_dagger_resumes_bit_identical(tmp_path, monkeypatch, extra):
+    whole = train(_cfg(tmp_path, "whole", **extra), progress=False)
     k = 2
     _interrupt_after(monkeypatch, k)
-    cfg = _cfg(tmp_path, "cut")
+    cfg = _cfg(tmp_path, "cut", **extra)
     with pytest.raises(Interrupt):
         train(cfg, progress=False)
     cut = tmp_path / "cut"
@@ -79,6 +84,8 @@ def test_interrupted_dagger_resumes_bit_identical(tmp_path, monkeypatch):
     saved = th.load(cut / checkpoint.FILE, weights_only=False)
     assert saved["iteration"] == k and len(saved["history"]) == k
     assert len(saved["obs"]) == k * 512 and saved["mutants"]["counts"][0] > 0
+    if extra:
+        assert saved["hard"]["levels"] and all("hard_levels" in h for h in saved["history"])
     monkeypatch.undo()
     assert cli.main(["train", "--resume", str(cut), "--no-progress"]) == 0
     a, b = _parameters(whole), _parameters(cut)
@@ -93,7 +100,8 @@ def test_interrupted_dagger_resumes_bit_identical(tmp_path, monkeypatch):
     np.testing.assert_array_equal(da["obs"], db["obs"])
     np.testing.assert_array_equal(da["actions"], db["actions"])
     ha, hb = (json.loads((r / "imitation.json").read_text()) for r in (whole, cut))
-    drop = lambda h: [{k: v for k, v in r.items() if k != "seconds"} for r in h]  # noqa: E731
+    untimed = lambda r: {k: untimed(v) if isinstance(v, dict) else v for k, v in r.items() if k != "seconds"}  # noqa: E731
+    drop = lambda h: [untimed(r) for r in h]  # noqa: E731
     assert drop(ha) == drop(hb) and len(ha) == ITERATIONS
     na, nb = (LearnedPolicy(r / "model.zip").vec_normalize.obs_rms for r in (whole, cut))
     np.testing.assert_array_equal(na.mean, nb.mean)
@@ -145,3 +153,30 @@ def test_resume_in_place_refuses_overrides_naming_them(tmp_path, capsys):
     assert "--seed: a run resumed in place" in capsys.readouterr().err
     assert cli.main(["train", "--resume", str(tmp_path)]) == 2
     assert "holds no config.json: not a run folder" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_interrupted_ppo_run_resumes_in_place_to_its_budget(tmp_path, monkeypatch):
+    from stable_baselines3.common.callbacks import CheckpointCallback
+
+    cfg = _cfg(tmp_path, "ppo", total_timesteps=2048, iterations=0)
+    cfg.checkpoint_freq_steps = 1024
+    real = CheckpointCallback._on_step
+
+    def step_then_stop(self):  # Ctrl-C right after the first checkpoint
+        out = real(self)
+        if list((tmp_path / "ppo" / "checkpoints").glob("model_*_steps.zip")):
+            raise Interrupt
+        return out
+
+    monkeypatch.setattr(CheckpointCallback, "_on_step", step_then_stop)
+    with pytest.raises(Interrupt):
+        train(cfg, progress=False)
+    run = tmp_path / "ppo"
+    assert not (run / "model.zip").exists()
+    assert [p.name for p in (run / "checkpoints").glob("*.zip")] == ["model_1024_steps.zip"]
+    monkeypatch.undo()
+    assert cli.main(["train", "--resume", str(run), "--no-progress"]) == 0
+    assert json.loads((run / "summary.json").read_text())["total_timesteps"] == 2048, "the run's budget, not more"
+    assert (run / "checkpoints" / "model_2048_steps.zip").exists()
+    assert (run / "before_resume_1.monitor.csv").exists() and (run / "monitor.csv").exists()
