@@ -67,10 +67,11 @@ def _parameters(run):
 
 # With hard levels, the oracle teaches on them and their RNG and levels are checkpointed too.
 HARD = {"hard_share": 0.25, "mutant_share": 0.25, "hard_candidates": 2, "hard_size": 2}
+THEN_PPO = {"total_timesteps": 512}  # two PPO rollouts after DAgger: they match too
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("extra", [{}, HARD], ids=["mutants", "hard_levels"])
+@pytest.mark.parametrize("extra", [THEN_PPO, HARD], ids=["mutants_then_ppo", "hard_levels"])
 def test_interrupted_dagger_resumes_bit_identical(tmp_path, monkeypatch, extra):
     whole = train(_cfg(tmp_path, "whole", **extra), progress=False)
     k = 2
@@ -84,7 +85,7 @@ def test_interrupted_dagger_resumes_bit_identical(tmp_path, monkeypatch, extra):
     saved = th.load(cut / checkpoint.FILE, weights_only=False)
     assert saved["iteration"] == k and len(saved["history"]) == k
     assert len(saved["obs"]) == k * 512 and saved["mutants"]["counts"][0] > 0
-    if extra:
+    if "hard_share" in extra:
         assert saved["hard"]["levels"] and all("hard_levels" in h for h in saved["history"])
     monkeypatch.undo()
     assert cli.main(["train", "--resume", str(cut), "--no-progress"]) == 0
@@ -106,6 +107,9 @@ def test_interrupted_dagger_resumes_bit_identical(tmp_path, monkeypatch, extra):
     na, nb = (LearnedPolicy(r / "model.zip").vec_normalize.obs_rms for r in (whole, cut))
     np.testing.assert_array_equal(na.mean, nb.mean)
     np.testing.assert_array_equal(na.var, nb.var)
+    if "total_timesteps" in extra:
+        summaries = [json.loads((r / "summary.json").read_text()) for r in (whole, cut)]
+        assert [s["total_timesteps"] for s in summaries] == [512, 512]
 
 
 @pytest.mark.slow
@@ -161,7 +165,7 @@ def test_interrupted_ppo_run_resumes_in_place_to_its_budget(tmp_path, monkeypatc
 
     cfg = _cfg(tmp_path, "ppo", total_timesteps=2048, iterations=0)
     cfg.checkpoint_freq_steps = 1024
-    real = CheckpointCallback._on_step
+    real = CheckpointCallback.on_step
 
     def step_then_stop(self):  # Ctrl-C right after the first checkpoint
         out = real(self)
@@ -169,7 +173,7 @@ def test_interrupted_ppo_run_resumes_in_place_to_its_budget(tmp_path, monkeypatc
             raise Interrupt
         return out
 
-    monkeypatch.setattr(CheckpointCallback, "_on_step", step_then_stop)
+    monkeypatch.setattr(CheckpointCallback, "on_step", step_then_stop)
     with pytest.raises(Interrupt):
         train(cfg, progress=False)
     run = tmp_path / "ppo"

@@ -27,6 +27,7 @@ import numpy as np
 
 from ..config import build_env_config, config_error
 from ..envs import env_spec, spec_spaces
+from .checkpoint import iteration_seeds
 from .curriculum import make_callback
 from .imitation import imitate
 from .plots import plot_learning_curve
@@ -182,6 +183,8 @@ def train(cfg: TrainConfig, resume: str | None = None, progress: bool | None = N
         )
         print(f"imitation: held-out success {history[-1]['eval_success']:.3f} on {eval_env.num_envs} galleries")
         (run_dir / "imitation.json").write_text(json.dumps(history, indent=2))
+        # RL starts from envs reset from seeds of (seed, iterations), as a resumed DAgger's does.
+        train_env.unwrapped.seed(iteration_seeds(cfg.seed, cfg.imitation.iterations, cfg.num_envs))
     per_env = lambda steps: max(1, steps // cfg.num_envs)  # noqa: E731 - callbacks count calls
     callbacks = [
         EvalCallback(
