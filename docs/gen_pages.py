@@ -161,7 +161,8 @@ def spec_page(env_id: str) -> str:
         "## Action",
         "",
         "Each entry is a float32 in [−1, 1], mapped linearly onto [at −1, at +1] and integrated into "
-        "the formation's reference.",
+        "the formation's reference. The reference's speed is limited as a vector: where forward and "
+        "lateral speed together exceed `limits.max_speed_mps`, both are scaled down alike.",
         "",
         "| index | label | unit | at −1 | at +1 | what |",
         "|---:|---|---|---:|---:|---|",
