@@ -48,17 +48,19 @@ class HardLevels:
         """Fresh certified mutants and edits of the held levels, flown by ``make_student(env)``'s
         policy with every held level; keeps the ``size`` worst. Returns what it found."""
         t0 = time.perf_counter()
-        fresh = []
-        for _ in range(3 * self.candidates):
-            if len(fresh) >= self.candidates:
-                break
-            m = adversarial.mutant(self.parents[self.rng.integers(len(self.parents))], self.rng)
-            fresh += self._certified([m]) if m else []
         edits = []
         for lv in self.levels:
             child = adversarial.mutant((lv["parent"], lv["gallery"]), self.rng)
             if child:
                 edits.append({**child, "moves": lv["moves"] + child["moves"]})
+        # Drafts are certified a round at a time, so that the certificate's threads share each.
+        fresh = []
+        for _ in range(3):
+            want = self.candidates - len(fresh)
+            if want <= 0:
+                break
+            picks = [self.parents[self.rng.integers(len(self.parents))] for _ in range(want)]
+            fresh += self._certified([m for m in (adversarial.mutant(p, self.rng) for p in picks) if m])
         pool = self.levels + fresh + self._certified(edits)
         if not pool:
             return {"levels": 0, "failed": 0, "seconds": time.perf_counter() - t0}
